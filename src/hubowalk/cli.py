@@ -1,0 +1,292 @@
+"""The ``hubowalk`` command line: a thin layer over the library.
+
+Exit status: 0 success; 1 the command ran and its verdict is negative (a continuity
+violation, a fall); 2 bad usage or bad input. Errors of input are raised as click exceptions
+here, at the edge, and never as tracebacks.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import tempfile
+from typing import Sequence
+
+import click
+import numpy as np
+from rich.console import Console
+from rich.table import Table as RichTable
+
+from . import __version__
+from .errors import HubowalkError
+
+console = Console(highlight=False, width=max(100, Console().width))
+err_console = Console(stderr=True, highlight=False)
+
+
+class InputError(click.ClickException):
+    """Bad input: a one-line message on stderr and exit status 2."""
+
+    exit_code = 2
+
+
+class Verdict(click.ClickException):
+    """The command ran and its verdict is negative: exit status 1."""
+
+    exit_code = 1
+
+
+def _input_error(exc: HubowalkError) -> InputError:
+    return InputError(str(exc))
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="hubowalk")
+def main() -> None:
+    """Plan, simulate and inspect biped walking the way KHR-3 (HUBO) walked.
+
+    hubowalk implements Park, Kim, Lee and Oh, "Online Free Walking Trajectory Generation for
+    Biped Humanoid Robot KHR-3 (HUBO)": cycloid swing-ankle trajectories and 3rd-order
+    polynomial pelvis trajectories, continuous while period, stride and double support change
+    from step to step.
+
+    \b
+    Exit status: 0 success; 1 a negative verdict (a continuity violation);
+    2 bad usage or bad input.
+    """
+
+
+# ---------------------------------------------------------------------- plan
+
+RATE = click.FloatRange(1.0, 100000.0)
+
+
+@main.command("plan")
+@click.argument("plan_file", metavar="PLAN.yaml", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The MCAP file to write.")
+@click.option("--rate", type=RATE, metavar="HZ", default=None,
+              help="Samples per second (default: the plan's rate, else 100).")
+def plan_cmd(plan_file: str, output: str, rate: float | None) -> None:
+    """Generate the trajectories of a step plan and write them to MCAP.
+
+    Reads the YAML step plan PLAN.yaml, generates the pelvis and ankle trajectories of the
+    paper (swing ankle: cycloid, eq. 1; pelvis: cubics, eqs. 2 and 4) and writes
+    /plan/pelvis, /plan/ankle/left, /plan/ankle/right and /plan/steps to OUT.mcap, then
+    prints a summary: steps, duration, distance and mean speed.
+
+    OUT.mcap is written completely or not at all: an existing file is replaced only when the
+    new one is finished.
+    """
+    from .gait import generate
+    from .mcaplog import LogWriter
+    from .plan import load_plan
+    from .planlog import (attach_plan_source, pelvis_reversal, plan_metadata, summary,
+                          write_trajectory)
+
+    try:
+        plan = load_plan(plan_file)
+        rate = rate or plan.rate
+        traj = generate(plan, rate=rate)
+        with LogWriter(output) as log:
+            log.metadata("hubowalk", plan_metadata(plan, rate))
+            attach_plan_source(log, plan)
+            write_trajectory(log, traj)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    s = summary(traj)
+    table = RichTable(title=f"{plan.name or os.path.basename(plan_file)} -> {output}",
+                      show_header=False, box=None)
+    table.add_row("steps", f"{int(s['steps'])}")
+    table.add_row("duration", f"{s['duration']:.3f} s ({len(traj.t)} samples at {rate:g} Hz)")
+    table.add_row("distance", f"{s['distance']:.3f} m")
+    table.add_row("mean speed", f"{s['speed']:.3f} m/s ({s['speed_kmh']:.2f} km/h)")
+    console.print(table)
+    back = pelvis_reversal(traj)
+    if back > 1e-3:
+        err_console.print(f"warning: the pelvis moves backward by {back * 1000:.1f} mm in this "
+                          "forward walk: alpha or beta is too large for its period")
+
+
+# ---------------------------------------------------------------------- check
+
+@main.group("check")
+def check_group() -> None:
+    """Check a plan or a log against what the paper promises."""
+
+
+#: topics whose signals must be C1: the references, not the measurements
+CHECKED_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right", "/plan/joints",
+                  "/sim/command")
+
+
+def _is_mcap(path: str) -> bool:
+    if path.lower().endswith(".mcap"):
+        return True
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(5) == b"\x89MCAP"
+    except OSError:
+        return False
+
+
+def _report_table(title: str, reports) -> RichTable:
+    table = RichTable(title=title, title_justify="left")
+    table.add_column("signal")
+    table.add_column("pos jump", justify="right")
+    table.add_column("at s", justify="right")
+    table.add_column("tol", justify="right")
+    table.add_column("vel jump", justify="right")
+    table.add_column("at s", justify="right")
+    table.add_column("tol", justify="right")
+    table.add_column("")
+    for r in reports:
+        table.add_row(r.signal, f"{r.pos_jump:.2g}", f"{r.pos_time:.3f}", f"{r.pos_tol:.1g}",
+                      f"{r.vel_jump:.2g}", f"{r.vel_time:.3f}", f"{r.vel_tol:.1g}",
+                      "ok" if r.ok else "[bold red]BROKEN[/]")
+    return table
+
+
+@check_group.command("continuity")
+@click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
+def check_continuity(input_file: str) -> None:
+    """Prove that every trajectory signal is C1, or show where it breaks.
+
+    INPUT is a step plan (.yaml) or an MCAP file written by `hubowalk plan` or
+    `hubowalk simulate`.
+
+    For a plan, the jumps in position and velocity at every boundary between the closed-form
+    pieces are evaluated exactly (tolerance 1e-9), and the trajectory sampled at the plan's
+    rate is checked as a file would be. For a file, every signal of the reference topics
+    (/plan/pelvis, /plan/ankle/*, /plan/joints, /sim/command) is checked from its samples,
+    with tolerances that follow the sample rate (see hubowalk.continuity).
+
+    Prints a table (signal, largest jump, where) and exits 1, naming the worst offenders,
+    when any signal is broken.
+    """
+    from .continuity import check_pieces, check_samples
+
+    sections = []
+    try:
+        if _is_mcap(input_file):
+            from .mcaplog import read_topics
+            from .tables import table as topic_table
+
+            data = read_topics(input_file, None)
+            topics = [t for t in CHECKED_TOPICS if t in data]
+            if not topics:
+                raise InputError(f"{input_file}: no trajectory topics to check (looked for "
+                                 f"{', '.join(CHECKED_TOPICS)})")
+            for topic in topics:
+                tab = topic_table(data[topic])
+                signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                sections.append((f"{topic}: {len(tab.time)} samples",
+                                 check_samples(tab.time, signals)))
+        else:
+            from .gait import CHANNELS, generate
+            from .plan import load_plan
+
+            plan = load_plan(input_file)
+            traj = generate(plan)
+            sections.append((f"analytic: {len(traj.pieces.t_start) - 1} piece boundaries",
+                             check_pieces(traj.pieces, CHANNELS)))
+            sections.append((f"sampled at {plan.rate:g} Hz: {len(traj.t)} samples",
+                             check_samples(traj.t, {c: traj.pos[:, i]
+                                                    for i, c in enumerate(CHANNELS)})))
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    broken = []
+    for title, reports in sections:
+        console.print(_report_table(title, reports))
+        broken += [r for r in reports if not r.ok]
+    if broken:
+        broken.sort(key=lambda r: -r.badness)
+        worst = "; ".join(
+            (f"{r.signal}: position jump {r.pos_jump:.3g} at t = {r.pos_time:.3f} s"
+             if r.pos_jump > r.pos_tol else
+             f"{r.signal}: velocity jump {r.vel_jump:.3g} at t = {r.vel_time:.3f} s")
+            for r in broken[:5])
+        raise Verdict(f"continuity broken in {len(broken)} signal(s): {worst}")
+    console.print("continuity: every signal is C1")
+
+
+# ---------------------------------------------------------------------- export
+
+@main.group("export")
+def export_group() -> None:
+    """Turn a log into files other tools read."""
+
+
+def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial",
+                               dir=directory)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            names = list(columns)
+            w.writerow(["time", *names])
+            cells = [columns[n] for n in names]
+            for k in range(len(time)):
+                row = [repr(float(time[k]))]
+                for col in cells:
+                    v = col[k]
+                    if v is None or (isinstance(v, float) and math.isnan(v)):
+                        row.append("")
+                    elif isinstance(v, float):
+                        row.append(repr(v))
+                    else:
+                        row.append(v)
+                w.writerow(row)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+@export_group.command("csv")
+@click.argument("input_file", metavar="INPUT.mcap", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", required=True, metavar="DIR",
+              type=click.Path(file_okay=False), help="Directory for the CSV files (made if missing).")
+@click.option("--topic", "topics", multiple=True, metavar="TOPIC",
+              help="Export only this topic (repeatable; default: every topic).")
+def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
+    """Write each topic of a hubowalk MCAP file as a CSV table.
+
+    Writes DIR/<topic>.csv, the topic without its leading slash and with / replaced by .
+    (/plan/ankle/left -> plan.ankle.left.csv). The first column is `time`, seconds from the
+    start; the others are the topic's fields (see INTERFACES.md), SI units.
+    """
+    from .mcaplog import LogError, list_topics, read_topics
+    from .tables import csv_name, table as topic_table
+
+    try:
+        available = list_topics(input_file)
+        wanted = list(dict.fromkeys(topics)) or list(available)
+        missing = [t for t in wanted if t not in available]
+        if missing:
+            raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
+                             f"{', '.join(sorted(available))})")
+        data = read_topics(input_file, wanted)
+    except (HubowalkError, LogError) as exc:
+        raise _input_error(exc) from None
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{out_dir}: cannot make the directory: {exc.strerror}") from None
+    for topic in wanted:
+        if topic not in data:  # a registered topic with no messages
+            continue
+        tab = topic_table(data[topic])
+        path = os.path.join(out_dir, csv_name(topic))
+        try:
+            _write_csv(path, tab.time, tab.columns)
+        except OSError as exc:
+            raise InputError(f"{path}: cannot write: {exc.strerror}") from None
+        console.print(f"{path}: {len(tab.time)} rows, {len(tab.columns)} columns")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

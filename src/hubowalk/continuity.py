@@ -1,0 +1,101 @@
+"""Continuity checks: is every signal C1 (position and velocity continuous)?
+
+Two kinds of evidence:
+
+**Analytic** (a plan): every piece of a walk is closed form, so the left and right limits of
+position and velocity at every piece boundary are evaluated exactly on the two pieces that
+meet there (:func:`check_pieces`). A jump larger than round-off (1e-9) is a violation.
+
+**Sampled** (a file, or a plan sampled at its rate): with samples ``p_k`` every ``dt`` and
+differences ``d_k = p_{k+1} - p_k``, for a signal whose acceleration is bounded by ``A``:
+
+- the *velocity jump* across sample k is estimated by ``|d_{k+1} - d_{k-1}| / dt``: about
+  ``2 a dt`` on a C1 signal, and the full ``dv`` where the velocity jumps by ``dv`` between
+  samples k and k+1 (wherever in between);
+- the *position jump* by ``|d_k - (d_{k-1} + d_{k+1})/2| - |d_{k+1} - d_{k-1}|/2``: at most
+  ``A dt^2`` on a C1 signal, not raised by a kink, and the full ``J`` where the position
+  jumps by ``J`` between k and k+1.
+
+The tolerances follow the sample rate: ``tol_v = 6 A dt`` and ``tol_p = 3 A dt^2``, with ``A``
+the signal's own 99th-percentile acceleration (at least :data:`MIN_ACCEL`), so a finer rate
+resolves smaller jumps, and a planted jump or kink, which touches a sample or two, cannot hide
+in the percentile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: floor of the acceleration scale A (units/s^2), so that a still signal is not judged on noise
+MIN_ACCEL = 0.05
+#: analytic tolerance at piece boundaries (units and units/s): round-off only
+ANALYTIC_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class SignalReport:
+    """The largest position and velocity jump of one signal, where, and the verdict."""
+
+    signal: str
+    pos_jump: float
+    pos_time: float
+    vel_jump: float
+    vel_time: float
+    pos_tol: float
+    vel_tol: float
+
+    @property
+    def ok(self) -> bool:
+        return self.pos_jump <= self.pos_tol and self.vel_jump <= self.vel_tol
+
+    @property
+    def badness(self) -> float:
+        """How far past its tolerances (ratio; <= 1 is fine)."""
+        return max(self.pos_jump / self.pos_tol, self.vel_jump / self.vel_tol)
+
+
+def check_samples(t: np.ndarray, signals: dict[str, np.ndarray]) -> list[SignalReport]:
+    """Sampled check of each signal (N,) on the time grid ``t`` (N,), see the module doc."""
+    t = np.asarray(t, dtype=float)
+    reports = []
+    if len(t) < 5:
+        return [SignalReport(name, 0.0, 0.0, 0.0, 0.0, np.inf, np.inf) for name in signals]
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0.0:
+        raise ValueError("sample times must increase")
+    for name, p in signals.items():
+        p = np.asarray(p, dtype=float)
+        good = np.isfinite(p)
+        if not good.all():
+            p = np.where(good, p, np.interp(t, t[good], p[good]) if good.any() else 0.0)
+        d = np.diff(p)                                 # (N-1,)
+        dd = np.abs(np.diff(d))                        # (N-2,) |a| dt^2
+        A = max(MIN_ACCEL, float(np.percentile(dd, 99)) / (dt * dt))
+        span = np.abs(d[2:] - d[:-2])                  # (N-3,) |d_{k+1} - d_{k-1}|, k = 1..N-3
+        vj = span / dt
+        pj = np.abs(d[1:-1] - 0.5 * (d[:-2] + d[2:])) - 0.5 * span
+        np.maximum(pj, 0.0, out=pj)
+        kv, kp = int(np.argmax(vj)), int(np.argmax(pj))
+        mid = 0.5 * (t[1:-2] + t[2:-1])                # between samples k and k+1
+        reports.append(SignalReport(
+            name, float(pj[kp]), float(mid[kp]), float(vj[kv]), float(mid[kv]),
+            max(1e-9, 3.0 * A * dt * dt), max(1e-6, 6.0 * A * dt)))
+    return reports
+
+
+def check_pieces(table, channels: tuple[str, ...]) -> list[SignalReport]:
+    """Analytic check at every boundary of a :class:`~hubowalk.gait.PieceTable`."""
+    pl, vl, pr, vr = table.evaluate_at_boundaries()
+    tb = table.t_start[1:]
+    reports = []
+    for c, name in enumerate(channels):
+        if len(tb) == 0:
+            reports.append(SignalReport(name, 0.0, 0.0, 0.0, 0.0, ANALYTIC_TOL, ANALYTIC_TOL))
+            continue
+        jp, jv = np.abs(pl[:, c] - pr[:, c]), np.abs(vl[:, c] - vr[:, c])
+        kp, kv = int(np.argmax(jp)), int(np.argmax(jv))
+        reports.append(SignalReport(name, float(jp[kp]), float(tb[kp]), float(jv[kv]),
+                                    float(tb[kv]), ANALYTIC_TOL, ANALYTIC_TOL))
+    return reports

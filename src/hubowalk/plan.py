@@ -1,0 +1,428 @@
+"""Step plans: YAML to validated, frozen :class:`Step` and :class:`Plan` values.
+
+The plan format is fixed in INTERFACES.md; this module is the one place where its defaults
+and ranges live (:data:`STEP_KEYS`, :data:`PLAN_KEYS`). Parsing is strict: every key must be
+known, every value a number in range, and an error names the file, the line and the key
+(and suggests the nearest key for a typo).
+
+YAML angles are degrees; a :class:`Step` holds radians (SI inside).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Literal
+
+import yaml
+
+from .errors import PlanError
+from .terrain import Bump, BumpError
+
+Side = Literal["left", "right"]
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """Unit, default, and allowed range of one numeric plan key (bounds inclusive unless
+    the ``*_open`` flag says otherwise). ``default=None`` means derived (see ``doc``)."""
+
+    unit: str
+    default: float | None
+    lo: float
+    hi: float
+    doc: str
+    lo_open: bool = False
+    hi_open: bool = False
+    degrees: bool = False
+
+    def check(self, value: float) -> str | None:
+        """None when ``value`` is in range, else the reason it is not."""
+        lo_ok = value > self.lo if self.lo_open else value >= self.lo
+        hi_ok = value < self.hi if self.hi_open else value <= self.hi
+        if lo_ok and hi_ok:
+            return None
+        lb = "(" if self.lo_open else "["
+        hb = ")" if self.hi_open else "]"
+        unit = f" {self.unit}" if self.unit not in ("1", "") else ""
+        return f"{value:g} is out of range {lb}{self.lo:g}, {self.hi:g}{hb}{unit}"
+
+
+#: Step keys: what they mean, their defaults and ranges. The single source of truth.
+STEP_KEYS: dict[str, KeySpec] = {
+    "period": KeySpec("s", 0.8, 0.2, 5.0,
+                      "one step: the swing plus the double support that follows it"),
+    "dsp_ratio": KeySpec("1", 0.05, 0.0, 0.9, "fraction of the period in double support"),
+    "stride": KeySpec("m", 0.0, -0.4, 0.6,
+                      "the paper's f: landing of the swing ankle ahead of the support ankle"),
+    "side": KeySpec("m", 0.0, -0.08, 0.3,
+                    "lateral landing offset beyond the nominal foot spacing "
+                    "(positive: away from the support foot)"),
+    "turn": KeySpec("deg", 0.0, -45.0, 45.0,
+                    "heading change of the landing foot (positive: to the left)",
+                    degrees=True),
+    "sway": KeySpec("m", 0.05, 0.0, 0.15, "Sy: peak pelvis displacement toward the support foot"),
+    "lift": KeySpec("m", 0.03, 0.0, 0.2, "swing ankle clearance at mid-swing"),
+    "alpha": KeySpec("1/s", None, 0.0, 20.0,
+                     "pelvis x speed at t1 and t2 is alpha*b and alpha*f; default 1/period"),
+    "beta": KeySpec("1/s", None, 0.0, 20.0,
+                    "pelvis x speed at t0 is beta*|f-b|; default 1/period"),
+    "sway_velocity": KeySpec("m/s", None, 0.0, 2.0,
+                             "alpha_1: pelvis y speed through the centre line at t1 and t2; "
+                             "default pi*sway/period (a sinusoid's speed)"),
+}
+
+#: Top-level numeric keys of a plan beyond INTERFACES.md's (added, never renamed).
+PLAN_NUMBERS: dict[str, KeySpec] = {
+    "rate": KeySpec("Hz", 100.0, 1.0, 100000.0, "samples per second of the trajectories"),
+    "start_duration": KeySpec("s", None, 0.05, 10.0,
+                              "standing to the first lift-off; default half the first period",),
+    "stop_duration": KeySpec("s", None, 0.05, 10.0,
+                             "last double support to standing still; default the last period"),
+    "height": KeySpec("m", 0.62, 0.3, 1.2, "pelvis point height above the ground"),
+    "foot_spacing": KeySpec("m", 0.177, 0.05, 0.6,
+                            "nominal lateral distance between the ankle points"),
+}
+
+PLAN_KEYS = ("name", "model", "rate", "first_swing", "defaults", "steps", "terrain",
+             "crossing", *[k for k in PLAN_NUMBERS if k != "rate"])
+STEP_ENTRY_KEYS = (*STEP_KEYS, "repeat")
+MAX_REPEAT = 100000
+MAX_STEPS = 200000
+
+
+def _derived(name: str, period: float, sway: float) -> float:
+    if name in ("alpha", "beta"):
+        return 1.0 / period
+    if name == "sway_velocity":
+        return math.pi * sway / period
+    raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a plan, SI units (``turn`` in radians).
+
+    ``alpha``, ``beta`` and ``sway_velocity`` left as ``None`` take their derived defaults
+    (:data:`STEP_KEYS`). Construction validates every value; a bad one raises
+    :class:`~hubowalk.errors.PlanError` naming the key.
+    """
+
+    period: float = 0.8
+    dsp_ratio: float = 0.05
+    stride: float = 0.0
+    side: float = 0.0
+    turn: float = 0.0
+    sway: float = 0.05
+    lift: float = 0.03
+    alpha: float | None = None
+    beta: float | None = None
+    sway_velocity: float | None = None
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise PlanError(f"must be a number, got {value!r}", where=f.name)
+            spec = STEP_KEYS[f.name]
+            shown = math.degrees(value) if spec.degrees else value
+            if not math.isfinite(value):
+                raise PlanError(f"must be finite, got {shown!r}", where=f.name)
+            problem = spec.check(shown)
+            if problem:
+                raise PlanError(problem, where=f.name)
+            object.__setattr__(self, f.name, float(value))
+        for name in ("alpha", "beta", "sway_velocity"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, _derived(name, self.period, self.sway))
+        if self.swing_time < 0.1:
+            raise PlanError(f"the swing lasts {self.swing_time:.3f} s "
+                            "(period*(1-dsp_ratio)); it must be at least 0.1 s",
+                            where="dsp_ratio")
+
+    @property
+    def swing_time(self) -> float:
+        """t2 - t1: the single-support part of the period, seconds."""
+        return self.period * (1.0 - self.dsp_ratio)
+
+    @property
+    def dsp_time(self) -> float:
+        """The double support after the swing, seconds."""
+        return self.period * self.dsp_ratio
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A validated step plan (see INTERFACES.md for the YAML form)."""
+
+    steps: tuple[Step, ...]
+    name: str | None = None
+    model: str = "khr3"
+    rate: float = 100.0
+    first_swing: Side = "right"
+    start_duration: float | None = None
+    stop_duration: float | None = None
+    height: float = 0.62
+    foot_spacing: float = 0.177
+    crossing: Literal["exact", "paper"] = "exact"
+    terrain: tuple[Bump, ...] = ()
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "steps", tuple(self.steps))
+        object.__setattr__(self, "terrain", tuple(self.terrain))
+        if not self.steps:
+            raise PlanError("a plan needs at least one step", self.source, where="steps")
+        if self.first_swing not in ("left", "right"):
+            raise PlanError(f"must be 'left' or 'right', got {self.first_swing!r}",
+                            self.source, where="first_swing")
+        if self.crossing not in ("exact", "paper"):
+            raise PlanError(f"must be 'exact' or 'paper', got {self.crossing!r}",
+                            self.source, where="crossing")
+        for key, spec in PLAN_NUMBERS.items():
+            value = getattr(self, key)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise PlanError(f"must be a finite number, got {value!r}", self.source,
+                                where=key)
+            problem = spec.check(value)
+            if problem:
+                raise PlanError(problem, self.source, where=key)
+            object.__setattr__(self, key, float(value))
+        if self.start_duration is None:
+            object.__setattr__(self, "start_duration", 0.5 * self.steps[0].period)
+        if self.stop_duration is None:
+            object.__setattr__(self, "stop_duration", self.steps[-1].period)
+
+    @property
+    def duration(self) -> float:
+        """Start phase, every step's period, and the stop phase: seconds."""
+        return self.start_duration + sum(s.period for s in self.steps) + self.stop_duration
+
+    def with_rate(self, rate: float) -> "Plan":
+        return replace(self, rate=rate)
+
+
+# --------------------------------------------------------------------------- YAML loading
+
+def _line(node: yaml.Node) -> int:
+    return node.start_mark.line + 1
+
+
+def _suggest(key: str, known: tuple[str, ...]) -> str:
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    if close:
+        return f"unknown key (did you mean '{close[0]}'?)"
+    return f"unknown key (known keys: {', '.join(known)})"
+
+
+class _Loader:
+    """Walks a composed YAML node tree so that every error can name its line."""
+
+    def __init__(self, text: str, path: str | None) -> None:
+        self.path = path
+        self._yaml = yaml.SafeLoader(text)
+
+    def error(self, reason: str, node: yaml.Node | None, where: str | None) -> PlanError:
+        return PlanError(reason, self.path, _line(node) if node is not None else None, where)
+
+    def root(self) -> yaml.Node | None:
+        try:
+            return self._yaml.get_single_node()
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            line = mark.line + 1 if mark is not None else None
+            problem = exc.problem or str(exc)
+            raise PlanError(f"invalid YAML: {problem}", self.path, line) from None
+        except yaml.YAMLError as exc:
+            raise PlanError(f"invalid YAML: {exc}", self.path) from None
+        finally:
+            self._yaml.dispose()
+
+    def mapping(self, node: yaml.Node, where: str | None) -> list[tuple[str, yaml.Node, yaml.Node]]:
+        if not isinstance(node, yaml.MappingNode):
+            raise self.error("must be a mapping of key: value", node, where)
+        items = []
+        seen: set[str] = set()
+        for knode, vnode in node.value:
+            key = self.scalar(knode, where)
+            if not isinstance(key, str):
+                raise self.error(f"keys must be names, got {key!r}", knode, where)
+            if key in seen:
+                raise self.error("key given twice", knode, f"{where}.{key}" if where else key)
+            seen.add(key)
+            items.append((key, knode, vnode))
+        return items
+
+    def scalar(self, node: yaml.Node, where: str | None) -> Any:
+        if not isinstance(node, yaml.ScalarNode):
+            raise self.error("must be a single value", node, where)
+        try:
+            return self._yaml.construct_object(node, deep=True)
+        except yaml.YAMLError as exc:
+            raise self.error(f"invalid value: {exc}", node, where) from None
+
+    def number(self, node: yaml.Node, where: str) -> float:
+        value = self.scalar(node, where)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(f"must be a number, got {value!r}", node, where)
+        if not math.isfinite(value):
+            raise self.error(f"must be finite, got {value!r}", node, where)
+        return float(value)
+
+
+def _step_values(ld: _Loader, node: yaml.Node, where: str, allow_repeat: bool
+                 ) -> tuple[dict[str, tuple[float, yaml.Node]], int]:
+    values: dict[str, tuple[float, yaml.Node]] = {}
+    repeat = 1
+    known = STEP_ENTRY_KEYS if allow_repeat else tuple(STEP_KEYS)
+    for key, knode, vnode in ld.mapping(node, where):
+        kwhere = f"{where}.{key}"
+        if key not in known:
+            if key == "repeat":
+                raise ld.error("repeat belongs on a step, not in defaults", knode, kwhere)
+            raise ld.error(_suggest(key, known), knode, kwhere)
+        if key == "repeat":
+            value = ld.scalar(vnode, kwhere)
+            if isinstance(value, bool) or not isinstance(value, int) \
+                    or not 1 <= value <= MAX_REPEAT:
+                raise ld.error(f"must be a whole number from 1 to {MAX_REPEAT}, got {value!r}",
+                               vnode, kwhere)
+            repeat = value
+            continue
+        value = ld.number(vnode, kwhere)
+        problem = STEP_KEYS[key].check(value)
+        if problem:
+            raise ld.error(problem, vnode, kwhere)
+        values[key] = (value, vnode)
+    return values, repeat
+
+
+def _make_step(ld: _Loader, values: dict[str, tuple[float, yaml.Node]], node: yaml.Node,
+               where: str) -> Step:
+    kwargs = {}
+    for key, (value, _) in values.items():
+        kwargs[key] = math.radians(value) if STEP_KEYS[key].degrees else value
+    try:
+        return Step(**kwargs)
+    except PlanError as exc:
+        vnode = values.get(exc.where or "", (None, node))[1] if exc.where else node
+        raise ld.error(exc.reason, vnode, f"{where}.{exc.where}" if exc.where else where) \
+            from None
+
+
+def parse_plan(text: str, path: str | None = None) -> Plan:
+    """Parse and validate a YAML step plan given as text.
+
+    Raises:
+        PlanError: naming ``path``, the line and the key of the first problem.
+    """
+    ld = _Loader(text, path)
+    root = ld.root()
+    if root is None:
+        raise PlanError("the plan is empty (it needs at least a steps: list)", path)
+    top: dict[str, tuple[yaml.Node, yaml.Node]] = {}
+    for key, knode, vnode in ld.mapping(root, None):
+        if key not in PLAN_KEYS:
+            raise ld.error(_suggest(key, PLAN_KEYS), knode, key)
+        top[key] = (knode, vnode)
+    if "steps" not in top:
+        raise PlanError("the plan has no steps: list", path, _line(root), "steps")
+
+    kwargs: dict[str, Any] = {"source": path}
+    for key in ("name", "model"):
+        if key in top:
+            value = ld.scalar(top[key][1], key)
+            if not isinstance(value, str) or not value.strip():
+                raise ld.error(f"must be a text, got {value!r}", top[key][1], key)
+            kwargs[key] = value
+    if "first_swing" in top:
+        value = ld.scalar(top["first_swing"][1], "first_swing")
+        if value not in ("left", "right"):
+            raise ld.error(f"must be 'left' or 'right', got {value!r}", top["first_swing"][1],
+                           "first_swing")
+        kwargs["first_swing"] = value
+    if "crossing" in top:
+        value = ld.scalar(top["crossing"][1], "crossing")
+        if value not in ("exact", "paper"):
+            raise ld.error(f"must be 'exact' (solve eq. 1 for t0) or 'paper' (eq. 3), "
+                           f"got {value!r}", top["crossing"][1], "crossing")
+        kwargs["crossing"] = value
+    for key, spec in PLAN_NUMBERS.items():
+        if key in top:
+            value = ld.number(top[key][1], key)
+            problem = spec.check(value)
+            if problem:
+                raise ld.error(problem, top[key][1], key)
+            kwargs[key] = value
+
+    defaults: dict[str, tuple[float, yaml.Node]] = {}
+    if "defaults" in top:
+        defaults, _ = _step_values(ld, top["defaults"][1], "defaults", allow_repeat=False)
+
+    snode = top["steps"][1]
+    if not isinstance(snode, yaml.SequenceNode):
+        raise ld.error("must be a list of steps", snode, "steps")
+    if not snode.value:
+        raise ld.error("a plan needs at least one step", snode, "steps")
+    steps: list[Step] = []
+    for i, entry in enumerate(snode.value):
+        where = f"steps[{i}]"
+        values, repeat = _step_values(ld, entry, where, allow_repeat=True)
+        step = _make_step(ld, {**defaults, **values}, entry, where)
+        if len(steps) + repeat > MAX_STEPS:
+            raise ld.error(f"the plan would have more than {MAX_STEPS} steps", entry, where)
+        steps.extend([step] * repeat)
+    kwargs["steps"] = tuple(steps)
+
+    if "terrain" in top:
+        tnode = top["terrain"][1]
+        if not isinstance(tnode, yaml.SequenceNode):
+            raise ld.error("must be a list of bumps", tnode, "terrain")
+        bumps = []
+        for i, entry in enumerate(tnode.value):
+            where = f"terrain[{i}]"
+            values = {}
+            for key, knode, vnode in ld.mapping(entry, where):
+                values[key] = (ld.number(vnode, f"{where}.{key}")
+                               if key in ("x", "y", "length", "width", "height") else None)
+                if values[key] is None:
+                    raise ld.error(_suggest(key, ("x", "y", "length", "width", "height")),
+                                   knode, f"{where}.{key}")
+            try:
+                bumps.append(Bump.from_mapping(values))
+            except BumpError as exc:
+                raise ld.error(exc.reason, entry, f"{where}.{exc.key}" if exc.key else where) \
+                    from None
+        kwargs["terrain"] = tuple(bumps)
+    try:
+        return Plan(**kwargs)
+    except PlanError as exc:
+        node = top.get(exc.where or "", (None, None))[1]
+        raise PlanError(exc.reason, path, _line(node) if node is not None else None,
+                        exc.where) from None
+
+
+def load_plan(path: str | os.PathLike) -> Plan:
+    """Read and validate a YAML step plan file.
+
+    Raises:
+        PlanError: the file is missing or unreadable, or the plan is invalid.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except FileNotFoundError:
+        raise PlanError("no such file", path) from None
+    except IsADirectoryError:
+        raise PlanError("is a directory, not a plan file", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PlanError(f"cannot read: {exc}", path) from None
+    return parse_plan(text, path)

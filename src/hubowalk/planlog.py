@@ -1,0 +1,84 @@
+"""Writing a planned walk to MCAP: the ``/plan/*`` topics of INTERFACES.md."""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+from .gait import LEFT, PELVIS, RIGHT, StepRecord, Trajectory
+from .mcaplog import LogWriter, hubowalk_schema, seconds_to_ns, stamp, write_poses
+from .plan import Plan
+
+STEP_SCHEMA = hubowalk_schema("hubowalk.Step", {
+    "index": {"type": "integer"}, "swing": {"type": "string", "enum": ["left", "right"]},
+    "t1": {"type": "number", "description": "lift-off (s)"},
+    "t2": {"type": "number", "description": "landing (s)"},
+    "t0": {"type": ["number", "null"], "description": "swing ankle passes the support ankle"},
+    "b": {"type": "number"}, "f": {"type": "number"}, "period": {"type": "number"},
+    "dsp_ratio": {"type": "number"}, "sway": {"type": "number"}, "side": {"type": "number"},
+    "turn": {"type": "number", "description": "radians"}, "lift": {"type": "number"},
+    "alpha": {"type": "number"}, "beta": {"type": "number"},
+    "sway_velocity": {"type": "number"},
+    "landing": {"type": "object", "properties": {k: {"type": "number"} for k in
+                                                  ("x", "y", "yaw")}},
+}, "One step of a walk as generated: timing and the paper's quantities (SI)")
+
+
+def step_message(r: StepRecord) -> dict[str, Any]:
+    """The ``/plan/steps`` message of one step, fields in the CSV's column order."""
+    s = r.step
+    return {
+        "timestamp": stamp(seconds_to_ns(r.t1)), "index": r.index, "swing": r.swing,
+        "t1": r.t1, "t2": r.t2, "t0": r.t0, "b": r.b, "f": r.f, "period": s.period,
+        "dsp_ratio": s.dsp_ratio, "sway": s.sway, "side": s.side, "turn": s.turn,
+        "lift": s.lift, "alpha": s.alpha, "beta": s.beta, "sway_velocity": s.sway_velocity,
+        "landing": {"x": r.landing[0], "y": r.landing[1], "yaw": r.landing[2]},
+    }
+
+
+def write_trajectory(log: LogWriter, traj: Trajectory, prefix: str = "/plan") -> None:
+    """Pelvis and ankle poses, and the steps, under ``prefix``."""
+    t = traj.t
+    for topic, base in ((f"{prefix}/pelvis", PELVIS), (f"{prefix}/ankle/left", LEFT),
+                        (f"{prefix}/ankle/right", RIGHT)):
+        write_poses(log, topic, t, traj.pos[:, base:base + 3], traj.pos[:, base + 3])
+    cid = log.channel(f"{prefix}/steps", "hubowalk.Step", STEP_SCHEMA)
+    for r in traj.steps:
+        log.write_json(cid, seconds_to_ns(r.t1), step_message(r))
+
+
+def plan_metadata(plan: Plan, rate: float) -> dict[str, str]:
+    return {"kind": "plan", "name": plan.name or "", "rate": repr(float(rate)),
+            "steps": str(len(plan.steps)), "model": plan.model,
+            "source": os.path.basename(plan.source) if plan.source else ""}
+
+
+def attach_plan_source(log: LogWriter, plan: Plan) -> None:
+    """Keep the plan's YAML in the file, so the file says what made it."""
+    if plan.source and os.path.isfile(plan.source):
+        with open(plan.source, "rb") as fh:
+            log.attachment(os.path.basename(plan.source), "application/yaml", fh.read())
+
+
+def summary(traj: Trajectory) -> dict[str, float]:
+    """Steps, duration (s), distance (m), mean speed (m/s and km/h)."""
+    dist = traj.distance()
+    dur = traj.duration
+    return {"steps": float(len(traj.steps)), "duration": dur, "distance": dist,
+            "speed": dist / dur if dur > 0 else math.nan,
+            "speed_kmh": 3.6 * dist / dur if dur > 0 else math.nan}
+
+
+def pelvis_reversal(traj: Trajectory) -> float:
+    """Largest backward pelvis motion along the walking heading, in a walk whose strides are
+    all >= 0 (m); 0 for other walks."""
+    if not traj.steps or any(r.f < 0 for r in traj.steps):
+        return 0.0
+    yaw = traj.pos[:, PELVIS + 3]
+    v = traj.vel[:, PELVIS] * np.cos(yaw) + traj.vel[:, PELVIS + 1] * np.sin(yaw)
+    dt = np.diff(traj.t)
+    back = np.minimum(v[:-1], 0.0) * dt
+    return float(-back.sum()) if back.size else 0.0

@@ -1,0 +1,27 @@
+"""Shared helpers for the tests: the repository's paths and a command-line runner."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from hubowalk.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+PLANS = ROOT / "plans"
+SHIPPED_PLANS = sorted(PLANS.glob("*.yaml"))
+
+
+@pytest.fixture
+def run():
+    """Run ``hubowalk ARGS...`` in-process; returns the click Result (exit_code, stdout,
+    stderr)."""
+    runner = CliRunner()
+
+    def _run(*args: str):
+        return runner.invoke(main, [os.fspath(a) for a in args], catch_exceptions=False)
+
+    return _run

@@ -1,0 +1,181 @@
+"""The command line, judged from outside: exit codes, files read back with other readers."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from hubowalk.gait import generate
+from hubowalk.plan import load_plan
+
+from conftest import PLANS, SHIPPED_PLANS
+
+POSE_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right")
+
+
+def read_raw(path):
+    """Every message by topic, read with the mcap reader and json alone."""
+    out = {}
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        for schema, channel, message in reader.iter_messages():
+            out.setdefault(channel.topic, []).append(
+                (schema.name, message.log_time, json.loads(message.data)))
+    return out
+
+
+def test_plan_writes_foxglove_poses_that_match_the_generator(run, tmp_path):
+    out = tmp_path / "walk.mcap"
+    res = run("plan", PLANS / "forward_walk.yaml", "-o", out)
+    assert res.exit_code == 0, res.output
+    assert "steps" in res.stdout and "mean speed" in res.stdout
+    raw = read_raw(out)
+    assert set(POSE_TOPICS) | {"/plan/steps"} <= set(raw)
+    traj = generate(load_plan(PLANS / "forward_walk.yaml"))
+    for topic, base in zip(POSE_TOPICS, (0, 4, 8)):
+        msgs = raw[topic]
+        assert all(s == "foxglove.PoseInFrame" for s, _, _ in msgs)
+        assert len(msgs) == len(traj.t)
+        t = np.array([lt for _, lt, _ in msgs]) / 1e9
+        np.testing.assert_allclose(t, traj.t, atol=1e-9)
+        xyz = np.array([[m["pose"]["position"][k] for k in "xyz"] for _, _, m in msgs])
+        np.testing.assert_allclose(xyz, traj.pos[:, base:base + 3], atol=1e-12)
+        q = np.array([[m["pose"]["orientation"][k] for k in "xyzw"] for _, _, m in msgs])
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
+        stamp = msgs[5][2]["timestamp"]
+        assert stamp["sec"] * 10**9 + stamp["nsec"] == msgs[5][1]
+    steps = raw["/plan/steps"]
+    assert len(steps) == len(traj.steps) == 26
+
+
+def test_plan_rate_option_sets_the_sample_rate(run, tmp_path):
+    out = tmp_path / "w.mcap"
+    assert run("plan", PLANS / "fig5_crossing.yaml", "-o", out, "--rate", "250").exit_code == 0
+    msgs = read_raw(out)["/plan/pelvis"]
+    dt = np.diff([lt for _, lt, _ in msgs])
+    assert np.all(dt == 4_000_000)
+
+
+@pytest.mark.parametrize("text", ["steps:\n  - {strid: 0.1}\n", "steps: [", "nothing: 1\n"])
+def test_bad_plan_exits_2_without_traceback_and_writes_nothing(run, tmp_path, text):
+    plan = tmp_path / "bad.yaml"
+    plan.write_text(text)
+    out = tmp_path / "out.mcap"
+    res = run("plan", plan, "-o", out)
+    assert res.exit_code == 2
+    assert "bad.yaml" in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == [plan]
+
+
+def test_bad_plan_leaves_an_existing_output_untouched(run, tmp_path):
+    out = tmp_path / "out.mcap"
+    out.write_bytes(b"precious")
+    plan = tmp_path / "bad.yaml"
+    plan.write_text("steps:\n  - {period: 9}\n")
+    res = run("plan", plan, "-o", out)
+    assert res.exit_code == 2 and "bad.yaml:2" in res.stderr and "period" in res.stderr
+    assert out.read_bytes() == b"precious"
+
+
+def test_missing_plan_and_bad_rate_exit_2(run, tmp_path):
+    assert run("plan", tmp_path / "none.yaml", "-o", tmp_path / "o.mcap").exit_code == 2
+    assert run("plan", PLANS / "fig5_crossing.yaml", "-o", tmp_path / "o.mcap",
+               "--rate", "0").exit_code == 2
+    assert run("plan", PLANS / "fig5_crossing.yaml", "-o",
+               tmp_path / "no" / "dir" / "o.mcap").exit_code == 2
+
+
+def test_export_csv_writes_the_interface_columns(run, tmp_path):
+    out = tmp_path / "w.mcap"
+    run("plan", PLANS / "turning.yaml", "-o", out)
+    res = run("export", "csv", out, "-o", tmp_path / "csv")
+    assert res.exit_code == 0, res.output
+    names = sorted(p.name for p in (tmp_path / "csv").iterdir())
+    assert {"plan.pelvis.csv", "plan.ankle.left.csv", "plan.ankle.right.csv",
+            "plan.steps.csv"} <= set(names)
+    with open(tmp_path / "csv" / "plan.pelvis.csv") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["time", "x", "y", "z", "yaw"]
+    yaw = np.array([float(r[4]) for r in rows[1:]])
+    # twelve 15-degree turns: the yaw passes 90 degrees and stays continuous
+    assert yaw[-1] == pytest.approx(math.radians(180), abs=1e-9)
+    assert np.max(np.abs(np.diff(yaw))) < 0.05
+    with open(tmp_path / "csv" / "plan.steps.csv") as fh:
+        header = next(csv.reader(fh))
+    assert header[:11] == ["time", "index", "swing", "t1", "t2", "t0", "b", "f", "period",
+                           "dsp_ratio", "sway"]
+
+
+def test_export_csv_topic_filter_and_unknown_topic(run, tmp_path):
+    out = tmp_path / "w.mcap"
+    run("plan", PLANS / "fig5_crossing.yaml", "-o", out)
+    res = run("export", "csv", out, "-o", tmp_path / "c", "--topic", "/plan/steps")
+    assert res.exit_code == 0
+    assert [p.name for p in (tmp_path / "c").iterdir()] == ["plan.steps.csv"]
+    with open(tmp_path / "c" / "plan.steps.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows[1]["t0"] != "" and rows[0]["t0"] == ""       # no crossing in the first step
+    assert float(rows[1]["b"]) == pytest.approx(0.1) and float(rows[1]["f"]) == 0.4
+    res = run("export", "csv", out, "-o", tmp_path / "c", "--topic", "/nope")
+    assert res.exit_code == 2 and "/nope" in res.stderr
+    assert run("export", "csv", tmp_path / "missing.mcap", "-o", tmp_path).exit_code == 2
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    res = run("export", "csv", junk, "-o", tmp_path / "j")
+    assert res.exit_code == 2 and "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("path", SHIPPED_PLANS, ids=lambda p: p.name)
+def test_check_continuity_passes_every_shipped_plan_and_its_file(run, tmp_path, path):
+    res = run("check", "continuity", path)
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "p.mcap"
+    assert run("plan", path, "-o", out).exit_code == 0
+    res = run("check", "continuity", out)
+    assert res.exit_code == 0, res.output
+
+
+def _write_poses(path, t, x):
+    """An MCAP with one PoseInFrame topic, written with the mcap writer alone."""
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        sid = w.register_schema("foxglove.PoseInFrame", "jsonschema", b"{}")
+        cid = w.register_channel("/plan/pelvis", "json", sid)
+        for ti, xi in zip(t, x):
+            ns = int(round(ti * 1e9))
+            msg = {"timestamp": {"sec": ns // 10**9, "nsec": ns % 10**9}, "frame_id": "world",
+                   "pose": {"position": {"x": xi, "y": 0.0, "z": 0.6},
+                            "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}}
+            w.add_message(cid, ns, json.dumps(msg).encode(), ns)
+        w.finish()
+
+
+@pytest.mark.parametrize("rate", [100.0, 1000.0])
+def test_check_continuity_catches_a_planted_jump_and_a_kink(run, tmp_path, rate):
+    t = np.arange(0, 4.0, 1 / rate)
+    smooth = 0.1 * np.sin(2 * t) + 0.05 * t
+    path = tmp_path / "ok.mcap"
+    _write_poses(path, t, smooth)
+    assert run("check", "continuity", path).exit_code == 0
+    jump = smooth + np.where(t > 2.003, 0.005, 0.0)            # 5 mm step
+    _write_poses(path, t, jump)
+    res = run("check", "continuity", path)
+    assert res.exit_code == 1 and "/plan/pelvis.x" in res.stderr and "position" in res.stderr
+    kink = smooth + np.where(t > 1.5, 0.3 * (t - 1.5), 0.0)     # +0.3 m/s at t = 1.5 s
+    _write_poses(path, t, kink)
+    res = run("check", "continuity", path)
+    assert res.exit_code == 1 and "velocity jump" in res.stderr
+    assert "1.50" in res.stderr
+
+
+def test_check_continuity_bad_input_exits_2(run, tmp_path):
+    assert run("check", "continuity", tmp_path / "none.yaml").exit_code == 2
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("steps:\n  - {stride: 9}\n")
+    res = run("check", "continuity", bad)
+    assert res.exit_code == 2 and "bad.yaml:2" in res.stderr

@@ -1,0 +1,118 @@
+"""Step plans: strict parsing, defaults in one place, errors that name file, line and key."""
+
+import math
+
+import pytest
+
+from hubowalk.errors import PlanError
+from hubowalk.plan import STEP_KEYS, Plan, Step, load_plan, parse_plan
+
+from conftest import SHIPPED_PLANS
+
+
+def error_of(text):
+    with pytest.raises(PlanError) as info:
+        parse_plan(text, "p.yaml")
+    return info.value
+
+
+def test_a_full_plan_parses_with_degrees_turned_into_radians():
+    plan = parse_plan("""
+name: demo
+rate: 200
+first_swing: left
+defaults: {period: 0.9, sway: 0.04}
+steps:
+  - {stride: 0.0}
+  - {stride: 0.07, turn: 15, repeat: 3}
+""")
+    assert plan.name == "demo" and plan.rate == 200 and plan.first_swing == "left"
+    assert len(plan.steps) == 4
+    assert all(s.period == 0.9 and s.sway == 0.04 for s in plan.steps)
+    assert plan.steps[1].turn == pytest.approx(math.radians(15))
+    assert plan.steps[1] == plan.steps[3]
+
+
+def test_derived_defaults_follow_the_period_and_sway():
+    s = Step(period=0.75, sway=0.047)
+    assert s.alpha == pytest.approx(1 / 0.75) and s.beta == pytest.approx(1 / 0.75)
+    assert s.sway_velocity == pytest.approx(math.pi * 0.047 / 0.75)
+    assert Step(period=0.75, alpha=2.0).alpha == 2.0
+
+
+def test_every_step_key_has_its_documented_default():
+    s = Step()
+    for key, spec in STEP_KEYS.items():
+        if spec.default is not None:
+            assert getattr(s, key) == spec.default, key
+
+
+def test_a_typo_names_the_line_and_suggests_the_key():
+    e = error_of("steps:\n  - {stride: 0.1}\n  - {strid: 0.1}\n")
+    assert e.line == 3 and e.where == "steps[1].strid"
+    assert "did you mean 'stride'" in str(e)
+    assert str(e).startswith("p.yaml:3: steps[1].strid:")
+
+
+def test_unknown_top_level_key_is_refused():
+    e = error_of("step:\n  - {}\n")
+    assert e.line == 1 and "did you mean 'steps'" in str(e)
+
+
+@pytest.mark.parametrize("entry, key", [
+    ("{period: 0.1}", "period"), ("{dsp_ratio: 1.0}", "dsp_ratio"),
+    ("{stride: 2.0}", "stride"), ("{turn: 90}", "turn"), ("{sway: -0.01}", "sway"),
+    ("{lift: 1.0}", "lift"), ("{alpha: -1}", "alpha"), ("{period: fast}", "period"),
+    ("{period: .nan}", "period"), ("{repeat: 0}", "repeat"), ("{repeat: 1.5}", "repeat"),
+    ("{stride: true}", "stride"),
+])
+def test_values_out_of_range_are_refused_with_their_line(entry, key):
+    e = error_of(f"name: x\nsteps:\n  - {{}}\n  - {entry}\n")
+    assert e.line == 4 and e.where == f"steps[1].{key}"
+
+
+def test_a_swing_too_short_is_refused():
+    e = error_of("steps:\n  - {period: 0.3, dsp_ratio: 0.8}\n")
+    assert "swing lasts" in str(e) and e.line == 2
+
+
+def test_invalid_yaml_names_its_line():
+    e = error_of("steps:\n  - {stride: 0.1\n  - {}\n")
+    assert e.line is not None and "invalid YAML" in str(e)
+
+
+@pytest.mark.parametrize("text", ["", "steps: []\n", "steps: 3\n", "- 1\n", "name: x\n",
+                                  "steps:\n  - 0.1\n", "first_swing: up\nsteps:\n  - {}\n",
+                                  "steps:\n  - {}\ndefaults: {repeat: 2}\n",
+                                  "steps:\n  - {stride: 0.1, stride: 0.2}\n",
+                                  "terrain:\n  - {x: 1}\nsteps:\n  - {}\n",
+                                  "rate: 0\nsteps:\n  - {}\n"])
+def test_malformed_plans_are_refused(text):
+    error_of(text)
+
+
+def test_terrain_bumps_parse_with_defaults():
+    plan = parse_plan("terrain:\n  - {x: 1.0, height: -0.02}\nsteps:\n  - {}\n")
+    (b,) = plan.terrain
+    assert (b.x, b.y, b.length, b.width, b.height) == (1.0, 0.0, 0.3, 0.6, -0.02)
+
+
+def test_missing_file_is_a_plan_error(tmp_path):
+    with pytest.raises(PlanError, match="no such file"):
+        load_plan(tmp_path / "nope.yaml")
+
+
+@pytest.mark.parametrize("path", SHIPPED_PLANS, ids=lambda p: p.name)
+def test_shipped_plans_load(path):
+    assert isinstance(load_plan(path), Plan)
+
+
+def test_marking_time_changes_period_at_the_papers_times():
+    plan = load_plan([p for p in SHIPPED_PLANS if p.name == "marking_time.yaml"][0])
+    t, changes = plan.start_duration, []
+    for prev, step in zip(plan.steps, plan.steps[1:]):
+        t += prev.period
+        if step.period != prev.period:
+            changes.append(round(t, 6))
+    assert changes[:3] == [4.875, 10.825, 16.525]
+    assert plan.steps[0].sway == pytest.approx(1.4 * 0.047)
