@@ -49,7 +49,7 @@ def test_plan_writes_foxglove_poses_that_match_the_generator(run, tmp_path):
         stamp = msgs[5][2]["timestamp"]
         assert stamp["sec"] * 10**9 + stamp["nsec"] == msgs[5][1]
     steps = raw["/plan/steps"]
-    assert len(steps) == len(traj.steps) == 26
+    assert len(steps) == len(traj.steps) == 25
 
 
 def test_plan_rate_option_sets_the_sample_rate(run, tmp_path):
@@ -179,3 +179,82 @@ def test_check_continuity_bad_input_exits_2(run, tmp_path):
     bad.write_text("steps:\n  - {stride: 9}\n")
     res = run("check", "continuity", bad)
     assert res.exit_code == 2 and "bad.yaml:2" in res.stderr
+
+
+def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(run, tmp_path):
+    import pinocchio as pin
+
+    from hubowalk.model import builtin_path
+
+    out = tmp_path / "t.mcap"
+    assert run("plan", PLANS / "turning.yaml", "-o", out).exit_code == 0
+    raw = read_raw(out)
+    joints = [m for _, _, m in raw["/plan/joints"]]
+    assert {"RHY", "RHR", "RHP", "RKN", "RAP", "RAR", "LHY", "LHR", "LHP", "LKN", "LAP",
+            "LAR"} <= set(joints[0])
+    model = pin.buildModelFromMJCF(builtin_path())
+    data = model.createData()
+    worst = 0.0
+    for k in range(0, len(joints), 7):
+        pose = raw["/plan/pelvis"][k][2]["pose"]
+        q = pin.neutral(model)
+        q[:3] = [pose["position"][a] for a in "xyz"]
+        q[3:7] = [pose["orientation"][a] for a in "xyzw"]
+        for name, value in joints[k].items():
+            if name != "timestamp":
+                q[model.joints[model.getJointId(name)].idx_q] = value
+        pin.forwardKinematics(model, data, q)
+        for side, topic in (("L", "/plan/ankle/left"), ("R", "/plan/ankle/right")):
+            want = raw[topic][k][2]["pose"]["position"]
+            got = data.oMi[model.getJointId(side + "AR")].translation
+            worst = max(worst, max(abs(got[i] - want[a]) for i, a in enumerate("xyz")))
+    assert worst < 1e-9
+
+
+def test_plan_carries_the_robot_for_foxglove(run, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "t.mcap"
+    run("plan", PLANS / "fig5_crossing.yaml", "-o", out)
+    raw = read_raw(out)
+    tf = raw["/tf"]
+    assert len(tf) == len(raw["/plan/pelvis"])
+    frames = {t["child_frame_id"]: t["parent_frame_id"] for t in tf[0][2]["transforms"]}
+    assert frames["pelvis"] == "world" and frames["LKN_link"] == "LHP_link"
+    robot = ET.fromstring(raw["/robot_description"][0][2]["data"])
+    assert {j.get("name") for j in robot.iter("joint")} >= {"LKN", "RAR"}
+    scene = raw["/scene"][0][2]
+    assert any(e["frame_id"] == "left_foot" and e["cubes"] for e in scene["entities"])
+    # the pelvis frame of /tf is the pelvis of /plan/pelvis
+    for k in (0, len(tf) // 2, len(tf) - 1):
+        pel = next(t for t in tf[k][2]["transforms"] if t["child_frame_id"] == "pelvis")
+        pos = raw["/plan/pelvis"][k][2]["pose"]["position"]
+        assert all(abs(pel["translation"][a] - pos[a]) < 1e-12 for a in "xyz")
+
+
+def test_plan_summary_reports_zmp_margins_and_exports_joints(run, tmp_path):
+    out = tmp_path / "m.mcap"
+    res = run("plan", PLANS / "marking_time.yaml", "-o", out)
+    assert res.exit_code == 0 and "ZMP margin" in res.stdout and "step 12" in res.stdout
+    run("export", "csv", out, "-o", tmp_path / "c")
+    with open(tmp_path / "c" / "plan.joints.csv") as fh:
+        header = next(csv.reader(fh))
+    assert header[0] == "time" and header[1:7] == ["RHY", "RHR", "RHP", "RKN", "RAP", "RAR"]
+    with open(tmp_path / "c" / "plan.zmp.csv") as fh:
+        assert next(csv.reader(fh))[:3] == ["time", "x", "y"]
+
+
+def test_unreachable_plan_is_refused_naming_the_step_time_and_amount(run, tmp_path):
+    plan = tmp_path / "far.yaml"
+    plan.write_text("height: 0.67\nsteps:\n  - {stride: 0.1}\n  - {stride: 0.4}\n  - {}\n")
+    out = tmp_path / "far.mcap"
+    res = run("plan", plan, "-o", out)
+    assert res.exit_code == 2 and not out.exists()
+    assert "far.yaml" in res.stderr and "step 1" in res.stderr and "mm beyond" in res.stderr
+    assert "t = " in res.stderr and "Traceback" not in res.stderr
+
+
+def test_plan_with_a_bad_model_exits_2(run, tmp_path):
+    res = run("plan", PLANS / "fig5_crossing.yaml", "-o", tmp_path / "o.mcap", "--model",
+              tmp_path / "none.xml")
+    assert res.exit_code == 2 and "none.xml" in res.stderr

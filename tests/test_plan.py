@@ -36,7 +36,7 @@ steps:
 def test_derived_defaults_follow_the_period_and_sway():
     s = Step(period=0.75, sway=0.047)
     assert s.alpha == pytest.approx(1 / 0.75) and s.beta == pytest.approx(1 / 0.75)
-    assert s.sway_velocity == pytest.approx(math.pi * 0.047 / 0.75)
+    assert s.sway_velocity == pytest.approx(4 * 0.047 / (0.75 * 1.05))
     assert Step(period=0.75, alpha=2.0).alpha == 2.0
 
 

@@ -63,51 +63,109 @@ def main() -> None:
 RATE = click.FloatRange(1.0, 100000.0)
 
 
+MODEL_HELP = "The robot: 'khr3' (built in) or a path to an MJCF file (default: the plan's)."
+
+
+def _load_model(spec: str | None, plan_path: str | None = None):
+    from .model import RobotModel
+
+    base = os.path.dirname(os.path.abspath(plan_path)) if plan_path else None
+    return RobotModel.load(spec, base)
+
+
 @main.command("plan")
 @click.argument("plan_file", metavar="PLAN.yaml", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
               type=click.Path(dir_okay=False), help="The MCAP file to write.")
 @click.option("--rate", type=RATE, metavar="HZ", default=None,
               help="Samples per second (default: the plan's rate, else 100).")
-def plan_cmd(plan_file: str, output: str, rate: float | None) -> None:
+@click.option("--model", "model_spec", metavar="PATH", default=None, help=MODEL_HELP)
+def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None) -> None:
     """Generate the trajectories of a step plan and write them to MCAP.
 
     Reads the YAML step plan PLAN.yaml, generates the pelvis and ankle trajectories of the
-    paper (swing ankle: cycloid, eq. 1; pelvis: cubics, eqs. 2 and 4) and writes
-    /plan/pelvis, /plan/ankle/left, /plan/ankle/right and /plan/steps to OUT.mcap, then
-    prints a summary: steps, duration, distance and mean speed.
+    paper (swing ankle: cycloid, eq. 1; pelvis: cubics, eqs. 2 and 4), turns them into joint
+    angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
+    whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
+    /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
+    /scene for Foxglove's 3D panel. Prints a summary: steps, duration, distance, mean speed,
+    and the ZMP margin to the support polygon of every step (negative: outside), with a
+    warning when the plan is dynamically infeasible.
 
-    OUT.mcap is written completely or not at all: an existing file is replaced only when the
-    new one is finished.
+    A pose out of a leg's reach or past a joint limit is refused (exit 2), naming the step,
+    the time and by how much. OUT.mcap is written completely or not at all: an existing file
+    is replaced only when the new one is finished.
     """
     from .gait import generate
+    from .joints import gait_config, plan_joints
     from .mcaplog import LogWriter
     from .plan import load_plan
     from .planlog import (attach_plan_source, pelvis_reversal, plan_metadata, summary,
-                          write_trajectory)
+                          write_joints, write_trajectory, write_zmp)
+    from .robotviz import write_robot, write_tf
+    from .zmp import plan_zmp, support_margins
 
     try:
         plan = load_plan(plan_file)
+        model = _load_model(model_spec or plan.model, plan_file)
         rate = rate or plan.rate
-        traj = generate(plan, rate=rate)
+        traj = generate(plan, rate=rate, config=gait_config(plan, model))
+        try:
+            joints = plan_joints(model, traj)
+        except HubowalkError as exc:
+            raise InputError(f"{plan_file}: {exc}") from None
+        zmp = plan_zmp(model, traj, joints)
+        margin, phases = support_margins(model, traj, zmp)
         with LogWriter(output) as log:
-            log.metadata("hubowalk", plan_metadata(plan, rate))
+            meta = plan_metadata(plan, rate)
+            meta["model"] = model.path
+            log.metadata("hubowalk", meta)
             attach_plan_source(log, plan)
             write_trajectory(log, traj)
+            write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
+            write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
+            write_robot(log, model)
+            write_tf(log, model, traj.t, joints.qpos())
     except HubowalkError as exc:
         raise _input_error(exc) from None
     s = summary(traj)
     table = RichTable(title=f"{plan.name or os.path.basename(plan_file)} -> {output}",
-                      show_header=False, box=None)
+                      show_header=False, box=None, title_justify="left")
     table.add_row("steps", f"{int(s['steps'])}")
     table.add_row("duration", f"{s['duration']:.3f} s ({len(traj.t)} samples at {rate:g} Hz)")
     table.add_row("distance", f"{s['distance']:.3f} m")
     table.add_row("mean speed", f"{s['speed']:.3f} m/s ({s['speed_kmh']:.2f} km/h)")
+    table.add_row("ZMP margin", f"{margin.min() * 1000:+.1f} mm at worst "
+                                "(distance inside the support polygon)")
     console.print(table)
+    _print_margins(phases)
     back = pelvis_reversal(traj)
     if back > 1e-3:
         err_console.print(f"warning: the pelvis moves backward by {back * 1000:.1f} mm in this "
                           "forward walk: alpha or beta is too large for its period")
+    outside = [p for p in phases if p.margin < 0]
+    if outside:
+        worst = min(outside, key=lambda p: p.margin)
+        err_console.print(
+            f"warning: dynamically infeasible as planned: the ZMP leaves the support polygon "
+            f"in {len(outside)} of {len(phases)} phases (worst {worst.margin * 1000:+.1f} mm, "
+            f"{worst.phase} at t = {worst.time:.2f} s); on the robot the controllers must "
+            "make up for it")
+
+
+def _print_margins(phases, limit: int = 40) -> None:
+    shown = phases if len(phases) <= limit else sorted(phases, key=lambda p: p.margin)[:10]
+    table = RichTable(title="ZMP margin per phase" + ("" if len(phases) <= limit else
+                                                      " (the 10 worst)"),
+                      title_justify="left", box=None)
+    table.add_column("phase")
+    table.add_column("margin (mm)", justify="right")
+    table.add_column("at (s)", justify="right")
+    for p in shown:
+        style = "red" if p.margin < 0 else ""
+        table.add_row(p.phase, f"[{style}]{p.margin * 1000:+.1f}[/]" if style else
+                      f"{p.margin * 1000:+.1f}", f"{p.time:.2f}")
+    console.print(table)
 
 
 # ---------------------------------------------------------------------- check
@@ -220,6 +278,8 @@ def export_group() -> None:
 
 
 def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
+    from .mcaplog import publish
+
     directory = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial",
                                dir=directory)
@@ -240,7 +300,7 @@ def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
                     else:
                         row.append(v)
                 w.writerow(row)
-        os.replace(tmp, path)
+        publish(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -47,12 +47,12 @@ The axes are generated independently ("decoupled"), then rotated into the world 
 - *Turning*: the end velocity is the paper's, ``(alpha d, -+alpha_1)``, in the frame of the
   pelvis heading at landing (``d`` the spacing of the ankles along it; ``d = f`` when not
   turning), so it is the same vector whichever step's frame it is seen from.
-- *Start*: from standing, the pelvis stands, then accelerates toward the first support foot
-  (a cubic from rest to the first swing's sway speed ``alpha_1``, over a third of the first
-  sway at most), shifting weight before the first lift-off at ``start_duration``.
-- *Stop*: when no step follows, the pelvis comes to rest over ``stop_duration`` with a cubic
-  whose velocity ends at zero with zero acceleration, laterally on the centre line between the
-  feet, along the walking direction ``v T/3`` beyond where it was (monotone).
+- *Start*: the half sway that would have come before the first step: the pelvis shifts
+  toward the first swing foot, then swings back and lifts off crossing toward the support
+  foot at ``alpha_1``, the state every later step starts from (:meth:`_build_start`).
+- *Stop*: when no step follows, the pelvis finishes its sway, then shifts back to the centre
+  line between the feet; along the walking direction it comes to rest ``v T/3`` further on
+  with zero velocity and zero acceleration (:meth:`_build_stop`).
 
 **Online.** :class:`WalkGenerator` takes each next step while walking, up to the moment that
 step starts, and is sampled tick by tick with no allocation; :func:`generate` is the batch path
@@ -84,15 +84,20 @@ _BODY = {"left": LEFT, "right": RIGHT}
 PhaseKind = Literal["start", "swing", "dsp", "stop"]
 
 
+#: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
+#: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
+HEIGHT_FRACTION = 0.9283
+
+
 @dataclass(frozen=True)
 class GaitConfig:
     """Geometry the generator needs: where the ground is for the ankles and pelvis.
 
     Defaults are the built-in KHR-3 (MODEL-FACTS.md): ankle point 0.083 m above the sole,
-    ankles 0.177 m apart (under the hips). ``height`` is the pelvis point's height while walking.
+    ankles 0.177 m apart (under the hips), pelvis point 0.640 m high while walking.
     """
 
-    height: float = 0.62
+    height: float = 0.64
     ankle_height: float = 0.083
     foot_spacing: float = 0.177
     crossing: CrossingMethod = "exact"
@@ -101,11 +106,16 @@ class GaitConfig:
     stop_duration: float = 0.8
 
     @classmethod
-    def from_plan(cls, plan: Plan, ankle_height: float = 0.083) -> "GaitConfig":
-        return cls(height=plan.height, ankle_height=ankle_height,
-                   foot_spacing=plan.foot_spacing, crossing=plan.crossing,
-                   first_swing=plan.first_swing, start_duration=plan.start_duration,
-                   stop_duration=plan.stop_duration)
+    def from_plan(cls, plan: Plan, ankle_height: float = 0.083, hip_spacing: float = 0.177,
+                  reach: float = 0.6) -> "GaitConfig":
+        """The plan's geometry, with what it leaves out taken from the robot: the ankle height
+        above the sole, the spacing of the hips and the leg's reach (KHR-3 by default)."""
+        height = plan.height if plan.height is not None \
+            else ankle_height + HEIGHT_FRACTION * reach
+        spacing = plan.foot_spacing if plan.foot_spacing is not None else hip_spacing
+        return cls(height=height, ankle_height=ankle_height, foot_spacing=spacing,
+                   crossing=plan.crossing, first_swing=plan.first_swing,
+                   start_duration=plan.start_duration, stop_duration=plan.stop_duration)
 
 
 @dataclass(frozen=True)
@@ -386,46 +396,76 @@ class WalkGenerator:
             coef[base + Z, 0] = z
             coef[base + YAW, 0] = fyaw
 
-    def _build_start(self, first: Step) -> None:
-        """Standing to the first lift-off: the weight shifts toward the support foot.
+    def _still(self, t0: float, t1: float, p: np.ndarray, heading: float) -> None:
+        """A piece on which everything stands still, the pelvis at ``p``."""
+        coef = np.zeros((NCH, pr.NBASIS))
+        self._feet_coef(coef)
+        coef[PELVIS + X, 0], coef[PELVIS + Y, 0] = p
+        coef[PELVIS + Z, 0] = self.config.height
+        coef[PELVIS + YAW, 0] = heading
+        self._add("start" if not self.records else "stop", -1, t0, t1, coef)
 
-        The pelvis stands still, then accelerates toward the first support foot over the last
-        ``Ta`` seconds of the start phase with a cubic from rest to the sway speed ``alpha_1``,
-        covering ``e = alpha_1 Ta / 2``. ``e = min(alpha_1 T / 2, Sy / 3)``: a third of the
-        first step's sway, so that the first swing's sway cubic (from ``e`` at speed
-        ``alpha_1`` to ``Sy`` at rest) stays monotone.
+    def _pelvis_pieces(self, kind: PhaseKind, t0: float, durations: list[float],
+                       x_coef: np.ndarray, y_pieces: list[np.ndarray], heading: float,
+                       origin: np.ndarray) -> None:
+        """Pieces where only the pelvis moves: along the heading by one cubic ``x_coef`` over
+        the whole phase, across it by one cubic per piece (in a frame at ``origin``)."""
+        cfg = self.config
+        c, s_ = math.cos(heading), math.sin(heading)
+        total = sum(durations)
+        start = 0.0
+        for d, cy in zip(durations, y_pieces):
+            cx = pr.restrict(x_coef, start / total, d / total)
+            coef = np.zeros((NCH, pr.NBASIS))
+            self._feet_coef(coef)
+            coef[PELVIS + X] = c * cx - s_ * cy
+            coef[PELVIS + Y] = s_ * cx + c * cy
+            coef[PELVIS + X, 0] += origin[0]
+            coef[PELVIS + Y, 0] += origin[1]
+            coef[PELVIS + Z, 0] = cfg.height
+            coef[PELVIS + YAW, 0] = heading
+            self._add(kind, -1, t0 + start, t0 + start + d, coef)
+            start += d
+
+    @staticmethod
+    def _split(T: float, parabola: float) -> tuple[float, float]:
+        """Durations of the smooth shift and of the parabola in a start or stop phase of
+        length ``T``: the parabola keeps its length when it leaves the shift at least 40 %."""
+        b = min(parabola, 0.6 * T)
+        return T - b, b
+
+    def _build_start(self, first: Step) -> None:
+        """Standing to the first lift-off: a sway that sets the pelvis going.
+
+        The paper's first swing starts with the pelvis crossing toward the support foot at
+        speed alpha_1, so the start phase is the half sway that would have come before it:
+        the pelvis shifts smoothly (rest to rest) toward the first swing foot by the first
+        step's Sy, then swings back toward the support foot with constant acceleration (a
+        parabola, the mirror of the sway's first half) and lifts off crossing at alpha_1,
+        ``alpha_1 D/2`` past the centre line (``D`` the first step's double support), which is
+        the state every later step starts from. Both feet stand all the while.
         """
         cfg = self.config
         T = cfg.start_duration
         sigma_s = 1.0 if cfg.first_swing == "right" else -1.0   # support left: toward +y
         speed = first.sway_velocity
-        e = min(0.5 * speed * T, first.sway / 3.0)
-        Ta = 2.0 * e / speed if speed > 0.0 and e > 0.0 else 0.0
+        e = 0.5 * speed * first.dsp_time
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
-        n = np.array([-math.sin(heading), math.cos(heading)])
-        still = T - Ta
         t0 = self._cursor
-        if still > 1e-12:
-            coef = np.zeros((NCH, pr.NBASIS))
-            self._feet_coef(coef)
-            coef[PELVIS + X, 0], coef[PELVIS + Y, 0] = self._p
-            coef[PELVIS + Z, 0] = cfg.height
-            coef[PELVIS + YAW, 0] = heading
-            self._add("start", -1, t0, t0 + still, coef)
-        else:
-            still = 0.0
-        v_end = sigma_s * speed * n
-        p_end = self._p + sigma_s * e * n
-        if Ta > 0.0:
-            coef = np.zeros((NCH, pr.NBASIS))
-            self._feet_coef(coef)
-            for ax in (X, Y):
-                coef[PELVIS + ax] = pr.hermite(self._p[ax], p_end[ax], 0.0, v_end[ax], Ta)
-            coef[PELVIS + Z, 0] = cfg.height
-            coef[PELVIS + YAW, 0] = heading
-            self._add("start", -1, t0 + still, t0 + T, coef)
-        self._p = p_end
-        self._v = v_end
+        origin = self._p.copy()
+        if speed <= 0.0:
+            self._still(t0, t0 + T, origin, heading)
+            self._cursor = t0 + T
+            return
+        peak = first.sway
+        Ta, Tb = self._split(T, 2.0 * (peak + e) / speed)
+        peak = 0.5 * speed * Tb - e          # the parabola's rest point for that duration
+        y_pieces = [pr.hermite(0.0, -sigma_s * peak, 0.0, 0.0, Ta),
+                    pr.hermite(-sigma_s * peak, sigma_s * e, 0.0, sigma_s * speed, Tb)]
+        self._pelvis_pieces("start", t0, [Ta, Tb], pr.constant(0.0), y_pieces, heading, origin)
+        n = np.array([-math.sin(heading), math.cos(heading)])
+        self._p = origin + sigma_s * e * n
+        self._v = sigma_s * speed * n
         self._cursor = t0 + T
 
     def _build_step(self, step: Step) -> None:
@@ -553,22 +593,33 @@ class WalkGenerator:
         self._next_swing = support
 
     def _build_stop(self) -> None:
-        """Come to rest: on the centre line laterally, ``v T/3`` further along the heading."""
-        cfg = self.config
-        T = cfg.stop_duration
+        """Come to rest: the last half sway, then back to the centre line.
+
+        Across the walking direction the pelvis finishes the sway it is in (a cubic to rest at
+        the last step's Sy over the feet it moves toward, over half the last swing), then
+        shifts smoothly back to the centre line between the feet. Along the walking
+        direction one cubic brings it to rest ``v T / 3`` further on: monotone, and ending with
+        zero velocity and zero acceleration.
+        """
+        T = self.config.stop_duration
+        last = self.records[-1].step
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
         R = _rot(heading)
         m = 0.5 * (self._feet["left"][:2] + self._feet["right"][:2])
         p_loc, v_loc = R.T @ (self._p - m), R.T @ self._v
-        rest = m + R @ np.array([p_loc[0] + v_loc[0] * T / 3.0, 0.0])
-        coef = np.zeros((NCH, pr.NBASIS))
-        self._feet_coef(coef)
-        for ax in (X, Y):
-            coef[PELVIS + ax] = pr.hermite(self._p[ax], rest[ax], self._v[ax], 0.0, T)
-        coef[PELVIS + Z, 0] = cfg.height
-        coef[PELVIS + YAW, 0] = heading
-        self._add("stop", -1, self._cursor, self._cursor + T, coef)
-        self._p = rest
+        x_coef = pr.hermite(p_loc[0], p_loc[0] + v_loc[0] * T / 3.0, v_loc[0], 0.0, T)
+        toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
+        peak = toward * max(last.sway, abs(p_loc[1]))
+        if toward == 0.0:
+            durations = [T]
+            y_pieces = [pr.hermite(p_loc[1], 0.0, 0.0, 0.0, T)]
+        else:
+            Ta, Tb = self._split(T, 0.5 * last.swing_time)
+            durations = [Tb, Ta]
+            y_pieces = [pr.hermite(p_loc[1], peak, v_loc[1], 0.0, Tb),
+                        pr.hermite(peak, 0.0, 0.0, 0.0, Ta)]
+        self._pelvis_pieces("stop", self._cursor, durations, x_coef, y_pieces, heading, m)
+        self._p = m + R @ np.array([p_loc[0] + v_loc[0] * T / 3.0, 0.0])
         self._v = np.zeros(2)
         self._cursor += T
 
@@ -700,9 +751,12 @@ def build(steps: Iterable[Step], config: GaitConfig) -> WalkGenerator:
     return gen
 
 
-def generate(plan: Plan, rate: float | None = None, ankle_height: float = 0.083) -> Trajectory:
-    """The batch path: every sample of a plan at ``rate`` (default the plan's), vectorized."""
-    config = GaitConfig.from_plan(plan, ankle_height=ankle_height)
+def generate(plan: Plan, rate: float | None = None, config: GaitConfig | None = None
+             ) -> Trajectory:
+    """The batch path: every sample of a plan at ``rate`` (default the plan's), vectorized.
+
+    ``config`` defaults to the plan's geometry on the built-in KHR-3."""
+    config = config or GaitConfig.from_plan(plan)
     gen = build(plan.steps, config)
     table = PieceTable.from_pieces(gen.pieces)
     t = time_grid(table.end, rate or plan.rate)

@@ -59,6 +59,15 @@ SCHEMAS: dict[str, dict[str, Any]] = {
 }
 
 
+def publish(tmp: str, path: str) -> None:
+    """Give a finished temporary file the ordinary permissions (umask) and move it into
+    place atomically."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+
+
 def hubowalk_schema(name: str, properties: dict[str, Any], description: str) -> dict[str, Any]:
     """A JSON schema for one of hubowalk's own message types."""
     return {"title": name, "description": description, "type": "object",
@@ -150,7 +159,7 @@ class LogWriter:
                 self._writer.finish()
             self._fh.close()
             if keep:
-                os.replace(self._tmp, self.path)
+                publish(self._tmp, self.path)
         finally:
             if os.path.exists(self._tmp):
                 os.unlink(self._tmp)

@@ -71,19 +71,25 @@ STEP_KEYS: dict[str, KeySpec] = {
                     "pelvis x speed at t0 is beta*|f-b|; default 1/period"),
     "sway_velocity": KeySpec("m/s", None, 0.0, 2.0,
                              "alpha_1: pelvis y speed through the centre line at t1 and t2; "
-                             "default pi*sway/period (a sinusoid's speed)"),
+                             "default 4*sway/(period*(1+dsp_ratio)): each half of the sway "
+                             "is then a parabola, whose constant deceleration puts the ZMP on "
+                             "the support foot from lift-off"),
 }
 
 #: Top-level numeric keys of a plan beyond INTERFACES.md's (added, never renamed).
 PLAN_NUMBERS: dict[str, KeySpec] = {
     "rate": KeySpec("Hz", 100.0, 1.0, 100000.0, "samples per second of the trajectories"),
-    "start_duration": KeySpec("s", None, 0.05, 10.0,
-                              "standing to the first lift-off; default half the first period",),
-    "stop_duration": KeySpec("s", None, 0.05, 10.0,
-                             "last double support to standing still; default the last period"),
-    "height": KeySpec("m", 0.62, 0.3, 1.2, "pelvis point height above the ground"),
-    "foot_spacing": KeySpec("m", 0.177, 0.05, 0.6,
-                            "nominal lateral distance between the ankle points"),
+    "start_duration": KeySpec("s", None, 0.1, 10.0,
+                              "standing to the first lift-off; default 1.5 first periods"),
+    "stop_duration": KeySpec("s", None, 0.1, 10.0,
+                             "last double support to standing still; default 1.5 last "
+                             "periods"),
+    "height": KeySpec("m", None, 0.2, 2.0,
+                      "pelvis point height while walking; default the model's ankle height "
+                      "plus 92.8 % of its leg reach (KHR-3: 0.640 m)"),
+    "foot_spacing": KeySpec("m", None, 0.05, 0.6,
+                            "nominal lateral distance between the ankle points; default the "
+                            "model's hip spacing (KHR-3: 0.177 m)"),
 }
 
 PLAN_KEYS = ("name", "model", "rate", "first_swing", "defaults", "steps", "terrain",
@@ -93,11 +99,11 @@ MAX_REPEAT = 100000
 MAX_STEPS = 200000
 
 
-def _derived(name: str, period: float, sway: float) -> float:
+def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
     if name in ("alpha", "beta"):
         return 1.0 / period
     if name == "sway_velocity":
-        return math.pi * sway / period
+        return 4.0 * sway / (period * (1.0 + dsp_ratio))
     raise KeyError(name)
 
 
@@ -138,7 +144,8 @@ class Step:
             object.__setattr__(self, f.name, float(value))
         for name in ("alpha", "beta", "sway_velocity"):
             if getattr(self, name) is None:
-                object.__setattr__(self, name, _derived(name, self.period, self.sway))
+                object.__setattr__(self, name, _derived(name, self.period, self.sway,
+                                                        self.dsp_ratio))
         if self.swing_time < 0.1:
             raise PlanError(f"the swing lasts {self.swing_time:.3f} s "
                             "(period*(1-dsp_ratio)); it must be at least 0.1 s",
@@ -166,8 +173,8 @@ class Plan:
     first_swing: Side = "right"
     start_duration: float | None = None
     stop_duration: float | None = None
-    height: float = 0.62
-    foot_spacing: float = 0.177
+    height: float | None = None
+    foot_spacing: float | None = None
     crossing: Literal["exact", "paper"] = "exact"
     terrain: tuple[Bump, ...] = ()
     source: str | None = field(default=None, compare=False)
@@ -196,9 +203,9 @@ class Plan:
                 raise PlanError(problem, self.source, where=key)
             object.__setattr__(self, key, float(value))
         if self.start_duration is None:
-            object.__setattr__(self, "start_duration", 0.5 * self.steps[0].period)
+            object.__setattr__(self, "start_duration", 1.5 * self.steps[0].period)
         if self.stop_duration is None:
-            object.__setattr__(self, "stop_duration", self.steps[-1].period)
+            object.__setattr__(self, "stop_duration", 1.5 * self.steps[-1].period)
 
     @property
     def duration(self) -> float:

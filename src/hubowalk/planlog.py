@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT, StepRecord, Trajectory
-from .mcaplog import LogWriter, hubowalk_schema, seconds_to_ns, stamp, write_poses
+from .mcaplog import LogWriter, hubowalk_schema, seconds_to_ns, stamp, write_poses, write_rows
 from .plan import Plan
 
 STEP_SCHEMA = hubowalk_schema("hubowalk.Step", {
@@ -48,6 +48,24 @@ def write_trajectory(log: LogWriter, traj: Trajectory, prefix: str = "/plan") ->
     cid = log.channel(f"{prefix}/steps", "hubowalk.Step", STEP_SCHEMA)
     for r in traj.steps:
         log.write_json(cid, seconds_to_ns(r.t1), step_message(r))
+
+
+def write_joints(log: LogWriter, topic: str, t: np.ndarray, names, q: np.ndarray) -> None:
+    """One field per joint, radians (``/plan/joints``)."""
+    write_rows(log, topic, "hubowalk.JointPositions", t,
+               {name: q[:, i] for i, name in enumerate(names)},
+               "Joint positions (rad), one field per joint of the model")
+
+
+def write_zmp(log: LogWriter, topic: str, t: np.ndarray, zmp: np.ndarray,
+              margin: np.ndarray | None = None) -> None:
+    """ZMP x, y (m, world) and, when given, its margin to the support polygon (m)."""
+    cols = {"x": zmp[:, 0], "y": zmp[:, 1]}
+    if margin is not None:
+        cols["margin"] = margin
+    write_rows(log, topic, "hubowalk.Zmp", t, cols,
+               "Zero-moment point on the ground (m, world); margin: its distance inside the "
+               "support polygon (negative: outside)")
 
 
 def plan_metadata(plan: Plan, rate: float) -> dict[str, str]:

@@ -1,0 +1,114 @@
+"""A planned walk in joint space: every joint of the model over time, checked for reach and
+limits, plus the whole-body configurations that MuJoCo and Pinocchio take.
+
+The generator's Cartesian trajectory (pelvis pose, ankle poses, feet flat) goes through the
+closed-form inverse kinematics of each leg (:mod:`kinematics`); joints that are not leg joints
+(the ankle compliance) are zero in a plan. A pose out of the leg's reach or past a joint limit
+is refused with :class:`UnreachableError`, which names the step, the time and by how much.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import HubowalkError
+from .gait import LEFT, PELVIS, RIGHT, GaitConfig, StepRecord, Trajectory
+from .kinematics import leg_ik, limit_violation, rot_z
+from .model import LEG_JOINTS, RobotModel
+from .plan import Plan
+
+_BASE = {"left": LEFT, "right": RIGHT}
+
+
+class UnreachableError(HubowalkError):
+    """A planned pose is out of a leg's reach or past a joint limit."""
+
+
+def gait_config(plan: Plan, model: RobotModel) -> GaitConfig:
+    """The plan's gait geometry on this robot (ankle height, hip spacing and reach)."""
+    left, right = model.legs["left"], model.legs["right"]
+    return GaitConfig.from_plan(plan, ankle_height=model.ankle_height,
+                                hip_spacing=left.hip[1] - right.hip[1],
+                                reach=min(left.reach, right.reach))
+
+
+def yaw_quat_wxyz(yaw: np.ndarray) -> np.ndarray:
+    """(N,) yaw -> (N, 4) quaternions (w, x, y, z) about Z."""
+    q = np.zeros((len(yaw), 4))
+    q[:, 0] = np.cos(0.5 * yaw)
+    q[:, 3] = np.sin(0.5 * yaw)
+    return q
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """Joint angles (N, J) of every non-root joint of the model (``names``, qpos order), and
+    the root (pelvis) pose: position (N, 3) and quaternion (N, 4) as (w, x, y, z)."""
+
+    t: np.ndarray
+    names: tuple[str, ...]
+    q: np.ndarray
+    root_pos: np.ndarray
+    root_quat: np.ndarray
+
+    def qpos(self) -> np.ndarray:
+        """MuJoCo qpos (N, 7 + J)."""
+        return np.concatenate([self.root_pos, self.root_quat, self.q], axis=1)
+
+    def column(self, name: str) -> np.ndarray:
+        return self.q[:, self.names.index(name)]
+
+
+def _phase_at(t: float, steps: tuple[StepRecord, ...]) -> str:
+    for r in steps:
+        if r.t1 <= t < r.t_end or (r is steps[-1] and r.t1 <= t <= r.t_end):
+            return f"step {r.index} ({r.swing} swing)"
+    if steps and t < steps[0].t1:
+        return "the start phase"
+    return "the stop phase"
+
+
+def solve_joints(model: RobotModel, t: np.ndarray, pos: np.ndarray,
+                 steps: tuple[StepRecord, ...] = ()) -> JointTrajectory:
+    """Joint trajectories for Cartesian samples ``pos`` (N, 12) in :data:`gait.CHANNELS` order.
+
+    Raises:
+        UnreachableError: naming the step, the time and by how much, for the worst offence.
+    """
+    n = len(t)
+    pelvis_pos = pos[:, PELVIS:PELVIS + 3]
+    pelvis_rot = rot_z(pos[:, PELVIS + 3])
+    q = np.zeros((n, len(model.joint_names)))
+    index = {name: i for i, name in enumerate(model.joint_names)}
+    for side, base in _BASE.items():
+        leg = model.legs[side]
+        sol = leg_ik(leg, pelvis_pos, pelvis_rot, pos[:, base:base + 3],
+                     rot_z(pos[:, base + 3]))
+        k = int(np.argmax(sol.excess))
+        if sol.excess[k] > 1e-9:
+            raise UnreachableError(
+                f"{_phase_at(float(t[k]), steps)}, t = {t[k]:.3f} s: the {side} ankle is "
+                f"{sol.excess[k] * 1000:.1f} mm beyond the leg's {leg.reach:.3f} m reach "
+                "(lower the pelvis height, shorten the stride or the side step)")
+        over = limit_violation(leg, sol.q)
+        k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+        if over[k, j] > 1e-9:
+            name = LEG_JOINTS[side][j]
+            lo, hi = leg.lower[j], leg.upper[j]
+            raise UnreachableError(
+                f"{_phase_at(float(t[k]), steps)}, t = {t[k]:.3f} s: joint {name} would be at "
+                f"{math.degrees(sol.q[k, j]):.1f} deg, {math.degrees(over[k, j]):.1f} deg past "
+                f"its limits [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
+        for j, name in enumerate(LEG_JOINTS[side]):
+            q[:, index[name]] = sol.q[:, j]
+    return JointTrajectory(t=np.asarray(t), names=model.joint_names, q=q,
+                           root_pos=pelvis_pos.copy(),
+                           root_quat=yaw_quat_wxyz(pos[:, PELVIS + 3]))
+
+
+def plan_joints(model: RobotModel, traj: Trajectory) -> JointTrajectory:
+    """The joints of a sampled plan."""
+    return solve_joints(model, traj.t, traj.pos, traj.steps)

@@ -1,0 +1,125 @@
+"""Closed-form leg kinematics: pelvis and ankle poses to the six joint angles, and back.
+
+The leg (:class:`~hubowalk.model.LegGeometry`) is, from the pelvis::
+
+    T_ankle = T_pelvis . Trans(hip) . Rz(q1) Rx(q2) Ry(q3) . Trans(0, 0, -thigh) . Ry(q4)
+              . Trans(0, 0, -shank) . Ry(q5) Rx(q6)
+
+(hip yaw, roll, pitch meeting at the hip centre; knee; ankle pitch and roll meeting at the
+ankle point). Inverse kinematics, with ``r = R_ankle^T (p_hip - p_ankle)`` the hip seen from
+the ankle frame and ``C = |r|``::
+
+    q4 = acos((C^2 - thigh^2 - shank^2) / (2 thigh shank))            (>= 0: the knee bends forward)
+    q6 = atan2(r_y, r_z)
+    q5 = atan2(-r_x, sqrt(r_y^2 + r_z^2)) - atan2(thigh sin q4, thigh cos q4 + shank)
+    Rz(q1) Rx(q2) Ry(q3) = R_pelvis^T R_ankle Rx(-q6) Ry(-q4 - q5) =: M
+    q1 = atan2(-M01, M11),  q2 = atan2(M21, hypot(M01, M11)),  q3 = atan2(-M20, M22)
+
+Every function is vectorized over a leading axis of N poses. A straight knee (C = reach) is
+the boundary of the domain, not a division by zero: ``acos`` of 1 is 0 and nothing divides by
+``sin q4``. Beyond the reach (C > thigh + shank) the pose is unreachable: :func:`leg_ik`
+reports by how much rather than guessing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import LegGeometry
+
+
+def rot_x(a: np.ndarray) -> np.ndarray:
+    """Rotations about X: (N,) -> (N, 3, 3)."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3))
+    R[..., 0, 0] = 1.0
+    R[..., 1, 1], R[..., 1, 2] = c, -s
+    R[..., 2, 1], R[..., 2, 2] = s, c
+    return R
+
+
+def rot_y(a: np.ndarray) -> np.ndarray:
+    """Rotations about Y: (N,) -> (N, 3, 3)."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3))
+    R[..., 1, 1] = 1.0
+    R[..., 0, 0], R[..., 0, 2] = c, s
+    R[..., 2, 0], R[..., 2, 2] = -s, c
+    return R
+
+
+def rot_z(a: np.ndarray) -> np.ndarray:
+    """Rotations about Z: (N,) -> (N, 3, 3)."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3))
+    R[..., 2, 2] = 1.0
+    R[..., 0, 0], R[..., 0, 1] = c, -s
+    R[..., 1, 0], R[..., 1, 1] = s, c
+    return R
+
+
+@dataclass(frozen=True)
+class LegSolution:
+    """Joint angles (N, 6) in the order hip yaw, roll, pitch, knee, ankle pitch, roll, and
+    ``excess`` (N,): how far the hip-ankle distance is beyond the leg's reach (m; <= 0 when
+    reachable)."""
+
+    q: np.ndarray
+    excess: np.ndarray
+
+    @property
+    def reachable(self) -> np.ndarray:
+        return self.excess <= 1e-12
+
+
+def leg_ik(leg: LegGeometry, pelvis_pos: np.ndarray, pelvis_rot: np.ndarray,
+           ankle_pos: np.ndarray, ankle_rot: np.ndarray) -> LegSolution:
+    """Joint angles of one leg for N pelvis and ankle poses.
+
+    Args:
+        pelvis_pos, ankle_pos: (N, 3) positions in the world.
+        pelvis_rot, ankle_rot: (N, 3, 3) orientations in the world.
+
+    Unreachable poses get the straight-leg solution pointing at the ankle, and their
+    ``excess`` says by how much they are out of reach.
+    """
+    L1, L2 = leg.thigh, leg.shank
+    hip = pelvis_pos + np.einsum("nij,j->ni", pelvis_rot, np.asarray(leg.hip))    # (N, 3)
+    r = np.einsum("nji,nj->ni", ankle_rot, hip - ankle_pos)                        # R^T (h - a)
+    C = np.linalg.norm(r, axis=1)
+    excess = C - (L1 + L2)
+    cos4 = (C * C - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    q4 = np.arccos(np.clip(cos4, -1.0, 1.0))
+    q6 = np.arctan2(r[:, 1], r[:, 2])
+    q5 = np.arctan2(-r[:, 0], np.hypot(r[:, 1], r[:, 2])) \
+        - np.arctan2(L1 * np.sin(q4), L1 * np.cos(q4) + L2)
+    # M = R_p^T R_a Rx(-q6) Ry(-(q4 + q5))
+    M = np.einsum("nji,njk->nik", pelvis_rot, ankle_rot) @ rot_x(-q6) @ rot_y(-(q4 + q5))
+    q1 = np.arctan2(-M[:, 0, 1], M[:, 1, 1])
+    q2 = np.arctan2(M[:, 2, 1], np.hypot(M[:, 0, 1], M[:, 1, 1]))
+    q3 = np.arctan2(-M[:, 2, 0], M[:, 2, 2])
+    return LegSolution(np.stack([q1, q2, q3, q4, q5, q6], axis=1), excess)
+
+
+def leg_fk(leg: LegGeometry, pelvis_pos: np.ndarray, pelvis_rot: np.ndarray,
+           q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ankle point position (N, 3) and orientation (N, 3, 3) from N sets of six joint angles."""
+    q = np.asarray(q, dtype=float)
+    R_hip = pelvis_rot @ rot_z(q[:, 0]) @ rot_x(q[:, 1]) @ rot_y(q[:, 2])
+    hip = pelvis_pos + np.einsum("nij,j->ni", pelvis_rot, np.asarray(leg.hip))
+    knee = hip + R_hip[:, :, 2] * -leg.thigh
+    R_knee = R_hip @ rot_y(q[:, 3])
+    ankle = knee + R_knee[:, :, 2] * -leg.shank
+    R_ankle = R_knee @ rot_y(q[:, 4]) @ rot_x(q[:, 5])
+    return ankle, R_ankle
+
+
+def limit_violation(leg: LegGeometry, q: np.ndarray) -> np.ndarray:
+    """How far each joint is past its limits (N, 6), radians; 0 inside."""
+    lo, hi = np.asarray(leg.lower), np.asarray(leg.upper)
+    return np.maximum(lo - q, 0.0) + np.maximum(q - hi, 0.0)

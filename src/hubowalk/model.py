@@ -1,0 +1,235 @@
+"""The robot model: the built-in KHR-3 MJCF, or a user's, and the leg geometry read from it.
+
+A model must have the structure INTERFACES.md fixes: a root body on a free joint (the pelvis
+point is its origin) and per leg the chain hip yaw (Z), hip roll (X), hip pitch (Y), knee (Y),
+ankle pitch (Y), ankle roll (X) with joints named ``RHY RHR RHP RKN RAP RAR`` and
+``LHY ... LAR``; hip yaw, roll and pitch meeting at the hip centre, ankle pitch and roll at the
+ankle point. The geometry the analytic kinematics needs (:class:`LegGeometry`) is read from
+the file, so a user's model with other lengths works as long as it has this structure.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from functools import cached_property
+from importlib import resources
+
+import numpy as np
+
+from .errors import HubowalkError
+
+LEG_JOINTS = {"right": ("RHY", "RHR", "RHP", "RKN", "RAP", "RAR"),
+              "left": ("LHY", "LHR", "LHP", "LKN", "LAP", "LAR")}
+#: the axis each leg joint must have, in its body frame at zero angle
+LEG_AXES = ((0, 0, 1), (1, 0, 0), (0, 1, 0), (0, 1, 0), (0, 1, 0), (1, 0, 0))
+BUILTIN = "khr3"
+
+
+class ModelError(HubowalkError):
+    """A model file is missing, does not load, or lacks the structure hubowalk needs."""
+
+
+def builtin_path(name: str = BUILTIN) -> str:
+    """Path of a built-in model file (``khr3`` -> .../models/khr3.xml)."""
+    return os.fspath(resources.files("hubowalk.models") / f"{name}.xml")
+
+
+def builtin_scene() -> str:
+    return os.fspath(resources.files("hubowalk.models") / "scene.xml")
+
+
+def resolve_model(spec: str | None, base_dir: str | None = None) -> str:
+    """The MJCF path for a model spec: ``None`` or ``khr3`` is the built-in robot; anything
+    else is a path (relative paths from ``base_dir``, the plan's folder, when given)."""
+    if spec is None or spec == BUILTIN:
+        return builtin_path()
+    path = spec
+    if not os.path.isabs(path) and base_dir and not os.path.exists(path):
+        candidate = os.path.join(base_dir, path)
+        if os.path.exists(candidate):
+            path = candidate
+    if not os.path.isfile(path):
+        raise ModelError(f"{spec}: no such model file (use 'khr3' for the built-in robot)")
+    return path
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """The numbers of one leg the closed-form kinematics needs (metres, radians).
+
+    ``hip`` is the hip centre in the pelvis frame; ``thigh`` and ``shank`` the hip-knee and
+    knee-ankle lengths; ``sole`` the height of the ankle point above the sole; ``lower`` and
+    ``upper`` (6,) the joint limits in the order of :data:`LEG_JOINTS`.
+    """
+
+    side: str
+    hip: tuple[float, float, float]
+    thigh: float
+    shank: float
+    sole: float
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+
+    @property
+    def reach(self) -> float:
+        return self.thigh + self.shank
+
+
+class RobotModel:
+    """A loaded model: MuJoCo's view of it, its leg geometry, and its joint names."""
+
+    def __init__(self, path: str) -> None:
+        import mujoco
+
+        self.path = os.fspath(path)
+        try:
+            self.mj = mujoco.MjModel.from_xml_path(self.path)
+        except (ValueError, OSError) as exc:
+            msg = str(exc).strip().splitlines()
+            raise ModelError(f"{self.path}: MuJoCo cannot load it: "
+                             f"{msg[0] if msg else exc}") from None
+        self._check()
+        self.legs = {side: self._leg(side) for side in ("right", "left")}
+
+    @classmethod
+    def load(cls, spec: str | None = None, base_dir: str | None = None) -> "RobotModel":
+        return cls(resolve_model(spec, base_dir))
+
+    # ------------------------------------------------------------------ structure
+    def _joint(self, name: str) -> int:
+        import mujoco
+
+        jid = mujoco.mj_name2id(self.mj, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise ModelError(f"{self.path}: no joint named {name!r} (hubowalk needs the leg "
+                             f"joints {' '.join(LEG_JOINTS['right'] + LEG_JOINTS['left'])})")
+        return jid
+
+    def _check(self) -> None:
+        import mujoco
+
+        m = self.mj
+        if m.njnt == 0 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_bodyid[0] != 1:
+            raise ModelError(f"{self.path}: the root body must be the pelvis on a free joint")
+        for side, names in LEG_JOINTS.items():
+            parent = None
+            for name, axis in zip(names, LEG_AXES):
+                jid = self._joint(name)
+                if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
+                    raise ModelError(f"{self.path}: joint {name} must be a hinge")
+                if not np.allclose(m.jnt_axis[jid], axis, atol=1e-9):
+                    raise ModelError(f"{self.path}: joint {name} must turn about "
+                                     f"{axis}, not {tuple(m.jnt_axis[jid])}")
+                body = m.jnt_bodyid[jid]
+                if parent is not None and m.body_parentid[body] != parent:
+                    raise ModelError(f"{self.path}: joint {name} must be on the child body of "
+                                     "the previous leg joint")
+                if not np.allclose(m.body_quat[body], (1, 0, 0, 0), atol=1e-9):
+                    raise ModelError(f"{self.path}: the body of joint {name} must not be "
+                                     "rotated")
+                parent = body
+
+    def _leg(self, side: str) -> LegGeometry:
+        m = self.mj
+        ids = [self._joint(n) for n in LEG_JOINTS[side]]
+        bodies = [m.jnt_bodyid[j] for j in ids]
+        hy, hr, hp, kn, ap, ar = bodies
+        for b, name in ((hr, "hip roll"), (hp, "hip pitch"), (ar, "ankle roll")):
+            if not np.allclose(m.body_pos[b], 0.0, atol=1e-9):
+                raise ModelError(f"{self.path}: the {name} axis of the {side} leg must meet "
+                                 "the previous one (body offset 0)")
+        for b in (hy, hr, hp, kn, ap, ar):
+            if not np.allclose(m.jnt_pos[ids[bodies.index(b)]], 0.0, atol=1e-9):
+                raise ModelError(f"{self.path}: leg joints must sit at their body's origin")
+        knee, ankle = m.body_pos[kn], m.body_pos[ap]
+        if not (np.allclose(knee[:2], 0.0) and np.allclose(ankle[:2], 0.0)
+                and knee[2] < 0 and ankle[2] < 0):
+            raise ModelError(f"{self.path}: knee and ankle must lie straight below the hip "
+                             "at zero angles")
+        sole = self._sole_height(ar)
+        lower, upper = [], []
+        for j in ids:
+            lo, hi = (m.jnt_range[j] if m.jnt_limited[j] else (-np.pi, np.pi))
+            lower.append(float(lo))
+            upper.append(float(hi))
+        return LegGeometry(side=side, hip=tuple(float(v) for v in m.body_pos[hy]),
+                           thigh=float(-knee[2]), shank=float(-ankle[2]), sole=sole,
+                           lower=tuple(lower), upper=tuple(upper))
+
+    def _sole_height(self, ankle_body: int) -> float:
+        """Height of the ankle point above the lowest contact geom of the foot (at rest)."""
+        import mujoco
+
+        m = self.mj
+        d = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, d)
+        lowest = None
+        sub = [b for b in range(m.nbody) if self._descends(b, ankle_body)]
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] in sub and (m.geom_contype[g] or m.geom_conaffinity[g]):
+                if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
+                                        for sz in (-1, 1)]) * m.geom_size[g]
+                    z = (d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T)[:, 2].min()
+                else:
+                    z = d.geom_xpos[g][2] - m.geom_rbound[g]
+                lowest = z if lowest is None else min(lowest, z)
+        if lowest is None:
+            raise ModelError(f"{self.path}: the feet have no contact geometry")
+        return float(d.xpos[ankle_body][2] - lowest)
+
+    def sole_polygon(self, side: str) -> np.ndarray:
+        """Corners (M, 2) of the sole's contact area, x and y in the ankle frame (the
+        footprint of the foot's contact geoms, as a convex polygon's vertices)."""
+        import mujoco
+
+        m = self.mj
+        d = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, d)
+        ankle = m.jnt_bodyid[self._joint(LEG_JOINTS[side][5])]
+        R_a = d.xmat[ankle].reshape(3, 3)
+        pts = []
+        for g in range(m.ngeom):
+            if self._descends(m.geom_bodyid[g], ankle) and (m.geom_contype[g]
+                                                             or m.geom_conaffinity[g]):
+                if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                    corners = np.array([[sx, sy, -1] for sx in (-1, 1) for sy in (-1, 1)]) \
+                        * m.geom_size[g]
+                else:
+                    r = m.geom_rbound[g]
+                    corners = np.array([[sx * r, sy * r, 0.0] for sx in (-1, 1)
+                                        for sy in (-1, 1)])
+                world = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T
+                pts.append((world - d.xpos[ankle]) @ R_a)
+        if not pts:
+            raise ModelError(f"{self.path}: the {side} foot has no contact geometry")
+        return np.concatenate(pts)[:, :2]
+
+    def _descends(self, body: int, ancestor: int) -> bool:
+        while body > 0:
+            if body == ancestor:
+                return True
+            body = self.mj.body_parentid[body]
+        return False
+
+    # ------------------------------------------------------------------ names
+    @cached_property
+    def joint_names(self) -> tuple[str, ...]:
+        """Every joint but the free root, in the model's order (qpos[7:])."""
+        return tuple(self.mj.joint(i).name for i in range(1, self.mj.njnt))
+
+    @cached_property
+    def leg_qpos_index(self) -> dict[str, np.ndarray]:
+        """qpos index of the six joints of each leg."""
+        return {side: np.array([self.mj.jnt_qposadr[self._joint(n)] for n in names])
+                for side, names in LEG_JOINTS.items()}
+
+    @property
+    def ankle_height(self) -> float:
+        """Height of the ankle point above the ground when the foot is flat."""
+        return self.legs["left"].sole
+
+    @property
+    def mass(self) -> float:
+        return float(self.mj.body_mass.sum())

@@ -1,0 +1,97 @@
+"""Closed-form leg kinematics, held to Pinocchio on the same MJCF."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from hubowalk.kinematics import leg_fk, leg_ik, rot_x, rot_y, rot_z
+from hubowalk.model import LEG_JOINTS, RobotModel, builtin_path
+
+MODEL = RobotModel.load()
+PIN = pin.buildModelFromMJCF(builtin_path())
+PIN_DATA = PIN.createData()
+
+
+def pinocchio_ankle(side, pelvis_pos, pelvis_rot, q):
+    """Ankle roll joint frame by Pinocchio's forward kinematics (the second opinion)."""
+    config = pin.neutral(PIN)
+    config[:3] = pelvis_pos
+    config[3:7] = pin.Quaternion(pelvis_rot).coeffs()
+    for name, value in zip(LEG_JOINTS[side], q):
+        config[PIN.joints[PIN.getJointId(name)].idx_q] = value
+    pin.forwardKinematics(PIN, PIN_DATA, config)
+    M = PIN_DATA.oMi[PIN.getJointId(LEG_JOINTS[side][5])]
+    return M.translation.copy(), M.rotation.copy()
+
+
+# walking-range joint angles: the IK's branch (hip above ankle, |hip roll| < 90 deg)
+joint_angles = st.tuples(st.floats(-0.8, 0.8), st.floats(-0.5, 0.5), st.floats(-1.2, 0.6),
+                         st.floats(0.0, 2.2), st.floats(-0.9, 0.9), st.floats(-0.34, 0.34))
+poses = st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(0.3, 1.0),
+                  st.floats(-3.1, 3.1), st.floats(-0.2, 0.2), st.floats(-0.2, 0.2))
+
+
+def pelvis(pose):
+    x, y, z, yaw, roll, pitch = pose
+    return np.array([[x, y, z]]), rot_z([yaw]) @ rot_x([roll]) @ rot_y([pitch])
+
+
+@settings(max_examples=150, deadline=None)
+@given(joint_angles, poses, st.sampled_from(["left", "right"]))
+def test_fk_agrees_with_pinocchio(q, pose, side):
+    P, R = pelvis(pose)
+    ank, Ra = leg_fk(MODEL.legs[side], P, R, np.array([q]))
+    p_pin, R_pin = pinocchio_ankle(side, P[0], R[0], q)
+    assert np.max(np.abs(ank[0] - p_pin)) < 1e-9
+    assert np.max(np.abs(Ra[0] - R_pin)) < 1e-9
+
+
+@settings(max_examples=150, deadline=None)
+@given(joint_angles, poses, st.sampled_from(["left", "right"]))
+def test_ik_inverts_fk_and_pinocchio_lands_the_ankle_there(q, pose, side):
+    leg = MODEL.legs[side]
+    P, R = pelvis(pose)
+    q = np.array([q])
+    vz = leg.thigh * np.cos(q[0, 3] + q[0, 4]) + leg.shank * np.cos(q[0, 4])
+    ank, Ra = leg_fk(leg, P, R, q)
+    sol = leg_ik(leg, P, R, ank, Ra)
+    assert sol.reachable[0]
+    p_pin, R_pin = pinocchio_ankle(side, P[0], R[0], sol.q[0])
+    assert np.max(np.abs(p_pin - ank[0])) < 1e-9
+    assert np.max(np.abs(R_pin - Ra[0])) < 1e-9
+    if vz > 1e-3 and q[0, 3] > 1e-3:
+        np.testing.assert_allclose(sol.q, q, atol=1e-7)
+
+
+def test_straight_knee_is_solved_not_divided_by_zero():
+    leg = MODEL.legs["left"]
+    P, R = np.array([[0.0, 0.0, 0.683]]), rot_z([0.0])
+    ankle = np.array([[0.0, 0.0885, 0.083]])
+    sol = leg_ik(leg, P, R, ankle, rot_z([0.0]))
+    assert np.all(np.isfinite(sol.q)) and sol.reachable[0]
+    assert np.abs(sol.q).max() < 1e-6
+    ank, _ = leg_fk(leg, P, R, sol.q)
+    assert np.abs(ank - ankle).max() < 1e-9
+
+
+def test_unreachable_pose_reports_by_how_much():
+    leg = MODEL.legs["right"]
+    P, R = np.array([[0.0, 0.0, 0.70]]), rot_z([0.0])
+    sol = leg_ik(leg, P, R, np.array([[0.0, -0.0885, 0.083]]), rot_z([0.0]))
+    assert sol.excess[0] == pytest.approx(0.70 - 0.083 - 0.6)
+    assert not sol.reachable[0]
+
+
+def test_ik_is_vectorized_over_a_walk():
+    rng = np.random.default_rng(3)
+    n = 1000
+    q = np.column_stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.2, 0.2, n),
+                         rng.uniform(-0.8, 0.2, n), rng.uniform(0.2, 1.5, n),
+                         rng.uniform(-0.6, 0.3, n), rng.uniform(-0.2, 0.2, n)])
+    P = rng.normal(size=(n, 3))
+    R = rot_z(rng.uniform(-3, 3, n))
+    leg = MODEL.legs["left"]
+    ank, Ra = leg_fk(leg, P, R, q)
+    sol = leg_ik(leg, P, R, ank, Ra)
+    np.testing.assert_allclose(sol.q, q, atol=1e-9)

@@ -1,0 +1,78 @@
+"""The built-in KHR-3 model: both MuJoCo and Pinocchio load it, and its numbers are the
+documented ones (MODEL-FACTS.md)."""
+
+import math
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hubowalk.model import LEG_JOINTS, ModelError, RobotModel, builtin_path, builtin_scene
+
+
+@pytest.fixture(scope="module")
+def model():
+    return RobotModel.load()
+
+
+def test_mujoco_and_pinocchio_load_the_same_robot(model):
+    pm = pin.buildModelFromMJCF(builtin_path())
+    assert pm.nq == model.mj.nq and pm.nv == model.mj.nv
+    assert sum(pm.inertias[i].mass for i in range(pm.njoints)) == pytest.approx(55.0)
+    assert model.mass == pytest.approx(55.0)
+    names = {pm.names[i] for i in range(pm.njoints)}
+    assert set(LEG_JOINTS["left"]) | set(LEG_JOINTS["right"]) <= names
+
+
+def test_the_scene_adds_a_floor_and_keeps_the_robot(model):
+    scene = mujoco.MjModel.from_xml_path(builtin_scene())
+    assert scene.nq == model.mj.nq and scene.nu == 12
+    assert mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_GEOM, "floor") >= 0
+
+
+def test_leg_numbers_are_khr3s(model):
+    for side, sign in (("left", 1), ("right", -1)):
+        leg = model.legs[side]
+        assert leg.hip == pytest.approx((0.0, sign * 0.0885, 0.0))
+        assert (leg.thigh, leg.shank) == (pytest.approx(0.3), pytest.approx(0.3))
+        assert leg.sole == pytest.approx(0.083)
+        assert math.degrees(leg.upper[3]) == pytest.approx(149, abs=0.1)   # knee
+    poly = model.sole_polygon("left")
+    assert poly[:, 0].min() == pytest.approx(-0.081) and poly[:, 0].max() == pytest.approx(0.153)
+    assert np.ptp(poly[:, 1]) == pytest.approx(0.14)
+
+
+def test_height_is_125_m_standing_straight(model):
+    d = mujoco.MjData(model.mj)
+    d.qpos[2] = 0.6 + 0.083
+    mujoco.mj_kinematics(model.mj, d)
+    top = max(d.geom_xpos[g][2] + model.mj.geom_rbound[g] for g in range(model.mj.ngeom)
+              if model.mj.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE)
+    assert top == pytest.approx(1.25, abs=0.03)
+
+
+def test_sensors_servos_and_ankle_compliance_are_there(model):
+    mj = model.mj
+    for name in ("left_ft_force", "left_ft_torque", "right_ft_force", "right_ft_torque",
+                 "imu_gyro", "imu_accel"):
+        assert mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SENSOR, name) >= 0
+    assert [mj.actuator(i).name for i in range(mj.nu)] == list(LEG_JOINTS["right"]) + \
+        list(LEG_JOINTS["left"])
+    for name in ("LAR_comp", "LAP_comp", "RAR_comp", "RAP_comp"):
+        j = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)
+        assert 900 <= mj.jnt_stiffness[j] <= 1500
+
+
+def test_a_model_without_the_leg_joints_is_refused(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text('<mujoco><worldbody><body name="pelvis"><freejoint/>'
+                   '<geom size="0.1"/></body></worldbody></mujoco>')
+    with pytest.raises(ModelError, match="no joint named"):
+        RobotModel.load(str(bad))
+    with pytest.raises(ModelError, match="no such model"):
+        RobotModel.load(str(tmp_path / "none.xml"))
+    junk = tmp_path / "junk.xml"
+    junk.write_text("<mujoco><worldbody>")
+    with pytest.raises(ModelError, match="cannot load"):
+        RobotModel.load(str(junk))
