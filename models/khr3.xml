@@ -49,8 +49,8 @@
         <position kp="2000" kv="40" ctrlrange="-1.2915 1.6930"/>
       </default>
       <default class="ankle_roll">
-        <joint axis="1 0 0" range="-0.3491 0.3491" armature="0.68"/>
-        <position kp="2000" kv="40" ctrlrange="-0.3491 0.3491"/>
+        <joint axis="1 0 0" range="-0.1920 0.1920" armature="0.68"/>
+        <position kp="2000" kv="40" ctrlrange="-0.1920 0.1920"/>
       </default>
       <!-- the ankle's compliance (F/T sensor and harmonic drive), passive springs about the
            ankle point: stiffness K (N m/rad) and a little damping (N m s/rad) -->

@@ -95,3 +95,21 @@ def test_ik_is_vectorized_over_a_walk():
     ank, Ra = leg_fk(leg, P, R, q)
     sol = leg_ik(leg, P, R, ank, Ra)
     np.testing.assert_allclose(sol.q, q, atol=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(joint_angles, poses, st.sampled_from(["left", "right"]))
+def test_online_ik_tick_equals_the_vectorized_solution(q, pose, side):
+    from hubowalk.kinematics import leg_ik_tick
+
+    leg = MODEL.legs[side]
+    P, R = pelvis(pose)
+    ank, Ra = leg_fk(leg, P, R, np.array([q]))
+    sol = leg_ik(leg, P, R, ank, Ra)
+    out = np.empty(6)
+    excess = leg_ik_tick(leg, P[0], R[0].tolist(), ank[0], Ra[0].tolist(), out)
+    if sol.q[0, 3] > 1e-3:     # at a straight knee acos is flat: compare where it lands
+        np.testing.assert_allclose(out, sol.q[0], atol=1e-12)
+    back, _ = leg_fk(leg, P, R, out[None])
+    assert np.max(np.abs(back - ank)) < 1e-9
+    assert excess == pytest.approx(sol.excess[0], abs=1e-12)

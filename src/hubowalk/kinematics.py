@@ -23,6 +23,7 @@ reports by how much rather than guessing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,3 +124,57 @@ def limit_violation(leg: LegGeometry, q: np.ndarray) -> np.ndarray:
     """How far each joint is past its limits (N, 6), radians; 0 inside."""
     lo, hi = np.asarray(leg.lower), np.asarray(leg.upper)
     return np.maximum(lo - q, 0.0) + np.maximum(q - hi, 0.0)
+
+
+def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
+                out: np.ndarray) -> float:
+    """The same closed form as :func:`leg_ik` for one pose, in scalar arithmetic (the online
+    path: no temporary arrays). Writes the six angles into ``out`` (6,) and returns the excess
+    over the leg's reach (m).
+
+    ``pelvis_rot`` and ``ankle_rot`` are 3x3 (nested sequences or arrays); positions (3,).
+    """
+    acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
+    L1, L2 = leg.thigh, leg.shank
+    Rp, Ra = pelvis_rot, ankle_rot
+    hx, hy, hz = leg.hip
+    # hip in the world, then r = Ra^T (hip - ankle)
+    wx = pelvis_pos[0] + Rp[0][0] * hx + Rp[0][1] * hy + Rp[0][2] * hz - ankle_pos[0]
+    wy = pelvis_pos[1] + Rp[1][0] * hx + Rp[1][1] * hy + Rp[1][2] * hz - ankle_pos[1]
+    wz = pelvis_pos[2] + Rp[2][0] * hx + Rp[2][1] * hy + Rp[2][2] * hz - ankle_pos[2]
+    rx = Ra[0][0] * wx + Ra[1][0] * wy + Ra[2][0] * wz
+    ry = Ra[0][1] * wx + Ra[1][1] * wy + Ra[2][1] * wz
+    rz = Ra[0][2] * wx + Ra[1][2] * wy + Ra[2][2] * wz
+    C2 = rx * rx + ry * ry + rz * rz
+    C = sqrt(C2)
+    c4 = (C2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    q4 = acos(min(1.0, max(-1.0, c4)))
+    q6 = atan2(ry, rz)
+    q5 = atan2(-rx, sqrt(ry * ry + rz * rz)) - atan2(L1 * sin(q4), L1 * cos(q4) + L2)
+    # M = Rp^T Ra Rx(-q6) Ry(-(q4 + q5)); only M01, M11, M21, M20, M22 are needed
+    c6, s6 = cos(q6), sin(q6)
+    a = -(q4 + q5)
+    ca, sa = cos(a), sin(a)
+    # B = Rx(-q6) Ry(a), with Rx(-q6) = [[1, 0, 0], [0, c6, s6], [0, -s6, c6]]
+    B = ((ca, 0.0, sa),
+         (-s6 * sa, c6, s6 * ca),
+         (-c6 * sa, -s6, c6 * ca))
+    # N = Ra B ; M = Rp^T N
+    def n(i, j):
+        return Ra[i][0] * B[0][j] + Ra[i][1] * B[1][j] + Ra[i][2] * B[2][j]
+
+    N0 = (n(0, 0), n(1, 0), n(2, 0))
+    N1 = (n(0, 1), n(1, 1), n(2, 1))
+    N2 = (n(0, 2), n(1, 2), n(2, 2))
+    M01 = Rp[0][0] * N1[0] + Rp[1][0] * N1[1] + Rp[2][0] * N1[2]
+    M11 = Rp[0][1] * N1[0] + Rp[1][1] * N1[1] + Rp[2][1] * N1[2]
+    M21 = Rp[0][2] * N1[0] + Rp[1][2] * N1[1] + Rp[2][2] * N1[2]
+    M20 = Rp[0][2] * N0[0] + Rp[1][2] * N0[1] + Rp[2][2] * N0[2]
+    M22 = Rp[0][2] * N2[0] + Rp[1][2] * N2[1] + Rp[2][2] * N2[2]
+    out[0] = atan2(-M01, M11)
+    out[1] = atan2(M21, sqrt(M01 * M01 + M11 * M11))
+    out[2] = atan2(-M20, M22)
+    out[3] = q4
+    out[4] = q5
+    out[5] = q6
+    return C - (L1 + L2)
