@@ -168,6 +168,140 @@ def _print_margins(phases, limit: int = 40) -> None:
     console.print(table)
 
 
+# ---------------------------------------------------------------------- simulate
+
+@main.command("simulate")
+@click.argument("plan_file", metavar="PLAN.yaml", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The MCAP file to write.")
+@click.option("--bump", "bumps", multiple=True, metavar="SPEC",
+              help="A bump or pit: x=..,height=..[,y=..][,length=..][,width=..] in metres "
+                   "(negative height: a pit). Repeatable; adds to the plan's terrain:.")
+@click.option("--disable", "disabled", multiple=True, metavar="CONTROLLER",
+              type=click.Choice(["damping", "landing_orientation", "landing_timing", "zmp"]),
+              help="Switch a controller off (repeatable).")
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
+              help="Add a random course of bumps and pits, seeded by N.")
+@click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.01, show_default=True,
+              metavar="M", help="Largest bump or pit of the random course (m).")
+@click.option("--model", "model_spec", metavar="PATH", default=None, help=MODEL_HELP)
+@click.option("--control-period", type=click.FloatRange(0.0005, 0.1), default=0.01,
+              show_default=True, metavar="S", help="Period of the walking control (s).")
+@click.option("--physics-step", type=click.FloatRange(0.0001, 0.01), default=0.001,
+              show_default=True, metavar="S", help="MuJoCo time step (s).")
+@click.option("--settle", type=click.FloatRange(0.0, 60.0), default=1.0, show_default=True,
+              metavar="S", help="Time to stand after the plan ends (the ZMP controller's).")
+def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, model_spec,
+                 control_period, physics_step, settle) -> None:
+    """Walk a step plan closed-loop in MuJoCo, with the paper's controllers, and log it.
+
+    The online generator drives the robot every control period (10 ms, the HUBO walking
+    control period) over physics stepped every millisecond; the leg joints follow through
+    their position servos. The paper's controllers modify the references (Fig. 7, 12):
+
+    \b
+      damping              ankle roll and pitch, support phase, recovered in swing
+      landing_orientation  ankle compliance for a short time after touch-down (eq. 7)
+      landing_timing       at the end of a swing without contact, hold the schedule
+                           and keep reaching down (event "A" of Fig. 17)
+      zmp                  pelvis, centring the ZMP in double support at the stop
+
+    Writes the /sim/* topics (pelvis, ankles, joints, commands, F/T, ZMP, IMU, controllers,
+    events), the references as executed under /plan/*, and /tf, /robot_description, /scene
+    and /terrain for Foxglove. Prints a summary: distance, steps, landing holds, largest
+    tilt, ZMP margin, fell or not.
+
+    Exit status 1 when the robot falls (the file holds everything up to the fall). Ctrl-C
+    ends the run and writes what was simulated.
+    """
+    from .mcaplog import LogWriter
+    from .plan import load_plan
+    from .simlog import write_simulation
+    from .simulate import SimOptions, Simulator
+    from .terrain import BumpError, parse_bump_spec
+
+    try:
+        plan = load_plan(plan_file)
+        parsed = []
+        for spec in bumps:
+            try:
+                parsed.append(parse_bump_spec(spec))
+            except BumpError as exc:
+                raise InputError(f"--bump {spec!r}: {exc}") from None
+        options = SimOptions(control_period=control_period, physics_step=physics_step,
+                             disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
+                             roughness=roughness, settle=settle)
+        model = _load_model(model_spec or plan.model, plan_file)
+        sim = Simulator(plan, model, options)
+        from .joints import plan_joints
+        from .gait import generate
+        from .joints import gait_config
+
+        plan_joints(model, generate(plan, config=gait_config(plan, model)))  # reachable?
+        log = LogWriter(output)
+    except HubowalkError as exc:
+        raise InputError(f"{plan_file}: {exc}" if "plan_file" not in str(exc) and
+                         not str(exc).startswith(plan_file) else str(exc)) from None
+
+    total = plan.duration + settle
+    result = None
+    try:
+        result = _run_with_progress(sim, total)
+        write_simulation(log, result)
+        log.close(keep=True)
+    except BaseException:
+        log.close(keep=result is not None)
+        raise
+    _print_sim_summary(result, output)
+    if result.interrupted:
+        err_console.print(f"interrupted at t = {result.sim_time:.2f} s; {output} holds the run "
+                          "so far")
+        sys.exit(130)
+    if result.fell:
+        fall = next(e for e in result.events if e.kind == "fall")
+        raise Verdict(f"the robot fell at t = {fall.t:.2f} s ({fall.detail}); {output} holds "
+                      "the run up to the fall")
+
+
+def _run_with_progress(sim, total: float):
+    if not err_console.is_terminal:
+        return sim.run()
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("simulating"), BarColumn(),
+                  TextColumn("{task.fields[sim]:6.2f} / {task.total:.2f} s sim"),
+                  TextColumn("{task.fields[speed]:5.1f}x real time"), TimeElapsedColumn(),
+                  console=err_console, transient=True) as bar:
+        task = bar.add_task("sim", total=total, sim=0.0, speed=0.0)
+
+        def report(sim_t: float, wall: float) -> None:
+            bar.update(task, completed=min(sim_t, total), sim=sim_t,
+                       speed=sim_t / wall if wall > 0 else 0.0)
+
+        return sim.run(progress=report)
+
+
+def _print_sim_summary(result, output: str) -> None:
+    s = result.summary()
+    table = RichTable(title=f"{result.plan.name or 'simulation'} -> {output}", show_header=False,
+                      box=None, title_justify="left")
+    table.add_row("simulated", f"{s['sim_time']:.2f} s in {result.wall_time:.2f} s "
+                               f"({s['realtime']:.0f}x real time)")
+    table.add_row("distance", f"{s['distance']:.3f} m ({s['speed'] * 3.6:.2f} km/h)")
+    table.add_row("steps", f"{int(s['steps'])} of {len(result.plan.steps)}")
+    table.add_row("landing holds", f"{int(s['landing_holds'])} ({s['hold_time']:.2f} s in all)")
+    table.add_row("largest tilt", f"{math.degrees(s['max_tilt']):.1f} deg")
+    table.add_row("ZMP margin", f"{s['zmp_margin'] * 1000:+.1f} mm at worst, "
+                                f"{s['zmp_margin_p05'] * 1000:+.1f} mm 5th percentile "
+                                "(single support)")
+    table.add_row("terrain", f"{len(result.terrain)} bumps and pits")
+    table.add_row("controllers", ", ".join(c for c in ("damping", "landing_orientation",
+                                                       "landing_timing", "zmp")
+                                           if c not in result.options.disable) or "none")
+    table.add_row("fell", "[bold red]yes[/]" if result.fell else "no")
+    console.print(table)
+
+
 # ---------------------------------------------------------------------- check
 
 @main.group("check")

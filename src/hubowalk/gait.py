@@ -84,6 +84,9 @@ _BODY = {"left": LEFT, "right": RIGHT}
 PhaseKind = Literal["start", "swing", "dsp", "stop"]
 
 
+#: the last half sway of a stop goes this far (a fraction of the last step's Sy)
+STOP_SWAY = 0.5
+
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
 HEIGHT_FRACTION = 0.9283
@@ -340,6 +343,16 @@ class WalkGenerator:
             dB[4] = om * cw * inv
             dB[5] = -om * sw * inv
             np.dot(piece.coef, dB, out=self._vel)
+
+    def swing_at(self, t: float) -> tuple[PhaseKind | None, int, Side | None]:
+        """(phase kind, step index, swinging leg or None) at schedule time ``t``, for what has
+        been sampled; ``(None, -1, None)`` before anything was built."""
+        if not self.pieces:
+            return None, -1, None
+        piece = self.pieces[self._locate(t)]
+        if piece.kind == "swing":
+            return piece.kind, piece.step, self.records[piece.step].swing
+        return piece.kind, piece.step, None
 
     def _locate(self, t: float) -> int:
         pieces, k = self.pieces, self._k
@@ -609,12 +622,14 @@ class WalkGenerator:
         p_loc, v_loc = R.T @ (self._p - m), R.T @ self._v
         x_coef = pr.hermite(p_loc[0], p_loc[0] + v_loc[0] * T / 3.0, v_loc[0], 0.0, T)
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
-        peak = toward * max(last.sway, abs(p_loc[1]))
-        if toward == 0.0:
+        reach = max(STOP_SWAY * last.sway, abs(p_loc[1]))
+        peak = toward * reach
+        if toward == 0.0 or reach <= abs(p_loc[1]) + 1e-9:
             durations = [T]
-            y_pieces = [pr.hermite(p_loc[1], 0.0, 0.0, 0.0, T)]
+            y_pieces = [pr.hermite(p_loc[1], 0.0, v_loc[1], 0.0, T)]
         else:
-            Ta, Tb = self._split(T, 0.5 * last.swing_time)
+            # the parabola that stops the sway at ``peak``: 2 (peak - y) / v long
+            Ta, Tb = self._split(T, 2.0 * (reach - abs(p_loc[1])) / abs(v_loc[1]))
             durations = [Tb, Ta]
             y_pieces = [pr.hermite(p_loc[1], peak, v_loc[1], 0.0, Tb),
                         pr.hermite(peak, 0.0, 0.0, 0.0, Ta)]

@@ -206,6 +206,11 @@ class RobotModel:
             raise ModelError(f"{self.path}: the {side} foot has no contact geometry")
         return np.concatenate(pts)[:, :2]
 
+    @cached_property
+    def sole_center(self) -> dict[str, float]:
+        """How far ahead of the ankle point the centre of each sole is (m)."""
+        return {side: float(np.mean(self.sole_polygon(side)[:, 0])) for side in ("left", "right")}
+
     def _descends(self, body: int, ancestor: int) -> bool:
         while body > 0:
             if body == ancestor:

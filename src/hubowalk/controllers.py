@@ -1,0 +1,211 @@
+"""The paper's walking controllers (section III), as the HUBO software ran them.
+
+All four act on the references, never on the torques: the joint servos follow what they
+command (Fig. 7). Each is a small object updated once per control period ``dt`` with scalar
+arithmetic (no allocation on the online path), with a ``reset`` and an ``active`` flag for
+the logs. Their timing is Fig. 12 of the paper.
+
+- :class:`Damping` (ankle roll and pitch, support phase, recovered in swing). The support leg
+  is an inverted pendulum on the compliant ankle, ``T = m g l theta - m l^2 theta'' =
+  K (theta - u)`` (eq. 5), and the control ``u_m = u - k_d theta'`` (eq. 6) estimates
+  ``theta'`` from the measured ankle torque ``T``. As coded in the HUBO software, per period
+  ``dt`` (MODEL-FACTS.md)::
+
+      x+ = (1 - dt pa) x + dt (pb - pa) M,      du = -pc (x+ + M)       (rad; M in N m, |M| <= 25)
+
+  i.e. ``du/M = -pc (s + pb)/(s + pa)``, with the coded roll and pitch constants and gains
+  1.0 (roll) and 0.6 (pitch).
+- :class:`LandingOrientation` (ankle roll and pitch, a short time from touch-down):
+  ``u_m = u + T(s) / (C_L s + K_L)`` (eq. 7): the ankle yields to the landing torque like a
+  spring-damper, so that the sole settles flat on an inclined or uneven spot; afterwards the
+  offset is recovered (Fig. 12).
+- :class:`LandingTiming` (the time scheduler): if the swing foot has not touched the ground
+  at the end of the swing, the schedule halts and the foot keeps reaching down until contact,
+  for at most ``max_wait`` seconds and ``max_reach`` metres (event "A" of Fig. 17).
+- :class:`ZmpControl` (pelvis, double support at the stop): moves the pelvis so that the
+  measured ZMP comes to the centre of the support polygon, ``dp/dt = k (p_des - p_zmp)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp")
+
+
+@dataclass(frozen=True)
+class DampingGains:
+    """The damping controller's constants as coded in the HUBO software (MODEL-FACTS.md)."""
+
+    pa_roll: float = 3.939
+    pb_roll: float = -4.333
+    pc_roll: float = 7.567e-4
+    pa_pitch: float = 4.238
+    pb_pitch: float = -5.712
+    pc_pitch: float = 6.317e-4
+    gain_roll: float = 1.0
+    gain_pitch: float = 0.6
+    saturation: float = 25.0        # N m
+    recovery: float = 0.08          # s: time constant of the return to zero in swing
+
+
+def _recover(value: float, dt: float, tau: float) -> float:
+    return value * math.exp(-dt / tau) if tau > 0.0 else 0.0
+
+
+class Damping:
+    """Damping controller of one ankle (roll and pitch)."""
+
+    def __init__(self, gains: DampingGains | None = None, sign: float = 1.0) -> None:
+        self.g = gains or DampingGains()
+        self.sign = sign
+        self.reset()
+
+    def reset(self) -> None:
+        self.x_roll = self.x_pitch = 0.0
+        self.roll = self.pitch = 0.0
+        self.active = False
+
+    def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
+        """``m_roll``, ``m_pitch``: the ground's moment about the ankle axes (N m)."""
+        g = self.g
+        self.active = support
+        if support:
+            mr = min(max(m_roll, -g.saturation), g.saturation)
+            mp = min(max(m_pitch, -g.saturation), g.saturation)
+            self.x_roll = (1.0 - dt * g.pa_roll) * self.x_roll + dt * (g.pb_roll - g.pa_roll) * mr
+            self.x_pitch = (1.0 - dt * g.pa_pitch) * self.x_pitch \
+                + dt * (g.pb_pitch - g.pa_pitch) * mp
+            self.roll = -self.sign * g.gain_roll * g.pc_roll * (self.x_roll + mr)
+            self.pitch = -self.sign * g.gain_pitch * g.pc_pitch * (self.x_pitch + mp)
+        else:
+            self.x_roll = _recover(self.x_roll, dt, g.recovery)
+            self.x_pitch = _recover(self.x_pitch, dt, g.recovery)
+            self.roll = _recover(self.roll, dt, g.recovery)
+            self.pitch = _recover(self.pitch, dt, g.recovery)
+
+
+@dataclass(frozen=True)
+class LandingGains:
+    """Landing orientation: the ankle's yielding stiffness K_L (N m/rad) and damping C_L
+    (N m s/rad) of eq. (7), how long after touch-down it acts, and its limit (rad)."""
+
+    stiffness: float = 1000.0
+    damping: float = 30.0
+    window: float = 0.15
+    limit: float = 0.08
+    recovery: float = 0.1
+
+
+class LandingOrientation:
+    """Landing orientation controller of one ankle (roll and pitch), eq. (7)."""
+
+    def __init__(self, gains: LandingGains | None = None, sign: float = 1.0) -> None:
+        self.g = gains or LandingGains()
+        self.sign = sign
+        self.reset()
+
+    def reset(self) -> None:
+        self.roll = self.pitch = 0.0
+        self.since = math.inf
+        self.active = False
+
+    def touch_down(self) -> None:
+        self.since = 0.0
+
+    def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
+        g = self.g
+        if not support:
+            self.since = math.inf
+            self.active = False
+            self.roll = _recover(self.roll, dt, g.recovery)
+            self.pitch = _recover(self.pitch, dt, g.recovery)
+            return
+        self.active = self.since < g.window
+        if not self.active:     # after the short landing period: recover (Fig. 12)
+            self.roll = _recover(self.roll, dt, g.recovery)
+            self.pitch = _recover(self.pitch, dt, g.recovery)
+        else:
+            # C_L theta' + K_L theta = s T: the offset follows the torque through a first order lag
+            self.roll += dt * (self.sign * m_roll - g.stiffness * self.roll) / g.damping
+            self.pitch += dt * (self.sign * m_pitch - g.stiffness * self.pitch) / g.damping
+            self.roll = min(max(self.roll, -g.limit), g.limit)
+            self.pitch = min(max(self.pitch, -g.limit), g.limit)
+        self.since += dt
+
+
+@dataclass(frozen=True)
+class TimingGains:
+    """Landing timing: contact threshold (N), how fast the foot keeps reaching down (m/s),
+    how far (m) and how long (s) at most."""
+
+    contact_force: float = 60.0
+    reach_speed: float = 0.1
+    max_reach: float = 0.08
+    max_wait: float = 1.0
+
+
+class LandingTiming:
+    """The time scheduler's hold: the schedule clock stops while the swing foot searches."""
+
+    def __init__(self, gains: TimingGains | None = None) -> None:
+        self.g = gains or TimingGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self.holding = False
+        self.waited = 0.0
+        self.reach = 0.0
+        self.timed_out = False
+
+    @property
+    def active(self) -> bool:
+        return self.holding
+
+    def start(self) -> None:
+        self.holding, self.waited, self.reach, self.timed_out = True, 0.0, 0.0, False
+
+    def update(self, touching: bool, dt: float) -> bool:
+        """Advance a hold; True when it ends (contact, or the wait ran out)."""
+        if not self.holding:
+            return False
+        if touching:
+            self.holding = False
+            return True
+        self.waited += dt
+        self.reach = min(self.g.max_reach, self.reach + self.g.reach_speed * dt)
+        if self.waited >= self.g.max_wait:
+            self.holding = False
+            self.timed_out = True
+            return True
+        return False
+
+
+@dataclass(frozen=True)
+class ZmpGains:
+    """ZMP controller: gain (1/s) and the largest pelvis offset (m)."""
+
+    gain: float = 1.5
+    limit: float = 0.04
+
+
+class ZmpControl:
+    """Pelvis offset that brings the measured ZMP to a desired point (double support, stop)."""
+
+    def __init__(self, gains: ZmpGains | None = None) -> None:
+        self.g = gains or ZmpGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self.dx = self.dy = 0.0
+        self.active = False
+
+    def update(self, zmp_x: float, zmp_y: float, want_x: float, want_y: float, on: bool,
+               dt: float) -> None:
+        self.active = on
+        if not on or math.isnan(zmp_x):
+            return
+        g = self.g
+        self.dx = min(max(self.dx + dt * g.gain * (want_x - zmp_x), -g.limit), g.limit)
+        self.dy = min(max(self.dy + dt * g.gain * (want_y - zmp_y), -g.limit), g.limit)
