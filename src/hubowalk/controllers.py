@@ -184,14 +184,17 @@ class LandingTiming:
 
 @dataclass(frozen=True)
 class ZmpGains:
-    """ZMP controller: gain (1/s) and the largest pelvis offset (m)."""
+    """ZMP controller: gain (1/s) on the ZMP error, the time constant (s) of the low-pass
+    filter that keeps it from chasing the robot's rocking, and the largest pelvis offset (m)."""
 
-    gain: float = 1.5
+    gain: float = 0.8
+    filter: float = 0.25
     limit: float = 0.04
 
 
 class ZmpControl:
-    """Pelvis offset that brings the measured ZMP to a desired point (double support, stop)."""
+    """Pelvis offset that brings the measured ZMP to a desired point (double support, stop):
+    ``d offset/dt = k (p_des - p_zmp_filtered)``, saturated."""
 
     def __init__(self, gains: ZmpGains | None = None) -> None:
         self.g = gains or ZmpGains()
@@ -199,6 +202,7 @@ class ZmpControl:
 
     def reset(self) -> None:
         self.dx = self.dy = 0.0
+        self.fx = self.fy = math.nan
         self.active = False
 
     def update(self, zmp_x: float, zmp_y: float, want_x: float, want_y: float, on: bool,
@@ -207,5 +211,10 @@ class ZmpControl:
         if not on or math.isnan(zmp_x):
             return
         g = self.g
-        self.dx = min(max(self.dx + dt * g.gain * (want_x - zmp_x), -g.limit), g.limit)
-        self.dy = min(max(self.dy + dt * g.gain * (want_y - zmp_y), -g.limit), g.limit)
+        if math.isnan(self.fx):
+            self.fx, self.fy = zmp_x, zmp_y
+        a = dt / (g.filter + dt)
+        self.fx += a * (zmp_x - self.fx)
+        self.fy += a * (zmp_y - self.fy)
+        self.dx = min(max(self.dx + dt * g.gain * (want_x - self.fx), -g.limit), g.limit)
+        self.dy = min(max(self.dy + dt * g.gain * (want_y - self.fy), -g.limit), g.limit)

@@ -208,6 +208,10 @@ class Simulator:
         self.gyro, self.accel = sensor("imu_gyro"), sensor("imu_accel")
         self.ankle_body = {s: int(m.jnt_bodyid[mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_JOINT, LEG_JOINTS[s][5])]) for s in SIDES}
+        self.sole_geoms = {s: {g for g in range(m.ngeom)
+                               if self._below(m, int(m.geom_bodyid[g]), self.ankle_body[s])
+                               and (m.geom_contype[g] or m.geom_conaffinity[g])}
+                           for s in SIDES}
         self.ft_depth = {}
         for s in SIDES:
             # height of the sensor above the sole (the CoP plane), in the foot frame
@@ -230,6 +234,14 @@ class Simulator:
         self.legs = model.legs
 
     # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _below(m, body: int, ancestor: int) -> bool:
+        while body > 0:
+            if body == ancestor:
+                return True
+            body = int(m.body_parentid[body])
+        return False
+
     def _initial_state(self) -> None:
         mujoco = self.mujoco
         gen = WalkGenerator(self.config)
@@ -246,9 +258,17 @@ class Simulator:
         mujoco.mj_forward(self.mj, d)
 
     def _ground_offset(self, side: str) -> float:
-        """Where a foot that has just landed stands, relative to the planned ground (m):
-        its ankle point's height above the nominal ankle height, within the reach limits."""
-        z = float(self.data.xpos[self.ankle_body[side]][2]) - self.config.ankle_height
+        """The height of the ground a foot touches, relative to the plan's ground (m): the
+        mean height of the sole's contact points (so a tilted foot does not read as a bump),
+        within the reach limits; the ankle point's height when there is no contact."""
+        d = self.data
+        zs = [d.contact[i].pos[2] for i in range(d.ncon)
+              if d.contact[i].geom1 in self.sole_geoms[side]
+              or d.contact[i].geom2 in self.sole_geoms[side]]
+        if zs:
+            z = float(sum(zs) / len(zs))
+        else:
+            z = float(d.xpos[self.ankle_body[side]][2]) - self.config.ankle_height
         return min(max(z, -LandingTiming().g.max_reach), 0.1)
 
     def _wrench(self, side: str) -> tuple[float, float, float, float, float, float]:
@@ -294,6 +314,7 @@ class Simulator:
         offset_from = {"left": 0.0, "right": 0.0}
         touching = {"left": True, "right": True}
         was_touching = dict(touching)
+        early: dict[str, float | None] = {"left": None, "right": None}
         q_leg = {s: np.empty(6) for s in SIDES}
         ref = np.empty(12)
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
@@ -341,7 +362,10 @@ class Simulator:
                     rec = gen.records[next_check]
                     checked_landing = next_check
                     next_check += 1
-                    if use["landing_timing"] and touching[rec.swing]:
+                    if early[rec.swing] is not None:
+                        offset[rec.swing] = offset_from[rec.swing] = early[rec.swing]
+                        early[rec.swing] = None
+                    elif use["landing_timing"] and touching[rec.swing]:
                         # landed: the foot now stands where it is (a bump, a shallow dip)
                         found = self._ground_offset(rec.swing)
                         if abs(found) < GROUND_DEADBAND:   # flat ground: the plan's height
@@ -387,6 +411,19 @@ class Simulator:
                     elif swing != s:
                         offset_from[s] = offset[s]
                     ref[base + 2] += offset[s]
+                    # early touch-down (a bump): the foot stops where it met the ground
+                    if swing == s and k_step >= next_check:
+                        rec_s = gen.records[k_step]
+                        u_s = (t_sched - rec_s.t1) / (rec_s.t2 - rec_s.t1)
+                        if early[s] is None and touching[s] and u_s > 0.5 and \
+                                self._ground_offset(s) >= GROUND_DEADBAND:
+                            early[s] = self._ground_offset(s)
+                            events.append(Event(d.time, "early_touch_down", k_step,
+                                                f"{s} foot met the ground {early[s] * 1000:+.1f}"
+                                                " mm from the plan's height before the end of "
+                                                "its swing"))
+                        if early[s] is not None:
+                            ref[base + 2] = max(ref[base + 2], cfg.ankle_height + early[s])
                 if timing.holding:
                     ref[_BASE[gen.records[checked_landing].swing] + 2] -= timing.reach
                 # ZMP controller: double support at the stop
@@ -418,7 +455,7 @@ class Simulator:
                     Ra[0][0], Ra[0][1], Ra[1][0], Ra[1][1] = ca, -sa, sa, ca
                     p_ank[0], p_ank[1], p_ank[2] = ref[base], ref[base + 1], ref[base + 2]
                     leg_ik_tick(self.legs[s], p_pel, Rz, p_ank, Ra, q_leg[s])
-                    support = swing != s
+                    support = swing != s or early[s] is not None
                     fx, fy, fz, tx, ty, _ = w[s]
                     if touching[s] and not was_touching[s]:
                         landing[s].touch_down()
