@@ -258,3 +258,31 @@ def test_plan_with_a_bad_model_exits_2(run, tmp_path):
     res = run("plan", PLANS / "fig5_crossing.yaml", "-o", tmp_path / "o.mcap", "--model",
               tmp_path / "none.xml")
     assert res.exit_code == 2 and "none.xml" in res.stderr
+
+
+def test_written_mcap_is_indexed_ordered_and_streamable(run, tmp_path):
+    import io
+
+    from mcap.stream_reader import StreamReader
+
+    out = tmp_path / "w.mcap"
+    run("plan", PLANS / "turning.yaml", "-o", out)
+    with open(out, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        times = [m.log_time for _, _, m in reader.iter_messages(log_time_order=True)]
+        counts = summary.statistics.channel_message_counts
+        assert sum(counts.values()) == len(times) == summary.statistics.message_count
+        assert times == sorted(times)
+        assert summary.chunk_indexes and all(ci.compression == "zstd"
+                                             for ci in summary.chunk_indexes)
+        pelvis = [m for _, _, m in reader.iter_messages(topics=["/plan/pelvis"],
+                                                        starting_at=2_000_000_000,
+                                                        ending_before=3_000_000_000)]
+        assert len(pelvis) == 100
+    # a reader that cannot seek reads the same messages, checking every chunk's CRC
+    data = out.read_bytes()
+    records = list(StreamReader(io.BytesIO(data), skip_magic=False,
+                                validate_crcs=True).records)
+    n = sum(1 for r in records if type(r).__name__ == "Message")
+    assert n == len(times)

@@ -309,9 +309,11 @@ def check_group() -> None:
     """Check a plan or a log against what the paper promises."""
 
 
-#: topics whose signals must be C1: the references, not the measurements
-CHECKED_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right", "/plan/joints",
-                  "/sim/command")
+#: topics whose signals must be C1: the references, not the measurements (nor the commands
+#: of a simulation, which carry the feedback controllers' corrections)
+CHECKED_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right", "/plan/joints")
+#: simulation events where the controllers move the references on purpose
+CONTROLLER_EVENTS = ("landing_hold_start", "landing_hold_end", "early_touch_down")
 
 
 def _is_mcap(path: str) -> bool:
@@ -368,6 +370,18 @@ def check_continuity(input_file: str) -> None:
 
             data = read_topics(input_file, None)
             topics = [t for t in CHECKED_TOPICS if t in data]
+            exclude = []
+            if "/sim/events" in data:
+                events = [(t, m) for t, m in zip(data["/sim/events"].t,
+                                                 data["/sim/events"].messages)
+                          if m.get("kind") in CONTROLLER_EVENTS]
+                for t_ev, m in events:
+                    # the reference may change at the event and when the foot settles
+                    exclude.append((t_ev - 0.025, t_ev + 0.025))
+                if events:
+                    console.print(f"{len(events)} landing events of the controllers (holds, "
+                                  "touch-downs) are not judged: there the paper's controllers "
+                                  "move the references on purpose")
             if not topics:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
@@ -375,7 +389,7 @@ def check_continuity(input_file: str) -> None:
                 tab = topic_table(data[topic])
                 signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
                 sections.append((f"{topic}: {len(tab.time)} samples",
-                                 check_samples(tab.time, signals)))
+                                 check_samples(tab.time, signals, exclude)))
         else:
             from .gait import CHANNELS, generate
             from .plan import load_plan

@@ -56,8 +56,12 @@ class SignalReport:
         return max(self.pos_jump / self.pos_tol, self.vel_jump / self.vel_tol)
 
 
-def check_samples(t: np.ndarray, signals: dict[str, np.ndarray]) -> list[SignalReport]:
-    """Sampled check of each signal (N,) on the time grid ``t`` (N,), see the module doc."""
+def check_samples(t: np.ndarray, signals: dict[str, np.ndarray],
+                  exclude: list[tuple[float, float]] = ()) -> list[SignalReport]:
+    """Sampled check of each signal (N,) on the time grid ``t`` (N,), see the module doc.
+
+    ``exclude``: time windows not judged (where a simulation's controllers moved the
+    references on purpose: landing holds, touch-downs)."""
     t = np.asarray(t, dtype=float)
     reports = []
     if len(t) < 5:
@@ -77,8 +81,14 @@ def check_samples(t: np.ndarray, signals: dict[str, np.ndarray]) -> list[SignalR
         vj = span / dt
         pj = np.abs(d[1:-1] - 0.5 * (d[:-2] + d[2:])) - 0.5 * span
         np.maximum(pj, 0.0, out=pj)
-        kv, kp = int(np.argmax(vj)), int(np.argmax(pj))
         mid = 0.5 * (t[1:-2] + t[2:-1])                # between samples k and k+1
+        if exclude:
+            keep = np.ones(len(mid), bool)
+            for a, b in exclude:
+                keep &= ~((mid >= a) & (mid <= b))
+            vj = np.where(keep, vj, 0.0)
+            pj = np.where(keep, pj, 0.0)
+        kv, kp = int(np.argmax(vj)), int(np.argmax(pj))
         reports.append(SignalReport(
             name, float(pj[kp]), float(mid[kp]), float(vj[kv]), float(mid[kv]),
             max(1e-9, 3.0 * A * dt * dt), max(1e-6, 6.0 * A * dt)))

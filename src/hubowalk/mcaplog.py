@@ -19,7 +19,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
 import tempfile
+import zlib
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
 
@@ -28,7 +30,6 @@ from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Schema
-from mcap.writer import Writer
 
 from . import __version__
 from .errors import LogError
@@ -92,6 +93,177 @@ def _num(x: float) -> str:
     return repr(float(x)) if math.isfinite(x) else "null"
 
 
+_MAGIC = b"\x89MCAP0\r\n"
+_CHUNK_BYTES = 1 << 20
+
+
+def _str(text: str) -> bytes:
+    b = text.encode()
+    return struct.pack("<I", len(b)) + b
+
+
+def _map(pairs: dict[str, str]) -> bytes:
+    body = b"".join(_str(k) + _str(v) for k, v in pairs.items())
+    return struct.pack("<I", len(body)) + body
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return struct.pack("<BQ", op, len(body)) + body
+
+
+class McapFile:
+    """A minimal MCAP writer (spec: mcap.dev/spec): chunked, zstd-compressed, indexed, with a
+    summary (schemas, channels, statistics, chunk, metadata and attachment indexes) so that
+    readers seek by topic and time. Written for throughput: a message costs one
+    ``struct.pack``; the ``mcap`` package's writer, in pure Python, costs ~20 us a message.
+    """
+
+    def __init__(self, fh, profile: str = "", library: str = "") -> None:
+        import zstandard
+
+        self._fh = fh
+        self._zstd = zstandard.ZstdCompressor(level=3)
+        self._pos = 0
+        self._emit(_MAGIC + _record(0x01, _str(profile) + _str(library)))
+        self._schemas: list[bytes] = []
+        self._channels: list[bytes] = []
+        self._chunk: list[bytes] = []
+        self._chunk_size = 0
+        self._chunk_index: dict[int, list[tuple[int, int]]] = {}
+        self._chunk_t = [2**64 - 1, 0]
+        self._chunk_records: list[bytes] = []
+        self._meta_index: list[bytes] = []
+        self._attach_index: list[bytes] = []
+        self._counts: dict[int, int] = {}
+        self._t = [2**64 - 1, 0]
+        self._n = 0
+
+    def _emit(self, data: bytes) -> None:
+        self._fh.write(data)
+        self._pos += len(data)
+
+    def schema(self, name: str, encoding: str, data: bytes) -> int:
+        sid = len(self._schemas) + 1
+        rec = _record(0x03, struct.pack("<H", sid) + _str(name) + _str(encoding)
+                      + struct.pack("<I", len(data)) + data)
+        self._schemas.append(rec)
+        self._emit(rec)
+        return sid
+
+    def channel(self, topic: str, encoding: str, schema_id: int) -> int:
+        cid = len(self._channels) + 1
+        rec = _record(0x04, struct.pack("<HH", cid, schema_id) + _str(topic) + _str(encoding)
+                      + _map({}))
+        self._channels.append(rec)
+        self._counts[cid] = 0
+        self._emit(rec)
+        return cid
+
+    def message(self, channel: int, t_ns: int, data: bytes) -> None:
+        rec = struct.pack("<BQHIQQ", 0x05, 22 + len(data), channel, 0, t_ns, t_ns) + data
+        self._chunk_index.setdefault(channel, []).append((t_ns, self._chunk_size))
+        self._chunk.append(rec)
+        self._chunk_size += len(rec)
+        self._counts[channel] += 1
+        self._n += 1
+        if t_ns < self._chunk_t[0]:
+            self._chunk_t[0] = t_ns
+        if t_ns > self._chunk_t[1]:
+            self._chunk_t[1] = t_ns
+        if self._chunk_size >= _CHUNK_BYTES:
+            self.flush()
+
+    def messages(self, channel: int, times: np.ndarray, payloads: list[bytes]) -> None:
+        """Many messages of one channel: times (N,) int64 ns, payloads (N,)."""
+        pack = struct.Struct("<BQHIQQ").pack
+        index = self._chunk_index.setdefault(channel, [])
+        for t_ns, data in zip(times.tolist(), payloads):
+            rec = pack(0x05, 22 + len(data), channel, 0, t_ns, t_ns) + data
+            index.append((t_ns, self._chunk_size))
+            self._chunk.append(rec)
+            self._chunk_size += len(rec)
+            if self._chunk_size >= _CHUNK_BYTES:
+                self._chunk_t[0] = min(self._chunk_t[0], index[0][0])
+                self._chunk_t[1] = max(self._chunk_t[1], t_ns)
+                self.flush()
+                index = self._chunk_index.setdefault(channel, [])
+        if len(times):
+            self._counts[channel] += len(times)
+            self._n += len(times)
+            if index:
+                self._chunk_t[0] = min(self._chunk_t[0], min(t for t, _ in index))
+                self._chunk_t[1] = max(self._chunk_t[1], max(t for t, _ in index))
+
+    def flush(self) -> None:
+        """Close the current chunk: compress it, write it and its message indexes."""
+        if not self._chunk:
+            return
+        raw = b"".join(self._chunk)
+        data = self._zstd.compress(raw)
+        t0, t1 = self._chunk_t
+        body = (struct.pack("<QQQI", t0, t1, len(raw), zlib.crc32(raw)) + _str("zstd")
+                + struct.pack("<Q", len(data)) + data)
+        start = self._pos
+        self._emit(_record(0x06, body))
+        chunk_len = self._pos - start
+        offsets = {}
+        index_start = self._pos
+        for cid, entries in sorted(self._chunk_index.items()):
+            offsets[cid] = self._pos
+            arr = np.array(entries, dtype="<u8")
+            self._emit(_record(0x07, struct.pack("<HI", cid, arr.nbytes) + arr.tobytes()))
+        index_len = self._pos - index_start
+        off = b"".join(struct.pack("<HQ", c, o) for c, o in offsets.items())
+        self._chunk_records.append(_record(0x08, struct.pack("<QQQQ", t0, t1, start, chunk_len)
+                                           + struct.pack("<I", len(off)) + off
+                                           + struct.pack("<Q", index_len) + _str("zstd")
+                                           + struct.pack("<QQ", len(data), len(raw))))
+        self._t[0] = min(self._t[0], t0)
+        self._t[1] = max(self._t[1], t1)
+        self._chunk, self._chunk_size, self._chunk_index = [], 0, {}
+        self._chunk_t = [2**64 - 1, 0]
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        start = self._pos
+        self._emit(_record(0x0C, _str(name) + _map(values)))
+        self._meta_index.append(_record(0x0D, struct.pack("<QQ", start, self._pos - start)
+                                        + _str(name)))
+
+    def attachment(self, name: str, media_type: str, data: bytes, t_ns: int = 0) -> None:
+        body = struct.pack("<QQ", t_ns, t_ns) + _str(name) + _str(media_type) \
+            + struct.pack("<Q", len(data)) + data
+        body += struct.pack("<I", zlib.crc32(body))
+        start = self._pos
+        self._emit(_record(0x09, body))
+        self._attach_index.append(_record(0x0A, struct.pack("<QQQQQ", start, self._pos - start,
+                                                            t_ns, t_ns, len(data))
+                                          + _str(name) + _str(media_type)))
+
+    def finish(self) -> None:
+        self.flush()
+        self._emit(_record(0x0F, struct.pack("<I", 0)))
+        summary_start = self._pos
+        groups = []
+        t0, t1 = (self._t if self._n else (0, 0))
+        counts = b"".join(struct.pack("<HQ", c, n) for c, n in self._counts.items())
+        stats = _record(0x0B, struct.pack("<QHIIII", self._n, len(self._schemas),
+                                          len(self._channels), len(self._attach_index),
+                                          len(self._meta_index), len(self._chunk_records))
+                        + struct.pack("<QQ", t0, t1) + struct.pack("<I", len(counts)) + counts)
+        for op, records in ((0x03, self._schemas), (0x04, self._channels), (0x0B, [stats]),
+                            (0x08, self._chunk_records), (0x0A, self._attach_index),
+                            (0x0D, self._meta_index)):
+            if records:
+                start = self._pos
+                for r in records:
+                    self._emit(r)
+                groups.append((op, start, self._pos - start))
+        offset_start = self._pos
+        for op, start, length in groups:
+            self._emit(_record(0x0E, struct.pack("<BQQ", op, start, length)))
+        self._emit(_record(0x02, struct.pack("<QQI", summary_start, offset_start, 0)) + _MAGIC)
+
+
 class LogWriter:
     """An MCAP file being written; published under ``path`` only when closed with keep.
 
@@ -111,9 +283,8 @@ class LogWriter:
                 prefix=f".{os.path.basename(self.path)}.", suffix=".partial", dir=directory)
         except OSError as exc:
             raise LogError(f"{self.path}: cannot write here: {exc.strerror}") from None
-        self._fh = os.fdopen(fd, "wb")
-        self._writer = Writer(self._fh)
-        self._writer.start(profile=profile, library=f"hubowalk {__version__}")
+        self._fh = os.fdopen(fd, "wb", buffering=1 << 20)
+        self._writer = McapFile(self._fh, profile=profile, library=f"hubowalk {__version__}")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._closed = False
@@ -125,29 +296,32 @@ class LogWriter:
             return self._channels[topic]
         if schema_name not in self._schemas:
             body = schema if schema is not None else SCHEMAS[schema_name]
-            self._schemas[schema_name] = self._writer.register_schema(
-                name=schema_name, encoding="jsonschema", data=json.dumps(body).encode())
-        cid = self._writer.register_channel(topic=topic, message_encoding="json",
-                                            schema_id=self._schemas[schema_name])
+            self._schemas[schema_name] = self._writer.schema(
+                schema_name, "jsonschema", json.dumps(body).encode())
+        cid = self._writer.channel(topic, "json", self._schemas[schema_name])
         self._channels[topic] = cid
         return cid
 
     def write(self, channel: int, t_ns: int, data: bytes | str) -> None:
         if isinstance(data, str):
             data = data.encode()
-        self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns,
-                                 data=data)
+        self._writer.message(channel, t_ns, data)
         self.count += 1
+
+    def write_many(self, channel: int, t_ns: np.ndarray, texts: list[str]) -> None:
+        """Messages of one channel at times ``t_ns`` (N,) int64, payloads as JSON texts."""
+        self._writer.messages(channel, np.asarray(t_ns, dtype=np.int64),
+                              [x.encode() for x in texts])
+        self.count += len(texts)
 
     def write_json(self, channel: int, t_ns: int, message: dict[str, Any]) -> None:
         self.write(channel, t_ns, json.dumps(message, separators=(",", ":")))
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
-        self._writer.add_metadata(name, {k: str(v) for k, v in values.items()})
+        self._writer.metadata(name, {k: str(v) for k, v in values.items()})
 
     def attachment(self, name: str, media_type: str, data: bytes, t_ns: int = 0) -> None:
-        self._writer.add_attachment(create_time=t_ns, log_time=t_ns, name=name,
-                                    media_type=media_type, data=data)
+        self._writer.attachment(name, media_type, data, t_ns)
 
     def close(self, keep: bool = True) -> None:
         """Finish the file and rename it into place (``keep``), or throw it away."""
@@ -182,10 +356,9 @@ def write_poses(log: LogWriter, topic: str, t: np.ndarray, xyz: np.ndarray, yaw:
            '"pose":{"position":{"x":%r,"y":%r,"z":%r},'
            '"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}')
     ns = np.round(t * 1e9).astype(np.int64)
-    for k in range(len(t)):
-        n = int(ns[k])
-        log.write(cid, n, fmt % (n // 1_000_000_000, n % 1_000_000_000, float(xyz[k, 0]),
-                                 float(xyz[k, 1]), float(xyz[k, 2]), float(qz[k]), float(qw[k])))
+    rows = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
+    vals = np.column_stack([xyz, qz, qw]).tolist()
+    log.write_many(cid, ns, [fmt % (a[0], a[1], *v) for a, v in zip(rows, vals)])
 
 
 def write_rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
@@ -199,12 +372,15 @@ def write_rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
         if names else np.zeros((len(t), 0))
     ns = np.round(t * 1e9).astype(np.int64)
     head = '{"timestamp":{"sec":%d,"nsec":%d}'
-    parts = "".join(f',"{n}":%s' for n in names) + "}"
+    finite = np.isfinite(data).all()
+    parts = "".join(f',"{n}":' + ("%r" if finite else "%s") for n in names) + "}"
     fmt = head + parts
-    for k in range(len(t)):
-        n = int(ns[k])
-        log.write(cid, n, fmt % ((n // 1_000_000_000, n % 1_000_000_000)
-                                 + tuple(_num(v) for v in data[k])))
+    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
+    if finite:
+        texts = [fmt % (*a, *v) for a, v in zip(stamps, data.tolist())]
+    else:
+        texts = [fmt % (*a, *(_num(x) for x in v)) for a, v in zip(stamps, data.tolist())]
+    log.write_many(cid, ns, texts)
 
 
 # ---------------------------------------------------------------------- reading

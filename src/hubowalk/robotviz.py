@@ -107,12 +107,22 @@ def write_tf(log: LogWriter, model: RobotModel, t: np.ndarray, qpos: np.ndarray,
         parts.append((np.column_stack([pos, quat[:, 1:], quat[:, :1]]), child, parent))
     tmpl = ('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"%s","child_frame_id":"%s",'
             '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}')
-    for k in range(len(t)):
-        n = int(ns[k])
-        sec, nsec = n // 1_000_000_000, n % 1_000_000_000
-        items = [tmpl % ((sec, nsec, parent, child) + tuple(float(v) for v in arr[k]))
-                 for arr, child, parent in parts]
-        log.write(cid, n, '{"transforms":[' + ",".join(items) + "]}")
+    # one format for the whole message, every body's seven numbers in a row (N, 7 B)
+    fmt = '{"transforms":[' + ",".join(
+        tmpl.replace('"%s","child_frame_id":"%s"', f'"{parent}","child_frame_id":"{child}"')
+        for _, child, parent in parts) + "]}"
+    nb = len(parts)
+    values = np.concatenate([arr for arr, _, _ in parts], axis=1).tolist()      # (N, 7 B)
+    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
+    texts = []
+    for (sec, nsec), v in zip(stamps, values):
+        args = []
+        for b in range(nb):
+            args.append(sec)
+            args.append(nsec)
+            args.extend(v[7 * b:7 * b + 7])
+        texts.append(fmt % tuple(args))
+    log.write_many(cid, ns, texts)
 
 
 def _color(rgba) -> dict[str, float]:

@@ -31,11 +31,8 @@ def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> l
     fmt += "}"
     data = np.concatenate(cols, axis=1) if cols else np.zeros((len(t), 0))
     data = np.where(np.isfinite(data), data, 0.0)
-    out = []
-    for k in range(len(t)):
-        n = int(ns[k])
-        out.append(fmt % ((n // 1_000_000_000, n % 1_000_000_000) + tuple(data[k].tolist())))
-    return out
+    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
+    return [fmt % (*a, *v) for a, v in zip(stamps, data.tolist())]
 
 
 def write_terrain(log: LogWriter, result: SimResult) -> None:
@@ -106,10 +103,9 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
                                                                  "effort")},
         "Measured joint states: position (rad), velocity (rad/s), effort (N m)"))
     ns = np.round(t * 1e9).astype(np.int64)
-    for k, text in enumerate(_nested(t, {"position": (names, L["jpos"]),
-                                         "velocity": (names, L["jvel"]),
-                                         "effort": (names, L["jeff"])})):
-        log.write(cid, int(ns[k]), text)
+    log.write_many(cid, ns, _nested(t, {"position": (names, L["jpos"]),
+                                        "velocity": (names, L["jvel"]),
+                                        "effort": (names, L["jeff"])}))
     write_rows(log, "/sim/command", "hubowalk.JointPositions", t,
                {n: L["cmd"][:, i] for i, n in enumerate(result.actuator_names)},
                "Joint position commands after the controllers (rad)")
@@ -119,9 +115,8 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
             "The ground's wrench on the foot at the F/T sensor, sensor frame "
             "(force N, torque N m; force.z > 0 when the foot is loaded)"))
         ft = L[f"ft_{side}"]
-        for k, text in enumerate(_nested(t, {"force": (["x", "y", "z"], ft[:, :3]),
-                                             "torque": (["x", "y", "z"], ft[:, 3:])})):
-            log.write(cid, int(ns[k]), text)
+        log.write_many(cid, ns, _nested(t, {"force": (["x", "y", "z"], ft[:, :3]),
+                                            "torque": (["x", "y", "z"], ft[:, 3:])}))
     z = L["zmp"]
     write_rows(log, "/sim/zmp", "hubowalk.Zmp", t, {"x": z[:, 0], "y": z[:, 1],
                                                     "margin": z[:, 2]},

@@ -323,6 +323,8 @@ class Simulator:
         steps_done = 0
         nominal_z = cfg.height
         gm = 9.81 * self.model.mass
+        events.append(Event(0.0, "start", -1, f"{len(steps)} steps; controllers: " + (
+            ", ".join(c for c in CONTROLLERS if use[c]) or "none")))
         t0_wall = wallclock.perf_counter()
         last_report = t0_wall
         try:
@@ -495,9 +497,7 @@ class Simulator:
                 A["ft_left"][r] = w["left"]
                 A["ft_right"][r] = w["right"]
                 A["zmp"][r, 0], A["zmp"][r, 1] = zx, zy
-                A["ref"][r] = ref
-                A["ref"][r, PELVIS] = ref_pel_x
-                A["ref"][r, PELVIS + 1] = ref_pel_y
+                A["ref"][r] = ref          # the ZMP controller's offset is in "zmpoff"
                 A["imu"][r, :3] = d.sensordata[self.gyro:self.gyro + 3]
                 A["imu"][r, 3:] = d.sensordata[self.accel:self.accel + 3]
                 A["ctrl"][r] = (damping["left"].roll, damping["left"].pitch,
@@ -526,13 +526,9 @@ class Simulator:
                 if timing.holding:
                     hold_total += dt
                 else:
-                    t_new = min(t_sched + dt, gen.end_time) if gen.stopped else t_sched + dt
-                    # land exactly on the end of a swing, so that it is checked there
-                    if next_check < len(gen.records):
-                        t2 = gen.records[next_check].t2
-                        if t_sched < t2 < t_new - 1e-12:
-                            t_new = t2
-                    t_sched = t_new
+                    # the schedule keeps the control grid: a landing is checked on the first
+                    # tick at or after its t2 (the swing foot stands still there already)
+                    t_sched = min(t_sched + dt, gen.end_time) if gen.stopped else t_sched + dt
                 now = wallclock.perf_counter()
                 if progress is not None and now - last_report > 0.1:
                     progress(d.time, now - t0_wall)
@@ -544,6 +540,9 @@ class Simulator:
             interrupted = True
             events.append(Event(d.time, "interrupted", -1, "Ctrl-C"))
         wall = wallclock.perf_counter() - t0_wall
+        outcome = "fell" if fell else ("interrupted" if interrupted else "finished")
+        events.append(Event(d.time, "end", steps_done, f"{outcome} after {steps_done} of "
+                                                      f"{len(steps)} steps"))
         self._margins(log)
         return SimResult(plan=self.plan, model=self.model, options=opt, terrain=self.terrain,
                          log=log, events=events, fell=fell, interrupted=interrupted,

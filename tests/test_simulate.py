@@ -1,0 +1,232 @@
+"""Closed-loop simulation: the paper's experiments walk, and each controller proves its
+effect on against off, in short simulations (a second or so each)."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import mujoco
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from hubowalk.gait import generate
+from hubowalk.joints import gait_config
+from hubowalk.model import RobotModel, builtin_scene
+from hubowalk.plan import Plan, Step, load_plan
+from hubowalk.simscene import build_scene, random_course
+from hubowalk.simulate import SimOptions, SimulationError, Simulator
+from hubowalk.terrain import Bump, parse_bump_spec
+
+from conftest import PLANS
+
+MODEL = RobotModel.load()
+#: a pit 20 mm deep under the left foot's landing of step 19 of the forward walk (150 mm steps)
+PIT = "x=1.27,y=0.1,length=0.4,width=0.18,height=-0.02"
+
+
+def simulate(plan, **kw):
+    if "disable" in kw:
+        kw["disable"] = frozenset(kw["disable"])
+    return Simulator(plan, MODEL, SimOptions(**kw)).run()
+
+
+@pytest.fixture(scope="module")
+def forward():
+    return load_plan(PLANS / "forward_walk.yaml")
+
+
+@pytest.fixture(scope="module")
+def marking():
+    return load_plan(PLANS / "marking_time.yaml")
+
+
+@pytest.fixture(scope="module")
+def marking_run(marking):
+    return simulate(marking)
+
+
+def test_forward_walk_walks_to_the_end_where_planned(forward):
+    res = simulate(forward)
+    planned = generate(forward, config=gait_config(forward, MODEL))
+    assert not res.fell and res.steps_done == len(forward.steps)
+    s = res.summary()
+    assert s["distance"] == pytest.approx(planned.distance(), rel=0.1)
+    end = res.log["pelvis"][-1, :2]
+    assert np.hypot(*(end - planned.pos[-1, :2])) < 0.1
+    assert math.degrees(s["max_tilt"]) < 15
+
+
+def test_marking_time_steps_in_place_to_the_end(marking_run, marking):
+    assert not marking_run.fell and marking_run.steps_done == len(marking.steps)
+    end = marking_run.log["pelvis"][-1, :2]
+    assert np.hypot(*end) < 0.15
+
+
+def test_damping_lowers_the_single_support_oscillation(marking_run, marking):
+    off = simulate(marking, disable=["damping"])
+
+    def roll_rate(res):
+        ss = res.log["support"][:, 0] != 0
+        return float(np.sqrt(np.mean(res.log["imu"][ss, 0] ** 2)))
+
+    assert roll_rate(marking_run) < 0.85 * roll_rate(off)
+    assert marking_run.summary()["max_tilt"] < off.summary()["max_tilt"]
+
+
+def test_landing_orientation_lowers_the_landing_moment_on_an_uneven_landing():
+    plan = Plan(steps=(Step(),) * 6 + (Step(),))
+    rec = generate(plan, config=gait_config(plan, MODEL)).steps[3]
+    side = 1.0 if rec.swing == "left" else -1.0
+    # a 6 mm bump under the outer half of the sole where step 3 lands
+    bump = Bump(x=rec.landing[0] + 0.036, y=rec.landing[1] + side * 0.06, length=0.3,
+                width=0.06, height=0.006)
+    peaks = []
+    for disable in ([], ["landing_orientation"]):
+        res = simulate(plan, bumps=(bump,), disable=disable)
+        assert not res.fell
+        k = np.searchsorted(res.log["sched"][:, 0], rec.t2 - 0.2)
+        w = res.log[f"ft_{rec.swing}"][k:k + 50]
+        peaks.append(np.hypot(w[:, 3], w[:, 4]).max())
+    assert peaks[0] < 0.9 * peaks[1]
+
+
+def test_landing_timing_holds_over_a_pit_and_walks_on(forward):
+    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+    kinds = [e.kind for e in res.events]
+    assert "landing_hold_start" in kinds and "landing_hold_end" in kinds
+    hold = next(e for e in res.events if e.kind == "landing_hold_start")
+    assert hold.step == 19
+    assert not res.fell and res.steps_done == len(forward.steps)
+    # the schedule stood still while holding
+    held = np.flatnonzero(res.log["ctrl"][:, 8] == 1)
+    for run_ in np.split(held, np.flatnonzero(np.diff(held) > 1) + 1):
+        assert np.ptp(res.log["sched"][run_, 0]) < 1e-9
+    without = simulate(forward, bumps=(parse_bump_spec(PIT),), disable=["landing_timing"])
+    assert without.fell
+
+
+def test_zmp_controller_centres_the_zmp_at_the_stop(marking):
+    def error(res):
+        la, ra = res.log["ankle_left"][-1], res.log["ankle_right"][-1]
+        centre = 0.5 * (la[:2] + ra[:2]) + [MODEL.sole_center["left"], 0.0]
+        return float(np.linalg.norm(res.log["zmp"][-20:, :2].mean(0) - centre))
+
+    on = simulate(marking, settle=2.0)
+    off = simulate(marking, settle=2.0, disable=["zmp"])
+    assert error(on) < 0.5 * error(off)
+    assert error(on) < 0.01
+
+
+def test_a_simulation_is_a_deterministic_function_of_its_inputs():
+    plan = Plan(steps=(Step(stride=0.05),) * 3)
+    a = simulate(plan, seed=3)
+    b = simulate(plan, seed=3)
+    assert np.array_equal(a.log["qpos"], b.log["qpos"])
+    assert a.terrain == b.terrain and len(a.terrain) > 0
+    assert random_course(3, 2.0) != random_course(4, 2.0)
+
+
+def test_pits_and_bumps_are_where_the_spec_says():
+    scene = build_scene(builtin_scene(), (Bump(x=1.0, height=-0.03), Bump(x=2.0, height=0.02,
+                                                                         y=0.5, width=0.2)))
+    data = mujoco.MjData(scene)
+    mujoco.mj_forward(scene, data)
+    geomid = np.zeros(1, dtype=np.int32)
+
+    def ground(x, y):
+        dist = mujoco.mj_ray(scene, data, np.array([x, y, 1.0]), np.array([0, 0, -1.0]),
+                             None, 1, -1, geomid)
+        return 1.0 - dist
+
+    assert ground(1.0, 0.0) == pytest.approx(-0.03, abs=1e-9)      # in the pit
+    assert ground(1.2, 0.0) == pytest.approx(0.0, abs=1e-9)        # beside it
+    assert ground(1.0, 0.35) == pytest.approx(0.0, abs=1e-9)       # past its width
+    assert ground(2.0, 0.5) == pytest.approx(0.02, abs=1e-9)       # on the bump
+    assert ground(5.0, -3.0) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(SimulationError, match="unknown controller"):
+        SimOptions(disable=frozenset({"damper"}))
+    with pytest.raises(SimulationError, match="whole number"):
+        SimOptions(control_period=0.0105)
+
+
+# ---------------------------------------------------------------------- the command line
+
+def read(path):
+    out = {}
+    with open(path, "rb") as fh:
+        for schema, channel, message in make_reader(fh).iter_messages():
+            out.setdefault(channel.topic, []).append(json.loads(message.data))
+    return out
+
+
+def test_simulate_writes_every_interface_topic(run, tmp_path):
+    out = tmp_path / "s.mcap"
+    plan = tmp_path / "p.yaml"
+    plan.write_text("steps:\n  - {stride: 0.05, repeat: 3}\n  - {}\n")
+    res = run("simulate", plan, "-o", out, "--seed", "1")
+    assert res.exit_code == 0, res.output
+    assert "landing holds" in res.stdout and "fell" in res.stdout
+    topics = read(out)
+    for topic in ("/sim/pelvis", "/sim/ankle/left", "/sim/ankle/right", "/sim/joints",
+                  "/sim/command", "/sim/ft/left", "/sim/ft/right", "/sim/zmp", "/sim/events",
+                  "/tf", "/plan/pelvis", "/plan/steps", "/robot_description", "/terrain"):
+        assert topic in topics, topic
+    n = len(topics["/sim/pelvis"])
+    assert len(topics["/sim/joints"]) == n and len(topics["/tf"]) == n
+    assert set(topics["/sim/joints"][0]["position"]) >= {"RHY", "LAR", "LAR_comp"}
+    res = run("export", "csv", out, "-o", tmp_path / "c")
+    assert res.exit_code == 0
+    with open(tmp_path / "c" / "sim.ft.left.csv") as fh:
+        assert fh.readline().strip() == ("time,force.x,force.y,force.z,torque.x,torque.y,"
+                                         "torque.z")
+    with open(tmp_path / "c" / "sim.joints.csv") as fh:
+        header = fh.readline().strip().split(",")
+    assert "position.RKN" in header and "velocity.RKN" in header and "effort.RKN" in header
+    with open(tmp_path / "c" / "sim.pelvis.csv") as fh:
+        assert fh.readline().strip() == "time,x,y,z,roll,pitch,yaw"
+    assert run("check", "continuity", out).exit_code == 0
+
+
+def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
+    out = tmp_path / "fall.mcap"
+    res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
+              "--disable", "landing_timing")
+    assert res.exit_code == 1 and "fell" in res.stderr
+    events = [m["kind"] for m in read(out)["/sim/events"]]
+    assert events[-2:] == ["fall", "end"]
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--bump", "x=1"], "height"), (["--bump", "x=1,height=0.02,colour=3"], "colour"),
+    (["--bump", "x=one,height=0.1"], "not a number"), (["--disable", "damper"], "damper"),
+    (["--seed", "-4"], "seed"), (["--model", "nothing.xml"], "nothing.xml")])
+def test_bad_simulate_options_exit_2(run, tmp_path, args, needle):
+    out = tmp_path / "o.mcap"
+    res = run("simulate", PLANS / "marking_time.yaml", "-o", out, *args)
+    assert res.exit_code == 2 and needle in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists()
+
+
+def test_ctrl_c_leaves_a_valid_file_with_what_was_simulated(tmp_path):
+    plan = tmp_path / "long.yaml"
+    plan.write_text("steps:\n  - {repeat: 400}\n")
+    out = tmp_path / "long.mcap"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "simulate", str(plan), "-o",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    assert b"Traceback" not in err and b"interrupted" in err
+    topics = read(out)
+    assert [m["kind"] for m in topics["/sim/events"]][-2:] == ["interrupted", "end"]
+    assert 0 < len(topics["/sim/pelvis"]) < 400 * 80
