@@ -347,14 +347,20 @@ class LogWriter:
 
 # ---------------------------------------------------------------------- batch writers
 
+def number_format(digits: int | None) -> str:
+    """``%r`` (round-trips exactly) or ``%.{digits}g`` (shorter, and 3x faster to write)."""
+    return "%r" if digits is None else f"%.{digits}g"
+
+
 def write_poses(log: LogWriter, topic: str, t: np.ndarray, xyz: np.ndarray, yaw: np.ndarray,
-                frame_id: str = "world") -> None:
+                frame_id: str = "world", digits: int | None = None) -> None:
     """``foxglove.PoseInFrame`` messages: positions (N, 3), yaw (N,) about Z."""
     cid = log.channel(topic, "foxglove.PoseInFrame")
     qz, qw = yaw_quaternion(yaw)
+    f = number_format(digits)
     fmt = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + frame_id + '",'
-           '"pose":{"position":{"x":%r,"y":%r,"z":%r},'
-           '"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}')
+           f'"pose":{{"position":{{"x":{f},"y":{f},"z":{f}}},'
+           f'"orientation":{{"x":0.0,"y":0.0,"z":{f},"w":{f}}}}}}}')
     ns = np.round(t * 1e9).astype(np.int64)
     rows = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
     vals = np.column_stack([xyz, qz, qw]).tolist()
@@ -362,7 +368,8 @@ def write_poses(log: LogWriter, topic: str, t: np.ndarray, xyz: np.ndarray, yaw:
 
 
 def write_rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
-               columns: dict[str, np.ndarray], description: str) -> None:
+               columns: dict[str, np.ndarray], description: str,
+               digits: int | None = None) -> None:
     """Flat messages ``{"timestamp": .., name: value, ...}`` (one column per field)."""
     schema = hubowalk_schema(schema_name, {"timestamp": _TIME, **{
         name: {"type": "number"} for name in columns}}, description)
@@ -373,13 +380,16 @@ def write_rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
     ns = np.round(t * 1e9).astype(np.int64)
     head = '{"timestamp":{"sec":%d,"nsec":%d}'
     finite = np.isfinite(data).all()
-    parts = "".join(f',"{n}":' + ("%r" if finite else "%s") for n in names) + "}"
+    parts = "".join(f',"{n}":' + (number_format(digits) if finite else "%s")
+                    for n in names) + "}"
     fmt = head + parts
     stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
     if finite:
         texts = [fmt % (*a, *v) for a, v in zip(stamps, data.tolist())]
     else:
-        texts = [fmt % (*a, *(_num(x) for x in v)) for a, v in zip(stamps, data.tolist())]
+        num = _num if digits is None else (lambda x: f"{x:.{digits}g}" if math.isfinite(x)
+                                           else "null")
+        texts = [fmt % (*a, *(num(x) for x in v)) for a, v in zip(stamps, data.tolist())]
     log.write_many(cid, ns, texts)
 
 

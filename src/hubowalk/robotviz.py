@@ -17,7 +17,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .mcaplog import _QUAT, _TIME, _VEC3, SCHEMAS, LogWriter
+from .mcaplog import _QUAT, _TIME, _VEC3, SCHEMAS, LogWriter, number_format
 from .model import RobotModel
 
 _POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
@@ -96,7 +96,8 @@ class BodyFrames:
 
 
 def write_tf(log: LogWriter, model: RobotModel, t: np.ndarray, qpos: np.ndarray,
-             frames: BodyFrames | None = None, topic: str = "/tf") -> None:
+             frames: BodyFrames | None = None, topic: str = "/tf",
+             digits: int | None = None) -> None:
     """``foxglove.FrameTransforms`` of every body at every sample."""
     frames = frames or BodyFrames(model)
     cid = log.channel(topic, "foxglove.FrameTransforms")
@@ -105,8 +106,10 @@ def write_tf(log: LogWriter, model: RobotModel, t: np.ndarray, qpos: np.ndarray,
     parts = []
     for (pos, quat), child, parent in zip(rel, frames.names[1:], frames.parents[1:]):
         parts.append((np.column_stack([pos, quat[:, 1:], quat[:, :1]]), child, parent))
+    f = number_format(digits)
     tmpl = ('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"%s","child_frame_id":"%s",'
-            '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}')
+            '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}'
+            ).replace("%r", f)
     # one format for the whole message, every body's seven numbers in a row (N, 7 B)
     fmt = '{"transforms":[' + ",".join(
         tmpl.replace('"%s","child_frame_id":"%s"', f'"{parent}","child_frame_id":"{child}"')

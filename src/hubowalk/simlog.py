@@ -20,13 +20,22 @@ EVENT_SCHEMA = hubowalk_schema("hubowalk.Event", {
     "landing_hold_timeout, fall, interrupted)")
 
 
+#: significant digits of the simulation's numbers (nanometres on metres, and 3x faster to
+#: write than the exact repr a plan uses)
+DIGITS = 10
+
+
+def _rows(*args, **kw) -> None:
+    write_rows(*args, digits=DIGITS, **kw)
+
+
 def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> list[str]:
     """JSON texts ``{"timestamp":..,"g1":{"n1":v,..},..}`` for each row."""
     ns = np.round(t * 1e9).astype(np.int64)
     fmt = '{"timestamp":{"sec":%d,"nsec":%d}'
     cols = []
     for g, (names, arr) in groups.items():
-        fmt += f',"{g}":{{' + ",".join(f'"{n}":%r' for n in names) + "}"
+        fmt += f',"{g}":{{' + ",".join(f'"{n}":%.{DIGITS}g' for n in names) + "}"
         cols.append(arr)
     fmt += "}"
     data = np.concatenate(cols, axis=1) if cols else np.zeros((len(t), 0))
@@ -76,7 +85,7 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
     ref = L["ref"]
     for topic, base in (("/plan/pelvis", PELVIS), ("/plan/ankle/left", LEFT),
                         ("/plan/ankle/right", RIGHT)):
-        write_poses(log, topic, t, ref[:, base:base + 3], ref[:, base + 3])
+        write_poses(log, topic, t, ref[:, base:base + 3], ref[:, base + 3], digits=DIGITS)
     sched = L["sched"][:, 0]
     cid = log.channel("/plan/steps", "hubowalk.Step", STEP_SCHEMA)
     for r in result.records:
@@ -90,12 +99,12 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
         log.write_json(cid, seconds_to_ns(msg["t1"]), msg)
 
     pel = L["pelvis"]
-    write_rows(log, "/sim/pelvis", "hubowalk.SimPelvis", t,
+    _rows(log, "/sim/pelvis", "hubowalk.SimPelvis", t,
                dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), pel.T)),
                "Measured pelvis point (m, world) and orientation (rad)")
     for side in ("left", "right"):
         a = L[f"ankle_{side}"]
-        write_rows(log, f"/sim/ankle/{side}", "hubowalk.SimAnkle", t,
+        _rows(log, f"/sim/ankle/{side}", "hubowalk.SimAnkle", t,
                    dict(zip("xyz", a.T)), "Measured ankle point (m, world)")
     names = list(result.joint_names)
     cid = log.channel("/sim/joints", "hubowalk.JointState", hubowalk_schema(
@@ -106,7 +115,7 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
     log.write_many(cid, ns, _nested(t, {"position": (names, L["jpos"]),
                                         "velocity": (names, L["jvel"]),
                                         "effort": (names, L["jeff"])}))
-    write_rows(log, "/sim/command", "hubowalk.JointPositions", t,
+    _rows(log, "/sim/command", "hubowalk.JointPositions", t,
                {n: L["cmd"][:, i] for i, n in enumerate(result.actuator_names)},
                "Joint position commands after the controllers (rad)")
     for side in ("left", "right"):
@@ -118,16 +127,16 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
         log.write_many(cid, ns, _nested(t, {"force": (["x", "y", "z"], ft[:, :3]),
                                             "torque": (["x", "y", "z"], ft[:, 3:])}))
     z = L["zmp"]
-    write_rows(log, "/sim/zmp", "hubowalk.Zmp", t, {"x": z[:, 0], "y": z[:, 1],
+    _rows(log, "/sim/zmp", "hubowalk.Zmp", t, {"x": z[:, 0], "y": z[:, 1],
                                                     "margin": z[:, 2]},
                "ZMP from the ankle F/T sensors (m, world; empty when no foot is loaded); "
                "margin: inside the polygon of the loaded soles")
     imu = L["imu"]
-    write_rows(log, "/sim/imu", "hubowalk.Imu", t,
+    _rows(log, "/sim/imu", "hubowalk.Imu", t,
                dict(zip(("gyro.x", "gyro.y", "gyro.z", "accel.x", "accel.y", "accel.z"),
                         imu.T)), "Torso IMU: rate gyro (rad/s), accelerometer (m/s^2)")
     c = L["ctrl"]
-    write_rows(log, "/sim/controllers", "hubowalk.Controllers", t, dict(zip((
+    _rows(log, "/sim/controllers", "hubowalk.Controllers", t, dict(zip((
         "damping.left.roll", "damping.left.pitch", "damping.right.roll", "damping.right.pitch",
         "landing.left.roll", "landing.left.pitch", "landing.right.roll", "landing.right.pitch",
         "landing_hold", "zmp_active"), c.T)) | {"zmp.dx": L["zmpoff"][:, 0],
@@ -141,4 +150,4 @@ def write_simulation(log: LogWriter, result: SimResult) -> None:
                                                  "detail": e.detail})
     write_robot(log, model)
     write_terrain(log, result)
-    write_tf(log, model, t, L["qpos"][:, :model.mj.nq])
+    write_tf(log, model, t, L["qpos"][:, :model.mj.nq], digits=DIGITS)

@@ -551,25 +551,37 @@ class Simulator:
                          records=tuple(gen.records))
 
     def _margins(self, log: SimLog) -> None:
-        """Measured ZMP margin to the polygon of the soles that touch (third zmp column)."""
+        """Measured ZMP margin to the polygon of the soles that touch (third zmp column).
+
+        The polygon is built once per stretch of samples with the same loaded feet at the
+        same place (to the millimetre), and the distances computed for the stretch at once.
+        """
         from .zmp import _hull, signed_distance
 
         n = log.n
         if n == 0:
             return
-        soles = {s: self.model.sole_polygon(s) for s in SIDES}
         A = log.arrays
-        for r in range(n):
+        soles = {s: self.model.sole_polygon(s) for s in SIDES}
+        threshold = LandingTiming().g.contact_force
+        loaded = np.stack([A["ft_left"][:n, 2] > threshold, A["ft_right"][:n, 2] > threshold], 1)
+        feet = np.concatenate([A["ankle_left"][:n, :2], A["ref"][:n, LEFT + 3:LEFT + 4],
+                               A["ankle_right"][:n, :2], A["ref"][:n, RIGHT + 3:RIGHT + 4]], 1)
+        # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
+        mask = np.repeat(loaded, 3, axis=1)
+        key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
+        change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1
+        zmp = A["zmp"][:n, :2]
+        for seg in np.split(np.arange(n), change):
+            r = seg[0]
             pts = []
-            for s, key in (("left", "ft_left"), ("right", "ft_right")):
-                if A[key][r, 2] > LandingTiming().g.contact_force:
-                    qp = A["qpos"][r]
-                    base = A["ankle_" + s][r]
-                    # the foot's yaw from the simulated pelvis is close enough for a margin
-                    yaw = A["ref"][r, _BASE[s] + 3]
+            for j, side in enumerate(SIDES):
+                if loaded[r, j]:
+                    x, y, yaw = feet[r, 3 * j], feet[r, 3 * j + 1], feet[r, 3 * j + 2]
                     c, s_ = math.cos(yaw), math.sin(yaw)
-                    pts.append(soles[s] @ np.array([[c, s_], [-s_, c]]) + base[:2])
-            if pts and np.isfinite(A["zmp"][r, 0]):
+                    pts.append(soles[side] @ np.array([[c, s_], [-s_, c]]) + (x, y))
+            ok = seg[np.isfinite(zmp[seg, 0])]
+            if pts and ok.size:
                 poly = _hull(np.concatenate(pts))
                 if len(poly) >= 3:
-                    A["zmp"][r, 2] = signed_distance(A["zmp"][r:r + 1, :2], poly)[0]
+                    A["zmp"][ok, 2] = signed_distance(zmp[ok], poly)
