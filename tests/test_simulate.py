@@ -230,3 +230,16 @@ def test_ctrl_c_leaves_a_valid_file_with_what_was_simulated(tmp_path):
     topics = read(out)
     assert [m["kind"] for m in topics["/sim/events"]][-2:] == ["interrupted", "end"]
     assert 0 < len(topics["/sim/pelvis"]) < 400 * 80
+
+
+def test_fast_walk_reaches_khr3s_top_speed_of_table_1():
+    plan = load_plan(PLANS / "fast_walk.yaml")
+    res = simulate(plan)
+    assert not res.fell
+    rec = res.records
+    first, last = rec[3], rec[18]          # the 300 mm strides
+    sched = res.log["sched"][:, 0]
+    k1, k2 = np.searchsorted(sched, [first.t1, last.t2])
+    pel = res.log["pelvis"]
+    speed = (pel[k2, 0] - pel[k1, 0]) / (res.t[k2] - res.t[k1])
+    assert speed * 3.6 >= 1.25

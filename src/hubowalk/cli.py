@@ -182,7 +182,7 @@ def _print_margins(phases, limit: int = 40) -> None:
               help="Switch a controller off (repeatable).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
-@click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.01, show_default=True,
+@click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.005, show_default=True,
               metavar="M", help="Largest bump or pit of the random course (m).")
 @click.option("--model", "model_spec", metavar="PATH", default=None, help=MODEL_HELP)
 @click.option("--control-period", type=click.FloatRange(0.0005, 0.1), default=0.01,

@@ -25,8 +25,8 @@ from typing import Callable
 
 import numpy as np
 
-from .controllers import (CONTROLLERS, Damping, LandingOrientation, LandingTiming,
-                          ZmpControl)
+from .controllers import (CONTROLLERS, Damping, DampingGains, LandingGains,
+                          LandingOrientation, LandingTiming, TimingGains, ZmpControl, ZmpGains)
 from .errors import HubowalkError
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import gait_config, solve_joints
@@ -57,10 +57,14 @@ class SimOptions:
     disable: frozenset[str] = frozenset()
     bumps: tuple[Bump, ...] = ()
     seed: int | None = None
-    roughness: float = 0.01
+    roughness: float = 0.005
     fall_tilt: float = math.radians(40.0)
     fall_height: float = 0.6          # of the planned pelvis height
     settle: float = 1.0               # standing after the plan ends (the ZMP controller's time)
+    damping_gains: DampingGains = field(default_factory=DampingGains)
+    landing_gains: LandingGains = field(default_factory=LandingGains)
+    timing_gains: TimingGains = field(default_factory=TimingGains)
+    zmp_gains: ZmpGains = field(default_factory=ZmpGains)
     damping_sign: float = 1.0
     orientation_sign: float = 1.0
 
@@ -269,7 +273,7 @@ class Simulator:
             z = float(sum(zs) / len(zs))
         else:
             z = float(d.xpos[self.ankle_body[side]][2]) - self.config.ankle_height
-        return min(max(z, -LandingTiming().g.max_reach), 0.1)
+        return min(max(z, -self.options.timing_gains.max_reach), 0.1)
 
     def _wrench(self, side: str) -> tuple[float, float, float, float, float, float]:
         """The ground's wrench on the foot at the F/T sensor, in the sensor frame
@@ -291,10 +295,11 @@ class Simulator:
         gen.push(steps[0])
         pending = steps[1:]
         dt = opt.control_period
-        damping = {s: Damping(sign=opt.damping_sign) for s in SIDES}
-        landing = {s: LandingOrientation(sign=opt.orientation_sign) for s in SIDES}
-        timing = LandingTiming()
-        zmpc = ZmpControl()
+        damping = {s: Damping(opt.damping_gains, sign=opt.damping_sign) for s in SIDES}
+        landing = {s: LandingOrientation(opt.landing_gains, sign=opt.orientation_sign)
+                   for s in SIDES}
+        timing = LandingTiming(opt.timing_gains)
+        zmpc = ZmpControl(opt.zmp_gains)
         use = {name: opt.enabled(name) for name in CONTROLLERS}
         nj = len(self.joint_names)
         log = SimLog()
@@ -563,7 +568,7 @@ class Simulator:
             return
         A = log.arrays
         soles = {s: self.model.sole_polygon(s) for s in SIDES}
-        threshold = LandingTiming().g.contact_force
+        threshold = self.options.timing_gains.contact_force
         loaded = np.stack([A["ft_left"][:n, 2] > threshold, A["ft_right"][:n, 2] > threshold], 1)
         feet = np.concatenate([A["ankle_left"][:n, :2], A["ref"][:n, LEFT + 3:LEFT + 4],
                                A["ankle_right"][:n, :2], A["ref"][:n, RIGHT + 3:RIGHT + 4]], 1)
