@@ -40,6 +40,8 @@ SIDES = ("left", "right")
 #: a landed foot's height is taken as the ground's only beyond this (m): below it, servo lag
 #: and the ankle's compliance, not terrain
 GROUND_DEADBAND = 0.008
+#: a foot that stood off the plan's ground returns to it over this fraction of its next swing
+OFFSET_BLEND = 0.4
 _BASE = {"left": LEFT, "right": RIGHT}
 
 
@@ -412,7 +414,10 @@ class Simulator:
                     base = _BASE[s]
                     if swing == s and k_step >= next_check:   # lifted, not yet landed
                         rec = gen.records[k_step]
-                        u = min(max((t_sched - rec.t1) / (rec.t2 - rec.t1), 0.0), 1.0)
+                        # back to the plan's height over the first part of the swing, while
+                        # the foot has hardly moved forward (so it clears the pit's edge)
+                        u = min(max((t_sched - rec.t1) / (rec.t2 - rec.t1) / OFFSET_BLEND,
+                                    0.0), 1.0)
                         blend = u - math.sin(2 * math.pi * u) / (2 * math.pi)
                         offset[s] = offset_from[s] * (1.0 - blend)
                     elif swing != s:
