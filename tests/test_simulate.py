@@ -25,8 +25,8 @@ from hubowalk.terrain import Bump, parse_bump_spec
 from conftest import PLANS
 
 MODEL = RobotModel.load()
-#: a pit 20 mm deep under the left foot's landing of step 19 of the forward walk (150 mm steps)
-PIT = "x=1.27,y=0.1,length=0.4,width=0.18,height=-0.02"
+#: a pit 40 mm deep under the left foot's landing of step 19 of the forward walk (150 mm steps)
+PIT = "x=1.27,y=0.1,length=0.4,width=0.18,height=-0.04"
 
 
 def simulate(plan, **kw):
