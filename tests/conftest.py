@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+
+# offscreen OpenGL for the rendering tests, chosen before anything imports MuJoCo
+os.environ.setdefault("MUJOCO_GL", "egl")
 from pathlib import Path
 
 import pytest

@@ -302,6 +302,96 @@ def _print_sim_summary(result, output: str) -> None:
     console.print(table)
 
 
+# ---------------------------------------------------------------------- plot, render
+
+@main.command("plot")
+@click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="FIGURE",
+              type=click.Path(dir_okay=False), help="The figure: .png, .svg or .pdf.")
+@click.option("--kind", type=click.Choice(["profile", "marking", "forward", "zmp", "ft",
+                                           "joints"]), default=None,
+              help="Which figure (default: profile for a plan, zmp for a run).")
+@click.option("--size", nargs=2, type=click.FloatRange(2.0, 40.0), default=(10.0, 6.0),
+              show_default=True, metavar="W H", help="Figure size in inches.")
+@click.option("--dpi", type=click.IntRange(30, 600), default=100, show_default=True)
+def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> None:
+    """Redraw the paper's figures from a plan or a run.
+
+    INPUT is a plan (.yaml) or an MCAP file from `hubowalk plan` or `hubowalk simulate`.
+
+    \b
+      profile   ankle and pelvis x against time, t1, t0, t2 marked (Fig. 5, 6)
+      marking   pelvis sway and step period against time (Fig. 16)
+      forward   step length and ankle trajectories, landing holds marked (Fig. 17)
+      zmp       planned against measured ZMP inside the soles (runs)
+      ft        ankle F/T forces and moments, controllers and landing holds (runs)
+      joints    leg joints, planned or commanded against measured
+
+    Needs matplotlib: pip install 'hubowalk[plot]'.
+    """
+    import tempfile
+
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise InputError("plot needs matplotlib: pip install 'hubowalk[plot]'") from None
+    from .mcaplog import publish
+    from .plots import FORMATS, load_walk, plot
+
+    ext = os.path.splitext(output)[1].lower()
+    if ext not in FORMATS:
+        raise InputError(f"{output}: the figure must be .png, .svg or .pdf")
+    directory = os.path.dirname(os.path.abspath(output))
+    if not os.path.isdir(directory):
+        raise InputError(f"{output}: the directory {directory} does not exist")
+    try:
+        walk = load_walk(input_file)
+        kind = kind or ("zmp" if walk.is_run else "profile")
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
+                                   dir=directory)
+        os.close(fd)
+        try:
+            plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
+            publish(tmp, output)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {kind} of {walk.title}")
+
+
+@main.command("render")
+@click.argument("input_file", metavar="RUN.mcap", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="VIDEO",
+              type=click.Path(dir_okay=False), help="The video: .mp4 or .gif.")
+@click.option("--fps", type=click.FloatRange(1.0, 120.0), default=30.0, show_default=True)
+@click.option("--size", nargs=2, type=click.IntRange(64, 3840), default=(640, 360),
+              show_default=True, metavar="W H", help="Frame size in pixels.")
+@click.option("--speed", type=click.FloatRange(0.05, 20.0), default=1.0, show_default=True,
+              help="Playback speed against real time.")
+@click.option("--at", "at", type=float, default=None, metavar="T",
+              help="With a .png output: the one frame at time T (s; default mid-run).")
+def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
+               at: float | None) -> None:
+    """Render a simulated run to a video (.mp4, .gif) or one frame (.png), the camera
+    following the robot.
+
+    Offscreen MuJoCo rendering, with no display and no GPU: it uses MUJOCO_GL=egl (Mesa's
+    libEGL) unless MUJOCO_GL says otherwise (osmesa: apt install libosmesa6). .mp4 needs
+    imageio-ffmpeg, .gif Pillow: pip install 'hubowalk[plot]'.
+    """
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from .render import render_run
+
+    try:
+        n = render_run(input_file, output, fps=fps, width=size[0], height=size[1], speed=speed,
+                       at=at)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {n} frames at {fps:g} fps, {size[0]}x{size[1]}")
+
+
 # ---------------------------------------------------------------------- check
 
 @main.group("check")
@@ -317,13 +407,9 @@ CONTROLLER_EVENTS = ("landing_hold_start", "landing_hold_end", "early_touch_down
 
 
 def _is_mcap(path: str) -> bool:
-    if path.lower().endswith(".mcap"):
-        return True
-    try:
-        with open(path, "rb") as fh:
-            return fh.read(5) == b"\x89MCAP"
-    except OSError:
-        return False
+    from .mcaplog import is_mcap
+
+    return is_mcap(path)
 
 
 def _report_table(title: str, reports) -> RichTable:

@@ -72,8 +72,12 @@ def _phase_at(t: float, steps: tuple[StepRecord, ...]) -> str:
 
 
 def solve_joints(model: RobotModel, t: np.ndarray, pos: np.ndarray,
-                 steps: tuple[StepRecord, ...] = ()) -> JointTrajectory:
+                 steps: tuple[StepRecord, ...] = (), strict: bool = True) -> JointTrajectory:
     """Joint trajectories for Cartesian samples ``pos`` (N, 12) in :data:`gait.CHANNELS` order.
+
+    With ``strict`` (the default) a pose out of reach or past a limit raises; without, the
+    straight-leg solution toward an unreachable ankle is kept (for references a simulation
+    moved, such as a foot reaching into a pit).
 
     Raises:
         UnreachableError: naming the step, the time and by how much, for the worst offence.
@@ -88,14 +92,14 @@ def solve_joints(model: RobotModel, t: np.ndarray, pos: np.ndarray,
         sol = leg_ik(leg, pelvis_pos, pelvis_rot, pos[:, base:base + 3],
                      rot_z(pos[:, base + 3]))
         k = int(np.argmax(sol.excess))
-        if sol.excess[k] > 1e-9:
+        if strict and sol.excess[k] > 1e-9:
             raise UnreachableError(
                 f"{_phase_at(float(t[k]), steps)}, t = {t[k]:.3f} s: the {side} ankle is "
                 f"{sol.excess[k] * 1000:.1f} mm beyond the leg's {leg.reach:.3f} m reach "
                 "(lower the pelvis height, shorten the stride or the side step)")
         over = limit_violation(leg, sol.q)
         k, j = np.unravel_index(int(np.argmax(over)), over.shape)
-        if over[k, j] > 1e-9:
+        if strict and over[k, j] > 1e-9:
             name = LEG_JOINTS[side][j]
             lo, hi = leg.lower[j], leg.upper[j]
             raise UnreachableError(

@@ -415,6 +415,17 @@ class TopicData:
     messages: list[dict[str, Any]]
 
 
+def is_mcap(path: str) -> bool:
+    """True for a path ending in .mcap, or a file that starts with MCAP's magic bytes."""
+    if path.lower().endswith(".mcap"):
+        return True
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(5) == b"\x89MCAP"
+    except OSError:
+        return False
+
+
 def _open(path: str):
     try:
         return open(path, "rb")
