@@ -214,6 +214,8 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
     Exit status 1 when the robot falls (the file holds everything up to the fall). Ctrl-C
     ends the run and writes what was simulated.
     """
+    from .gait import generate
+    from .joints import gait_config, plan_joints
     from .mcaplog import LogWriter
     from .plan import load_plan
     from .simlog import write_simulation
@@ -233,15 +235,13 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                              roughness=roughness, settle=settle)
         model = _load_model(model_spec or plan.model, plan_file)
         sim = Simulator(plan, model, options)
-        from .joints import plan_joints
-        from .gait import generate
-        from .joints import gait_config
-
-        plan_joints(model, generate(plan, config=gait_config(plan, model)))  # reachable?
+        # refuse an unreachable plan before simulating it, as `plan` does
+        plan_joints(model, generate(plan, config=gait_config(plan, model)))
         log = LogWriter(output)
     except HubowalkError as exc:
-        raise InputError(f"{plan_file}: {exc}" if "plan_file" not in str(exc) and
-                         not str(exc).startswith(plan_file) else str(exc)) from None
+        text = str(exc)
+        raise InputError(text if text.startswith(plan_file) or text.startswith("--")
+                         else f"{plan_file}: {text}") from None
 
     total = plan.duration + settle
     result = None
