@@ -286,3 +286,17 @@ def test_written_mcap_is_indexed_ordered_and_streamable(run, tmp_path):
                                 validate_crcs=True).records)
     n = sum(1 for r in records if type(r).__name__ == "Message")
     assert n == len(times)
+
+
+def test_numbers_that_are_not_finite_are_written_as_json_null(tmp_path):
+    from hubowalk.mcaplog import LogWriter, write_poses, write_rows
+
+    out = tmp_path / "nan.mcap"
+    t = np.array([0.0, 0.01])
+    with LogWriter(out) as log:
+        write_poses(log, "/p", t, np.array([[0.0, 1.0, 2.0], [np.nan, 1.0, 2.0]]),
+                    np.zeros(2), digits=10)
+        write_rows(log, "/r", "hubowalk.R", t, {"a": np.array([1.0, np.inf])}, "r")
+    raw = read_raw(out)
+    assert raw["/p"][1][2]["pose"]["position"]["x"] is None
+    assert raw["/r"][1][2]["a"] is None

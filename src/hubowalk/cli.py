@@ -249,6 +249,12 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
         result = _run_with_progress(sim, total)
         write_simulation(log, result)
         log.close(keep=True)
+    except KeyboardInterrupt:
+        # a second Ctrl-C, while writing: keep what is written (a valid, shorter file)
+        log.close(keep=result is not None)
+        err_console.print(f"interrupted while writing; {output} holds what was written"
+                          if result is not None else "interrupted; nothing written")
+        sys.exit(130)
     except BaseException:
         log.close(keep=result is not None)
         raise

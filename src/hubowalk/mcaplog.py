@@ -363,8 +363,17 @@ def write_poses(log: LogWriter, topic: str, t: np.ndarray, xyz: np.ndarray, yaw:
            f'"orientation":{{"x":0.0,"y":0.0,"z":{f},"w":{f}}}}}}}')
     ns = np.round(t * 1e9).astype(np.int64)
     rows = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
-    vals = np.column_stack([xyz, qz, qw]).tolist()
-    log.write_many(cid, ns, [fmt % (a[0], a[1], *v) for a, v in zip(rows, vals)])
+    arr = np.column_stack([xyz, qz, qw])
+    vals = arr.tolist()
+    if np.isfinite(arr).all():
+        log.write_many(cid, ns, [fmt % (a[0], a[1], *v) for a, v in zip(rows, vals)])
+    else:   # JSON has no NaN: such a number is written null
+        f = number_format(digits)
+        loose = fmt.replace(f, "%s")
+        num = _num if digits is None else (lambda x: f"{x:.{digits}g}" if math.isfinite(x)
+                                           else "null")
+        log.write_many(cid, ns, [loose % (a[0], a[1], *(num(x) for x in v))
+                                 for a, v in zip(rows, vals)])
 
 
 def write_rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,

@@ -312,6 +312,7 @@ class Simulator:
                            "ctrl": 10, "tilt": 1, "support": 1, "zmpoff": 2})
         events: list[Event] = []
         fell = interrupted = False
+        complete = 0
         t_sched = 0.0
         checked_landing = -1
         next_check = 0
@@ -517,6 +518,7 @@ class Simulator:
                                 1.0 if timing.holding else 0.0, 1.0 if zmpc.active else 0.0)
                 A["support"][r, 0] = 0 if swing is None else (1 if swing == "right" else 2)
                 A["zmpoff"][r, 0], A["zmpoff"][r, 1] = zmpc.dx, zmpc.dy
+                complete = log.n          # this row is whole (Ctrl-C may strike anywhere)
                 steps_done = next_check
 
                 # ---------------- fall?
@@ -548,6 +550,7 @@ class Simulator:
                     break
         except KeyboardInterrupt:
             interrupted = True
+            log.n = complete              # drop a row the interrupt left half-written
             events.append(Event(d.time, "interrupted", -1, "Ctrl-C"))
         wall = wallclock.perf_counter() - t0_wall
         outcome = "fell" if fell else ("interrupted" if interrupted else "finished")
