@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from hubowalk.gait import GaitConfig, WalkGenerator, generate, time_grid
+from hubowalk.gait import GaitConfig, WalkGenerator, generate
 from hubowalk.plan import Plan, Step
 
 

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from hubowalk.gait import generate
-from hubowalk.joints import gait_config, plan_joints, solve_joints
+from hubowalk.joints import gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan
 from hubowalk.zmp import (PinocchioModel, plan_zmp, signed_distance, support_margins,

@@ -338,7 +338,7 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
     import tempfile
 
     try:
-        import matplotlib  # noqa: F401
+        import matplotlib  # noqa: F401  (only to tell the user what is missing)
     except ImportError:
         raise InputError("plot needs matplotlib: pip install 'hubowalk[plot]'") from None
     from .mcaplog import publish

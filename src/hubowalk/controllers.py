@@ -55,7 +55,13 @@ def _recover(value: float, dt: float, tau: float) -> float:
 
 
 class Damping:
-    """Damping controller of one ankle (roll and pitch)."""
+    """Damping controller of one ankle (roll and pitch).
+
+    ``M`` is the ground's moment on the foot about the sensor's X (roll) and Y (pitch) axes,
+    and the output adds to the ankle roll and pitch joint references (both about +X and +Y):
+    with these conventions the coded law damps the oscillation as it is (``sign`` = 1; the
+    simulation test ``test_damping_lowers_the_single_support_oscillation`` measures it). A
+    model with other sensor or joint conventions flips it with ``sign``."""
 
     def __init__(self, gains: DampingGains | None = None, sign: float = 1.0) -> None:
         self.g = gains or DampingGains()

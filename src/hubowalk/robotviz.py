@@ -184,7 +184,7 @@ def urdf(model: RobotModel) -> str:
 
     mj = model.mj
     name = mj.names[:mj.names.find(b"\0")].decode() or "robot"
-    lines = [f'<?xml version="1.0"?>', f'<robot name={quoteattr(name)}>']
+    lines = ['<?xml version="1.0"?>', f'<robot name={quoteattr(name)}>']
     for b in range(1, mj.nbody):
         body = mj.body(b).name
         lines.append(f'  <link name={quoteattr(body)}>')

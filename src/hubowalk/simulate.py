@@ -67,8 +67,6 @@ class SimOptions:
     landing_gains: LandingGains = field(default_factory=LandingGains)
     timing_gains: TimingGains = field(default_factory=TimingGains)
     zmp_gains: ZmpGains = field(default_factory=ZmpGains)
-    damping_sign: float = 1.0
-    orientation_sign: float = 1.0
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -297,9 +295,8 @@ class Simulator:
         gen.push(steps[0])
         pending = steps[1:]
         dt = opt.control_period
-        damping = {s: Damping(opt.damping_gains, sign=opt.damping_sign) for s in SIDES}
-        landing = {s: LandingOrientation(opt.landing_gains, sign=opt.orientation_sign)
-                   for s in SIDES}
+        damping = {s: Damping(opt.damping_gains) for s in SIDES}
+        landing = {s: LandingOrientation(opt.landing_gains) for s in SIDES}
         timing = LandingTiming(opt.timing_gains)
         zmpc = ZmpControl(opt.zmp_gains)
         use = {name: opt.enabled(name) for name in CONTROLLERS}
@@ -386,7 +383,6 @@ class Simulator:
                         events.append(Event(d.time, "landing_hold_start", rec.index,
                                             f"{rec.swing} foot not on the ground at the end "
                                             "of its swing"))
-                hold_ended = False
                 if timing.holding:
                     sw_side = gen.records[checked_landing].swing
                     hold_ended = timing.update(touching[sw_side], dt)
