@@ -109,7 +109,9 @@ def test_online_ik_tick_equals_the_vectorized_solution(q, pose, side):
     out = np.empty(6)
     excess = leg_ik_tick(leg, P[0], R[0].tolist(), ank[0], Ra[0].tolist(), out)
     if sol.q[0, 3] > 1e-3:     # at a straight knee acos is flat: compare where it lands
-        np.testing.assert_allclose(out, sol.q[0], atol=1e-12)
+        # angles equal as angles: -pi and pi are the same yaw
+        diff = (out - sol.q[0] + np.pi) % (2 * np.pi) - np.pi
+        np.testing.assert_allclose(diff, 0.0, atol=1e-12)
     back, _ = leg_fk(leg, P, R, out[None])
     assert np.max(np.abs(back - ank)) < 1e-9
     assert excess == pytest.approx(sol.excess[0], abs=1e-12)
