@@ -10,6 +10,12 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from hypothesis import settings
+
+# the same examples on every run, so that CI judges the code, not the draw; explore more with
+# HUBOWALK_EXAMPLES=... (the gait properties) or a different profile
+settings.register_profile("hubowalk", derandomize=True, deadline=None)
+settings.load_profile("hubowalk")
 
 from hubowalk.cli import main
 
