@@ -33,6 +33,15 @@ steps:
     assert plan.steps[1] == plan.steps[3]
 
 
+def test_default_sway_is_the_inverted_pendulums_but_at_least_5_cm():
+    # the steady sway of a LIPM (CoM 0.75 m, ZMP alternating at +-0.0885 m every T)
+    w = math.sqrt(9.81 / 0.75)
+    for T in (0.5, 0.8, 1.2, 1.5):
+        lipm = 0.0885 * (1 - 1 / math.cosh(w * T / 2))
+        assert Step(period=T).sway == pytest.approx(max(0.05, lipm), abs=1e-12)
+    assert Step(period=1.5).sway == pytest.approx(0.0768, abs=1e-4)
+
+
 def test_derived_defaults_follow_the_period_and_sway():
     s = Step(period=0.75, sway=0.047)
     assert s.alpha == pytest.approx(1 / 0.75) and s.beta == pytest.approx(1 / 0.75)

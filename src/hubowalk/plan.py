@@ -63,7 +63,10 @@ STEP_KEYS: dict[str, KeySpec] = {
     "turn": KeySpec("deg", 0.0, -45.0, 45.0,
                     "heading change of the landing foot (positive: to the left)",
                     degrees=True),
-    "sway": KeySpec("m", 0.05, 0.0, 0.15, "Sy: peak pelvis displacement toward the support foot"),
+    "sway": KeySpec("m", None, 0.0, 0.15,
+                    "Sy: peak pelvis displacement toward the support foot; default the sway "
+                    "of KHR-3's linear inverted pendulum for the period, at least 0.05 m "
+                    "(0.05 m up to 0.8 s, 0.077 m at 1.5 s)"),
     "lift": KeySpec("m", 0.03, 0.0, 0.2, "swing ankle clearance at mid-swing"),
     "alpha": KeySpec("1/s", None, 0.0, 20.0,
                      "pelvis x speed at t1 and t2 is alpha*b and alpha*f; default 1/period"),
@@ -99,7 +102,31 @@ MAX_REPEAT = 100000
 MAX_STEPS = 200000
 
 
+#: the linear inverted pendulum behind the default sway: KHR-3's centre of mass height (m)
+#: and half its foot spacing (m)
+LIPM_HEIGHT = 0.75
+LIPM_HALF_SPACING = 0.0885
+#: the least default sway (m): below 0.8 s the pendulum's own sway is too little for the
+#: simulated KHR-3, whose compliant ankles make it rock
+MIN_SWAY = 0.05
+
+
+def lipm_sway(period: float) -> float:
+    """The steady sway amplitude of a linear inverted pendulum whose ZMP alternates between
+    the feet every ``period``::
+
+        Sy = d (1 - 1 / cosh(w T / 2)),   w = sqrt(g / z_c)
+
+    with ``d`` half the foot spacing and ``z_c`` the height of the centre of mass (KHR-3's:
+    0.0885 m, 0.75 m): 0.027 m at 0.5 s, 0.049 m at 0.8 s, 0.077 m at 1.5 s. Slow steps need the
+    weight carried over the foot, fast ones only rocked toward it."""
+    w = math.sqrt(9.81 / LIPM_HEIGHT)
+    return LIPM_HALF_SPACING * (1.0 - 1.0 / math.cosh(0.5 * w * period))
+
+
 def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
+    if name == "sway":
+        return max(MIN_SWAY, lipm_sway(period))
     if name in ("alpha", "beta"):
         return 1.0 / period
     if name == "sway_velocity":
@@ -121,7 +148,7 @@ class Step:
     stride: float = 0.0
     side: float = 0.0
     turn: float = 0.0
-    sway: float = 0.05
+    sway: float | None = None
     lift: float = 0.03
     alpha: float | None = None
     beta: float | None = None
@@ -142,7 +169,7 @@ class Step:
             if problem:
                 raise PlanError(problem, where=f.name)
             object.__setattr__(self, f.name, float(value))
-        for name in ("alpha", "beta", "sway_velocity"):
+        for name in ("sway", "alpha", "beta", "sway_velocity"):
             if getattr(self, name) is None:
                 object.__setattr__(self, name, _derived(name, self.period, self.sway,
                                                         self.dsp_ratio))
