@@ -125,3 +125,12 @@ def test_marking_time_changes_period_at_the_papers_times():
             changes.append(round(t, 6))
     assert changes[:3] == [4.875, 10.825, 16.525]
     assert plan.steps[0].sway == pytest.approx(1.4 * 0.047)
+
+
+def test_a_sway_far_from_the_periods_is_warned_about():
+    from hubowalk.plan import sway_warnings
+
+    plan = Plan(steps=(Step(),) + (Step(period=1.2, sway=0.03),) * 3 + (Step(),))
+    (line,) = sway_warnings(plan)
+    assert line.startswith("steps 1-3: sway 30 mm") and "1.20 s" in line
+    assert sway_warnings(Plan(steps=(Step(),) * 4)) == []

@@ -139,6 +139,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
                                 "(distance inside the support polygon)")
     console.print(table)
     _print_margins(phases)
+    _warn_sway(plan)
     back = pelvis_reversal(traj)
     if back > 1e-3:
         err_console.print(f"warning: the pelvis moves backward by {back * 1000:.1f} mm in this "
@@ -151,6 +152,13 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             f"in {len(outside)} of {len(phases)} phases (worst {worst.margin * 1000:+.1f} mm, "
             f"{worst.phase} at t = {worst.time:.2f} s); on the robot the controllers must "
             "make up for it")
+
+
+def _warn_sway(plan) -> None:
+    from .plan import sway_warnings
+
+    for line in sway_warnings(plan):
+        err_console.print(f"warning: {line}")
 
 
 def _print_margins(phases, limit: int = 40) -> None:
@@ -259,6 +267,7 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
         log.close(keep=result is not None)
         raise
     _print_sim_summary(result, output)
+    _warn_sway(plan)
     if result.interrupted:
         err_console.print(f"interrupted at t = {result.sim_time:.2f} s; {output} holds the run "
                           "so far")

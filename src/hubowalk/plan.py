@@ -124,6 +124,27 @@ def lipm_sway(period: float) -> float:
     return LIPM_HALF_SPACING * (1.0 - 1.0 / math.cosh(0.5 * w * period))
 
 
+def sway_warnings(plan: "Plan", low: float = 0.7, high: float = 1.5) -> list[str]:
+    """Steps whose sway is far from the default for their period (outside ``low``..``high``
+    times it): too little and slow steps cannot carry the weight over the foot, too much and
+    fast ones throw it past. One line per run of such steps."""
+    out, run = [], None
+    for i, step in enumerate(plan.steps + (None,)):
+        bad = step is not None and not (low <= step.sway / _derived("sway", step.period, 0.0,
+                                                                     step.dsp_ratio) <= high)
+        if bad and run is None:
+            run = i
+        if not bad and run is not None:
+            s0 = plan.steps[run]
+            want = _derived("sway", s0.period, 0.0, s0.dsp_ratio)
+            steps = f"step {run}" if i - 1 == run else f"steps {run}-{i - 1}"
+            out.append(f"{steps}: sway {s0.sway * 1000:.0f} mm is far from the "
+                       f"{want * 1000:.0f} mm a {s0.period:.2f} s step wants (the default); "
+                       "the simulated robot may fall")
+            run = None
+    return out
+
+
 def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
     if name == "sway":
         return max(MIN_SWAY, lipm_sway(period))
