@@ -129,8 +129,11 @@ def test_swing_lift_reaches_lift_at_mid_swing_with_zero_speed_at_both_ends():
         m, tau = swing_samples(traj, r)
         z = traj.pos[m, sw + 2] - 0.083
         np.testing.assert_allclose(z, 0.04 * (1 - np.cos(2 * np.pi * tau)) / 2, atol=1e-12)
-        k1, k2 = np.flatnonzero(m)[[0, -1]]
-        assert abs(traj.vel[k1, sw + 2]) < 1e-9 or traj.t[k1] > r.t1
+        # zero vertical speed at lift-off and landing, exactly there (closed form)
+        _, v = traj.pieces.evaluate(np.array([r.t1 + 1e-12, r.t2 - 1e-12]))
+        assert np.max(np.abs(v[:, sw + 2])) < 1e-9
+        _, v_mid = traj.pieces.evaluate(np.array([0.5 * (r.t1 + r.t2)]))
+        assert abs(v_mid[0, sw + 2]) < 1e-9          # the top of the lift
         assert np.max(z) == pytest.approx(0.04, abs=1e-6)
 
 
