@@ -233,6 +233,7 @@ class Simulator:
             raise SimulationError(f"{model.path}: actuator on {missing[0]}, not a leg joint")
         self.act_map = [leg_index[n] for n in act_joint]
         self.act_of_joint = {n: i for i, n in enumerate(act_joint)}
+        self.act_joint_index = np.array([self.joint_names.index(n) for n in act_joint])
         self.passive_stiff = np.array([m.jnt_stiffness[mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in self.joint_names])
         self.legs = model.legs
@@ -496,10 +497,11 @@ class Simulator:
                 A["ankle_right"][r] = d.xpos[self.ankle_body["right"]]
                 A["jpos"][r] = qp[self.qadr]
                 A["jvel"][r] = d.qvel[self.vadr]
-                eff = -self.passive_stiff * A["jpos"][r]
-                for i, name in enumerate(self.actuator_names):
-                    eff[self.joint_names.index(name)] = d.actuator_force[i]
-                A["jeff"][r] = eff
+                # passive joints: the spring's torque; actuated ones: the servo's force
+                eff = A["jeff"][r]
+                np.multiply(self.passive_stiff, A["jpos"][r], out=eff)
+                eff *= -1.0
+                eff[self.act_joint_index] = d.actuator_force
                 A["cmd"][r] = d.ctrl
                 A["ft_left"][r] = w["left"]
                 A["ft_right"][r] = w["right"]
