@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+
 import pytest
 
 from hubowalk.errors import PlanError
@@ -45,8 +47,33 @@ def test_default_sway_is_the_inverted_pendulums_but_at_least_5_cm():
 def test_derived_defaults_follow_the_period_and_sway():
     s = Step(period=0.75, sway=0.047)
     assert s.alpha == pytest.approx(1 / 0.75) and s.beta == pytest.approx(1 / 0.75)
-    assert s.sway_velocity == pytest.approx(4 * 0.047 / (0.75 * 1.05))
+    # alpha_1 = k (2 d - Sy) / (2 h), k = w^2 h^2, h half the swing (lipm_sway_velocity)
+    h = 0.5 * 0.75 * 0.95
+    assert s.sway_velocity == pytest.approx(9.81 / 0.75 * h * (2 * 0.0885 - 0.047) / 2)
+    # a long double support glides at alpha_1: no more than one sway, no less than 4 Sy/T'
+    long = Step(period=1.6, dsp_ratio=0.5, sway=0.06)
+    assert long.sway_velocity == pytest.approx(4 * 0.06 / (1.6 * 1.5))
     assert Step(period=0.75, alpha=2.0).alpha == 2.0
+
+
+def test_default_sway_velocity_keeps_the_pendulums_zmp_on_the_support_ankle():
+    # independent truth: the generated pelvis sway, differentiated numerically, through the
+    # LIPM's ZMP p = y - y'' z_c / g; at lift-off and at mid-swing it averages to the ankle
+    from hubowalk.gait import GaitConfig, generate
+    plan = Plan(steps=(Step(period=0.8),) * 6, start_duration=1.2)
+    traj = generate(plan, rate=1000.0, config=GaitConfig())
+    t, y = traj.t, traj.pelvis[:, 1]
+    acc = np.gradient(np.gradient(y, t), t)
+    zmp = y - acc * 0.75 / 9.81
+    for rec in traj.steps[1:4]:
+        sup_y = rec.support[1]
+        i1 = np.searchsorted(t, rec.t1 + 0.005)
+        im = np.searchsorted(t, 0.5 * (rec.t1 + rec.t2))
+        side = math.copysign(1.0, sup_y)
+        mean = 0.5 * (zmp[i1] + zmp[im]) * side
+        assert mean == pytest.approx(0.0885, abs=0.004)
+        # and neither end comes near the sole's edges (70 mm either side of the ankle)
+        assert abs(zmp[i1] * side - 0.0885) < 0.045 and abs(zmp[im] * side - 0.0885) < 0.045
 
 
 def test_every_step_key_has_its_documented_default():

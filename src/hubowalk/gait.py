@@ -86,6 +86,10 @@ PhaseKind = Literal["start", "swing", "dsp", "stop"]
 
 #: the last half sway of a stop goes this far (a fraction of the last step's Sy)
 STOP_SWAY = 0.5
+#: ... or further, so that it stops the sway at no more than this deceleration (m/s^2):
+#: about 3x what a linear inverted pendulum (CoM 0.75 m, ZMP on the ankle 0.0885 m out) does;
+#: a faster sway (a larger alpha_1) would otherwise stop within a few milliseconds
+STOP_DECEL = 4.0
 
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
@@ -609,7 +613,8 @@ class WalkGenerator:
         """Come to rest: the last half sway, then back to the centre line.
 
         Across the walking direction the pelvis finishes the sway it is in (a cubic to rest at
-        the last step's Sy over the feet it moves toward, over half the last swing), then
+        the last step's Sy over the feet it moves toward, over half the last swing, or further
+        if that parabola would decelerate harder than :data:`STOP_DECEL`), then
         shifts smoothly back to the centre line between the feet. Along the walking
         direction one cubic brings it to rest ``v T / 3`` further on: monotone, and ending with
         zero velocity and zero acceleration.
@@ -623,6 +628,8 @@ class WalkGenerator:
         x_coef = pr.hermite(p_loc[0], p_loc[0] + v_loc[0] * T / 3.0, v_loc[0], 0.0, T)
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
         reach = max(STOP_SWAY * last.sway, abs(p_loc[1]))
+        if reach > abs(p_loc[1]) + 1e-9:      # a parabola stops the sway: not too hard
+            reach = max(reach, abs(p_loc[1]) + v_loc[1] ** 2 / (2.0 * STOP_DECEL))
         peak = toward * reach
         if toward == 0.0 or reach <= abs(p_loc[1]) + 1e-9:
             durations = [T]

@@ -74,9 +74,10 @@ STEP_KEYS: dict[str, KeySpec] = {
                     "pelvis x speed at t0 is beta*|f-b|; default 1/period"),
     "sway_velocity": KeySpec("m/s", None, 0.0, 2.0,
                              "alpha_1: pelvis y speed through the centre line at t1 and t2; "
-                             "default 4*sway/(period*(1+dsp_ratio)): each half of the sway "
-                             "is then a parabola, whose constant deceleration puts the ZMP on "
-                             "the support foot from lift-off"),
+                             "default: the speed that keeps the pendulum's ZMP on the support "
+                             "ankle through the swing (lipm_sway_velocity), at least "
+                             "4*sway/(period*(1+dsp_ratio)), at most sway/dsp_time and the "
+                             "6*sway/swing that keeps each half sway monotone"),
 }
 
 #: Top-level numeric keys of a plan beyond INTERFACES.md's (added, never renamed).
@@ -124,6 +125,24 @@ def lipm_sway(period: float) -> float:
     return LIPM_HALF_SPACING * (1.0 - 1.0 / math.cosh(0.5 * w * period))
 
 
+def lipm_sway_velocity(period: float, sway: float, dsp_ratio: float = 0.0) -> float:
+    """alpha_1 for which the sway of eq. (4) keeps the ZMP of a linear inverted pendulum on
+    the support ankle: each half of the sway is a cubic over ``h = (1 - r) T / 2`` from the
+    centre line at ``alpha_1`` to ``Sy`` at rest, so its ZMP ``y - y''/w^2`` is
+    ``(4 a h - 6 Sy)/k`` at lift-off and ``Sy + (6 Sy - 2 a h)/k`` at mid-swing
+    (``k = w^2 h^2``, ``w = sqrt(g / z_c)``). Their mean on the ankle (``d`` from the centre
+    line) gives::
+
+        alpha_1 = k (2 d - Sy) / (2 h)
+
+    (0.316 m/s for 50 mm at 0.8 s where ``4 Sy / T`` gives 0.238 m/s: the ZMP would sweep
+    from 55 mm inside the ankle at lift-off to 73 mm outside it, at the sole's edge, at
+    mid-swing, and the compliant ankles lag that sway)."""
+    w2 = 9.81 / LIPM_HEIGHT
+    h = 0.5 * period * (1.0 - dsp_ratio)
+    return max(0.0, w2 * h * h * (2.0 * LIPM_HALF_SPACING - sway) / (2.0 * h))
+
+
 def sway_warnings(plan: "Plan", low: float = 0.7, high: float = 1.5) -> list[str]:
     """Steps whose sway is far from the default for their period (outside ``low``..``high``
     times it): too little and slow steps cannot carry the weight over the foot, too much and
@@ -151,7 +170,12 @@ def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
     if name in ("alpha", "beta"):
         return 1.0 / period
     if name == "sway_velocity":
-        return 4.0 * sway / (period * (1.0 + dsp_ratio))
+        # at most 3 Sy/h, which keeps each half sway monotone (Fritsch-Carlson), and
+        # Sy/dsp_time, which keeps a long double support's glide within one sway
+        glide = sway / (period * dsp_ratio) if dsp_ratio > 0.0 else math.inf
+        monotone = 6.0 * sway / (period * (1.0 - dsp_ratio))
+        return max(4.0 * sway / (period * (1.0 + dsp_ratio)),
+                   min(lipm_sway_velocity(period, sway, dsp_ratio), glide, monotone))
     raise KeyError(name)
 
 
