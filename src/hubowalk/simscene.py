@@ -8,10 +8,14 @@ its bottom). The result is the same ground everywhere else: z = 0, same friction
 
 from __future__ import annotations
 
+import math
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
+from .gait import GaitConfig, build
+from .plan import Plan
 from .terrain import Bump
 
 #: half-extent of the ground that is tiled when there are pits (m): the walking area
@@ -20,22 +24,137 @@ GROUND_Y = (-20.0, 20.0)
 TILE_DEPTH = 0.5
 
 
-def random_course(seed: int, length: float, roughness: float = 0.01, spacing: float = 0.6,
-                  start: float = 0.4, lateral: float = 0.25) -> tuple[Bump, ...]:
-    """A seeded random course along X: a bump or pit every ``spacing`` metres on average,
-    heights uniform in ``[-roughness, roughness]`` (at least a quarter of it), from ``start``
-    to ``length`` (and at least 2 m of it, so that marking time meets some too), each 0.2 to
-    0.5 m long and 0.3 to 0.8 m wide, centred within ``lateral`` of the path."""
+#: the built-in KHR-3's sole about its ankle point (m): ahead, behind, width (models/README.md)
+SOLE_FRONT, SOLE_BACK, SOLE_WIDTH = 0.153, 0.081, 0.14
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """Where a foot stands (its ankle point, world x, y and heading, m and rad) and, for a
+    landing, where it lifted off (``None`` for a foot standing there from the start)."""
+
+    x: float
+    y: float
+    yaw: float
+    from_x: float | None = None
+    from_y: float | None = None
+
+
+def footholds(plan: Plan, config: GaitConfig | None = None) -> tuple[Foothold, ...]:
+    """The plan's footholds as the gait generator lays them: the two starting feet, then
+    every landing with the point its foot lifted from (the swing path)."""
+    cfg = config or GaitConfig.from_plan(plan)
+    half = 0.5 * cfg.foot_spacing
+    out = [Foothold(0.0, half, 0.0), Foothold(0.0, -half, 0.0)]
+    where = {"left": (0.0, half), "right": (0.0, -half)}
+    for rec in build(plan.steps, cfg).records:
+        x0, y0 = where[rec.swing]
+        x, y, yaw = rec.landing
+        out.append(Foothold(float(x), float(y), float(yaw), float(x0), float(y0)))
+        where[rec.swing] = (float(x), float(y))
+    return tuple(out)
+
+
+def _sole_box(f: Foothold, front: float, back: float, width: float
+              ) -> tuple[float, float, float, float]:
+    """Axis-aligned box (x0, x1, y0, y1) around a sole at a foothold (any heading)."""
+    c, s_ = math.cos(f.yaw), math.sin(f.yaw)
+    xs, ys = [], []
+    for a in (-back, front):
+        for b in (-0.5 * width, 0.5 * width):
+            xs.append(f.x + c * a - s_ * b)
+            ys.append(f.y + s_ * a + c * b)
+    return min(xs), max(xs), min(ys), max(ys)
+
+
+def _overlaps(box, others, margin: float) -> bool:
+    x0, x1, y0, y1 = box
+    return any(x0 < b[1] + margin and b[0] < x1 + margin and y0 < b[3] + margin
+               and b[2] < y1 + margin for b in others)
+
+
+def _feature(rng: np.random.Generator, f: Foothold, front: float, back: float, width: float,
+             h: float) -> tuple[tuple[float, float, float, float], float]:
+    """One box at a landing (see :func:`random_course`): (x0, x1, y0, y1) and its height."""
+    sx0, sx1, sy0, sy1 = _sole_box(f, front, back, width)
+    kind = int(rng.integers(0, 3))       # 0 whole sole, 1 part of it, 2 across the swing path
+    if kind == 0:
+        m = rng.uniform(0.02, 0.08, size=4)
+        return (float(sx0 - m[0]), float(sx1 + m[1]), float(sy0 - m[2]), float(sy1 + m[3])), h
+    if kind == 1:
+        edge = int(rng.integers(0, 4))   # the box comes in from the toe (+x), heel, left, right
+        frac = float(rng.uniform(0.2, 0.8))
+        reach = float(rng.uniform(0.05, 0.2))
+        m = rng.uniform(0.02, 0.08, size=2)
+        if edge < 2:
+            cut = sx1 - frac * (sx1 - sx0) if edge == 0 else sx0 + frac * (sx1 - sx0)
+            xs = (cut, sx1 + reach) if edge == 0 else (sx0 - reach, cut)
+            return (float(xs[0]), float(xs[1]), float(sy0 - m[0]), float(sy1 + m[1])), h
+        cut = sy1 - frac * (sy1 - sy0) if edge == 2 else sy0 + frac * (sy1 - sy0)
+        ys = (cut, sy1 + reach) if edge == 2 else (sy0 - reach, cut)
+        return (float(sx0 - m[0]), float(sx1 + m[1]), float(ys[0]), float(ys[1])), h
+    # halfway along the swing, under the middle of the sole's path: a bump (trip hazard)
+    c, s_ = math.cos(f.yaw), math.sin(f.yaw)
+    mx = 0.5 * (f.from_x + f.x) + c * 0.5 * (front - back)
+    my = 0.5 * (f.from_y + f.y) + s_ * 0.5 * (front - back)
+    along, across = float(rng.uniform(0.04, 0.12)), float(rng.uniform(0.1, 0.25))
+    if abs(f.y - f.from_y) > abs(f.x - f.from_x):     # a side step: it lies across y
+        along, across = across, along
+    return (float(mx - 0.5 * along), float(mx + 0.5 * along), float(my - 0.5 * across),
+            float(my + 0.5 * across)), abs(h)
+
+
+def random_course(seed: int, where: "float | tuple[Foothold, ...]", roughness: float = 0.01,
+                  spacing: float = 0.6, start: float = 0.4, lateral: float = 0.25,
+                  sole: tuple[float, float, float] = (SOLE_FRONT, SOLE_BACK, SOLE_WIDTH),
+                  ) -> tuple[Bump, ...]:
+    """A seeded random course: a deterministic function of ``seed``, ``where`` and
+    ``roughness``. Heights are uniform in ``[roughness/4, roughness]``, bumps or pits alike.
+
+    ``where`` the plan's :func:`footholds`: the course follows the walk wherever it goes
+    (marking time, side steps, turns, backward, however long). Three landings in four get a
+    box, with equal odds under the whole sole (2-8 cm beyond its edges), under part of the
+    sole (its edge crosses the sole 20-80 % of the way from the toe, the heel or one side),
+    or a short bump across the swing path halfway between lift-off and landing (a trip
+    hazard). Boxes never overlap (1 cm apart at least; up to four draws find one that fits).
+    A landing on the foot's starting place (marking time) puts the box under the robot's
+    starting feet too: the simulator stands the robot on it.
+
+    ``where`` a length (m, the old course): boxes along +X from ``start``, one every
+    ``spacing`` on average, 0.2-0.5 m long, 0.3-0.8 m wide, within ``lateral`` of y = 0.
+    """
     rng = np.random.default_rng(seed)
-    bumps = []
-    x = start + rng.uniform(0.0, spacing)
-    end = max(length, start + 2.0)
-    while x < end:
-        h = rng.uniform(0.25, 1.0) * roughness * rng.choice([-1.0, 1.0])
-        bumps.append(Bump(x=float(x), y=float(rng.uniform(-lateral, lateral)), height=float(h),
-                          length=float(rng.uniform(0.2, 0.5)),
-                          width=float(rng.uniform(0.3, 0.8))))
-        x += rng.uniform(0.5, 1.5) * spacing
+    bumps: list[Bump] = []
+
+    def height() -> float:
+        return float(rng.uniform(0.25, 1.0) * roughness * rng.choice([-1.0, 1.0]))
+
+    if not isinstance(where, tuple):
+        x = start + rng.uniform(0.0, spacing)
+        end = max(float(where), start + 2.0)
+        while x < end:
+            h = height()
+            bumps.append(Bump(x=float(x), y=float(rng.uniform(-lateral, lateral)), height=h,
+                              length=float(rng.uniform(0.2, 0.5)),
+                              width=float(rng.uniform(0.3, 0.8))))
+            x += rng.uniform(0.5, 1.5) * spacing
+        return tuple(bumps)
+
+    front, back, width = sole
+    boxes: list[tuple[float, float, float, float]] = []
+    for f in where:
+        if f.from_x is None:
+            continue
+        if rng.uniform() < 0.25:          # a quarter of the landings on flat ground
+            continue
+        for _ in range(4):                # what fits among the boxes laid so far
+            box, h = _feature(rng, f, front, back, width, height())
+            if not _overlaps(box, boxes, 0.01):
+                boxes.append(box)
+                x0, x1, y0, y1 = box
+                bumps.append(Bump(x=0.5 * (x0 + x1), y=0.5 * (y0 + y1), height=h,
+                                  length=x1 - x0, width=y1 - y0))
+                break
     return tuple(bumps)
 
 
