@@ -100,3 +100,21 @@ def test_boxes_never_overlap():
                 apart_x = abs(a.x - b.x) >= (a.length + b.length) / 2
                 apart_y = abs(a.y - b.y) >= (a.width + b.width) / 2
                 assert apart_x or apart_y
+
+
+def test_the_ground_under_a_sole_is_its_highest_support():
+    from hubowalk.simscene import ground_under
+    from hubowalk.terrain import Bump
+
+    # a bump under the toe only: the sole rests on it
+    toe = Bump(x=0.14, y=0.0, height=0.008, length=0.1, width=0.3)
+    assert ground_under((toe,), 0.0, 0.0, 0.0) == pytest.approx(0.008)
+    # a pit under half the sole: the rest stands on the floor
+    half = Bump(x=0.1, y=0.0, height=-0.01, length=0.2, width=0.3)
+    assert ground_under((half,), 0.0, 0.0, 0.0) == 0.0
+    # a pit under all of it: its bottom; turned 90 deg, the sole no longer fits in the pit
+    pit = Bump(x=0.036, y=0.0, height=-0.01, length=0.3, width=0.16)
+    assert ground_under((pit,), 0.0, 0.0, 0.0) == pytest.approx(-0.01)
+    assert ground_under((pit,), 0.0, 0.0, math.pi / 2) == 0.0
+    # nothing near: the floor
+    assert ground_under((toe, pit), 2.0, 2.0, 0.0) == 0.0

@@ -24,6 +24,15 @@ the logs. Their timing is Fig. 12 of the paper.
   for at most ``max_wait`` seconds and ``max_reach`` metres (event "A" of Fig. 17).
 - :class:`ZmpControl` (pelvis, double support at the stop): moves the pelvis so that the
   measured ZMP comes to the centre of the support polygon, ``dp/dt = k (p_des - p_zmp)``.
+
+Beyond the paper, the balance a walking controller has while walking (each switchable by its
+name in :data:`CONTROLLERS`, like the paper's):
+
+- :class:`TorsoAttitude` (ankle roll and pitch of every loaded foot, whenever it carries
+  weight): the torso's measured inclination, low-pass filtered, turns the loaded ankles
+  against it, ``du = k theta_f`` (a lean forward pitches the feet toward the toes, which
+  pushes the body back), saturated. The HUBO walkers fed the torso's IMU into the ankles the
+  same way (the Georgia Tech hubo-motion-rt walker).
 """
 
 from __future__ import annotations
@@ -224,3 +233,52 @@ class ZmpControl:
         self.fy += a * (zmp_y - self.fy)
         self.dx = min(max(self.dx + dt * g.gain * (want_x - self.fx), -g.limit), g.limit)
         self.dy = min(max(self.dy + dt * g.gain * (want_y - self.fy), -g.limit), g.limit)
+
+
+@dataclass(frozen=True)
+class AttitudeGains:
+    """Torso attitude feedback: ankle offset per radian of torso roll and pitch (rad/rad) and
+    per rad/s of their rates (s, from the gyro), the time constant (s) of the filter on the
+    inclination, the largest offset (rad) and how fast (s) an ankle that stops carrying
+    weight lets its offset go."""
+
+    roll: float = 1.0
+    pitch: float = 1.0
+    roll_rate: float = 0.3
+    pitch_rate: float = 0.3
+    filter: float = 0.03
+    limit: float = 0.1
+    recovery: float = 0.1
+
+
+class TorsoAttitude:
+    """Torso attitude feedback on one ankle (roll and pitch): while the foot carries weight,
+    ``u_m = u + k theta_f + k_d omega`` with ``theta_f`` the torso's roll or pitch (the
+    inclination sensor) through a first-order filter and ``omega`` its rate (the gyro); the
+    sign turns the ankle so that the floor's reaction rights the torso. Unloaded, the offset
+    recovers to zero."""
+
+    def __init__(self, gains: AttitudeGains | None = None) -> None:
+        self.g = gains or AttitudeGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self.f_roll = self.f_pitch = 0.0
+        self.roll = self.pitch = 0.0
+        self.active = False
+
+    def update(self, torso_roll: float, torso_pitch: float, loaded: bool, dt: float,
+               roll_rate: float = 0.0, pitch_rate: float = 0.0) -> None:
+        g = self.g
+        a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
+        self.f_roll += a * (torso_roll - self.f_roll)
+        self.f_pitch += a * (torso_pitch - self.f_pitch)
+        self.active = loaded
+        if loaded:
+            r = g.roll * self.f_roll + g.roll_rate * roll_rate
+            p = g.pitch * self.f_pitch + g.pitch_rate * pitch_rate
+            self.roll = min(max(r, -g.limit), g.limit)
+            self.pitch = min(max(p, -g.limit), g.limit)
+        else:
+            self.roll = _recover(self.roll, dt, g.recovery)
+            self.pitch = _recover(self.pitch, dt, g.recovery)

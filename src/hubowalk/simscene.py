@@ -158,6 +158,32 @@ def random_course(seed: int, where: "float | tuple[Foothold, ...]", roughness: f
     return tuple(bumps)
 
 
+def ground_under(bumps: tuple[Bump, ...], x: float, y: float, yaw: float,
+                 sole: tuple[float, float, float] = (SOLE_FRONT, SOLE_BACK, SOLE_WIDTH),
+                 n: int = 9) -> float:
+    """The height a flat sole at ankle pose ``(x, y, yaw)`` rests on (m, 0 for the floor):
+    the highest bump under any part of it; else the floor, unless the whole sole is over
+    pits (then the shallowest pit bottom under it). Sampled on an ``n`` x ``n`` grid."""
+    front, back, width = sole
+    a = np.linspace(-back, front, n)
+    b = np.linspace(-0.5 * width, 0.5 * width, n)
+    A, B = np.meshgrid(a, b)
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    px, py = (x + c * A - s_ * B).ravel(), (y + s_ * A + c * B).ravel()   # (n*n,)
+    ground = np.zeros(px.shape)
+    top = np.full(px.shape, -np.inf)
+    for bump in bumps:
+        inside = (np.abs(px - bump.x) < 0.5 * bump.length) & \
+            (np.abs(py - bump.y) < 0.5 * bump.width)
+        if bump.height > 0:
+            top = np.where(inside, np.maximum(top, bump.height), top)
+        else:
+            ground = np.where(inside, np.minimum(ground, bump.height), ground)
+    if np.isfinite(top).any():
+        return float(top.max())
+    return float(ground.max())
+
+
 def _ground_tiles(pits: list[Bump]) -> list[tuple[float, float, float, float]]:
     """Rectangles (x0, x1, y0, y1) covering the ground area minus the pits."""
     xs = sorted({*GROUND_X, *[p.x - p.length / 2 for p in pits],
