@@ -1,0 +1,78 @@
+"""Why a simulated walk fell: what happened first, and which way the robot went.
+
+A fall is told by its first cause among what the simulation noticed in the seconds before it
+(the events of the run), and by the direction it fell (the torso's roll and pitch when the
+fall was declared):
+
+- ``trip``: the swing foot met the ground or a bump in the first part of its swing;
+- ``hold timeout``: a landing hold ran out of time with the foot still in the air;
+- ``bump landing``: a foot landed early, on something higher than the plan's ground;
+- ``pit landing``: a foot found no ground at the end of its swing (a landing hold);
+- otherwise the direction alone (``pitched back``, ``pitched forward``, ``rolled left``,
+  ``rolled right``).
+
+The text reads, e.g., "pitched back after a landing on a bump at step 12" or "tripped: the
+swing foot hit a bump at step 7, then rolled right".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Protocol
+
+#: how far back before the fall an event may be its cause (s)
+LOOKBACK = 3.0
+
+#: event kinds that can start a fall, the cause they name, and how it reads
+_CAUSES = {
+    "swing_contact": ("trip", "tripped: the swing foot hit the ground or a bump at step {step}"),
+    "landing_hold_timeout": ("hold timeout", "a landing hold timed out at step {step}"),
+    "early_touch_down": ("bump landing", "a landing on a bump at step {step}"),
+    "landing_hold_start": ("pit landing", "a landing that found no ground (a pit) at step "
+                                          "{step}"),
+}
+#: when several happened, the earliest of these wins; a timeout outranks the hold it ends
+_RANK = ("swing_contact", "early_touch_down", "landing_hold_timeout", "landing_hold_start")
+
+
+class EventLike(Protocol):
+    t: float
+    kind: str
+    step: int
+    detail: str
+
+
+@dataclass(frozen=True)
+class FallCause:
+    """``key`` names the cause for counting (see the module doc); ``text`` says it whole."""
+
+    key: str
+    direction: str
+    text: str
+
+
+def direction(roll: float, pitch: float) -> str:
+    """Which way the torso went: the larger of its roll and pitch (rad; pitch > 0 is nose
+    down, roll > 0 lifts the left side, i.e. the body goes to the right)."""
+    if abs(pitch) >= abs(roll):
+        return "pitched forward" if pitch > 0 else "pitched back"
+    return "rolled right" if roll > 0 else "rolled left"
+
+
+def fall_cause(events: Iterable[EventLike], t_fall: float, roll: float, pitch: float
+               ) -> FallCause:
+    """The first cause of a fall at ``t_fall`` among ``events`` (see the module doc)."""
+    way = direction(roll, pitch)
+    recent = [e for e in events if t_fall - LOOKBACK <= e.t <= t_fall and e.kind in _CAUSES]
+    if not recent:
+        return FallCause(way, way, way)
+    # the earliest event; between events of the same step, the one that explains most
+    first_t = min(e.t for e in recent)
+    first_step = min(e.step for e in recent if e.t == first_t)
+    same = [e for e in recent if e.step == first_step]
+    e = min(same, key=lambda e: (_RANK.index(e.kind), e.t))
+    key, text = _CAUSES[e.kind]
+    what = text.format(step=e.step)
+    if key == "trip":
+        return FallCause(key, way, f"{what}, then {way}")
+    return FallCause(key, way, f"{way} after {what}")
