@@ -246,15 +246,16 @@ class AttitudeGains:
     pitch: float = 1.0
     roll_rate: float = 0.3
     pitch_rate: float = 0.3
-    filter: float = 0.03
+    filter: float = 0.08
     limit: float = 0.1
     recovery: float = 0.1
 
 
 class TorsoAttitude:
     """Torso attitude feedback on one ankle (roll and pitch): while the foot carries weight,
-    ``u_m = u + k theta_f + k_d omega`` with ``theta_f`` the torso's roll or pitch (the
-    inclination sensor) through a first-order filter and ``omega`` its rate (the gyro); the
+    ``u_m = u + k theta_f + k_d omega_f`` with ``theta_f`` the torso's roll or pitch (the
+    inclination sensor) and ``omega_f`` its rate (the gyro), each through a first-order
+    filter (unfiltered, the gyro's landing impacts make the loaded ankles chatter); the
     sign turns the ankle so that the floor's reaction rights the torso. Unloaded, the offset
     recovers to zero."""
 
@@ -263,7 +264,7 @@ class TorsoAttitude:
         self.reset()
 
     def reset(self) -> None:
-        self.f_roll = self.f_pitch = 0.0
+        self.f_roll = self.f_pitch = self.w_roll = self.w_pitch = 0.0
         self.roll = self.pitch = 0.0
         self.active = False
 
@@ -273,10 +274,12 @@ class TorsoAttitude:
         a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
         self.f_roll += a * (torso_roll - self.f_roll)
         self.f_pitch += a * (torso_pitch - self.f_pitch)
+        self.w_roll += a * (roll_rate - self.w_roll)
+        self.w_pitch += a * (pitch_rate - self.w_pitch)
         self.active = loaded
         if loaded:
-            r = g.roll * self.f_roll + g.roll_rate * roll_rate
-            p = g.pitch * self.f_pitch + g.pitch_rate * pitch_rate
+            r = g.roll * self.f_roll + g.roll_rate * self.w_roll
+            p = g.pitch * self.f_pitch + g.pitch_rate * self.w_pitch
             self.roll = min(max(r, -g.limit), g.limit)
             self.pitch = min(max(p, -g.limit), g.limit)
         else:
