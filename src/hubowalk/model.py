@@ -30,6 +30,16 @@ class ModelError(HubowalkError):
     """A model file is missing, does not load, or lacks the structure hubowalk needs."""
 
 
+def descends(mj, body: int, ancestor: int) -> bool:
+    """Whether ``body`` is ``ancestor`` or below it in the kinematic tree of MuJoCo model
+    ``mj``."""
+    while body > 0:
+        if body == ancestor:
+            return True
+        body = int(mj.body_parentid[body])
+    return False
+
+
 def builtin_path(name: str = BUILTIN) -> str:
     """Path of a built-in model file (``khr3`` -> .../models/khr3.xml)."""
     return os.fspath(resources.files("hubowalk.models") / f"{name}.xml")
@@ -212,11 +222,7 @@ class RobotModel:
         return {side: float(np.mean(self.sole_polygon(side)[:, 0])) for side in ("left", "right")}
 
     def _descends(self, body: int, ancestor: int) -> bool:
-        while body > 0:
-            if body == ancestor:
-                return True
-            body = self.mj.body_parentid[body]
-        return False
+        return descends(self.mj, body, ancestor)
 
     # ------------------------------------------------------------------ names
     @cached_property

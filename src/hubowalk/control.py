@@ -1,0 +1,147 @@
+"""The controllers of the closed loop, each behind one interface.
+
+Every control period the loop fills a :class:`Tick` (what was measured, what the schedule
+says) and runs the enabled controllers in two stages (Fig. 12 of the paper):
+
+- ``stage = "pelvis"``: Cartesian controllers, before the inverse kinematics; they add to
+  the pelvis reference offset ``tick.pelvis_dx``, ``tick.pelvis_dy`` (m).
+- ``stage = "ankle"``: joint controllers, after it; they add to each ankle's roll and pitch
+  joint references ``tick.ankle_roll[side]``, ``tick.ankle_pitch[side]`` (rad).
+
+A controller is any object with a ``name`` (the ``--disable`` name), a ``stage``, an
+``update(tick)`` and a ``reset()``; it keeps its own state between ticks and allocates nothing
+per tick. The landing timing controller is not here: it stops the schedule clock, so it lives
+in the landing scheduler (:mod:`landing`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal, Protocol
+
+from .controllers import (Damping, DampingGains, LandingGains, LandingOrientation,
+                          ZmpControl, ZmpGains)
+from .landing import LandingScheduler
+from .sensing import Reading
+from .sides import SIDES
+
+Stage = Literal["pelvis", "ankle"]
+
+
+class Tick:
+    """What the controllers see and write in one control period (reused every tick).
+
+    Read: ``d`` (the MuJoCo data), ``reading`` (:class:`~hubowalk.sensing.Reading`),
+    ``schedule`` (:class:`~hubowalk.landing.LandingScheduler`: support legs, at rest),
+    ``ref`` (12,) the generator's references with the ground offsets, ``dt`` (s).
+    Written: ``pelvis_dx``, ``pelvis_dy`` (m); ``ankle_roll[side]``, ``ankle_pitch[side]``
+    (rad), cleared at the start of the stage that writes them."""
+
+    __slots__ = ("d", "reading", "schedule", "ref", "dt", "pelvis_dx", "pelvis_dy",
+                 "ankle_roll", "ankle_pitch")
+
+    def __init__(self, d, reading: Reading, schedule: LandingScheduler, ref, dt: float) -> None:
+        self.d = d
+        self.reading = reading
+        self.schedule = schedule
+        self.ref = ref
+        self.dt = dt
+        self.pelvis_dx = self.pelvis_dy = 0.0
+        self.ankle_roll = {s: 0.0 for s in SIDES}
+        self.ankle_pitch = {s: 0.0 for s in SIDES}
+
+
+class Controller(Protocol):
+    name: ClassVar[str]
+    stage: ClassVar[Stage]
+
+    def reset(self) -> None: ...
+
+    def update(self, tick: Tick) -> None: ...
+
+
+class DampingControl:
+    """The damping controller (eqs. 5-6) on both ankles, while the foot supports and touches;
+    recovered in swing (Fig. 12). See :class:`~hubowalk.controllers.Damping`."""
+
+    name: ClassVar[str] = "damping"
+    stage: ClassVar[Stage] = "ankle"
+
+    def __init__(self, gains: DampingGains) -> None:
+        self.ankles = {s: Damping(gains) for s in SIDES}
+
+    def reset(self) -> None:
+        for a in self.ankles.values():
+            a.reset()
+
+    def update(self, tick: Tick) -> None:
+        r, sch = tick.reading, tick.schedule
+        for s in SIDES:
+            a = self.ankles[s]
+            _, _, _, tx, ty, _ = r.wrench[s]
+            a.update(tx, ty, sch.support(s) and r.touching[s], tick.dt)
+            tick.ankle_roll[s] += a.roll
+            tick.ankle_pitch[s] += a.pitch
+
+
+class LandingOrientationControl:
+    """The landing orientation controller (eq. 7) on both ankles, from each touch-down.
+    See :class:`~hubowalk.controllers.LandingOrientation`."""
+
+    name: ClassVar[str] = "landing_orientation"
+    stage: ClassVar[Stage] = "ankle"
+
+    def __init__(self, gains: LandingGains) -> None:
+        self.ankles = {s: LandingOrientation(gains) for s in SIDES}
+        self.was_touching = {s: True for s in SIDES}
+
+    def reset(self) -> None:
+        for a in self.ankles.values():
+            a.reset()
+        self.was_touching = {s: True for s in SIDES}
+
+    def update(self, tick: Tick) -> None:
+        r, sch = tick.reading, tick.schedule
+        for s in SIDES:
+            a = self.ankles[s]
+            touching = r.touching[s]
+            if touching and not self.was_touching[s]:
+                a.touch_down()
+            self.was_touching[s] = touching
+            _, _, _, tx, ty, _ = r.wrench[s]
+            a.update(tx, ty, sch.support(s) and touching, tick.dt)
+            tick.ankle_roll[s] += a.roll
+            tick.ankle_pitch[s] += a.pitch
+
+
+class ZmpPelvisControl:
+    """The ZMP controller on the pelvis, in double support at the stop: it brings the
+    measured ZMP to the centre of the soles as they stand (measured, not as planned).
+    See :class:`~hubowalk.controllers.ZmpControl`."""
+
+    name: ClassVar[str] = "zmp"
+    stage: ClassVar[Stage] = "pelvis"
+
+    def __init__(self, gains: ZmpGains, ankle_body: dict[str, int],
+                 sole_center: dict[str, float], left_yaw: int, right_yaw: int) -> None:
+        self.zmp = ZmpControl(gains)
+        self.ankle_body = ankle_body
+        self.forward = 0.5 * (sole_center["left"] + sole_center["right"])
+        self.left_yaw, self.right_yaw = left_yaw, right_yaw
+
+    def reset(self) -> None:
+        self.zmp.reset()
+
+    def update(self, tick: Tick) -> None:
+        z = self.zmp
+        if tick.schedule.at_rest:
+            d, ref = tick.d, tick.ref
+            la, ra = d.xpos[self.ankle_body["left"]], d.xpos[self.ankle_body["right"]]
+            yaw = 0.5 * (ref[self.left_yaw] + ref[self.right_yaw])
+            want_x = 0.5 * (la[0] + ra[0]) + self.forward * math.cos(yaw)
+            want_y = 0.5 * (la[1] + ra[1]) + self.forward * math.sin(yaw)
+            z.update(tick.reading.zmp_x, tick.reading.zmp_y, want_x, want_y, True, tick.dt)
+        else:
+            z.active = False
+        tick.pelvis_dx += z.dx
+        tick.pelvis_dy += z.dy

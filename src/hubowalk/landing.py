@@ -1,0 +1,170 @@
+"""The landing scheduler: the schedule clock, the landing timing controller's hold, and the
+ground each foot found.
+
+The paper's time scheduler runs the walking pattern on its own clock (the *schedule time*):
+
+- At the end of each swing (the first control tick at or after its ``t2``) the landing is
+  checked. A foot that touches stands where it is: the height of the ground it found becomes
+  its offset from the plan's ground (within :data:`GROUND_DEADBAND` it is the plan's ground).
+  A foot that does not touch starts a hold (landing timing, the experiment's event "A"): the
+  schedule clock stops while the foot keeps reaching down (:class:`LandingTiming`) until it
+  touches or the wait runs out.
+- A swing foot that meets the ground before its landing, in the second half of its swing and
+  above the deadband (a bump), stops where it met it (an *early touch-down*).
+- A foot that stood off the plan's ground returns to it over the first :data:`OFFSET_BLEND`
+  of its next swing, on a cycloid ``b(u) = u - sin(2 pi u) / 2 pi``, while it has hardly moved
+  forward (so that it clears the edge of the pit or bump it stood on).
+
+:meth:`LandingScheduler.update` runs once per control period before the controllers and
+writes the offsets into the reference; :meth:`LandingScheduler.advance` moves the clock.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .controllers import LandingTiming, TimingGains
+from .events import Event
+from .gait import LEFT, RIGHT, WalkGenerator
+from .plan import Step
+from .sensing import Reading, Sensors
+from .sides import SIDES
+
+#: a landed foot's height is taken as the ground's only beyond this (m): below it, servo lag
+#: and the ankle's compliance, not terrain
+GROUND_DEADBAND = 0.008
+#: a foot that stood off the plan's ground returns to it over this fraction of its next swing
+OFFSET_BLEND = 0.4
+#: index of each ankle's first channel in the generator's 12 channels
+ANKLE_CHANNEL = {"left": LEFT, "right": RIGHT}
+
+
+class LandingScheduler:
+    """The schedule clock and the landings of one run (see the module doc).
+
+    ``t_sched``: the schedule time; ``checked``: landings checked so far (steps done);
+    ``hold_total``: the time the schedule has been held; ``hold_times``: each finished hold's
+    length (s); ``early[side]``: the ground height where an early touch-down stopped a foot."""
+
+    def __init__(self, gen: WalkGenerator, steps: list[Step], sensors: Sensors,
+                 ankle_height: float, gains: TimingGains, use_timing: bool, dt: float,
+                 events: list[Event]) -> None:
+        self.gen = gen
+        self.pending = list(steps)
+        self.sensors = sensors
+        self.ankle_height = ankle_height
+        self.timing = LandingTiming(gains)
+        self.use_timing = use_timing
+        self.dt = dt
+        self.events = events
+        self.t_sched = 0.0
+        self.checked = 0                # landings checked (the next one to check)
+        self.last_checked = -1          # the step of the landing checked last
+        self.hold_total = 0.0
+        self.hold_times: list[float] = []
+        self.offset = {"left": 0.0, "right": 0.0}        # ground found under each foot (m)
+        self.offset_from = {"left": 0.0, "right": 0.0}   # ... when its swing began
+        self.early: dict[str, float | None] = {"left": None, "right": None}
+        self.swing: str | None = None   # the swinging leg at this tick (None: both support)
+        self.step = -1                  # the step at this tick
+        self.at_rest = False            # the walk is over: the robot stands
+
+    @property
+    def holding(self) -> bool:
+        return self.timing.holding
+
+    def _ground(self, d, side: str) -> float:
+        """The ground under a foot relative to the plan's ground, within the reach limits."""
+        z = self.sensors.ground_height(d, side, self.ankle_height)
+        return min(max(z, -self.timing.g.max_reach), 0.1)
+
+    def _settle(self, side: str, found: float) -> None:
+        if abs(found) < GROUND_DEADBAND:       # flat ground: the plan's height
+            found = 0.0
+        self.offset[side] = self.offset_from[side] = found
+
+    def update(self, d, reading: Reading, ref: np.ndarray) -> None:
+        """One control period: sample the generator at the schedule time into ``ref`` (12,),
+        check a due landing, run a hold, and add each foot's ground offset to ``ref``."""
+        gen, touching, timing = self.gen, reading.touching, self.timing
+        ref[:] = gen.sample(self.t_sched)
+        if self.pending and gen.queued == 0:
+            gen.push(self.pending.pop(0))
+        records = gen.records
+        t = self.t_sched
+        if self.checked < len(records) and t >= records[self.checked].t2 - 1e-9:
+            rec = records[self.checked]
+            self.last_checked = self.checked
+            self.checked += 1
+            early = self.early[rec.swing]
+            if early is not None:
+                self.offset[rec.swing] = self.offset_from[rec.swing] = early
+                self.early[rec.swing] = None
+            elif self.use_timing and touching[rec.swing]:
+                # landed: the foot now stands where it is (a bump, a shallow dip)
+                self._settle(rec.swing, self._ground(d, rec.swing))
+            elif self.use_timing:
+                timing.start()
+                self.events.append(Event(d.time, "landing_hold_start", rec.index,
+                                         f"{rec.swing} foot not on the ground at the end "
+                                         "of its swing"))
+        if timing.holding:
+            side = records[self.last_checked].swing
+            if timing.update(touching[side], self.dt):
+                self._settle(side, self._ground(d, side) if touching[side] else -timing.reach)
+                self.hold_times.append(timing.waited)
+                text = f"waited {timing.waited:.3f} s, reached {timing.reach * 1000:.1f} mm lower"
+                if timing.timed_out:
+                    self.events.append(Event(d.time, "landing_hold_timeout", self.last_checked,
+                                             text))
+                    self.events.append(Event(d.time, "landing_hold_end", self.last_checked,
+                                             text + " (gave up)"))
+                else:
+                    self.events.append(Event(d.time, "landing_hold_end", self.last_checked,
+                                             text))
+        _, k, swing = gen.swing_at(t)
+        self.swing, self.step = swing, k
+        for s in SIDES:
+            z = ANKLE_CHANNEL[s] + 2
+            lifted = swing == s and k >= self.checked     # lifted, not yet landed
+            if lifted:
+                rec = records[k]
+                u = (t - rec.t1) / (rec.t2 - rec.t1)
+                # back to the plan's height over the first part of the swing
+                v = min(max(u / OFFSET_BLEND, 0.0), 1.0)
+                blend = v - math.sin(2 * math.pi * v) / (2 * math.pi)
+                self.offset[s] = self.offset_from[s] * (1.0 - blend)
+            elif swing != s:
+                self.offset_from[s] = self.offset[s]
+            ref[z] += self.offset[s]
+            if lifted:
+                # early touch-down (a bump): the foot stops where it met the ground
+                if self.early[s] is None and touching[s] and u > 0.5 and \
+                        self._ground(d, s) >= GROUND_DEADBAND:
+                    self.early[s] = found = self._ground(d, s)
+                    self.events.append(Event(d.time, "early_touch_down", k,
+                                             f"{s} foot met the ground {found * 1000:+.1f}"
+                                             " mm from the plan's height before the end of "
+                                             "its swing"))
+                early = self.early[s]
+                if early is not None:
+                    ref[z] = max(ref[z], self.ankle_height + early)
+        if timing.holding:
+            ref[ANKLE_CHANNEL[records[self.last_checked].swing] + 2] -= timing.reach
+        self.at_rest = gen.stopped and t >= gen.end_time - 1e-9
+
+    def support(self, side: str) -> bool:
+        """The schedule calls this foot a support foot (or it touched down early)."""
+        return self.swing != side or self.early[side] is not None
+
+    def advance(self) -> None:
+        """After a control period: the schedule moves on, unless a landing holds it (it keeps
+        the control grid: a landing is checked on the first tick at or after its ``t2``)."""
+        if self.timing.holding:
+            self.hold_total += self.dt
+        else:
+            gen = self.gen
+            self.t_sched = min(self.t_sched + self.dt, gen.end_time) if gen.stopped \
+                else self.t_sched + self.dt

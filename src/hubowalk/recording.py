@@ -1,0 +1,164 @@
+"""What a simulation keeps: one row per control period, in arrays that grow as needed.
+
+Two levels (``Simulator.run(log=...)``):
+
+- ``"full"``: everything the ``/sim/*`` topics carry (:data:`FULL`);
+- ``"none"``: only what :meth:`SimResult.summary` needs (:data:`SUMMARY`): time, pelvis,
+  tilt, feet, F/T, ZMP and support; the fast path of sweeps, which write no log.
+
+Rows hold the state at the start of a control period and the commands sent in it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .rotations import quat_rpy, quat_tilt
+
+LogLevel = Literal["full", "none"]
+#: the arrays every log has (enough for the summary and the measured ZMP margins)
+SUMMARY = ("t", "sched", "pelvis", "tilt", "ankle_left", "ankle_right", "ft_left", "ft_right",
+           "zmp", "ref", "support")
+#: ... and the rest of a full log
+FULL = SUMMARY + ("qpos", "jpos", "jvel", "jeff", "cmd", "imu", "ctrl", "zmpoff")
+
+
+@dataclass
+class SimLog:
+    """The recorded arrays, one row per control period (``log["pelvis"]``: (n, 6))."""
+
+    n: int = 0
+    cap: int = 0
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def allocate(self, cap: int, widths: dict[str, int]) -> None:
+        self.cap = cap
+        self.arrays = {k: np.full((cap, w), np.nan) for k, w in widths.items()}
+
+    def row(self) -> int:
+        """The index of a new row (the arrays double when full)."""
+        if self.n == self.cap:
+            self.cap *= 2
+            for k, a in self.arrays.items():
+                b = np.full((self.cap, a.shape[1]), np.nan)
+                b[:self.n] = a[:self.n]
+                self.arrays[k] = b
+        self.n += 1
+        return self.n - 1
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key][:self.n]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.arrays
+
+
+class Recorder:
+    """Writes one row per control period into a :class:`SimLog` (see the module doc).
+
+    ``sim`` is the :class:`~hubowalk.simulate.Simulator` (its index tables), ``controllers``
+    the controllers by name (their outputs fill the ``ctrl`` columns)."""
+
+    def __init__(self, sim, cap: int, level: LogLevel, controllers: dict) -> None:
+        m = sim.mj
+        nj = len(sim.joint_names)
+        widths = {"t": 1, "sched": 1, "pelvis": 6, "ankle_left": 3, "ankle_right": 3,
+                  "qpos": m.nq, "jpos": nj, "jvel": nj, "jeff": nj, "cmd": m.nu,
+                  "ft_left": 6, "ft_right": 6, "zmp": 3, "ref": 12, "imu": 6,
+                  "ctrl": 10, "tilt": 1, "support": 1, "zmpoff": 2}
+        keys = FULL if level == "full" else SUMMARY
+        self.full = level == "full"
+        self.log = SimLog()
+        self.log.allocate(cap, {k: widths[k] for k in keys})
+        self.sim = sim
+        self.ankle_body = sim.sensors.ankle_body
+        self.gyro, self.accel = sim.sensors.gyro, sim.sensors.accel
+        self.damping = controllers["damping"].ankles
+        self.landing = controllers["landing_orientation"].ankles
+        self.zmp = controllers["zmp"].zmp
+        self.tilt = 0.0
+
+    def record(self, d, reading, schedule, ref) -> float:
+        """Append the row of this control period; returns the torso tilt (rad)."""
+        log = self.log
+        r = log.row()
+        A = log.arrays
+        A["t"][r, 0] = d.time
+        A["sched"][r, 0] = schedule.t_sched
+        qp = d.qpos
+        w_, x_, y_, z_ = qp[3], qp[4], qp[5], qp[6]
+        roll, pitch, yaw = quat_rpy(w_, x_, y_, z_)
+        A["pelvis"][r] = (qp[0], qp[1], qp[2], roll, pitch, yaw)
+        self.tilt = tilt = quat_tilt(x_, y_)
+        A["tilt"][r, 0] = tilt
+        A["ankle_left"][r] = d.xpos[self.ankle_body["left"]]
+        A["ankle_right"][r] = d.xpos[self.ankle_body["right"]]
+        A["ft_left"][r] = reading.wrench["left"]
+        A["ft_right"][r] = reading.wrench["right"]
+        A["zmp"][r, 0], A["zmp"][r, 1] = reading.zmp_x, reading.zmp_y
+        A["ref"][r] = ref          # the ZMP controller's offset is in "zmpoff"
+        swing = schedule.swing
+        A["support"][r, 0] = 0 if swing is None else (1 if swing == "right" else 2)
+        if self.full:
+            sim = self.sim
+            A["qpos"][r] = qp
+            jpos = A["jpos"][r]
+            jpos[:] = qp[sim.qadr]
+            A["jvel"][r] = d.qvel[sim.vadr]
+            # passive joints: the spring's torque; actuated ones: the servo's force
+            eff = A["jeff"][r]
+            np.multiply(sim.passive_stiff, jpos, out=eff)
+            eff *= -1.0
+            eff[sim.act_joint_index] = d.actuator_force
+            A["cmd"][r] = d.ctrl
+            A["imu"][r, :3] = d.sensordata[self.gyro:self.gyro + 3]
+            A["imu"][r, 3:] = d.sensordata[self.accel:self.accel + 3]
+            dl, dr, ll, lr = (self.damping["left"], self.damping["right"],
+                              self.landing["left"], self.landing["right"])
+            A["ctrl"][r] = (dl.roll, dl.pitch, dr.roll, dr.pitch, ll.roll, ll.pitch,
+                            lr.roll, lr.pitch, 1.0 if schedule.holding else 0.0,
+                            1.0 if self.zmp.active else 0.0)
+            A["zmpoff"][r, 0], A["zmpoff"][r, 1] = self.zmp.dx, self.zmp.dy
+        return tilt
+
+
+def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: float,
+                     left_yaw: int, right_yaw: int) -> None:
+    """Fill the measured ZMP's margin to the polygon of the soles that touch (the third
+    ``zmp`` column; m, positive inside).
+
+    The polygon is built once per stretch of rows with the same loaded feet at the same place
+    (to the millimetre), and the distances computed for the stretch at once.
+    """
+    from .zmp import _hull, signed_distance
+
+    n = log.n
+    if n == 0:
+        return
+    A = log.arrays
+    loaded = np.stack([A["ft_left"][:n, 2] > contact_force,
+                       A["ft_right"][:n, 2] > contact_force], 1)
+    feet = np.concatenate([A["ankle_left"][:n, :2], A["ref"][:n, left_yaw:left_yaw + 1],
+                           A["ankle_right"][:n, :2], A["ref"][:n, right_yaw:right_yaw + 1]], 1)
+    # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
+    mask = np.repeat(loaded, 3, axis=1)
+    key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
+    change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1
+    zmp = A["zmp"][:n, :2]
+    for seg in np.split(np.arange(n), change):
+        r = seg[0]
+        pts = []
+        for j, side in enumerate(("left", "right")):
+            if loaded[r, j]:
+                x, y, yaw = feet[r, 3 * j], feet[r, 3 * j + 1], feet[r, 3 * j + 2]
+                c, s_ = math.cos(yaw), math.sin(yaw)
+                pts.append(soles[side] @ np.array([[c, s_], [-s_, c]]) + (x, y))
+        ok = seg[np.isfinite(zmp[seg, 0])]
+        if pts and ok.size:
+            poly = _hull(np.concatenate(pts))
+            if len(poly) >= 3:
+                A["zmp"][ok, 2] = signed_distance(zmp[ok], poly)

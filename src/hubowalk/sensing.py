@@ -1,0 +1,137 @@
+"""What the controllers see each control period: the ankle F/T sensors, the feet's contact and
+the ZMP measured from both feet, the torso IMU.
+
+The ZMP of one foot from its F/T sensor (force ``f``, moment ``tau`` of the ground on the foot,
+in the sensor frame, the sole a depth ``d`` below the sensor)::
+
+    p_x = (-tau_y - f_x d) / f_z,        p_y = (tau_x - f_y d) / f_z
+
+and the ZMP of both feet is the mean of the feet's ZMPs (in the world frame) weighted by their
+normal forces. A foot touches when its normal force is above :data:`CONTACT_FORCE`.
+
+:class:`Sensors` resolves every address once; :meth:`Sensors.read` fills a :class:`Reading`
+in place (no allocation on the per-tick path).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .model import LEG_JOINTS, RobotModel, descends
+from .sides import SIDES
+
+#: a foot touches the ground above this normal force (N): well above the servo and sensor
+#: noise of a swinging foot, a ninth of KHR-3's weight
+CONTACT_FORCE = 60.0
+#: a foot's ZMP counts towards the measured ZMP above this fraction of the robot's weight
+ZMP_LOAD_FRACTION = 0.02
+
+
+class SensorError(Exception):
+    """The model lacks a sensor or site the simulation reads (raised as SimulationError)."""
+
+
+class Reading:
+    """One control period's measurements (overwritten in place every tick).
+
+    ``wrench[side]``: the ground's wrench on the foot at the F/T sensor, sensor frame,
+    ``(fx, fy, fz, tx, ty, tz)`` in N and N m; ``touching[side]``: its normal force is over
+    the contact threshold; ``zmp_x``, ``zmp_y``: the measured ZMP (world, m; NaN when no foot
+    carries load)."""
+
+    __slots__ = ("wrench", "touching", "zmp_x", "zmp_y")
+
+    def __init__(self) -> None:
+        zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.wrench: dict[str, tuple[float, float, float, float, float, float]] = {
+            s: zero for s in SIDES}
+        self.touching: dict[str, bool] = {s: True for s in SIDES}
+        self.zmp_x = self.zmp_y = math.nan
+
+
+class Sensors:
+    """The simulated robot's sensors, resolved once from the MuJoCo model."""
+
+    def __init__(self, mj, model: RobotModel, contact_force: float = CONTACT_FORCE) -> None:
+        import mujoco
+
+        def sensor(name: str) -> int:
+            i = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            if i < 0:
+                raise SensorError(f"{model.path}: the model has no sensor {name!r}")
+            return int(mj.sensor_adr[i])
+
+        def site(name: str) -> int:
+            i = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SITE, name)
+            if i < 0:
+                raise SensorError(f"{model.path}: the model has no site {name!r}")
+            return i
+
+        self.contact_force = contact_force
+        self.ft_force = {s: sensor(f"{s}_ft_force") for s in SIDES}
+        self.ft_torque = {s: sensor(f"{s}_ft_torque") for s in SIDES}
+        self.ft_site = {s: site(f"{s}_ft") for s in SIDES}
+        self.gyro, self.accel = sensor("imu_gyro"), sensor("imu_accel")
+        self.ankle_body = {s: int(mj.jnt_bodyid[mujoco.mj_name2id(
+            mj, mujoco.mjtObj.mjOBJ_JOINT, LEG_JOINTS[s][5])]) for s in SIDES}
+        self.sole_geoms = {s: frozenset(
+            g for g in range(mj.ngeom)
+            if descends(mj, int(mj.geom_bodyid[g]), self.ankle_body[s])
+            and (mj.geom_contype[g] or mj.geom_conaffinity[g])) for s in SIDES}
+        # height of the sensor above the sole (the CoP plane), in the foot frame
+        self.ft_depth = {s: float(model.legs[s].sole + mj.site_pos[self.ft_site[s]][2])
+                         for s in SIDES}
+        self.min_load = ZMP_LOAD_FRACTION * (9.81 * model.mass)
+
+    def wrench(self, d, side: str) -> tuple[float, float, float, float, float, float]:
+        """The ground's wrench on the foot at the F/T sensor, in the sensor frame
+        (MuJoCo reports the leg's wrench on the foot: the opposite sign)."""
+        sd = d.sensordata
+        a, b = self.ft_force[side], self.ft_torque[side]
+        return (-sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1], -sd[b + 2])
+
+    def read(self, d, r: Reading) -> Reading:
+        """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
+        zx = zy = 0.0
+        fz_total = 0.0
+        for s in SIDES:
+            w = self.wrench(d, s)
+            r.wrench[s] = w
+            fx, fy, fz, tx, ty, _ = w
+            r.touching[s] = fz > self.contact_force
+            if fz > self.min_load:
+                dd = self.ft_depth[s]
+                px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
+                sid = self.ft_site[s]
+                R = d.site_xmat[sid]
+                sp = d.site_xpos[sid]
+                wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd
+                wy = sp[1] + R[3] * px + R[4] * py - R[5] * dd
+                zx += wx * fz
+                zy += wy * fz
+                fz_total += fz
+        if fz_total > 0.0:
+            r.zmp_x = zx / fz_total
+            r.zmp_y = zy / fz_total
+        else:
+            r.zmp_x = r.zmp_y = math.nan
+        return r
+
+    def ground_height(self, d, side: str, ankle_height: float) -> float:
+        """The height of the ground a foot touches (m): the mean height of the sole's contact
+        points (so a tilted foot does not read as a bump); the ankle point's height less the
+        ankle's height above the sole when there is no contact."""
+        geoms = self.sole_geoms[side]
+        zs = [d.contact[i].pos[2] for i in range(d.ncon)
+              if d.contact[i].geom1 in geoms or d.contact[i].geom2 in geoms]
+        if zs:
+            return float(sum(zs) / len(zs))
+        return float(d.xpos[self.ankle_body[side]][2]) - ankle_height
+
+    def imu(self, d) -> np.ndarray:
+        """(6,) gyro (rad/s) and accelerometer (m/s^2) of the torso IMU, a view."""
+        return d.sensordata[self.gyro:self.gyro + 6] if self.accel == self.gyro + 3 else \
+            np.concatenate([d.sensordata[self.gyro:self.gyro + 3],
+                            d.sensordata[self.accel:self.accel + 3]])
