@@ -156,16 +156,21 @@ def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
     a = -(q4 + q5)
     ca, sa = cos(a), sin(a)
     # B = Rx(-q6) Ry(a), with Rx(-q6) = [[1, 0, 0], [0, c6, s6], [0, -s6, c6]]
-    B = ((ca, 0.0, sa),
-         (-s6 * sa, c6, s6 * ca),
-         (-c6 * sa, -s6, c6 * ca))
-    # N = Ra B ; M = Rp^T N
-    def n(i, j):
-        return Ra[i][0] * B[0][j] + Ra[i][1] * B[1][j] + Ra[i][2] * B[2][j]
-
-    N0 = (n(0, 0), n(1, 0), n(2, 0))
-    N1 = (n(0, 1), n(1, 1), n(2, 1))
-    N2 = (n(0, 2), n(1, 2), n(2, 2))
+    # B = ((ca, 0, sa), (-s6 sa, c6, s6 ca), (-c6 sa, -s6, c6 ca)), written out
+    b00, b01, b02 = ca, 0.0, sa
+    b10, b11, b12 = -s6 * sa, c6, s6 * ca
+    b20, b21, b22 = -c6 * sa, -s6, c6 * ca
+    # N = Ra B (columns N0, N1, N2); M = Rp^T N
+    Ra0, Ra1, Ra2 = Ra[0], Ra[1], Ra[2]
+    N0 = (Ra0[0] * b00 + Ra0[1] * b10 + Ra0[2] * b20,
+          Ra1[0] * b00 + Ra1[1] * b10 + Ra1[2] * b20,
+          Ra2[0] * b00 + Ra2[1] * b10 + Ra2[2] * b20)
+    N1 = (Ra0[0] * b01 + Ra0[1] * b11 + Ra0[2] * b21,
+          Ra1[0] * b01 + Ra1[1] * b11 + Ra1[2] * b21,
+          Ra2[0] * b01 + Ra2[1] * b11 + Ra2[2] * b21)
+    N2 = (Ra0[0] * b02 + Ra0[1] * b12 + Ra0[2] * b22,
+          Ra1[0] * b02 + Ra1[1] * b12 + Ra1[2] * b22,
+          Ra2[0] * b02 + Ra2[1] * b12 + Ra2[2] * b22)
     M01 = Rp[0][0] * N1[0] + Rp[1][0] * N1[1] + Rp[2][0] * N1[2]
     M11 = Rp[0][1] * N1[0] + Rp[1][1] * N1[1] + Rp[2][1] * N1[2]
     M21 = Rp[0][2] * N1[0] + Rp[1][2] * N1[1] + Rp[2][2] * N1[2]

@@ -39,6 +39,7 @@ GROUND_DEADBAND = 0.008
 OFFSET_BLEND = 0.4
 #: index of each ankle's first channel in the generator's 12 channels
 ANKLE_CHANNEL = {"left": LEFT, "right": RIGHT}
+_ANKLE_Z = tuple((s, ANKLE_CHANNEL[s] + 2) for s in SIDES)
 
 
 class LandingScheduler:
@@ -126,8 +127,7 @@ class LandingScheduler:
                                              text))
         _, k, swing = gen.swing_at(t)
         self.swing, self.step = swing, k
-        for s in SIDES:
-            z = ANKLE_CHANNEL[s] + 2
+        for s, z in _ANKLE_Z:
             lifted = swing == s and k >= self.checked     # lifted, not yet landed
             if lifted:
                 rec = records[k]

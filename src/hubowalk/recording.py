@@ -129,10 +129,13 @@ class Recorder:
 def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: float,
                      left_yaw: int, right_yaw: int) -> None:
     """Fill the measured ZMP's margin to the polygon of the soles that touch (the third
-    ``zmp`` column; m, positive inside).
+    ``zmp`` column; m, positive inside the polygon, negative outside).
 
-    The polygon is built once per stretch of rows with the same loaded feet at the same place
-    (to the millimetre), and the distances computed for the stretch at once.
+    The polygon is fixed over each stretch of rows with the same loaded feet at the same place
+    (to the millimetre), at the first row's pose. With one loaded foot the ZMP is brought into
+    that foot's frame, ``p_local = R(yaw)^T (p - (x, y))``, and measured against the sole's own
+    polygon, all such rows of a foot at once; with two, the convex hull of both soles is built
+    per stretch.
     """
     from .zmp import _hull, signed_distance
 
@@ -141,24 +144,39 @@ def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: f
         return
     A = log.arrays
     loaded = np.stack([A["ft_left"][:n, 2] > contact_force,
-                       A["ft_right"][:n, 2] > contact_force], 1)
+                       A["ft_right"][:n, 2] > contact_force], 1)          # (n, 2)
     feet = np.concatenate([A["ankle_left"][:n, :2], A["ref"][:n, left_yaw:left_yaw + 1],
                            A["ankle_right"][:n, :2], A["ref"][:n, right_yaw:right_yaw + 1]], 1)
     # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
     mask = np.repeat(loaded, 3, axis=1)
     key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
     change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1
+    first = np.zeros(n, dtype=np.int64)                  # (n,) first row of each row's stretch
+    first[change] = change
+    first = np.maximum.accumulate(first)
     zmp = A["zmp"][:n, :2]
-    for seg in np.split(np.arange(n), change):
-        r = seg[0]
+    ok = np.isfinite(zmp[:, 0])
+    out = A["zmp"][:, 2]
+    for j, side in enumerate(("left", "right")):
+        rows = np.flatnonzero(ok & loaded[:, j] & ~loaded[:, 1 - j])
+        if rows.size == 0:
+            continue
+        poly = _hull(soles[side])
+        if len(poly) < 3:
+            continue
+        pose = feet[first[rows], 3 * j:3 * j + 3]                          # (k, 3)
+        c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        dx, dy = zmp[rows, 0] - pose[:, 0], zmp[rows, 1] - pose[:, 1]
+        local = np.stack([c * dx + s_ * dy, -s_ * dx + c * dy], 1)          # (k, 2)
+        out[rows] = signed_distance(local, poly)
+    both = ok & loaded[:, 0] & loaded[:, 1]
+    for r in np.unique(first[both]):
+        seg = np.flatnonzero(both & (first == r))
         pts = []
         for j, side in enumerate(("left", "right")):
-            if loaded[r, j]:
-                x, y, yaw = feet[r, 3 * j], feet[r, 3 * j + 1], feet[r, 3 * j + 2]
-                c, s_ = math.cos(yaw), math.sin(yaw)
-                pts.append(soles[side] @ np.array([[c, s_], [-s_, c]]) + (x, y))
-        ok = seg[np.isfinite(zmp[seg, 0])]
-        if pts and ok.size:
-            poly = _hull(np.concatenate(pts))
-            if len(poly) >= 3:
-                A["zmp"][ok, 2] = signed_distance(zmp[ok], poly)
+            x, y, yaw = feet[r, 3 * j], feet[r, 3 * j + 1], feet[r, 3 * j + 2]
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            pts.append(soles[side] @ np.array([[c, s_], [-s_, c]]) + (x, y))
+        poly = _hull(np.concatenate(pts))
+        if len(poly) >= 3:
+            out[seg] = signed_distance(zmp[seg], poly)

@@ -84,6 +84,8 @@ class Sensors:
         self.ft_depth = {s: float(model.legs[s].sole + mj.site_pos[self.ft_site[s]][2])
                          for s in SIDES}
         self.min_load = ZMP_LOAD_FRACTION * (9.81 * model.mass)
+        self._feet = tuple((s, self.ft_force[s], self.ft_torque[s], self.ft_site[s],
+                            self.ft_depth[s]) for s in SIDES)
 
     def wrench(self, d, side: str) -> tuple[float, float, float, float, float, float]:
         """The ground's wrench on the foot at the F/T sensor, in the sensor frame
@@ -96,15 +98,14 @@ class Sensors:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
         zx = zy = 0.0
         fz_total = 0.0
-        for s in SIDES:
-            w = self.wrench(d, s)
-            r.wrench[s] = w
-            fx, fy, fz, tx, ty, _ = w
+        sd = d.sensordata
+        for s, a, b, sid, dd in self._feet:
+            fx, fy, fz = -sd[a], -sd[a + 1], -sd[a + 2]
+            tx, ty = -sd[b], -sd[b + 1]
+            r.wrench[s] = (fx, fy, fz, tx, ty, -sd[b + 2])
             r.touching[s] = fz > self.contact_force
             if fz > self.min_load:
-                dd = self.ft_depth[s]
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                sid = self.ft_site[s]
                 R = d.site_xmat[sid]
                 sp = d.site_xpos[sid]
                 wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd

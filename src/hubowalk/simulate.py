@@ -235,11 +235,13 @@ class Simulator:
         reading = Reading()
         ref = np.empty(12)
         tick = Tick(d, reading, schedule, ref, dt)
-        q_leg = {s: np.empty(6) for s in SIDES}
+        q_cmd = np.empty(12)                         # (12,) left leg, then right leg
+        q_leg = {"left": q_cmd[:6], "right": q_cmd[6:]}
+        act_perm = np.array([(0 if s == "left" else 6) + k for s, k in self.act_map])
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        act_map, ctrl, legs = self.act_map, d.ctrl, self.legs
+        ctrl, legs = d.ctrl, self.legs
         end_extra = opt.settle
         fell = interrupted = False
         complete = steps_done = 0
@@ -269,11 +271,12 @@ class Simulator:
                     tick.ankle_roll[s] = tick.ankle_pitch[s] = 0.0
                 for c in ankle_stage:
                     c.update(tick)
-                for s in SIDES:
-                    q_leg[s][5] += tick.ankle_roll[s]
-                    q_leg[s][4] += tick.ankle_pitch[s]
-                for i, (s, k) in enumerate(act_map):
-                    ctrl[i] = q_leg[s][k]
+                roll, pitch = tick.ankle_roll, tick.ankle_pitch
+                q_cmd[5] += roll["left"]
+                q_cmd[4] += pitch["left"]
+                q_cmd[11] += roll["right"]
+                q_cmd[10] += pitch["right"]
+                np.take(q_cmd, act_perm, out=ctrl)
 
                 tilt = recorder.record(d, reading, schedule, ref)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
