@@ -28,11 +28,8 @@ class UnreachableError(HubowalkError):
 
 
 def gait_config(plan: Plan, model: RobotModel) -> GaitConfig:
-    """The plan's gait geometry on this robot (ankle height, hip spacing and reach)."""
-    left, right = model.legs["left"], model.legs["right"]
-    return GaitConfig.from_plan(plan, ankle_height=model.ankle_height,
-                                hip_spacing=left.hip[1] - right.hip[1],
-                                reach=min(left.reach, right.reach))
+    """The plan's gait geometry on this robot (see :meth:`RobotModel.gait_config`)."""
+    return model.gait_config(plan)
 
 
 def yaw_quat_wxyz(yaw: np.ndarray) -> np.ndarray:

@@ -17,7 +17,13 @@ from importlib import resources
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from .errors import HubowalkError
+
+if TYPE_CHECKING:
+    from .gait import GaitConfig
+    from .plan import Plan
 
 LEG_JOINTS = {"right": ("RHY", "RHR", "RHP", "RKN", "RAP", "RAR"),
               "left": ("LHY", "LHR", "LHP", "LKN", "LAP", "LAR")}
@@ -244,3 +250,13 @@ class RobotModel:
     @property
     def mass(self) -> float:
         return float(self.mj.body_mass.sum())
+
+    def gait_config(self, plan: "Plan") -> "GaitConfig":
+        """The plan's gait geometry on this robot: what the plan leaves out (ankle height
+        above the sole, hip spacing, the leg's reach) comes from the model."""
+        from .gait import GaitConfig
+
+        left, right = self.legs["left"], self.legs["right"]
+        return GaitConfig.from_plan(plan, ankle_height=self.ankle_height,
+                                    hip_spacing=left.hip[1] - right.hip[1],
+                                    reach=min(left.reach, right.reach))

@@ -42,7 +42,7 @@ class SimLog:
     def row(self) -> int:
         """The index of a new row (the arrays double when full)."""
         if self.n == self.cap:
-            self.cap *= 2
+            self.cap = max(2 * self.cap, 16)
             for k, a in self.arrays.items():
                 b = np.full((self.cap, a.shape[1]), np.nan)
                 b[:self.n] = a[:self.n]

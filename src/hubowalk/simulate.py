@@ -32,7 +32,7 @@ from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
-from .joints import gait_config, solve_joints
+from .joints import solve_joints
 from .kinematics import leg_ik_tick
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
@@ -150,7 +150,7 @@ class Simulator:
         self.plan = plan
         self.model = model
         self.options = opt = options or SimOptions()
-        self.config = gait_config(plan, model)
+        self.config = model.gait_config(plan)
         terrain = tuple(plan.terrain) + tuple(opt.bumps)
         if opt.seed is not None:
             length = abs(sum(s.stride for s in plan.steps)) / 2.0 + 0.5
