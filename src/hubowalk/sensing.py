@@ -100,14 +100,16 @@ class Sensors:
         fz_total = 0.0
         sd = d.sensordata
         for s, a, b, sid, dd in self._feet:
-            fx, fy, fz = -sd[a], -sd[a + 1], -sd[a + 2]
-            tx, ty = -sd[b], -sd[b + 1]
-            r.wrench[s] = (fx, fy, fz, tx, ty, -sd[b + 2])
+            # Python floats from here on: the arithmetic is the same IEEE double, 3x faster
+            f0, f1, f2 = sd[a:a + 3].tolist()
+            t0, t1, t2 = sd[b:b + 3].tolist()
+            fx, fy, fz, tx, ty = -f0, -f1, -f2, -t0, -t1
+            r.wrench[s] = (fx, fy, fz, tx, ty, -t2)
             r.touching[s] = fz > self.contact_force
             if fz > self.min_load:
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                R = d.site_xmat[sid]
-                sp = d.site_xpos[sid]
+                R = d.site_xmat[sid].tolist()
+                sp = d.site_xpos[sid].tolist()
                 wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd
                 wy = sp[1] + R[3] * px + R[4] * py - R[5] * dd
                 zx += wx * fz

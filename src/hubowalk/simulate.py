@@ -256,17 +256,18 @@ class Simulator:
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
-                yaw = ref[PELVIS + 3]
+                r = ref.tolist()              # Python floats: same arithmetic, faster
+                yaw = r[PELVIS + 3]
                 c_, s_ = math.cos(yaw), math.sin(yaw)
                 Rz[0][0], Rz[0][1], Rz[1][0], Rz[1][1] = c_, -s_, s_, c_
-                p_pel[0] = ref[PELVIS] + tick.pelvis_dx
-                p_pel[1] = ref[PELVIS + 1] + tick.pelvis_dy
-                p_pel[2] = ref[PELVIS + 2]
+                p_pel[0] = r[PELVIS] + tick.pelvis_dx
+                p_pel[1] = r[PELVIS + 1] + tick.pelvis_dy
+                p_pel[2] = r[PELVIS + 2]
                 for s, base in (("left", LEFT), ("right", RIGHT)):
-                    ya = ref[base + 3]
+                    ya = r[base + 3]
                     ca, sa = math.cos(ya), math.sin(ya)
                     Ra[0][0], Ra[0][1], Ra[1][0], Ra[1][1] = ca, -sa, sa, ca
-                    p_ank[0], p_ank[1], p_ank[2] = ref[base], ref[base + 1], ref[base + 2]
+                    p_ank[0], p_ank[1], p_ank[2] = r[base], r[base + 1], r[base + 2]
                     leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_leg[s])
                     tick.ankle_roll[s] = tick.ankle_pitch[s] = 0.0
                 for c in ankle_stage:
