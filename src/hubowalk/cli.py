@@ -317,10 +317,120 @@ def _print_sim_summary(result, output: str) -> None:
     console.print(table)
 
 
+# ---------------------------------------------------------------------- sweep
+
+@main.command("sweep")
+@click.argument("sweep_file", metavar="SWEEP.yaml", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", required=True, metavar="DIR",
+              type=click.Path(file_okay=False), help="The directory of results.csv, "
+              "summary.csv (and runs/ with log: full).")
+@click.option("--workers", type=click.IntRange(1, 4096), default=None, metavar="N",
+              help="Local worker processes (default: one per core; 1: in this process). "
+                   "With --ray auto: the CPUs of the local Ray.")
+@click.option("--ray", "ray_address", metavar="ADDRESS|auto", default=None,
+              help="Run on Ray: 'auto' starts a local Ray, ADDRESS (host:port of `ray start "
+                   "--head`) joins a running cluster. Needs pip install 'hubowalk[ray]'.")
+def sweep_cmd(sweep_file: str, out_dir: str, workers: int | None,
+              ray_address: str | None) -> None:
+    """Run many seeded simulations and count the falls: robustness statistics.
+
+    SWEEP.yaml names plans, seeds, roughness levels, controller sets to disable and
+    simulation options (a list value is a grid axis); every combination is one run, a
+    deterministic function of its plan, terrain, seed and options. DIR/results.csv gets one
+    row per run as it finishes; DIR/summary.csv the success rate per group (plan,
+    roughness, disabled, options) with its 95 % Wilson interval, shown as a table.
+
+    Running the same command again does only the runs still missing (and those that ended
+    in an error). Ctrl-C stops the workers and keeps what finished.
+
+    Exit status: 0 every run ran (falls are results); 1 some run had an error (its row
+    says why); 2 bad input, nothing run; 130 interrupted.
+    """
+    from .sweep import SweepAborted, load_sweep, run_sweep
+
+    try:
+        sweep = load_sweep(sweep_file)
+        outcome = run_sweep(sweep, out_dir, workers=workers, ray=ray_address,
+                            reporter=_SweepProgress())
+    except SweepAborted as exc:
+        raise Verdict(str(exc)) from None
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    _print_sweep_summary(sweep, outcome, out_dir)
+    if outcome.interrupted:
+        err_console.print(f"interrupted: {outcome.ran} runs finished and kept in "
+                          f"{os.path.join(out_dir, 'results.csv')}; run the same command "
+                          "to do the rest")
+        sys.exit(130)
+    if outcome.errors:
+        first = next(r for r in outcome.rows if r["error"])
+        raise Verdict(f"{outcome.errors} of {len(outcome.rows)} runs had an error (the "
+                      f"'error' column says why), first: {first['plan']} seed {first['seed']}:"
+                      f" {first['error']}")
+
+
+class _SweepProgress:
+    """The sweep's progress bar on stderr: runs done, falls so far, errors, time left."""
+
+    def __init__(self) -> None:
+        self.bar = None
+        self.falls = self.errors = 0
+
+    def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
+        if skipped:
+            err_console.print(f"skipping {skipped} of {total} runs already in results.csv")
+        if retried:
+            err_console.print(f"running {retried} runs again that had an error")
+        err_console.print(f"{todo} runs to do on {where}")
+        if not todo or not err_console.is_terminal:
+            return
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+
+        self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("runs, {task.fields[falls]} falls, "
+                                       "{task.fields[errors]} errors"),
+                            TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
+                            console=err_console, transient=True)
+        self.bar.start()
+        self.task = self.bar.add_task("sweep", total=todo, falls=0, errors=0)
+
+    def done(self, row: dict) -> None:
+        self.falls += row["fell"] == "1"
+        self.errors += bool(row["error"])
+        if self.bar is not None:
+            self.bar.update(self.task, advance=1, falls=self.falls, errors=self.errors)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
+    table = RichTable(title=f"{sweep.name or os.path.basename(sweep.source or 'sweep')} -> "
+                            f"{out_dir}: success rate (95 % Wilson interval)",
+                      title_justify="left")
+    for col in ("plan", "roughness (m)", "disabled", *sweep.option_columns):
+        table.add_column(col)
+    for col in ("runs", "falls", "success", "95 % interval", "errors"):
+        table.add_column(col, justify="right")
+    for g in outcome.summary:
+        n = int(g["runs"])
+        rate = f"{float(g['success']) * 100:.0f} %" if n else "-"
+        ci = (f"{float(g['success_low']) * 100:.0f}-{float(g['success_high']) * 100:.0f} %"
+              if n else "-")
+        errors = int(g["errors"])
+        table.add_row(g["plan"], f"{float(g['roughness']):g}", g["disabled"],
+                      *(f"{float(g[c]):g}" for c in sweep.option_columns), str(n),
+                      g["falls"], rate, ci, f"[red]{errors}[/]" if errors else "0")
+    console.print(table)
+
+
 # ---------------------------------------------------------------------- plot, render
 
 @main.command("plot")
-@click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
+@click.argument("input_file", metavar="INPUT", type=click.Path())
 @click.option("-o", "--output", "output", required=True, metavar="FIGURE",
               type=click.Path(dir_okay=False), help="The figure: .png, .svg or .pdf.")
 @click.option("--kind", type=click.Choice(["profile", "marking", "forward", "zmp", "ft",
@@ -332,7 +442,9 @@ def _print_sim_summary(result, output: str) -> None:
 def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> None:
     """Redraw the paper's figures from a plan or a run.
 
-    INPUT is a plan (.yaml) or an MCAP file from `hubowalk plan` or `hubowalk simulate`.
+    INPUT is a plan (.yaml) or an MCAP file from `hubowalk plan` or `hubowalk simulate`,
+    or the directory of a `hubowalk sweep` (success rate against roughness per plan with
+    95 % intervals, and a gain grid as a heat map; --kind does not apply).
 
     \b
       profile   ankle and pelvis x against time, t1, t0, t2 marked (Fig. 5, 6)
@@ -359,6 +471,15 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
     directory = os.path.dirname(os.path.abspath(output))
     if not os.path.isdir(directory):
         raise InputError(f"{output}: the directory {directory} does not exist")
+    if os.path.isdir(input_file):      # a sweep's directory: success rates (hubowalk.sweepplot)
+        from .sweepplot import plot_sweep
+
+        try:
+            what = plot_sweep(input_file, output, width=size[0], height=size[1], dpi=dpi)
+        except HubowalkError as exc:
+            raise _input_error(exc) from None
+        console.print(f"{output}: {what}")
+        return
     try:
         walk = load_walk(input_file)
         kind = kind or ("zmp" if walk.is_run else "profile")
