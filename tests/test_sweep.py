@@ -1,0 +1,346 @@
+"""`hubowalk sweep`: real, small sweeps (a six-step walk, a few seeds and roughness levels),
+the same rows serially, on two worker processes and on a local Ray; resumed after an
+interruption to the same rows; bad sweep files refused; error rows that do not stop it; the
+summary's rates and Wilson intervals computed here from the formula."""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from hubowalk.gait import generate
+from hubowalk.joints import gait_config
+from hubowalk.model import RobotModel
+from hubowalk.plan import load_plan
+from hubowalk.simulate import SimOptions, Simulator
+
+#: the columns INTERFACES.md fixes
+INTERFACE_COLUMNS = ("plan", "seed", "roughness", "disabled", "fell", "fall_time", "distance",
+                     "end_error", "max_tilt", "holds", "zmp_margin_p05", "sim_time", "wall_s",
+                     "error")
+SUMMARY_COLUMNS = ("runs", "falls", "success", "success_low", "success_high")
+
+WALK = """name: six steps
+defaults: {period: 0.6}
+steps:
+  - {stride: 0.0}
+  - {stride: 0.15, repeat: 5}
+  - {stride: 0.0}
+"""
+#: one plan, 3 seeds, 2 levels (at 20 mm some seeds fall), 2 controller sets: 12 runs
+SWEEP = """name: test sweep
+plans: [walk.yaml]
+seeds: 3
+roughness: [0.01, 0.02]
+disable: [[], [damping]]
+options: {settle: 0.3}
+log: none
+"""
+KEYS = ("plan", "seed", "roughness", "disabled", "settle")
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def course(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep")
+    write(d / "walk.yaml", WALK)
+    return write(d / "sweep.yaml", SWEEP)
+
+
+def read_rows(directory) -> list[dict[str, str]]:
+    with open(os.path.join(directory, "results.csv"), newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def comparable(rows) -> list[tuple]:
+    """Rows sorted by their run, without the wall time."""
+    return sorted(tuple((k, v) for k, v in r.items() if k != "wall_s") for r in rows)
+
+
+def cli(*args, timeout=300) -> subprocess.CompletedProcess:
+    """``hubowalk ARGS`` as its own process (as a user runs it: worker processes, Ray)."""
+    return subprocess.run([sys.executable, "-m", "hubowalk.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def here(run):
+    """``hubowalk ARGS`` in this process (quicker, for sweeps that run serially)."""
+    def _here(*args):
+        res = run(*args)
+        return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
+
+    return _here
+
+
+@pytest.fixture(scope="module")
+def serial(course, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "out"
+    res = cli("sweep", course, "-o", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    return out, read_rows(out), res
+
+
+def test_serial_sweep_has_every_run_once_with_the_interface_columns(serial):
+    out, rows, res = serial
+    with open(out / "results.csv", newline="") as fh:
+        header = next(csv.reader(fh))
+    assert all(c in header for c in INTERFACE_COLUMNS)
+    assert "fall_cause" in header and "settle" in header
+    keys = {tuple(r[k] for k in KEYS) for r in rows}
+    want = {("walk", str(s), repr(r), off, "0.3") for s in range(3) for r in (0.01, 0.02)
+            for off in ("none", "damping")}
+    assert keys == want and len(rows) == 12
+    assert all(r["error"] == "" for r in rows)
+    falls = [r for r in rows if r["fell"] == "1"]
+    # at 20 mm some seeds fall and some do not: a sweep that can tell them apart
+    assert 0 < len(falls) < len(rows)
+    for r in falls:
+        assert 0.0 < float(r["fall_time"]) <= float(r["sim_time"]) + 1e-9
+        assert r["fall_cause"]
+    for r in rows:
+        if r["fell"] == "0":
+            assert r["fall_time"] == "" and r["fall_cause"] == ""
+    # the summary table is shown
+    assert "success" in res.stdout and "walk" in res.stdout
+
+
+def test_a_row_is_what_the_simulator_gives_for_its_seed_and_options(course, serial):
+    """The row of one run against a Simulator built here with the same options, and the end
+    error against the generator's planned end."""
+    _, rows, _ = serial
+    row = next(r for r in rows if r["seed"] == "2" and r["roughness"] == "0.02"
+               and r["disabled"] == "damping")
+    plan = load_plan(course.parent / "walk.yaml")
+    model = RobotModel.load()
+    res = Simulator(plan, model, SimOptions(seed=2, roughness=0.02, settle=0.3,
+                                            disable=frozenset({"damping"}))).run()
+    s = res.summary()
+    assert row["fell"] == ("1" if res.fell else "0")
+    assert float(row["distance"]) == s["distance"]
+    assert float(row["sim_time"]) == s["sim_time"]
+    assert float(row["max_tilt"]) == s["max_tilt"]
+    assert int(row["holds"]) == sum(e.kind == "landing_hold_end" for e in res.events)
+    end = generate(plan, config=gait_config(plan, model)).pelvis[-1, :2]
+    assert float(row["end_error"]) == pytest.approx(np.hypot(*(res.log["pelvis"][-1, :2]
+                                                                - end)), abs=1e-12)
+
+
+def wilson_by_hand(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson (1927) score interval: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)."""
+    p = k / n
+    centre = p + z * z / (2 * n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (centre - half) / (1 + z * z / n), (centre + half) / (1 + z * z / n)
+
+
+def test_summary_rates_and_wilson_intervals_computed_independently(serial):
+    out, rows, _ = serial
+    with open(out / "summary.csv", newline="") as fh:
+        summary = list(csv.DictReader(fh))
+    assert all(c in summary[0] for c in SUMMARY_COLUMNS)
+    assert len(summary) == 4         # 2 levels x 2 controller sets
+    for g in summary:
+        mine = [r for r in rows if (r["plan"], r["roughness"], r["disabled"], r["settle"])
+                == (g["plan"], g["roughness"], g["disabled"], g["settle"])]
+        n = len(mine)
+        falls = sum(r["fell"] == "1" for r in mine)
+        assert int(g["runs"]) == n == 3 and int(g["falls"]) == falls
+        assert float(g["success"]) == pytest.approx((n - falls) / n, abs=1e-12)
+        lo, hi = wilson_by_hand(n - falls, n)
+        assert float(g["success_low"]) == pytest.approx(lo, abs=1e-9)
+        assert float(g["success_high"]) == pytest.approx(hi, abs=1e-9)
+    # a textbook value: 0 of 10 gives [0, 0.2775] (Agresti and Coull 1998)
+    assert wilson_by_hand(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
+
+
+def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, tmp_path):
+    _, rows, _ = serial
+    res = cli("sweep", course, "-o", tmp_path / "out", "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    assert "2 worker processes" in res.stderr
+    assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
+
+
+def test_a_local_ray_gives_the_rows_of_the_serial_sweep(course, serial, tmp_path):
+    pytest.importorskip("ray")
+    _, rows, _ = serial
+    res = cli("sweep", course, "-o", tmp_path / "out", "--ray", "auto", "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    assert "Ray (auto)" in res.stderr
+    assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
+
+
+def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, here):
+    """A sweep killed mid-line (its last row cut short) then run again: only the missing runs
+    run, and the rows are those of an uninterrupted sweep."""
+    _, rows, _ = serial
+    out = tmp_path / "out"
+    out.mkdir()
+    path = out / "results.csv"
+    lines = (serial[0] / "results.csv").read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:6]) + lines[6][:25])      # 5 whole rows, one cut
+    res = here("sweep", course, "-o", out, "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    assert "skipping 5 of 12 runs" in res.stderr and "7 runs to do" in res.stderr
+    got = read_rows(out)
+    assert len(got) == 12
+    assert comparable(got) == comparable(rows)
+    res = here("sweep", course, "-o", out)
+    assert res.returncode == 0 and "skipping 12 of 12" in res.stderr
+    assert len(read_rows(out)) == 12
+
+
+def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(course, serial,
+                                                                           tmp_path):
+    _, rows, _ = serial
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
+                             str(out), "--workers", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if (out / "results.csv").exists() and len(read_rows(out)) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    kept = read_rows(out)
+    if len(kept) < 12:               # it was still running: it says so and keeps the rows
+        assert proc.returncode == 130, err
+        assert "interrupted" in err
+    assert 2 <= len(kept) <= 12
+    # nothing of the killed sweep is left running in the directory: the lock is free
+    fd = os.open(out / ".sweep.lock", os.O_RDWR)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    os.close(fd)
+    res = cli("sweep", course, "-o", out, "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    assert comparable(read_rows(out)) == comparable(rows)
+
+
+def test_a_second_sweep_into_a_locked_directory_is_refused(course, tmp_path, here):
+    out = tmp_path / "out"
+    out.mkdir()
+    fd = os.open(out / ".sweep.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    try:
+        res = here("sweep", course, "-o", out)     # flock: another open file, refused too
+    finally:
+        os.close(fd)
+    assert res.returncode == 2
+    assert "another sweep is writing into this directory" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (out / "results.csv").exists()
+
+
+@pytest.mark.parametrize("text, where", [
+    ("plans: [walk.yaml]\nseed: 3\n", ":2: seed: unknown key (did you mean 'seeds'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\noptions:\n  damping_gains.gain_rol: [1, 2]\n",
+     ":4: options.damping_gains.gain_rol: unknown key (did you mean "
+     "'damping_gains.gain_roll'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\noptions:\n  zmp_gains: {gian: 1}\n",
+     ":4: options.zmp_gains.gian: unknown key (did you mean 'gain'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\ndisable: [[dampin]]\n",
+     ":3: disable[0][0]: 'dampin': unknown controller (did you mean 'damping'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\nroughness: [0.01, 0.5]\n",
+     ":3: roughness[1]: 0.5 is out of range [0, 0.2] m"),
+    ("plans:\n  - walk.yaml\n  - nowhere.yaml\nseeds: 3\n",
+     ":3: plans[1]: nowhere.yaml: no such plan file"),
+    ("plans: [walk.yaml]\nseeds: 0\n", ":2: seeds: must be a whole number from 1"),
+    ("plans: [walk.yaml]\nseeds: 3\nlog: some\n", ":3: log: must be 'none' or 'full'"),
+    ("plans: [walk.yaml]\nseeds: 3\noptions: {settle: [0.3, fast]}\n",
+     ":3: options.settle[1]: must be a number"),
+    ("seeds: 3\n", ":1: plans: the sweep has no plans: key"),
+    ("plans: [walk.yaml\n", "invalid YAML"),
+])
+def test_a_bad_sweep_file_is_refused_naming_file_line_and_key(here, tmp_path, text, where):
+    write(tmp_path / "walk.yaml", WALK)
+    bad = write(tmp_path / "bad.yaml", text)
+    res = here("sweep", bad, "-o", tmp_path / "out")
+    assert res.returncode == 2, res.stderr
+    assert f"{bad}" in res.stderr and where in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (tmp_path / "out").exists()          # nothing run
+
+
+def test_runs_that_cannot_run_are_error_rows_and_the_sweep_goes_on(tmp_path, here):
+    write(tmp_path / "walk.yaml", WALK)
+    write(tmp_path / "broken.yaml", "steps:\n  - {stride: 9.0}\n")
+    sweep = write(tmp_path / "sweep.yaml", "plans: [broken.yaml, walk.yaml]\nseeds: 1\n"
+                                           "roughness: 0.01\noptions: {settle: [0.3, 100]}\n")
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
+    assert res.returncode == 1, res.stderr
+    assert "3 of 4 runs had an error" in res.stderr and "Traceback" not in res.stderr
+    rows = {(r["plan"], r["settle"]): r for r in read_rows(tmp_path / "out")}
+    assert len(rows) == 4
+    assert "stride" in rows["broken", "0.3"]["error"] and "out of range" in \
+        rows["broken", "0.3"]["error"]
+    assert "settle" in rows["walk", "100.0"]["error"]
+    ok = rows["walk", "0.3"]
+    assert ok["error"] == "" and ok["fell"] in ("0", "1") and float(ok["sim_time"]) > 1.0
+    # run again: the error rows run again (and fail again), the good one is skipped
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
+    assert res.returncode == 1
+    assert "skipping 1 of 4" in res.stderr and "running 3 runs again" in res.stderr
+    assert len(read_rows(tmp_path / "out")) == 4
+
+
+def test_log_full_keeps_each_runs_mcap_named_by_its_row_and_log_none_writes_none(tmp_path,
+                                                                                 serial):
+    write(tmp_path / "walk.yaml", WALK)
+    sweep = write(tmp_path / "sweep.yaml", "plans: [walk.yaml]\nseeds: [1, 2]\nroughness: "
+                                           "0.02\noptions: {settle: 0.3}\nlog: full\n")
+    res = cli("sweep", sweep, "-o", tmp_path / "out", "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    rows = read_rows(tmp_path / "out")
+    assert len(rows) == 2
+    for r in rows:
+        path = tmp_path / "out" / r["log"]
+        assert path.parent.name == "runs" and path.is_file()
+        with open(path, "rb") as fh:          # read back with the mcap library's reader
+            reader = make_reader(fh)
+            kinds = [m.data for _, _, m in reader.iter_messages(topics=["/sim/events"])]
+        fell_in_file = any(b'"fall"' in k for k in kinds)
+        assert fell_in_file == (r["fell"] == "1")
+    assert not (serial[0] / "runs").exists()
+
+
+def test_plot_of_a_sweep_directory_draws_rates_and_a_gain_grid(tmp_path, here):
+    from hubowalk.sweepplot import gain_grid, read_summary
+
+    write(tmp_path / "walk.yaml", WALK)
+    sweep = write(tmp_path / "sweep.yaml", "plans: [walk.yaml]\nseeds: 2\nroughness: 0.02\n"
+                                           "options:\n  settle: 0.3\n  damping_gains:\n"
+                                           "    gain_roll: [0.5, 1.0]\n")
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    res = here("plot", tmp_path / "out", "-o", tmp_path / "fig.png")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "heat map over damping_gains.gain_roll" in res.stdout
+    # the heat map's cells are the results' success rates per gain
+    rows = read_rows(tmp_path / "out")
+    xs, _, rate, runs = gain_grid(read_summary(str(tmp_path / "out")))
+    for j, g in enumerate(xs):
+        mine = [r for r in rows if float(r["damping_gains.gain_roll"]) == g]
+        assert runs[0, j] == len(mine) == 2
+        assert rate[0, j] == sum(r["fell"] == "0" for r in mine) / len(mine)
+    res = here("plot", tmp_path, "-o", tmp_path / "fig2.png")
+    assert res.returncode == 2 and "no summary.csv" in res.stderr
