@@ -412,7 +412,7 @@ def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
                             f"{out_dir}: success rate (95 % Wilson interval)",
                       title_justify="left")
     for col in ("plan", "roughness (m)", "disabled", *sweep.option_columns):
-        table.add_column(col)
+        table.add_column(col, no_wrap=col in ("plan", "disabled"))
     for col in ("runs", "falls", "success", "95 % interval", "errors"):
         table.add_column(col, justify="right")
     for g in outcome.summary:

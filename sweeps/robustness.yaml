@@ -1,0 +1,15 @@
+# The README's robustness table: how often KHR-3 falls on seeded random courses of bumps and
+# pits, per plan and roughness, with all four controllers and with each one switched off.
+# 5 plans x 3 levels x 5 controller sets x 100 seeds = 7500 runs.
+#   hubowalk sweep sweeps/robustness.yaml -o robustness/
+name: robustness on rough ground
+plans:
+  - ../plans/forward_walk.yaml
+  - ../plans/marking_time.yaml
+  - ../plans/side_step.yaml
+  - ../plans/turning.yaml
+  - ../plans/fast_walk.yaml
+seeds: 100
+roughness: [0.005, 0.01, 0.015]
+disable: [[], [damping], [landing_orientation], [landing_timing], [zmp]]
+log: none
