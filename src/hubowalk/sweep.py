@@ -487,7 +487,8 @@ def execute(task: Task) -> tuple[dict[str, str], bytes | None]:
         options = run.sim_options()
         from .simulate import Simulator
 
-        result = Simulator(plan, model, options).run()
+        keep = task.log_path is not None or task.log_bytes
+        result = Simulator(plan, model, options).run(log="full" if keep else "none")
         if result.interrupted:          # Ctrl-C in this process: the run is not done
             raise KeyboardInterrupt
         s = result.summary()
@@ -500,7 +501,7 @@ def execute(task: Task) -> tuple[dict[str, str], bytes | None]:
                    distance=num(s["distance"]), end_error=num(end), max_tilt=num(s["max_tilt"]),
                    holds=str(int(s["landing_holds"])), steps=str(int(s["steps"])),
                    zmp_margin_p05=num(s["zmp_margin_p05"]), sim_time=num(s["sim_time"]))
-        if task.log_path is not None or task.log_bytes:
+        if keep:
             blob = _write_log(result, task.log_path)
             row["log"] = os.path.join("runs", run.file_name())
     except HubowalkError as exc:
