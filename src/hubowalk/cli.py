@@ -374,7 +374,7 @@ class _SweepProgress:
 
     def __init__(self) -> None:
         self.bar = None
-        self.falls = self.errors = 0
+        self.falls = self.errors = self.todo = 0
 
     def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
         if skipped:
@@ -382,7 +382,10 @@ class _SweepProgress:
         if retried:
             err_console.print(f"running {retried} runs again that had an error")
         err_console.print(f"{todo} runs to do on {where}")
-        if not todo or not err_console.is_terminal:
+        self.todo = todo
+
+    def begin(self) -> None:
+        if not self.todo or not err_console.is_terminal:
             return
         from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                    TimeElapsedColumn, TimeRemainingColumn)
@@ -393,7 +396,7 @@ class _SweepProgress:
                             TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
                             console=err_console, transient=True)
         self.bar.start()
-        self.task = self.bar.add_task("sweep", total=todo, falls=0, errors=0)
+        self.task = self.bar.add_task("sweep", total=self.todo, falls=0, errors=0)
 
     def done(self, row: dict) -> None:
         self.falls += row["fell"] == "1"

@@ -30,6 +30,7 @@ import io
 import math
 import os
 import signal
+import sys
 import time
 from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
 from typing import Any, Callable, Iterable, Iterator, Sequence
@@ -60,6 +61,9 @@ _OWN_KEYS = ("disable", "bumps", "seed", "roughness")
 #: options given in degrees in the sweep file (radians in SimOptions)
 DEGREE_OPTIONS = ("fall_tilt", "landing_gains.limit")
 MAX_SEED = 2**63 - 1
+#: how local workers start: forked on Linux (from a process that has the model loaded),
+#: spawned elsewhere (macOS and Windows cannot fork safely)
+START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
 MAX_RUNS = 10_000_000
 
 
@@ -426,11 +430,34 @@ _MODELS: dict[tuple[str, str], Any] = {}
 _PLANS: dict[tuple[str, str], Any] = {}
 
 
-def init_worker() -> None:
-    """Start a local worker: leave Ctrl-C to the parent (which stops the workers), and load
-    the built-in model once."""
+def init_worker(close_fds: Sequence[int] = ()) -> None:
+    """Start a local worker: leave Ctrl-C to the parent (which stops the workers), die with
+    the parent (Linux: a parent killed with -9 leaves no worker behind), close what it
+    inherited of the parent's files (``close_fds``: the directory's lock and results), and load
+    the built-in model once (a forked worker has it from the parent already)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    for fd in close_fds:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
     _model("khr3", os.getcwd())
+
+
+def preload(tasks: Iterable[Task]) -> None:
+    """Load the models and check the plans of ``tasks`` in this process, so that forked
+    workers start with them (each plan checked once, not once per worker)."""
+    for task in tasks:
+        if task.plan_problem is None and task.plan_text is not None:
+            try:
+                _plan(task.run.plan_path, task.plan_text)
+            except HubowalkError:
+                pass
 
 
 def _model(spec: str, base: str):
@@ -733,7 +760,10 @@ class Reporter:
     """Hooks for a progress display (the CLI's rich bar); these do nothing."""
 
     def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
-        pass
+        """What is to do (called before any worker exists)."""
+
+    def begin(self) -> None:
+        """The workers exist: the runs start (a display may start its thread now)."""
 
     def done(self, row: dict[str, str]) -> None:
         pass
@@ -742,20 +772,31 @@ class Reporter:
         pass
 
 
-def _serial(tasks: list[Task], sink: Callable[[Task, tuple], None]) -> None:
+def _serial(tasks: list[Task], sink: Callable[[Task, tuple], None],
+            ready: Callable[[], None]) -> None:
+    ready()
     for task in tasks:
         sink(task, execute(task))
 
 
-def _local(tasks: list[Task], sink: Callable[[Task, tuple], None], workers: int) -> None:
-    """Worker processes (spawned: no state of the parent leaks in), at most two runs queued
-    per worker so that Ctrl-C leaves little to cancel."""
+def _local(tasks: list[Task], sink: Callable[[Task, tuple], None], workers: int,
+           ready: Callable[[], None], close_fds: Sequence[int] = ()) -> None:
+    """Worker processes, at most two runs queued per worker so that Ctrl-C leaves little to
+    cancel. On Linux they are forked from this process once it has loaded the model and
+    checked the plans (a worker starts in milliseconds, not the second that importing MuJoCo
+    and loading the model take); elsewhere spawned. ``ready`` is called once they exist (a
+    progress bar's thread must start after a fork, not before)."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
+    fork = START_METHOD == "fork"
+    if fork:
+        _model("khr3", os.getcwd())
+        preload({t.run.plan_path: t for t in tasks}.values())
     pool = ProcessPoolExecutor(max_workers=workers, initializer=init_worker,
-                               mp_context=multiprocessing.get_context("spawn"))
+                               initargs=(tuple(close_fds),),
+                               mp_context=multiprocessing.get_context(START_METHOD))
     pending: dict[Any, Task] = {}
     queue = iter(tasks)
     clean = False
@@ -767,7 +808,8 @@ def _local(tasks: list[Task], sink: Callable[[Task, tuple], None], workers: int)
                     return
                 pending[pool.submit(execute, task)] = task
 
-        fill()
+        fill()                  # forks every worker (Python >= 3.11 with fork: all at once)
+        ready()
         while pending:
             done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
             for fut in done:
@@ -795,7 +837,7 @@ def _local(tasks: list[Task], sink: Callable[[Task, tuple], None], workers: int)
 
 
 def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
-         workers: int | None) -> None:
+         workers: int | None, ready: Callable[[], None]) -> None:
     """Ray tasks, one CPU each (``address`` 'auto': a local Ray of ``workers`` CPUs, else the
     cluster at ``address``); a task lost with its node is retried by Ray."""
     try:
@@ -820,6 +862,7 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
     slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
     pending: dict[Any, Task] = {}
     queue = iter(tasks)
+    ready()
     try:
         def fill() -> None:
             while len(pending) < 2 * slots:
@@ -875,7 +918,7 @@ def run_sweep(sweep: Sweep, out_dir: str, workers: int | None = None, ray: str |
     try:
         results = ResultsFile(os.path.join(out_dir, RESULTS), sweep.result_columns)
         try:
-            return _run_locked(sweep, out_dir, results, workers, ray, reporter)
+            return _run_locked(sweep, out_dir, results, workers, ray, reporter, lock.fd)
         finally:
             results.close()
     finally:
@@ -883,7 +926,7 @@ def run_sweep(sweep: Sweep, out_dir: str, workers: int | None = None, ray: str |
 
 
 def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int | None,
-                ray: str | None, reporter: Reporter) -> Outcome:
+                ray: str | None, reporter: Reporter, lock_fd: int) -> Outcome:
     with open(os.path.join(out_dir, "sweep.yaml"), "w", encoding="utf-8") as fh:
         fh.write(sweep.text)            # the record of what ran (the latest sweep file)
     runs = sweep.runs()
@@ -925,11 +968,12 @@ def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int |
         if not tasks:
             pass
         elif ray is not None:
-            _ray(tasks, sink, ray, workers)
+            _ray(tasks, sink, ray, workers, reporter.begin)
         elif n_workers == 1 or len(tasks) == 1:
-            _serial(tasks, sink)
+            _serial(tasks, sink, reporter.begin)
         else:
-            _local(tasks, sink, min(n_workers, len(tasks)))
+            _local(tasks, sink, min(n_workers, len(tasks)), reporter.begin,
+                   close_fds=(results.fd, lock_fd))
     except KeyboardInterrupt:
         interrupted = True
     finally:
