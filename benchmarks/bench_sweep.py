@@ -18,7 +18,6 @@ import argparse
 import multiprocessing
 import os
 import platform
-import statistics
 import sys
 import tempfile
 import time
@@ -91,15 +90,18 @@ def main() -> None:
     model = RobotModel.load()
     plan = load_plan(FORWARD)
     run_cost(plan, model, "none")                      # warm up
-    none = [run_cost(plan, model, "none") for _ in range(args.repeat)]
-    full = [run_cost(plan, model, "full") for _ in range(args.repeat)]
+    none, full, bare = [], [], []
+    for _ in range(args.repeat):         # interleaved, so that a busy moment hits all three
+        none.append(run_cost(plan, model, "none"))
+        full.append(run_cost(plan, model, "full"))
+        bare.append(bare_cost(plan, model, none[0][1]))
     sim_time = none[0][1]
-    bare = [bare_cost(plan, model, sim_time) for _ in range(args.repeat)]
-    t_none = statistics.median(w for w, _ in none)
-    t_full = statistics.median(w for w, _ in full)
-    t_bare = statistics.median(bare)
+    # the least of the repeats: the machine is shared, and load only ever adds time
+    t_none = min(w for w, _ in none)
+    t_full = min(w for w, _ in full)
+    t_bare = min(bare)
     print(f"1. one forward walk ({sim_time:.2f} s simulated, seed {SEED}, roughness "
-          f"{ROUGHNESS} m), median of {args.repeat}:")
+          f"{ROUGHNESS} m), least of {args.repeat}:")
     print(f"   run(log='none') {t_none:.3f} s, run(log='full') {t_full:.3f} s, "
           f"bare mj_step {t_bare:.3f} s")
     print(f"   log none / bare = {t_none / t_bare:.2f}x (aim <= 1.2x); "
@@ -114,16 +116,20 @@ def main() -> None:
     t_task = time.perf_counter() - t0
     print(f"   a sweep worker's whole task (row included): {t_task:.3f} s")
     for method in dict.fromkeys((START_METHOD, "spawn")):
-        t_start = statistics.median(worker_start(method) for _ in range(args.repeat))
+        t_start = min(worker_start(method) for _ in range(args.repeat))
         used = " (what a sweep does here)" if method == START_METHOD else ""
-        print(f"2. worker start + model load, {method}{used}: {t_start:.3f} s (median of "
+        print(f"2. worker start + model load, {method}{used}: {t_start:.3f} s (least of "
               f"{args.repeat}) = {100 * t_start / t_task:.1f} % of one forward-walk run "
               "(aim <= 5 %)")
-    with tempfile.TemporaryDirectory() as tmp:
-        w1 = sweep_wall(args.runs, 1, tmp)
-        w2 = sweep_wall(args.runs, 2, tmp)
-    print(f"3. a sweep of {args.runs} forward walks: 1 worker (in process) {w1:.2f} s, "
-          f"2 worker processes {w2:.2f} s: throughput {w1 / w2:.2f}x (aim >= 1.8x)")
+    w1, w2 = [], []
+    for i in range(max(1, args.repeat // 2)):
+        with tempfile.TemporaryDirectory() as tmp:
+            w1.append(sweep_wall(args.runs, 1, tmp))
+            w2.append(sweep_wall(args.runs, 2, tmp))
+    print(f"3. a sweep of {args.runs} forward walks (least of {len(w1)}): 1 worker (in process) "
+          f"{min(w1):.2f} s, 2 worker processes {min(w2):.2f} s: throughput "
+          f"{min(w1) / min(w2):.2f}x (aim >= 1.8x)")
+    print(f"   load average during the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     sys.stdout.flush()
 
 
