@@ -852,7 +852,8 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
                                   logging_level=logging.ERROR, configure_logging=False)
         try:
             if address == "auto":
-                ray.init(num_cpus=workers or os.cpu_count(), **kw)
+                # "local": a new Ray on this machine even when one runs here already
+                ray.init(address="local", num_cpus=workers or os.cpu_count(), **kw)
             else:
                 ray.init(address=address, **kw)
         except Exception as exc:  # noqa: BLE001  Ray raises ConnectionError, RuntimeError...
