@@ -235,6 +235,44 @@ def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(cour
     assert comparable(read_rows(out)) == comparable(rows)
 
 
+def _children(pid: int) -> list[int]:
+    with open(f"/proc/{pid}/task/{pid}/children") as fh:
+        return [int(x) for x in fh.read().split()]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc: Linux")
+def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, serial, tmp_path):
+    _, rows, _ = serial
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
+                             str(out), "--workers", "2"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while time.monotonic() < deadline:
+        workers = workers or _children(proc.pid)
+        if (out / "results.csv").exists() and len(read_rows(out)) >= 2:
+            break
+        time.sleep(0.05)
+    assert workers
+    proc.kill()
+    proc.wait(timeout=30)
+    kept = read_rows(out)
+    assert 2 <= len(kept) < 12
+    deadline = time.monotonic() + 10          # the workers die with it
+    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") and
+                                              "zombie" not in open(f"/proc/{w}/status").read()
+                                              for w in workers):
+        time.sleep(0.05)
+    alive = [w for w in workers if os.path.exists(f"/proc/{w}")
+             and "zombie" not in open(f"/proc/{w}/status").read()]
+    assert not alive
+    res = cli("sweep", course, "-o", out, "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    assert f"skipping {len(kept)} of 12" in res.stderr
+    assert comparable(read_rows(out)) == comparable(rows)
+
+
 def test_a_second_sweep_into_a_locked_directory_is_refused(course, tmp_path, here):
     out = tmp_path / "out"
     out.mkdir()
