@@ -54,8 +54,6 @@ SUMMARY_COLUMNS = ("runs", "falls", "success", "success_low", "success_high", "e
 RESULTS = "results.csv"
 SUMMARY = "summary.csv"
 LOCK = ".sweep.lock"
-#: the two-sided 95 % normal quantile of the Wilson interval
-Z95 = 1.959963984540054
 #: SimOptions fields a sweep sets from its own keys, not from ``options:``
 _OWN_KEYS = ("disable", "bumps", "seed", "roughness")
 #: options given in degrees in the sweep file (radians in SimOptions)
@@ -683,23 +681,19 @@ class DirLock:
 
 # --------------------------------------------------------------------------- summary
 
-def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+def wilson(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
     """The Wilson score interval of a binomial proportion (scipy's ``binomtest``)::
 
         (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n),   p = k/n
 
-    NaN for ``n = 0``."""
+    with ``z`` the normal quantile of ``(1 + confidence) / 2`` (1.96 for 95 %); NaN for
+    ``n = 0``."""
     if n == 0:
         return math.nan, math.nan
     from scipy.stats import binomtest
 
-    level = 1.0 - 2.0 * (1.0 - _normal_cdf(z))
-    ci = binomtest(successes, n).proportion_ci(confidence_level=level, method="wilson")
+    ci = binomtest(successes, n).proportion_ci(confidence_level=confidence, method="wilson")
     return float(ci.low), float(ci.high)
-
-
-def _normal_cdf(z: float) -> float:
-    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
 
 def summarize(sweep: Sweep, rows: Iterable[dict[str, str]]) -> list[dict[str, str]]:
