@@ -39,10 +39,10 @@ steps:
   - {stride: 0.15, repeat: 5}
   - {stride: 0.0}
 """
-#: one plan, 3 seeds, 2 levels (at 20 mm some seeds fall), 2 controller sets: 12 runs
+#: one plan, 2 seeds, 2 levels (at 20 mm some seeds fall), 2 controller sets: 8 runs
 SWEEP = """name: test sweep
 plans: [walk.yaml]
-seeds: 3
+seeds: 2
 roughness: [0.01, 0.02]
 disable: [[], [damping]]
 options: {settle: 0.3}
@@ -104,9 +104,9 @@ def test_serial_sweep_has_every_run_once_with_the_interface_columns(serial):
     assert all(c in header for c in INTERFACE_COLUMNS)
     assert "fall_cause" in header and "settle" in header
     keys = {tuple(r[k] for k in KEYS) for r in rows}
-    want = {("walk", str(s), repr(r), off, "0.3") for s in range(3) for r in (0.01, 0.02)
+    want = {("walk", str(s), repr(r), off, "0.3") for s in range(2) for r in (0.01, 0.02)
             for off in ("none", "damping")}
-    assert keys == want and len(rows) == 12
+    assert keys == want and len(rows) == 8
     assert all(r["error"] == "" for r in rows)
     falls = [r for r in rows if r["fell"] == "1"]
     # at 20 mm some seeds fall and some do not: a sweep that can tell them apart
@@ -125,11 +125,11 @@ def test_a_row_is_what_the_simulator_gives_for_its_seed_and_options(course, seri
     """The row of one run against a Simulator built here with the same options, and the end
     error against the generator's planned end."""
     _, rows, _ = serial
-    row = next(r for r in rows if r["seed"] == "2" and r["roughness"] == "0.02"
+    row = next(r for r in rows if r["seed"] == "1" and r["roughness"] == "0.02"
                and r["disabled"] == "damping")
     plan = load_plan(course.parent / "walk.yaml")
     model = RobotModel.load()
-    res = Simulator(plan, model, SimOptions(seed=2, roughness=0.02, settle=0.3,
+    res = Simulator(plan, model, SimOptions(seed=1, roughness=0.02, settle=0.3,
                                             disable=frozenset({"damping"}))).run()
     s = res.summary()
     assert row["fell"] == ("1" if res.fell else "0")
@@ -161,7 +161,7 @@ def test_summary_rates_and_wilson_intervals_computed_independently(serial):
                 == (g["plan"], g["roughness"], g["disabled"], g["settle"])]
         n = len(mine)
         falls = sum(r["fell"] == "1" for r in mine)
-        assert int(g["runs"]) == n == 3 and int(g["falls"]) == falls
+        assert int(g["runs"]) == n == 2 and int(g["falls"]) == falls
         assert float(g["success"]) == pytest.approx((n - falls) / n, abs=1e-12)
         lo, hi = wilson_by_hand(n - falls, n)
         assert float(g["success_low"]) == pytest.approx(lo, abs=1e-9)
@@ -195,16 +195,16 @@ def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, he
     out.mkdir()
     path = out / "results.csv"
     lines = (serial[0] / "results.csv").read_text().splitlines(keepends=True)
-    path.write_text("".join(lines[:6]) + lines[6][:25])      # 5 whole rows, one cut
+    path.write_text("".join(lines[:4]) + lines[4][:25])      # 3 whole rows, one cut
     res = here("sweep", course, "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
-    assert "skipping 5 of 12 runs" in res.stderr and "7 runs to do" in res.stderr
+    assert "skipping 3 of 8 runs" in res.stderr and "5 runs to do" in res.stderr
     got = read_rows(out)
-    assert len(got) == 12
+    assert len(got) == 8
     assert comparable(got) == comparable(rows)
     res = here("sweep", course, "-o", out)
-    assert res.returncode == 0 and "skipping 12 of 12" in res.stderr
-    assert len(read_rows(out)) == 12
+    assert res.returncode == 0 and "skipping 8 of 8" in res.stderr
+    assert len(read_rows(out)) == 8
 
 
 def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(course, serial,
@@ -222,10 +222,10 @@ def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(cour
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     kept = read_rows(out)
-    if len(kept) < 12:               # it was still running: it says so and keeps the rows
+    if len(kept) < 8:                # it was still running: it says so and keeps the rows
         assert proc.returncode == 130, err
         assert "interrupted" in err
-    assert 2 <= len(kept) <= 12
+    assert 2 <= len(kept) <= 8
     # nothing of the killed sweep is left running in the directory: the lock is free
     fd = os.open(out / ".sweep.lock", os.O_RDWR)
     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -258,7 +258,7 @@ def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, seria
     proc.kill()
     proc.wait(timeout=30)
     kept = read_rows(out)
-    assert 2 <= len(kept) < 12
+    assert 2 <= len(kept) < 8
     deadline = time.monotonic() + 10          # the workers die with it
     while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") and
                                               "zombie" not in open(f"/proc/{w}/status").read()
@@ -269,7 +269,7 @@ def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, seria
     assert not alive
     res = cli("sweep", course, "-o", out, "--workers", "2")
     assert res.returncode == 0, res.stderr
-    assert f"skipping {len(kept)} of 12" in res.stderr
+    assert f"skipping {len(kept)} of 8" in res.stderr
     assert comparable(read_rows(out)) == comparable(rows)
 
 

@@ -423,8 +423,8 @@ class Task:
     log_bytes: bool = False              # or return it (a Ray worker on another node)
 
 
-#: per worker process: models by (spec, base directory), plans by (path, text)
-_MODELS: dict[tuple[str, str], Any] = {}
+#: per worker process: models by their MJCF path, plans by (path, text)
+_MODELS: dict[str, Any] = {}
 _PLANS: dict[tuple[str, str], Any] = {}
 
 
@@ -459,11 +459,12 @@ def preload(tasks: Iterable[Task]) -> None:
 
 
 def _model(spec: str, base: str):
-    from .model import RobotModel
+    """The robot model ``spec`` names (relative to ``base``), loaded once per process."""
+    from .model import RobotModel, resolve_model
 
-    key = (spec, base)
+    key = resolve_model(spec, base)
     if key not in _MODELS:
-        _MODELS[key] = RobotModel.load(spec, base)
+        _MODELS[key] = RobotModel.load(key)
     return _MODELS[key]
 
 
