@@ -111,10 +111,14 @@ def main() -> None:
                           roughness=(ROUGHNESS,)).runs()[0],
                 plan_text=open(FORWARD, encoding="utf-8").read())
     execute(task)
-    t0 = time.perf_counter()
-    execute(task)
-    t_task = time.perf_counter() - t0
-    print(f"   a sweep worker's whole task (row included): {t_task:.3f} s")
+    tasks = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        execute(task)
+        tasks.append(time.perf_counter() - t0)
+    t_task = min(tasks)
+    print(f"   a sweep worker's whole task (scene built, run, row): {t_task:.3f} s = "
+          f"{t_task / t_bare:.2f}x bare")
     for method in dict.fromkeys((START_METHOD, "spawn")):
         t_start = min(worker_start(method) for _ in range(args.repeat))
         used = " (what a sweep does here)" if method == START_METHOD else ""
