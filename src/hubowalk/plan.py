@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
@@ -155,6 +156,20 @@ def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
     raise KeyError(name)
 
 
+def _as_float(value: int | float, key: str) -> float:
+    """A plan number as a float: finite, and 0 or at least :data:`TINY` in magnitude."""
+    try:
+        value = float(value)
+    except OverflowError:
+        raise PlanError("is too large a number", where=key) from None
+    if not math.isfinite(value):
+        raise PlanError(f"must be finite, got {value!r}", where=key)
+    if value != 0.0 and abs(value) < TINY:
+        raise PlanError(f"{value!r} is too small to mean anything (write 0, or at least "
+                        f"{TINY:g})", where=key)
+    return value
+
+
 @dataclass(frozen=True)
 class Step:
     """One step of a plan, SI units (``turn`` in radians).
@@ -183,9 +198,8 @@ class Step:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise PlanError(f"must be a number, got {value!r}", where=f.name)
             spec = STEP_KEYS[f.name]
+            value = _as_float(value, f.name)
             shown = math.degrees(value) if spec.degrees else value
-            if not math.isfinite(value):
-                raise PlanError(f"must be finite, got {shown!r}", where=f.name)
             problem = spec.check(shown)
             if problem:
                 raise PlanError(problem, where=f.name)
@@ -242,10 +256,13 @@ class Plan:
             value = getattr(self, key)
             if value is None:
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise PlanError(f"must be a finite number, got {value!r}", self.source,
                                 where=key)
+            try:
+                value = _as_float(value, key)
+            except PlanError as exc:
+                raise PlanError(exc.reason, self.source, where=key) from None
             problem = spec.check(value)
             if problem:
                 raise PlanError(problem, self.source, where=key)
@@ -282,7 +299,11 @@ class _Loader:
 
     def __init__(self, text: str, path: str | None) -> None:
         self.path = path
-        self._yaml = yaml.SafeLoader(text)
+        self._text = text
+        try:
+            self._yaml = yaml.SafeLoader(text)
+        except yaml.reader.ReaderError as exc:  # a character YAML forbids (NUL, controls)
+            raise _reader_error(exc, text, path) from None
 
     def error(self, reason: str, node: yaml.Node | None, where: str | None) -> PlanError:
         return PlanError(reason, self.path, _line(node) if node is not None else None, where)
@@ -290,6 +311,11 @@ class _Loader:
     def root(self) -> yaml.Node | None:
         try:
             return self._yaml.get_single_node()
+        except RecursionError:
+            raise PlanError("invalid YAML: nested too deeply (a plan needs four levels)",
+                            self.path) from None
+        except yaml.reader.ReaderError as exc:
+            raise _reader_error(exc, self._text, self.path) from None
         except yaml.MarkedYAMLError as exc:
             mark = exc.problem_mark or exc.context_mark
             line = mark.line + 1 if mark is not None else None
@@ -321,15 +347,51 @@ class _Loader:
         try:
             return self._yaml.construct_object(node, deep=True)
         except yaml.YAMLError as exc:
-            raise self.error(f"invalid value: {exc}", node, where) from None
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise self.error(f"invalid value: {problem}", node, where) from None
+        except (ValueError, OverflowError) as exc:  # e.g. an int past Python's digit limit
+            raise self.error(f"invalid value {_shorten(node.value)}: {exc}", node,
+                             where) from None
 
     def number(self, node: yaml.Node, where: str) -> float:
         value = self.scalar(node, where)
+        if isinstance(value, str) and node.style is None and _FLOAT_12.fullmatch(value):
+            value = float(value)  # YAML 1.2 float that YAML 1.1 reads as text: 1e-1
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(f"must be a number, got {value!r}", node, where)
+            raise self.error(f"must be a number, got {_shorten(value)}", node, where)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise self.error(f"{_shorten(node.value)} is too large a number", node,
+                             where) from None
         if not math.isfinite(value):
             raise self.error(f"must be finite, got {value!r}", node, where)
-        return float(value)
+        if value != 0.0 and abs(value) < TINY:
+            raise self.error(f"{value!r} is too small to mean anything (write 0, or at least "
+                             f"{TINY:g})", node, where)
+        return value
+
+
+#: a YAML 1.2 (core schema) float; YAML 1.1, which PyYAML speaks, reads ``1e-1`` as text
+_FLOAT_12 = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?")
+#: the smallest non-zero magnitude a plan number may have: below it a value is round-off or
+#: a denormal (5e-324) that turns later divisions into overflows
+TINY = 1e-9
+
+
+def _shorten(value: Any, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def _reader_error(exc: "yaml.reader.ReaderError", text: str, path: str | None) -> PlanError:
+    """A character YAML forbids (NUL, a control character): named, with its line."""
+    pos = exc.position if isinstance(exc.position, int) else 0
+    line = text[:pos].count("\n") + 1 if isinstance(text, str) else None
+    char = exc.character
+    shown = f"U+{ord(char):04X}" if isinstance(char, str) else repr(char)
+    return PlanError(f"invalid YAML: the character {shown} is not allowed in a YAML file",
+                     path, line)
 
 
 def _step_values(ld: _Loader, node: yaml.Node, where: str, allow_repeat: bool

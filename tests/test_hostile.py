@@ -1,0 +1,382 @@
+"""Hostile input, judged from outside: whatever a user gives the command line (a mutated plan,
+a bump spec, a model file, a damaged MCAP file, an output path it cannot write), hubowalk
+answers with exit 0 and a valid output, 1 with a verdict, or 2 with a message naming the file
+at fault, and never with a traceback.
+
+The inputs are the shipped files mutated by hypothesis (derandomized, bounded examples: CI
+judges the code, not the draw). ``HUBOWALK_HOSTILE=N`` runs N examples per test instead of the
+default few dozen, to hunt for more.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings, strategies as st
+from mcap.reader import make_reader
+
+from hubowalk.cli import main
+
+from conftest import PLANS, ROOT, SHIPPED_PLANS
+
+EXAMPLES = int(os.environ.get("HUBOWALK_HOSTILE", "0")) or None
+MODEL = ROOT / "models" / "khr3.xml"
+#: a short plan, so that a mutated run costs a fraction of a second
+TINY_PLAN = "rate: 20\nstart_duration: 0.3\nstop_duration: 0.3\nsteps:\n  - {stride: 0.05}\n"
+
+HOSTILE_NUMBERS = [
+    "9" * 400, "-" + "9" * 400, "9" * 5000, "5.0e-324", "-5e-324", "1e308", "1e-1", "1e5",
+    "-0.0", ".nan", ".inf", "-.inf", "0x10", "0o17", "1_000", "1:30", "0", "-1", "~", "''",
+    "yes", "[1, 2]", "{a: 1}", "!!binary AAAA", "!!python/name:os.system", "2001-12-14",
+    "&x 1", "*undefined", "1e-1e", "0.1.2", '"0.1"', "1e-10", "3.0000000001", "0.751",
+    "0.899999", "4.99999", "0.2000001",
+]
+HOSTILE_TEXT = ["\x00", "\x07", "\x1b", "\ufeff", "\ufffe", "\t", "{", "[", "]", "}", ":",
+                ": :", "- ", "&a ", "*a ", "!!int ", "? ", "%YAML 1.1\n", "---\n", "...\n",
+                "\n  - {stride: 0.1, repeat: 100000}\n", "\nsteps: []\n", "\r", "\u2028",
+                "\\", "'", '"', "#", "|\n", ">\n", "<<: *a\n"]
+NUMBER = re.compile(r"(?<=[:,{\[] )-?[0-9][0-9.eE+-]*")
+
+
+class Outcome:
+    """One command's run: exit status, what it printed, and the traceback if one escaped."""
+
+    def __init__(self, args: list[str]) -> None:
+        res = CliRunner().invoke(main, [os.fspath(a) for a in args], catch_exceptions=True)
+        self.args = args
+        self.code = res.exit_code
+        self.out = res.output  # stdout and stderr, interleaved (click >= 8.2)
+        self.exception = None
+        if res.exception is not None and not isinstance(res.exception, SystemExit):
+            self.exception = res.exception
+
+    def __repr__(self) -> str:
+        kind = f" {type(self.exception).__name__}: {self.exception}" if self.exception else ""
+        return f"hubowalk {' '.join(map(str, self.args))} -> {self.code}{kind}\n{self.out[-600:]}"
+
+    def clean(self, *names: str | os.PathLike, allowed=(0, 1, 2)) -> "Outcome":
+        """No traceback, an allowed exit status, and on exit 2 a message naming one of
+        ``names`` (the file at fault)."""
+        assert self.exception is None, repr(self)
+        assert "Traceback" not in self.out, repr(self)
+        assert self.code in allowed, repr(self)
+        if self.code == 2 and names:
+            text = self.out
+            assert any(os.path.basename(os.fspath(n)) in text or os.fspath(n) in text
+                       for n in names), repr(self)
+        return self
+
+
+def cli(*args) -> Outcome:
+    return Outcome([os.fspath(a) for a in args])
+
+
+def mcap_ok(path: Path) -> bool:
+    """An MCAP file the mcap package reads to the end, CRCs checked, with a summary."""
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        for _ in reader.iter_messages():
+            pass
+        return reader.get_summary() is not None
+
+
+# ---------------------------------------------------------------------- plans
+
+@st.composite
+def mutated_plan(draw) -> bytes:
+    """A shipped plan with one hostile edit: a number replaced, a character inserted, a byte
+    flipped, the text cut short, deep nesting appended, or a key added."""
+    text = Path(draw(st.sampled_from(SHIPPED_PLANS))).read_text(encoding="utf-8")
+    kind = draw(st.sampled_from(["number", "number", "char", "byte", "cut", "nest", "key"]))
+    if kind == "number":
+        spots = list(NUMBER.finditer(text))
+        m = spots[draw(st.integers(0, len(spots) - 1))]
+        value = draw(st.one_of(st.sampled_from(HOSTILE_NUMBERS),
+                               st.floats(allow_nan=False).map(repr),
+                               st.integers(-10**30, 10**30).map(str)))
+        text = text[:m.start()] + value + text[m.end():]
+    elif kind == "char":
+        at = draw(st.integers(0, len(text)))
+        text = text[:at] + draw(st.sampled_from(HOSTILE_TEXT)) + text[at:]
+    elif kind == "cut":
+        text = text[:draw(st.integers(0, len(text)))]
+    elif kind == "nest":
+        depth = draw(st.sampled_from([50, 1000, 3000]))
+        text += "\nx: " + draw(st.sampled_from(["[", "{a: ", "- "])) * depth + "\n"
+    elif kind == "key":
+        key = draw(st.sampled_from(["rate", "start_duration", "stop_duration", "height",
+                                    "foot_spacing", "terrain", "crossing", "model", "defaults",
+                                    "first_swing", "name", "steps", "periods"]))
+        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["[{x: 0, height: 0.1}]",
+                                                        "[{x: 0.84, height: 5e-324}]",
+                                                        "/no/such.xml", "[[[]]]"]))
+        text = f"{key}: {value}\n" + text
+    data = text.encode("utf-8", "surrogatepass")
+    if kind == "byte":
+        at = draw(st.integers(0, len(data) - 1))
+        data = data[:at] + bytes([data[at] ^ (1 << draw(st.integers(0, 7)))]) + data[at + 1:]
+    return data
+
+
+@settings(max_examples=EXAMPLES or 80, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(data=mutated_plan())
+def test_a_mutated_plan_is_checked_or_refused_with_its_file_line_and_key(data, tmp_path_factory):
+    """`check continuity` on a plan: 0 (every plan that loads is C1, exactly and sampled) or
+    2 naming the plan, never 1 for a plan hubowalk itself generates, never a traceback."""
+    d = tmp_path_factory.mktemp("plan")
+    plan = d / "hostile.yaml"
+    plan.write_bytes(data)
+    cli("check", "continuity", plan).clean(plan, allowed=(0, 2))
+
+
+@settings(max_examples=EXAMPLES or 12, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(data=mutated_plan())
+def test_a_mutated_plan_is_planned_into_a_valid_file_or_refused(data, tmp_path_factory):
+    d = tmp_path_factory.mktemp("plan")
+    plan, out = d / "hostile.yaml", d / "out.mcap"
+    plan.write_bytes(data)
+    res = cli("plan", plan, "-o", out, "--rate", "10").clean(plan, allowed=(0, 2))
+    if res.code == 0:
+        assert mcap_ok(out)
+        cli("check", "continuity", out).clean(out, allowed=(0,))
+    else:
+        assert not out.exists()
+    assert os.listdir(d) == ([out.name] if res.code == 0 else []) + [plan.name] or \
+        sorted(os.listdir(d)) == sorted(([out.name] if res.code == 0 else []) + [plan.name])
+
+
+# ---------------------------------------------------------------------- bumps
+
+BUMP_NUMBERS = ["0", "-0", "5e-324", "-5e-324", "1e308", "-1e308", "nan", "inf", "-inf",
+                "0.84", "0.27", "-0.03", "0.5", "0.51", "-0.5", "1e-12", "0x1p-3", "", " ",
+                "1e400", "0.0", "x", "1,2", "=", "3.0e-1"]
+
+
+@st.composite
+def bump_spec(draw) -> str:
+    keys = draw(st.lists(st.sampled_from(["x", "y", "length", "width", "height", "depth",
+                                          "X", ""]), min_size=0, max_size=6))
+    parts = [f"{k}={draw(st.sampled_from(BUMP_NUMBERS) | st.floats().map(repr))}" for k in keys]
+    if draw(st.booleans()):
+        parts.append(draw(st.sampled_from(["x", "=", "height", "x==1", ",,", "y=1=2"])))
+    return ",".join(draw(st.permutations(parts)) if parts else parts)
+
+
+@settings(max_examples=EXAMPLES or 30, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(spec=bump_spec())
+def test_a_hostile_bump_is_simulated_or_refused_naming_the_option(spec, tmp_path_factory):
+    d = tmp_path_factory.mktemp("bump")
+    plan, out = d / "tiny.yaml", d / "out.mcap"
+    plan.write_text(TINY_PLAN)
+    res = cli("simulate", plan, "-o", out, "--bump", spec, "--settle", "0").clean("--bump")
+    if res.code in (0, 1):
+        assert mcap_ok(out)
+    else:
+        assert "--bump" in res.out and not out.exists()
+
+
+@pytest.mark.parametrize("spec", ["x=0,height=0.05", "x=0.1,height=0.02,width=0.1,y=0.09",
+                                  "x=-0.1,height=-0.02", "x=0.84,height=5e-324",
+                                  "x=1e308,height=0.27", "x=0.84,height=0.27,length=-1"])
+def test_a_bump_under_the_starting_feet_or_absurd_is_refused(spec, tmp_path):
+    plan, out = tmp_path / "tiny.yaml", tmp_path / "out.mcap"
+    plan.write_text(TINY_PLAN)
+    res = cli("simulate", plan, "-o", out, "--bump", spec).clean("--bump", allowed=(2,))
+    assert spec in res.out and not out.exists()
+
+
+# ---------------------------------------------------------------------- models
+
+XML_EDITS = [
+    (r'<actuator>.*?</actuator>', ''),                   # no actuators
+    (r'<position [^>]*joint="LKN"[^>]*/>', ''),          # one actuator missing
+    (r'<site [^>]*name="left_ft"[^>]*/>', ''),           # no F/T site
+    (r'<sensor>.*?</sensor>', ''),                       # no sensors
+    (r'name="RAP"', 'name="RAPX"'),                      # a leg joint renamed
+    (r'<freejoint[^>]*/>', ''),                          # no free joint
+    (r'axis="0 1 0"', 'axis="0 0 1"'),                   # a wrong axis
+    (r'</mujoco>', ''),                                  # cut short
+    (r'<mujoco', '<mujoco><include file="nowhere.xml"/'),
+    (r'mass="[0-9.]+"', 'mass="-1"'),
+    (r'mass="[0-9.]+"', 'mass="1e400"'),
+    (r'size="[0-9. ]+"', 'size="0 0 0"'),
+    (r'range="[-0-9. ]+"', 'range="5 -5"'),
+    (r'<geom ', '<geom type="mesh" mesh="nothing" '),
+]
+
+
+@st.composite
+def mutated_model(draw) -> bytes:
+    text = MODEL.read_text(encoding="utf-8")
+    kind = draw(st.sampled_from(["edit", "edit", "byte", "cut"]))
+    if kind == "edit":
+        pattern, repl = draw(st.sampled_from(XML_EDITS))
+        text = re.sub(pattern, repl, text, count=draw(st.sampled_from([0, 1])), flags=re.S)
+        return text.encode()
+    data = text.encode()
+    if kind == "cut":
+        return data[:draw(st.integers(0, len(data)))]
+    at = draw(st.integers(0, len(data) - 1))
+    return data[:at] + bytes([draw(st.integers(0, 255))]) + data[at + 1:]
+
+
+@settings(max_examples=EXAMPLES or 20, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(data=mutated_model(), command=st.sampled_from(["plan", "simulate"]))
+def test_a_mutated_model_works_or_is_refused_naming_the_model_file(data, command,
+                                                                  tmp_path_factory):
+    d = tmp_path_factory.mktemp("model")
+    plan, model, out = d / "tiny.yaml", d / "robot.xml", d / "out.mcap"
+    plan.write_text(TINY_PLAN)
+    model.write_bytes(data)
+    extra = ["--rate", "10"] if command == "plan" else ["--settle", "0"]
+    res = cli(command, plan, "-o", out, "--model", model, *extra).clean(model)
+    if res.code in (0, 1):
+        assert mcap_ok(out)
+    else:
+        assert not out.exists()
+
+
+# ---------------------------------------------------------------------- MCAP files
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    """A plan's MCAP file and a run's, with what `export csv` makes of them undamaged."""
+    d = tmp_path_factory.mktemp("logs")
+    plan = d / "tiny.yaml"
+    plan.write_text(TINY_PLAN)
+    files = {}
+    for kind in ("plan", "simulate"):
+        out = d / f"{kind}.mcap"
+        extra = ["--settle", "0"] if kind == "simulate" else []
+        cli(kind, plan, "-o", out, *extra).clean(allowed=(0,))
+        csvs = d / f"{kind}.csv"
+        cli("export", "csv", out, "-o", csvs).clean(allowed=(0,))
+        files[kind] = (out, {p.name: p.read_bytes() for p in csvs.iterdir()})
+    return files
+
+
+@st.composite
+def damaged(draw, size: int) -> tuple[str, list[tuple[int, int]], int | None]:
+    kind = draw(st.sampled_from(["flip", "flip", "cut", "empty", "text", "zeros"]))
+    flips = []
+    cut = None
+    if kind == "flip":
+        for _ in range(draw(st.integers(1, 3))):
+            flips.append((draw(st.integers(0, size - 1)), draw(st.integers(1, 255))))
+    elif kind == "cut":
+        cut = draw(st.integers(0, size - 1))
+    return kind, flips, cut
+
+
+def _damage(data: bytes, kind: str, flips, cut) -> bytes:
+    if kind == "empty":
+        return b""
+    if kind == "text":
+        return b"steps:\n  - {stride: 0.1}\n"
+    if kind == "zeros":
+        return bytes(len(data))
+    if kind == "cut":
+        return data[:cut]
+    buf = bytearray(data)
+    for at, mask in flips:
+        buf[at] ^= mask
+    return bytes(buf)
+
+
+@settings(max_examples=EXAMPLES or 40, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(data=st.data(), which=st.sampled_from(["plan", "simulate"]),
+       command=st.sampled_from(["export", "export", "check"]))
+def test_a_damaged_mcap_is_an_error_naming_it_never_changed_data(data, which, command, logs,
+                                                                tmp_path_factory):
+    """Exit 2 naming the file, or (a byte the reader never uses) exactly the undamaged data."""
+    src, csvs = logs[which]
+    original = src.read_bytes()
+    kind, flips, cut = data.draw(damaged(len(original)))
+    d = tmp_path_factory.mktemp("damaged")
+    bad = d / "damaged.mcap"
+    bad.write_bytes(_damage(original, kind, flips, cut))
+    if command == "export":
+        res = cli("export", "csv", bad, "-o", d / "csv").clean(bad, allowed=(0, 2))
+        if res.code == 0:
+            got = {p.name: p.read_bytes() for p in (d / "csv").iterdir()}
+            assert got == csvs, f"{kind} {flips} {cut}: exit 0 with changed data"
+    else:
+        res = cli("check", "continuity", bad).clean(bad, allowed=(0, 2))
+
+
+@pytest.mark.parametrize("command", ["plot", "render"])
+def test_plot_and_render_of_a_damaged_file_name_it(command, logs, tmp_path):
+    src, _ = logs["simulate"]
+    data = src.read_bytes()
+    for i, cut in enumerate((0, 8, len(data) // 3, len(data) - 10)):
+        bad = tmp_path / f"cut{i}.mcap"
+        bad.write_bytes(data[:cut])
+        cli(command, bad, "-o", tmp_path / "out.png").clean(bad, allowed=(2,))
+    assert not (tmp_path / "out.png").exists()
+
+
+# ---------------------------------------------------------------------- output paths
+
+def test_output_paths_that_cannot_be_written_are_refused_before_the_work(logs, tmp_path):
+    plan = PLANS / "fig5_crossing.yaml"
+    src, _ = logs["simulate"]
+    cli("plan", plan, "-o", "").clean("-o", allowed=(2,))
+    cli("simulate", plan, "-o", "").clean("-o", allowed=(2,))
+    cli("plot", src, "-o", "").clean("-o", allowed=(2,))
+    cli("render", src, "-o", "").clean("-o", allowed=(2,))
+    cli("export", "csv", src, "-o", "").clean("-o", allowed=(2,))
+    cli("plan", plan, "-o", tmp_path).clean(tmp_path, allowed=(2,))
+    cli("plan", plan, "-o", tmp_path / "no" / "dir" / "x.mcap").clean("x.mcap", allowed=(2,))
+    if os.geteuid() == 0:
+        return  # root writes anywhere: the read-only cases cannot be staged
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        for args in (("plan", plan), ("plot", src), ("render", src), ("export", "csv", src)):
+            out = ro / ("x.png" if args[0] in ("plot", "render") else "x.mcap")
+            if args[0] == "export":
+                out = ro / "csv"
+            cli(*args, "-o", out).clean(out, allowed=(2,))
+        assert os.listdir(ro) == []
+    finally:
+        ro.chmod(0o755)
+
+
+def test_seed_with_roughness_zero_blames_the_option(tmp_path):
+    plan = tmp_path / "tiny.yaml"
+    plan.write_text(TINY_PLAN)
+    res = cli("simulate", plan, "-o", tmp_path / "x.mcap", "--seed", "3", "--roughness", "0")
+    res.clean("--roughness", allowed=(2,))
+    assert "--roughness" in res.out and str(plan) not in res.out
+
+
+def test_a_missing_optional_package_is_named(logs, tmp_path, monkeypatch):
+    """Pillow for .png/.gif, matplotlib for plot: exit 2 saying what to install."""
+    import builtins
+
+    real = builtins.__import__
+
+    def no(name, *a, **k):
+        if name.split(".")[0] in ("PIL", "matplotlib", "imageio_ffmpeg"):
+            raise ModuleNotFoundError(f"No module named {name!r}")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no)
+    src, _ = logs["simulate"]
+    for command, out in (("render", "x.png"), ("render", "x.gif"), ("render", "x.mp4"),
+                         ("plot", "x.png")):
+        res = cli(command, src, "-o", tmp_path / out).clean(allowed=(2,))
+        assert "pip install" in res.out, res
+    assert os.listdir(tmp_path) == []
