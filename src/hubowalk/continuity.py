@@ -16,10 +16,16 @@ differences ``d_k = p_{k+1} - p_k``, for a signal whose acceleration is bounded 
   ``A dt^2`` on a C1 signal, not raised by a kink, and the full ``J`` where the position
   jumps by ``J`` between k and k+1.
 
-The tolerances follow the sample rate: ``tol_v = 6 A dt`` and ``tol_p = 3 A dt^2``, with ``A``
-the signal's own 99th-percentile acceleration (at least :data:`MIN_ACCEL`), so a finer rate
-resolves smaller jumps, and a planted jump or kink, which touches a sample or two, cannot hide
-in the percentile.
+The tolerances follow the sample rate and the signal's own acceleration *where it is
+judged*: ``tol_v = 6 A_k dt`` and ``tol_p = 3 A_k dt^2``, with ``A_k`` the largest acceleration
+``|d_{j+1} - d_j| / dt^2`` among the :data:`WINDOW` second differences on either side of the
+two that a discontinuity between samples k and k+1 would raise (at least :data:`MIN_ACCEL`).
+On a C1 signal ``|d_{k+1} - d_{k-1}| <= 2 a dt^2`` with ``a`` the largest acceleration over
+the four samples, and the neighbours see that acceleration too (a short phase of large
+acceleration lasts more than a sample or two), so the check is sound for short phases where a
+global percentile is not; a planted jump or kink raises only the two second differences left
+out, and cannot raise its own tolerance. A phase shorter than the sample period cannot be
+judged from samples: for a plan, :func:`check_pieces` is exact.
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ import numpy as np
 
 #: floor of the acceleration scale A (units/s^2), so that a still signal is not judged on noise
 MIN_ACCEL = 0.05
+#: second differences on each side that set the local acceleration scale
+WINDOW = 4
 #: analytic tolerance at piece boundaries (units and units/s): round-off only
 ANALYTIC_TOL = 1e-9
 
@@ -76,7 +84,7 @@ def check_samples(t: np.ndarray, signals: dict[str, np.ndarray],
             p = np.where(good, p, np.interp(t, t[good], p[good]) if good.any() else 0.0)
         d = np.diff(p)                                 # (N-1,)
         dd = np.abs(np.diff(d))                        # (N-2,) |a| dt^2
-        A = max(MIN_ACCEL, float(np.percentile(dd, 99)) / (dt * dt))
+        A = np.maximum(MIN_ACCEL, _neighbour_max(dd) / (dt * dt))   # (N-3,)
         span = np.abs(d[2:] - d[:-2])                  # (N-3,) |d_{k+1} - d_{k-1}|, k = 1..N-3
         vj = span / dt
         pj = np.abs(d[1:-1] - 0.5 * (d[:-2] + d[2:])) - 0.5 * span
@@ -88,11 +96,28 @@ def check_samples(t: np.ndarray, signals: dict[str, np.ndarray],
                 keep &= ~((mid >= a) & (mid <= b))
             vj = np.where(keep, vj, 0.0)
             pj = np.where(keep, pj, 0.0)
-        kv, kp = int(np.argmax(vj)), int(np.argmax(pj))
+        tol_p = np.maximum(1e-9, 3.0 * A * dt * dt)
+        tol_v = np.maximum(1e-6, 6.0 * A * dt)
+        # the worst sample is the one furthest past its own tolerance
+        kv, kp = int(np.argmax(vj / tol_v)), int(np.argmax(pj / tol_p))
         reports.append(SignalReport(
             name, float(pj[kp]), float(mid[kp]), float(vj[kv]), float(mid[kv]),
-            max(1e-9, 3.0 * A * dt * dt), max(1e-6, 6.0 * A * dt)))
+            float(tol_p[kp]), float(tol_v[kv])))
     return reports
+
+
+def _neighbour_max(dd: np.ndarray, w: int = WINDOW) -> np.ndarray:
+    """For each k = 1..N-3 (index i = k-1), the largest of ``dd[i-w:i]`` and
+    ``dd[i+2:i+2+w]``: the second differences around the pair ``dd[i], dd[i+1]`` that a
+    discontinuity between samples k and k+1 raises. ``dd`` (N-2,) -> (N-3,)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    n = len(dd) - 1
+    padded = np.concatenate([np.zeros(w), dd, np.zeros(w)])     # dd[j] at padded[j + w]
+    win = sliding_window_view(padded, w).max(axis=1)             # win[m] = max padded[m:m+w]
+    left = win[:n]                                               # padded[i:i+w] = dd[i-w:i]
+    right = win[w + 2:w + 2 + n]                                 # dd[i+2:i+2+w]
+    return np.maximum(left, right)
 
 
 def check_pieces(table, channels: tuple[str, ...]) -> list[SignalReport]:
