@@ -162,10 +162,15 @@ BUMP_NUMBERS = ["0", "-0", "5e-324", "-5e-324", "1e308", "-1e308", "nan", "inf",
 
 @st.composite
 def bump_spec(draw) -> str:
-    keys = draw(st.lists(st.sampled_from(["x", "y", "length", "width", "height", "depth",
-                                          "X", ""]), min_size=0, max_size=6))
-    parts = [f"{k}={draw(st.sampled_from(BUMP_NUMBERS) | st.floats().map(repr))}" for k in keys]
-    if draw(st.booleans()):
+    """x and height (mostly), other keys sometimes, values plausible or hostile, junk now
+    and then."""
+    value = st.one_of(st.sampled_from(BUMP_NUMBERS), st.floats().map(repr),
+                      st.floats(-3, 3).map(lambda v: f"{v:.3f}"))
+    keys = [k for k in ("x", "height") if draw(st.integers(0, 9))]
+    keys += draw(st.lists(st.sampled_from(["y", "length", "width", "depth", "X", ""]),
+                          max_size=3))
+    parts = [f"{k}={draw(value)}" for k in keys]
+    if not draw(st.integers(0, 4)):
         parts.append(draw(st.sampled_from(["x", "=", "height", "x==1", ",,", "y=1=2"])))
     return ",".join(draw(st.permutations(parts)) if parts else parts)
 

@@ -7,6 +7,7 @@ here, at the edge, and never as tracebacks.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -40,6 +41,99 @@ class Verdict(click.ClickException):
 
 def _input_error(exc: HubowalkError) -> InputError:
     return InputError(str(exc))
+
+
+def _blame(exc: HubowalkError, plan_file: str, *named: str) -> InputError:
+    """The error's message, naming the plan unless it names its own culprit (the model file,
+    the output, an option)."""
+    from .model import ModelError
+
+    text = str(exc)
+    if isinstance(exc, ModelError) or text.startswith((plan_file, "--", *named)):
+        return InputError(text)
+    return InputError(f"{plan_file}: {text}")
+
+
+def _check_output(path: str, option: str = "-o") -> None:
+    """Refuse, before any work, an output path that cannot be written: empty, a directory,
+    in a directory that does not exist or that this user cannot write."""
+    if not path or not path.strip():
+        raise InputError(f"{option} {path!r}: the output path is empty")
+    if os.path.isdir(path):
+        raise InputError(f"{path}: is a directory (give a file name)")
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise InputError(f"{path}: the directory {directory} does not exist")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: cannot write in {directory} (permission denied)")
+
+
+def _check_size(job: str, output: str | None, samples: float) -> None:
+    from .limits import check
+
+    check(job, samples, output)  # LimitError: a HubowalkError, exit 2 at the caller
+
+
+@contextlib.contextmanager
+def _reading(path: str):
+    """Turn any failure of a reader on a damaged file into exit 2 naming the file. The
+    library's own errors (HubowalkError) and click's pass through unchanged."""
+    try:
+        yield
+    except (HubowalkError, click.ClickException):
+        raise
+    except Exception as exc:  # the mcap reader, zstd, lz4, json on a damaged file
+        text = str(exc).strip().splitlines()
+        raise InputError(f"{path}: not a readable hubowalk file ({type(exc).__name__}"
+                         f"{': ' + text[0][:200] if text else ''})") from None
+
+
+@contextlib.contextmanager
+def _exclusive(output: str):
+    """Hold a lock on OUTPUT while a run writes it: a second run on the same path is
+    refused (exit 2) instead of silently overwriting the first's file. The lock is an
+    advisory flock on a hidden file next to OUTPUT, removed when the run ends (one that a
+    killed run leaves is not held, and the next run takes it over)."""
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): no lock
+        yield
+        return
+    directory = os.path.dirname(os.path.abspath(output))
+    lock = os.path.join(directory, f".{os.path.basename(output)}.lock")
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(f"{output}: another hubowalk run is writing this file; wait for "
+                             "it or choose another name") from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the previous holder removed it between our open and our lock
+    try:
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _stage(text: str):
+    """A spinner with what a long job is doing, on a terminal (nothing otherwise)."""
+    if not err_console.is_terminal:
+        return contextlib.nullcontext()
+    return err_console.status(text)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -105,18 +199,25 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .robotviz import write_robot, write_tf
     from .zmp import plan_zmp, support_margins
 
+    _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
     try:
         plan = load_plan(plan_file)
         model = _load_model(model_spec or plan.model, plan_file)
         rate = rate or plan.rate
-        traj = generate(plan, rate=rate, config=gait_config(plan, model))
+        samples = plan.duration * rate + 1
+        _check_size("plan", output, samples)
+        with _stage(f"generating {samples:,.0f} samples"):
+            traj = generate(plan, rate=rate, config=gait_config(plan, model))
         try:
-            joints = plan_joints(model, traj)
+            with _stage(f"solving the legs' joints at {len(traj.t):,} samples"):
+                joints = plan_joints(model, traj)
         except HubowalkError as exc:
             raise InputError(f"{plan_file}: {exc}") from None
-        zmp = plan_zmp(model, traj, joints)
+        with _stage(f"computing the ZMP of {len(traj.t):,} samples (Pinocchio)"):
+            zmp = plan_zmp(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
-        with LogWriter(output) as log:
+        with _stage(f"writing {output}"), LogWriter(output) as log:
             meta = plan_metadata(plan, rate)
             meta["model"] = model.path
             log.metadata("hubowalk", meta)
@@ -127,7 +228,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             write_robot(log, model)
             write_tf(log, model, traj.t, joints.qpos())
     except HubowalkError as exc:
-        raise _input_error(exc) from None
+        raise _blame(exc, plan_file, output) from None
     s = summary(traj)
     table = RichTable(title=f"{plan.name or os.path.basename(plan_file)} -> {output}",
                       show_header=False, box=None, title_justify="left")
@@ -228,8 +329,14 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
     from .plan import load_plan
     from .simlog import write_simulation
     from .simulate import SimOptions, Simulator
-    from .terrain import BumpError, parse_bump_spec
+    from .terrain import MIN_BUMP_SIZE, BumpError, parse_bump_spec
 
+    _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
+    if seed is not None and roughness < 4 * MIN_BUMP_SIZE:
+        raise InputError(f"--roughness {roughness:g}: with --seed the random course needs a "
+                         f"roughness of at least {4 * MIN_BUMP_SIZE:g} m (or leave out --seed "
+                         "for flat ground)")
     try:
         plan = load_plan(plan_file)
         parsed = []
@@ -242,14 +349,19 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                              disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
                              roughness=roughness, settle=settle)
         model = _load_model(model_spec or plan.model, plan_file)
-        sim = Simulator(plan, model, options)
+        _check_size("simulate", output, (plan.duration + settle) / control_period)
+        _check_size("check", None, plan.duration * plan.rate + 1)
         # refuse an unreachable plan before simulating it, as `plan` does
-        plan_joints(model, generate(plan, config=gait_config(plan, model)))
+        traj = generate(plan, config=gait_config(plan, model))
+        plan_joints(model, traj)
+        _refuse_bumps_under_the_feet(plan_file, plan, bumps, parsed, model, traj)
+        try:
+            sim = Simulator(plan, model, options)
+        except BumpError as exc:
+            raise InputError(f"--seed {seed}: the random course: {exc}") from None
         log = LogWriter(output)
     except HubowalkError as exc:
-        text = str(exc)
-        raise InputError(text if text.startswith(plan_file) or text.startswith("--")
-                         else f"{plan_file}: {text}") from None
+        raise _blame(exc, plan_file, output) from None
 
     total = plan.duration + settle
     result = None
@@ -276,6 +388,30 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
         fall = next(e for e in result.events if e.kind == "fall")
         raise Verdict(f"the robot fell at t = {fall.t:.2f} s ({fall.detail}); {output} holds "
                       "the run up to the fall")
+
+
+def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) -> None:
+    """A bump or pit where a foot stands at the start: refused, naming where it came from."""
+    from .gait import LEFT, RIGHT
+    from .terrain import under_the_feet
+
+    feet = {}
+    for side, base in (("left", LEFT), ("right", RIGHT)):
+        x, y, yaw = traj.pos[0, base], traj.pos[0, base + 1], traj.pos[0, base + 3]
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        poly = model.sole_polygon(side)                      # (M, 2) ankle frame
+        feet[side] = np.column_stack([x + c * poly[:, 0] - s_ * poly[:, 1],
+                                      y + s_ * poly[:, 0] + c * poly[:, 1]])
+    named = [(f"{plan_file}: terrain[{i}]", b) for i, b in enumerate(plan.terrain)]
+    named += [(f"--bump {spec!r}", b) for spec, b in zip(specs, parsed)]
+    for where, bump in named:
+        side = under_the_feet(bump, feet)
+        if side is not None:
+            kind = "bump" if bump.height > 0 else "pit"
+            x0, x1 = feet[side][:, 0].min(), feet[side][:, 0].max()
+            raise InputError(f"{where}: the {kind} lies under the {side} foot at the start "
+                             f"(the sole spans x {x0:+.3f} to {x1:+.3f} m); the robot must "
+                             "start on flat ground")
 
 
 def _run_with_progress(sim, total: float):
@@ -353,21 +489,28 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
     from .mcaplog import publish
     from .plots import FORMATS, load_walk, plot
 
+    _check_output(output)
     ext = os.path.splitext(output)[1].lower()
     if ext not in FORMATS:
         raise InputError(f"{output}: the figure must be .png, .svg or .pdf")
     directory = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(directory):
-        raise InputError(f"{output}: the directory {directory} does not exist")
     try:
-        walk = load_walk(input_file)
+        with _reading(input_file), _stage(f"reading {input_file}"):
+            walk = load_walk(input_file)
         kind = kind or ("zmp" if walk.is_run else "profile")
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
-                                   dir=directory)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
+                                       dir=directory)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") \
+                from None
         os.close(fd)
         try:
-            plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
+            with _reading(input_file), _stage(f"drawing {output}"):
+                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
             publish(tmp, output)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write: {exc.strerror}") from None
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
@@ -396,15 +539,48 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     libEGL) unless MUJOCO_GL says otherwise (osmesa: apt install libosmesa6). .mp4 needs
     imageio-ffmpeg, .gif Pillow: pip install 'hubowalk[plot]'.
     """
+    _check_output(output)
+    ext = os.path.splitext(output)[1].lower()
+    needs = {".png": ("PIL", "Pillow"), ".gif": ("PIL", "Pillow"),
+             ".mp4": ("imageio_ffmpeg", "imageio-ffmpeg")}.get(ext)
+    if needs is not None:
+        try:
+            __import__(needs[0])
+        except ImportError:
+            raise InputError(f"{output}: writing {ext} needs {needs[1]}: pip install "
+                             "'hubowalk[plot]'") from None
     os.environ.setdefault("MUJOCO_GL", "egl")
     from .render import render_run
 
     try:
-        n = render_run(input_file, output, fps=fps, width=size[0], height=size[1], speed=speed,
-                       at=at)
+        with _reading(input_file), _render_progress() as report:
+            n = render_run(input_file, output, fps=fps, width=size[0], height=size[1],
+                           speed=speed, at=at, progress=report)
     except HubowalkError as exc:
         raise _input_error(exc) from None
+    except OSError as exc:
+        raise InputError(f"{output}: cannot write: {exc.strerror}") from None
     console.print(f"{output}: {n} frames at {fps:g} fps, {size[0]}x{size[1]}")
+
+
+@contextlib.contextmanager
+def _render_progress():
+    """A frame counter on a terminal; the callback render_run calls per frame."""
+    if not err_console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
+        TimeRemainingColumn
+
+    with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("frames"), TimeRemainingColumn(), console=err_console,
+                  transient=True) as bar:
+        task = bar.add_task("render", total=None)
+
+        def report(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield report
 
 
 # ---------------------------------------------------------------------- check
@@ -469,7 +645,8 @@ def check_continuity(input_file: str) -> None:
             from .mcaplog import read_topics
             from .tables import table as topic_table
 
-            data = read_topics(input_file, None)
+            with _reading(input_file), _stage(f"reading {input_file}"):
+                data = read_topics(input_file, None)
             topics = [t for t in CHECKED_TOPICS if t in data]
             exclude = []
             if "/sim/events" in data:
@@ -487,8 +664,12 @@ def check_continuity(input_file: str) -> None:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
             for topic in topics:
-                tab = topic_table(data[topic])
-                signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                with _reading(input_file):
+                    tab = topic_table(data[topic])
+                    signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                    if len(tab.time) > 1 and not np.all(np.diff(tab.time) > 0):
+                        raise InputError(f"{input_file}: {topic}: the sample times do not "
+                                         "increase")
                 sections.append((f"{topic}: {len(tab.time)} samples",
                                  check_samples(tab.time, signals, exclude)))
         else:
@@ -496,6 +677,7 @@ def check_continuity(input_file: str) -> None:
             from .plan import load_plan
 
             plan = load_plan(input_file)
+            _check_size("check", None, plan.duration * plan.rate + 1)
             traj = generate(plan)
             sections.append((f"analytic: {len(traj.pieces.t_start) - 1} piece boundaries",
                              check_pieces(traj.pieces, CHANNELS)))
@@ -571,14 +753,18 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     from .mcaplog import LogError, list_topics, read_topics
     from .tables import csv_name, table as topic_table
 
+    if not out_dir or not out_dir.strip():
+        raise InputError(f"-o {out_dir!r}: the output directory is empty")
     try:
-        available = list_topics(input_file)
-        wanted = list(dict.fromkeys(topics)) or list(available)
-        missing = [t for t in wanted if t not in available]
-        if missing:
-            raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
-                             f"{', '.join(sorted(available))})")
-        data = read_topics(input_file, wanted)
+        with _reading(input_file), _stage(f"reading {input_file}"):
+            available = list_topics(input_file)
+            wanted = list(dict.fromkeys(topics)) or list(available)
+            missing = [t for t in wanted if t not in available]
+            if missing:
+                raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
+                                 f"{', '.join(sorted(available))})")
+            data = read_topics(input_file, wanted)
+            tables = {topic: topic_table(data[topic]) for topic in wanted if topic in data}
     except (HubowalkError, LogError) as exc:
         raise _input_error(exc) from None
     try:
@@ -588,7 +774,7 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     for topic in wanted:
         if topic not in data:  # a registered topic with no messages
             continue
-        tab = topic_table(data[topic])
+        tab = tables[topic]
         path = os.path.join(out_dir, csv_name(topic))
         try:
             _write_csv(path, tab.time, tab.columns)

@@ -12,11 +12,9 @@ import os
 
 import numpy as np
 
-from .terrain import Bump
+from .terrain import GROUND_X, GROUND_Y, Bump
 
-#: half-extent of the ground that is tiled when there are pits (m): the walking area
-GROUND_X = (-10.0, 60.0)
-GROUND_Y = (-20.0, 20.0)
+#: GROUND_X, GROUND_Y: the ground that is tiled when there are pits (m), the walking area
 TILE_DEPTH = 0.5
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import HubowalkError
 
 BUMP_KEYS = ("x", "y", "length", "width", "height")
@@ -17,6 +19,12 @@ BUMP_DEFAULTS = {"y": 0.0, "length": 0.3, "width": 0.6}
 BUMP_REQUIRED = ("x", "height")
 #: largest bump or pit the command line accepts, metres (a pit deeper than a leg is a cliff)
 MAX_BUMP_HEIGHT = 0.5
+#: smallest bump or pit height, length and width, metres: below a tenth of a millimetre a
+#: box is no terrain (and MuJoCo refuses a size that rounds to 0 in single precision)
+MIN_BUMP_SIZE = 1e-4
+#: the ground a bump may stand on, metres (the area the simulated scene tiles around pits)
+GROUND_X = (-10.0, 60.0)
+GROUND_Y = (-20.0, 20.0)
 
 
 class BumpError(HubowalkError):
@@ -45,13 +53,25 @@ class Bump:
                 raise BumpError(f"must be a number, got {value!r}", key)
             if not math.isfinite(value):
                 raise BumpError(f"must be finite, got {value!r}", key)
-        if self.length <= 0.0:
-            raise BumpError(f"must be > 0, got {self.length!r}", "length")
-        if self.width <= 0.0:
-            raise BumpError(f"must be > 0, got {self.width!r}", "width")
-        if self.height == 0.0 or abs(self.height) > MAX_BUMP_HEIGHT:
-            raise BumpError(f"must be non-zero and within ±{MAX_BUMP_HEIGHT} m, "
-                            f"got {self.height!r}", "height")
+        for key, lo, hi in (("length", GROUND_X, None), ("width", GROUND_Y, None)):
+            value = getattr(self, key)
+            if not MIN_BUMP_SIZE <= value <= lo[1] - lo[0]:
+                raise BumpError(f"must be from {MIN_BUMP_SIZE} to {lo[1] - lo[0]:g} m, got "
+                                f"{value!r}", key)
+        if not MIN_BUMP_SIZE <= abs(self.height) <= MAX_BUMP_HEIGHT:
+            raise BumpError(f"must be from {MIN_BUMP_SIZE} to {MAX_BUMP_HEIGHT} m, or as "
+                            f"deep for a pit (negative), got {self.height!r}", "height")
+        for key, centre, half, (lo, hi) in (("x", self.x, self.length / 2, GROUND_X),
+                                            ("y", self.y, self.width / 2, GROUND_Y)):
+            if centre - half < lo or centre + half > hi:
+                raise BumpError(f"the bump must lie on the ground from {lo:g} to {hi:g} m, "
+                                f"got {centre!r} (extent {2 * half:g} m)", key)
+
+    @property
+    def box(self) -> tuple[float, float, float, float]:
+        """Its footprint (x0, x1, y0, y1), metres."""
+        return (self.x - self.length / 2, self.x + self.length / 2,
+                self.y - self.width / 2, self.y + self.width / 2)
 
     @classmethod
     def from_mapping(cls, values: dict) -> "Bump":
@@ -63,6 +83,19 @@ class Bump:
             if key not in values:
                 raise BumpError("is required", key)
         return cls(**{**BUMP_DEFAULTS, **values})
+
+
+def under_the_feet(bump: Bump, feet: dict[str, np.ndarray]) -> str | None:
+    """The foot a bump or pit would start under, or None. ``feet``: per foot the corners
+    (M, 2) of its sole, x and y in the world, at the start of the walk. A robot whose feet
+    start inside a box, or over a pit, is not standing on the ground it was planned for."""
+    x0, x1, y0, y1 = bump.box
+    for side, corners in feet.items():
+        fx0, fy0 = corners.min(axis=0)
+        fx1, fy1 = corners.max(axis=0)
+        if fx0 < x1 and x0 < fx1 and fy0 < y1 and y0 < fy1:
+            return side
+    return None
 
 
 def parse_bump_spec(spec: str) -> Bump:
