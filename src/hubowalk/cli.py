@@ -349,6 +349,7 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                              disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
                              roughness=roughness, settle=settle)
         model = _load_model(model_spec or plan.model, plan_file)
+        model.check_simulation()
         _check_size("simulate", output, (plan.duration + settle) / control_period)
         _check_size("check", None, plan.duration * plan.rate + 1)
         # refuse an unreachable plan before simulating it, as `plan` does

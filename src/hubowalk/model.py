@@ -96,6 +96,86 @@ class RobotModel:
     def load(cls, spec: str | None = None, base_dir: str | None = None) -> "RobotModel":
         return cls(resolve_model(spec, base_dir))
 
+    # ------------------------------------------------------------------ Pinocchio
+    @cached_property
+    def pinocchio_path(self) -> str:
+        """An MJCF file of this robot that Pinocchio's parser (``buildModelFromMJCF``) reads.
+
+        Pinocchio's parser knows neither ``<include>`` nor MuJoCo's compiler steps (inertias
+        from geometry, mesh directories relative to the file), so hubowalk gives it MuJoCo's
+        own view: the model flattened by ``MjSpec.to_xml`` (what ``mj_saveLastXML`` writes),
+        asset directories made absolute, and every body's inertia the compiled one, written
+        out explicitly. The built-in robot is read as it is. The file lives in a private
+        temporary directory removed with this object (or at exit)."""
+        if os.path.abspath(self.path) == os.path.abspath(builtin_path()):
+            return self.path
+        import mujoco
+
+        base = os.path.dirname(os.path.abspath(self.path))
+        try:
+            spec = mujoco.MjSpec.from_file(self.path)
+            for attr in ("meshdir", "texturedir"):
+                value = getattr(spec, attr, "") or ""
+                setattr(spec, attr, os.path.join(base, value) if not os.path.isabs(value)
+                        else value)
+            compiled = spec.compile()
+            for body in spec.bodies[1:]:
+                i = mujoco.mj_name2id(compiled, mujoco.mjtObj.mjOBJ_BODY, body.name) \
+                    if body.name else -1
+                if i < 0:
+                    continue
+                body.explicitinertial = True
+                body.mass = float(compiled.body_mass[i])
+                body.ipos = compiled.body_ipos[i].copy()
+                body.iquat = compiled.body_iquat[i].copy()
+                body.inertia = compiled.body_inertia[i].copy()
+            xml = spec.to_xml()
+        except (ValueError, OSError) as exc:
+            raise ModelError(f"{self.path}: MuJoCo cannot flatten it for Pinocchio: "
+                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else exc}"
+                             ) from None
+        import tempfile
+        import weakref
+
+        self._pin_dir = tempfile.TemporaryDirectory(prefix="hubowalk-model-")
+        weakref.finalize(self, self._pin_dir.cleanup)
+        out = os.path.join(self._pin_dir.name, os.path.basename(self.path))
+        with open(out, "w", encoding="utf-8") as fh:
+            fh.write(xml)
+        return out
+
+    def check_simulation(self) -> None:
+        """Refuse (:class:`ModelError`) a model that lacks what the simulation needs, naming
+        every missing piece: a position actuator on each leg joint, an F/T site with its
+        force and torque sensors under each foot, and the torso IMU's gyro and
+        accelerometer."""
+        import mujoco
+
+        m = self.mj
+        missing = []
+        acted = {m.joint(m.actuator_trnid[i, 0]).name for i in range(m.nu)
+                 if m.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT}
+        legs = [n for side in ("right", "left") for n in LEG_JOINTS[side]]
+        no_act = [n for n in legs if n not in acted]
+        if no_act:
+            missing.append(f"actuators on {' '.join(no_act)}")
+        for side in ("left", "right"):
+            if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_ft") < 0:
+                missing.append(f"the site {side}_ft (the {side} F/T sensor)")
+        sensors = [f"{s}_ft_{q}" for s in ("left", "right") for q in ("force", "torque")]
+        sensors += ["imu_gyro", "imu_accel"]
+        no_sensor = [n for n in sensors if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, n) < 0]
+        if no_sensor:
+            missing.append(f"the sensors {' '.join(no_sensor)}")
+        if missing:
+            raise ModelError(f"{self.path}: cannot be simulated: it lacks "
+                             + "; ".join(missing))
+        other = sorted({m.joint(m.actuator_trnid[i, 0]).name for i in range(m.nu)} - set(legs))
+        if other or len(acted) != m.nu:
+            raise ModelError(f"{self.path}: cannot be simulated: it has an actuator "
+                             f"{'on ' + other[0] if other else 'not on a joint'}; hubowalk "
+                             "drives only the leg joints")
+
     # ------------------------------------------------------------------ structure
     def _joint(self, name: str) -> int:
         import mujoco

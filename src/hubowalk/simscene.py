@@ -69,6 +69,20 @@ def build_scene(scene_path: str, bumps: tuple[Bump, ...] = ()):
 
     spec = mujoco.MjSpec.from_file(os.fspath(scene_path))
     floor = spec.geom("floor")
+    if floor is None:
+        planes = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
+        floor = planes[0] if planes else None
+    if floor is None:  # a robot file without ground: hubowalk's built-in floor
+        floor = spec.worldbody.add_geom()
+        floor.name = "floor"
+        floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+        floor.size = [0.0, 0.0, 0.05]
+        floor.friction = [1.0, 0.02, 0.001]
+        floor.condim = 3
+        floor.rgba = [0.2, 0.3, 0.4, 1.0]
+        light = spec.worldbody.add_light()
+        light.pos = [0.0, 0.0, 3.5]
+        light.dir = [0.0, 0.0, -1.0]
     friction = list(floor.friction) if floor is not None else [1.0, 0.02, 0.001]
     mat = floor.material if floor is not None else ""
     pits = [b for b in bumps if b.height < 0]

@@ -21,7 +21,7 @@ import numpy as np
 
 from .gait import LEFT, RIGHT, Trajectory
 from .joints import JointTrajectory, solve_joints
-from .model import RobotModel
+from .model import ModelError, RobotModel
 
 #: time step of the central differences (s)
 DIFF_STEP = 1e-4
@@ -34,7 +34,10 @@ class PinocchioModel:
         import pinocchio as pin
 
         self.pin = pin
-        self.model = pin.buildModelFromMJCF(model.path)
+        try:
+            self.model = pin.buildModelFromMJCF(model.pinocchio_path)
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"{model.path}: Pinocchio cannot read it: {exc}") from None
         self.data = self.model.createData()
         mj = model.mj
         # q index in Pinocchio of each MuJoCo qpos entry (after the 7 of the root)
@@ -45,7 +48,7 @@ class PinocchioModel:
             name = mj.joint(i).name
             jid = self.model.getJointId(name)
             if jid >= self.model.njoints:
-                raise ValueError(f"Pinocchio has no joint {name}")
+                raise ModelError(f"{model.path}: Pinocchio has no joint {name}")
             self._perm[self.model.joints[jid].idx_q] = mj.jnt_qposadr[i]
         self.mass = float(sum(self.model.inertias[i].mass for i in range(self.model.njoints)))
 
