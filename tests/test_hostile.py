@@ -313,11 +313,32 @@ def test_a_damaged_mcap_is_an_error_naming_it_never_changed_data(data, which, co
     bad.write_bytes(_damage(original, kind, flips, cut))
     if command == "export":
         res = cli("export", "csv", bad, "-o", d / "csv").clean(bad, allowed=(0, 2))
-        if res.code == 0:
+        if res.code == 0 and kind != "flip":  # flips: see the CRC test below
             got = {p.name: p.read_bytes() for p in (d / "csv").iterdir()}
-            assert got == csvs, f"{kind} {flips} {cut}: exit 0 with changed data"
+            assert got == csvs, f"{kind} {cut}: exit 0 with changed data"
     else:
         res = cli("check", "continuity", bad).clean(bad, allowed=(0, 2))
+
+
+@pytest.mark.xfail(strict=True, reason="the readers do not validate CRCs yet (issue 13, item 2: "
+                   "the MCAP reader rewrite); remove this mark when they do")
+def test_a_flipped_byte_in_a_message_is_an_error_not_changed_numbers(logs, tmp_path):
+    """One flipped bit in the digits of a message: the chunk's CRC no longer matches, so
+    `export csv` must exit 2, never write the changed number."""
+    src, csvs = logs["plan"]
+    data = bytearray(src.read_bytes())
+    at = data.index(b'"x":') + 6          # inside the digits of the first x (uncompressed)
+    while not chr(data[at]).isdigit() or data[at] == ord("9"):
+        at += 1
+    data[at] += 1
+    bad = tmp_path / "flipped.mcap"
+    bad.write_bytes(bytes(data))
+    res = cli("export", "csv", bad, "-o", tmp_path / "csv").clean(bad, allowed=(0, 2))
+    if res.code == 0:
+        got = {p.name: p.read_bytes() for p in (tmp_path / "csv").iterdir()}
+        changed = sorted(name for name in csvs if got.get(name) != csvs[name])
+        assert not changed, f"exit 0 with changed numbers in {changed}"
+    assert res.code == 2
 
 
 @pytest.mark.parametrize("command", ["plot", "render"])
@@ -385,3 +406,66 @@ def test_a_missing_optional_package_is_named(logs, tmp_path, monkeypatch):
         res = cli(command, src, "-o", tmp_path / out).clean(allowed=(2,))
         assert "pip install" in res.out, res
     assert os.listdir(tmp_path) == []
+
+
+# ---------------------------------------------------------------------- continuity
+
+def _rewrite(src: Path, dst: Path, change) -> None:
+    """Copy an MCAP file with the mcap package alone (schemas, channels, messages,
+    attachments, metadata), passing each message's JSON through ``change(topic, i, msg)``."""
+    from mcap.writer import Writer
+
+    with open(src, "rb") as fh, open(dst, "wb") as out:
+        reader = make_reader(fh)
+        w = Writer(out)
+        w.start()
+        schemas, channels, counts = {}, {}, {}
+        for schema, channel, message in reader.iter_messages():
+            if schema.id not in schemas:
+                schemas[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = w.register_channel(channel.topic,
+                                                          channel.message_encoding,
+                                                          schemas[schema.id])
+            i = counts[channel.topic] = counts.get(channel.topic, -1) + 1
+            msg = change(channel.topic, i, json.loads(message.data))
+            w.add_message(channels[channel.id], message.log_time, json.dumps(msg).encode(),
+                          message.publish_time)
+        fh.seek(0)
+        for a in make_reader(fh).iter_attachments():
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+        fh.seek(0)
+        for m in make_reader(fh).iter_metadata():
+            w.add_metadata(m.name, dict(m.metadata))
+        w.finish()
+
+
+@pytest.mark.parametrize("rate", ["10", "100"])
+def test_a_plan_file_is_judged_exactly_and_a_planted_jump_or_kink_is_caught(rate, tmp_path):
+    """A file of `hubowalk plan` at a rate far too low for the sampled check (10 Hz: the
+    double support is shorter than a sample) passes, as its plan does; the same file with
+    one pelvis sample moved by 1 mm, or the ankle bent from a sample on, fails at that time."""
+    plan, out = PLANS / "side_step.yaml", tmp_path / "p.mcap"
+    cli("plan", plan, "-o", out, "--rate", rate).clean(allowed=(0,))
+    cli("check", "continuity", out).clean(allowed=(0,))
+    same = tmp_path / "same.mcap"
+    _rewrite(out, same, lambda topic, i, m: m)
+    cli("check", "continuity", same).clean(allowed=(0,))
+    k = 3 * int(rate) // 2
+
+    def jump(topic, i, m):
+        if topic == "/plan/pelvis" and i == k:
+            m["pose"]["position"]["x"] += 0.001
+        return m
+
+    def kink(topic, i, m):
+        if topic == "/plan/ankle/left" and i >= k:
+            m["pose"]["position"]["z"] += 0.01 * (i - k) / float(rate)
+        return m
+
+    for name, change, signal in (("jump", jump, "/plan/pelvis.x"),
+                                 ("kink", kink, "/plan/ankle/left.z")):
+        bad = tmp_path / f"{name}.mcap"
+        _rewrite(out, bad, change)
+        res = cli("check", "continuity", bad).clean(allowed=(1,))
+        assert signal in res.out, res

@@ -1,7 +1,11 @@
 """The built-in KHR-3 model: both MuJoCo and Pinocchio load it, and its numbers are the
 documented ones (MODEL-FACTS.md)."""
 
+import json
 import math
+import os
+import re
+import shutil
 
 import mujoco
 import numpy as np
@@ -9,6 +13,8 @@ import pinocchio as pin
 import pytest
 
 from hubowalk.model import LEG_JOINTS, ModelError, RobotModel, builtin_path, builtin_scene
+
+from conftest import PLANS, ROOT
 
 
 @pytest.fixture(scope="module")
@@ -76,3 +82,74 @@ def test_a_model_without_the_leg_joints_is_refused(tmp_path):
     junk.write_text("<mujoco><worldbody>")
     with pytest.raises(ModelError, match="cannot load"):
         RobotModel.load(str(junk))
+
+
+# ---------------------------------------------------------------------- user models
+
+def _zmp(path):
+    from mcap.reader import make_reader
+
+    out = []
+    with open(path, "rb") as fh:
+        for _, channel, message in make_reader(fh).iter_messages(topics=["/plan/zmp"]):
+            out.append(json.loads(message.data))
+    return out
+
+
+def test_a_model_with_an_include_plans_the_same_zmp_as_the_robot_it_includes(run, tmp_path,
+                                                                          monkeypatch):
+    """Pinocchio cannot parse <include>; hubowalk gives it MuJoCo's flattened model, so the
+    whole-body ZMP of models/scene.xml (which includes khr3.xml) is the built-in robot's, and
+    an include relative to a model in another folder, run from elsewhere, works too."""
+    plan = PLANS / "fig5_crossing.yaml"
+    res = run("plan", plan, "-o", tmp_path / "builtin.mcap")
+    assert res.exit_code == 0, res.output
+    res = run("plan", plan, "-o", tmp_path / "scene.mcap", "--model", ROOT / "models" / "scene.xml")
+    assert res.exit_code == 0, res.output
+    parts = tmp_path / "robot" / "parts"
+    parts.mkdir(parents=True)
+    shutil.copy(builtin_path(), parts / "khr3.xml")
+    main = tmp_path / "robot" / "main.xml"
+    main.write_text('<mujoco model="wrapped"><include file="parts/khr3.xml"/></mujoco>')
+    monkeypatch.chdir(tmp_path)
+    res = run("plan", plan, "-o", tmp_path / "wrapped.mcap", "--model", main)
+    assert res.exit_code == 0, res.output
+    want = _zmp(tmp_path / "builtin.mcap")
+    assert len(want) > 100
+    for name in ("scene.mcap", "wrapped.mcap"):
+        assert _zmp(tmp_path / name) == want
+
+
+def test_a_robot_file_without_a_floor_walks_on_the_built_in_floor(run, tmp_path):
+    robot = tmp_path / "myrobot.xml"
+    shutil.copy(builtin_path(), robot)
+    plan = tmp_path / "p.yaml"
+    plan.write_text("steps:\n  - {stride: 0.1, repeat: 2}\n  - {stride: 0.0}\n")
+    res = run("simulate", plan, "-o", tmp_path / "run.mcap", "--model", robot, "--settle", "0")
+    assert res.exit_code == 0, res.output
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "run.mcap", "rb") as fh:
+        z = [json.loads(m.data)["z"] for _, _, m in
+             make_reader(fh).iter_messages(topics=["/sim/pelvis"])]
+    assert len(z) > 100 and min(z) > 0.5          # standing on a floor, not falling through
+
+
+@pytest.mark.parametrize("edit, named", [
+    (lambda t: re.sub(r"<actuator>.*?</actuator>", "", t, flags=re.S), "actuators on RHY"),
+    (lambda t: re.sub(r'<position [^>]*joint="LKN"[^>]*/>', "", t), "actuators on LKN"),
+    (lambda t: re.sub(r'<site name="left_ft"[^>]*/>', "", t), "left_ft"),
+    (lambda t: re.sub(r"<sensor>.*?</sensor>", "", t, flags=re.S), "imu_gyro"),
+])
+def test_a_model_missing_what_the_simulation_needs_is_refused_naming_it(run, tmp_path, edit,
+                                                                      named):
+    robot = tmp_path / "robot.xml"
+    text = open(builtin_path(), encoding="utf-8").read()
+    changed = edit(text)
+    assert changed != text
+    robot.write_text(changed)
+    plan = tmp_path / "p.yaml"
+    plan.write_text("steps:\n  - {stride: 0.0}\n")
+    res = run("simulate", plan, "-o", tmp_path / "run.mcap", "--model", robot)
+    assert res.exit_code == 2 and named in res.output and "robot.xml" in res.output, res.output
+    assert not (tmp_path / "run.mcap").exists()

@@ -621,6 +621,67 @@ def _report_table(title: str, reports) -> RichTable:
     return table
 
 
+def _plan_of_file(path: str):
+    """The plan a file of `hubowalk plan` was made from (its attached YAML), its rate and
+    model, or None for any other file (a simulation, another writer's, no attachment)."""
+    from mcap.reader import make_reader
+
+    from .mcaplog import read_metadata
+    from .plan import parse_plan
+
+    meta = read_metadata(path).get("hubowalk", {})
+    if meta.get("kind") != "plan" or not meta.get("rate"):
+        return None
+    with open(path, "rb") as fh:
+        texts = [a for a in make_reader(fh, validate_crcs=True).iter_attachments()
+                 if a.media_type == "application/yaml"]
+    if len(texts) != 1:
+        return None
+    plan = parse_plan(texts[0].data.decode("utf-8"), f"{path} (its plan, {texts[0].name})")
+    return plan, float(meta["rate"]), meta.get("model") or None
+
+
+def _exact_sections(path: str, data, topics):
+    """For a file of `hubowalk plan` that carries its plan: the plan's pieces checked exactly
+    at every boundary, and every sample of the pose and joint topics against the closed form
+    at its time. Returns (sections, topics judged exactly); none for other files."""
+    from .continuity import check_against, check_pieces
+    from .gait import CHANNELS, LEFT, PELVIS, RIGHT, generate
+    from .joints import gait_config, plan_joints
+    from .tables import table as topic_table
+
+    with _reading(path):
+        found = _plan_of_file(path)
+    if found is None:
+        return [], set()
+    plan, rate, model_path = found
+    model = _load_model(model_path)
+    _check_size("check", None, plan.duration * rate + 1)
+    traj = generate(plan, rate=rate, config=gait_config(plan, model))
+    sections = [(f"analytic (the file's plan): {len(traj.pieces.t_start) - 1} piece "
+                 "boundaries", check_pieces(traj.pieces, CHANNELS))]
+    exact = set()
+    bases = {"/plan/pelvis": PELVIS, "/plan/ankle/left": LEFT, "/plan/ankle/right": RIGHT}
+    for topic in topics:
+        with _reading(path):
+            tab = topic_table(data[topic])
+            got = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+        if topic in bases:
+            b = bases[topic]
+            ref = {f"{topic}.{k}": traj.pos[:, b + i] for i, k in enumerate("x y z yaw".split())}
+            angles = (f"{topic}.yaw",)
+        elif topic == "/plan/joints":
+            joints = plan_joints(model, traj)
+            ref = {f"{topic}.{n}": joints.q[:, i] for i, n in enumerate(joints.names)}
+            angles = ()
+        else:
+            continue
+        sections.append((f"{topic}: {len(tab.time)} samples against the plan's closed form",
+                         check_against(tab.time, got, traj.t, ref, angles)))
+        exact.add(topic)
+    return sections, exact
+
+
 @check_group.command("continuity")
 @click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
 def check_continuity(input_file: str) -> None:
@@ -631,9 +692,11 @@ def check_continuity(input_file: str) -> None:
 
     For a plan, the jumps in position and velocity at every boundary between the closed-form
     pieces are evaluated exactly (tolerance 1e-9), and the trajectory sampled at the plan's
-    rate is checked as a file would be. For a file, every signal of the reference topics
-    (/plan/pelvis, /plan/ankle/*, /plan/joints, /sim/command) is checked from its samples,
-    with tolerances that follow the sample rate (see hubowalk.continuity).
+    rate is checked as a file would be. A file of `hubowalk plan` carries its plan: its
+    pieces are checked exactly, and every sample of /plan/pelvis, /plan/ankle/* and
+    /plan/joints must equal the closed form at its time. For other files, every signal of
+    the reference topics is checked from its samples, with tolerances that follow the sample
+    rate and the signal's acceleration around each sample (see hubowalk.continuity).
 
     Prints a table (signal, largest jump, where) and exits 1, naming the worst offenders,
     when any signal is broken.
@@ -664,7 +727,11 @@ def check_continuity(input_file: str) -> None:
             if not topics:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
+            exact = _exact_sections(input_file, data, topics)
+            sections += exact[0]
             for topic in topics:
+                if topic in exact[1]:
+                    continue
                 with _reading(input_file):
                     tab = topic_table(data[topic])
                     signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}

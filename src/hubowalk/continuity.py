@@ -134,3 +134,38 @@ def check_pieces(table, channels: tuple[str, ...]) -> list[SignalReport]:
         reports.append(SignalReport(name, float(jp[kp]), float(tb[kp]), float(jv[kv]),
                                     float(tb[kv]), ANALYTIC_TOL, ANALYTIC_TOL))
     return reports
+
+
+#: largest difference between a file's sample and its plan's closed form that is still the
+#: same number (units): the writers keep 17 significant digits, round-off of the evaluation
+#: and of the yaw read back from a quaternion stays below 1e-12
+FIDELITY_TOL = 1e-9
+
+
+def check_against(t: np.ndarray, signals: dict[str, np.ndarray], t_ref: np.ndarray,
+                  reference: dict[str, np.ndarray], angles: tuple[str, ...] = ()
+                  ) -> list[SignalReport]:
+    """Exact check of a file written from a plan: every sample (N,) of each signal against
+    the plan's closed form evaluated at the same times (``reference``, (N,) on ``t_ref``).
+    The plan's pieces are checked C1 by :func:`check_pieces`; a sample that differs from
+    them (a planted jump or kink, a damaged number) is a violation at its time, reported as
+    a position jump of that size. Signals named in ``angles`` compare modulo 2 pi."""
+    t = np.asarray(t, dtype=float)
+    t_ref = np.asarray(t_ref, dtype=float)
+    reports = []
+    same_grid = len(t) == len(t_ref) and (len(t) == 0 or np.allclose(t, t_ref, atol=1e-9))
+    for name, p in signals.items():
+        ref = reference.get(name)
+        if ref is None or not same_grid:
+            reports.append(SignalReport(name, np.inf, float(t[0]) if len(t) else 0.0, 0.0,
+                                        0.0, FIDELITY_TOL, np.inf))
+            continue
+        diff = np.asarray(p, dtype=float) - np.asarray(ref, dtype=float)
+        if name in angles:
+            diff = (diff + np.pi) % (2 * np.pi) - np.pi
+        diff = np.where(np.isfinite(diff), np.abs(diff), np.inf)
+        k = int(np.argmax(diff)) if len(diff) else 0
+        reports.append(SignalReport(name, float(diff[k]) if len(diff) else 0.0,
+                                    float(t[k]) if len(t) else 0.0, 0.0, 0.0,
+                                    FIDELITY_TOL, np.inf))
+    return reports
