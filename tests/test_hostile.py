@@ -469,3 +469,30 @@ def test_a_plan_file_is_judged_exactly_and_a_planted_jump_or_kink_is_caught(rate
         _rewrite(out, bad, change)
         res = cli("check", "continuity", bad).clean(allowed=(1,))
         assert signal in res.out, res
+
+
+# ---------------------------------------------------------------------- limits, locks
+
+def test_a_plan_too_large_for_the_machine_is_refused_up_front_saying_how_large(tmp_path):
+    """80,000 s at 100 kHz: 8e9 samples, about 136 TB in memory. Refused before any work,
+    by `plan`, `simulate` and `check continuity` alike, with the size named."""
+    plan = tmp_path / "huge.yaml"
+    plan.write_text("rate: 100000\nsteps:\n  - {stride: 0.0, repeat: 100000}\n")
+    for args in (("plan", plan, "-o", tmp_path / "x.mcap"),
+                 ("simulate", plan, "-o", tmp_path / "x.mcap", "--control-period", "0.001"),
+                 ("check", "continuity", plan)):
+        res = cli(*args).clean(plan, allowed=(2,))
+        assert "too large" in res.out and "samples" in res.out and "TB" in res.out, res
+    assert os.listdir(tmp_path) == [plan.name]
+
+
+def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_path):
+    from hubowalk.cli import _exclusive
+
+    out = tmp_path / "walk.mcap"
+    with _exclusive(os.fspath(out)):            # a first run, still writing
+        res = cli("plan", PLANS / "fig5_crossing.yaml", "-o", out).clean(out, allowed=(2,))
+        assert "another hubowalk run" in res.out
+        assert not out.exists()
+    cli("plan", PLANS / "fig5_crossing.yaml", "-o", out).clean(allowed=(0,))  # then free
+    assert mcap_ok(out) and sorted(os.listdir(tmp_path)) == ["walk.mcap"]

@@ -134,3 +134,32 @@ def test_a_sway_far_from_the_periods_is_warned_about():
     (line,) = sway_warnings(plan)
     assert line.startswith("steps 1-3: sway 30 mm") and "1.20 s" in line
     assert sway_warnings(Plan(steps=(Step(),) * 4)) == []
+
+
+# ---------------------------------------------------------------------- hostile values
+
+@pytest.mark.parametrize("text, line, key, words", [
+    ("steps:\n  - {stride: " + "9" * 400 + "}\n", 2, "steps[0].stride", "too large"),
+    ("rate: " + "9" * 5000 + "\nsteps:\n  - {stride: 0.1}\n", 1, "rate", "invalid value"),
+    ("steps:\n  - {dsp_ratio: 5.0e-324}\n", 2, "steps[0].dsp_ratio", "too small"),
+    ("start_duration: 5e-324\nsteps:\n  - {stride: 0.1}\n", 1, "start_duration", "too small"),
+    ("# a\x00b\nsteps:\n  - {stride: 0.1}\n", 1, None, "U+0000"),
+    ("steps:\n  - {stride: 0.1}\n# \x07\n", 3, None, "U+0007"),
+    ("steps: " + "[" * 1000 + "]" * 1000 + "\n", None, None, "nested too deeply"),
+    ("terrain:\n  - {x: " + "9" * 400 + ", height: 0.1}\nsteps:\n  - {stride: 0.1}\n", 2,
+     "terrain[0].x", "too large"),
+    ("steps:\n  - {stride: '0.1'}\n", 2, "steps[0].stride", "must be a number"),
+])
+def test_hostile_values_get_file_line_and_key(text, line, key, words):
+    with pytest.raises(PlanError) as info:
+        parse_plan(text, "hostile.yaml")
+    err = info.value
+    assert err.path == "hostile.yaml" and err.line == line and err.where == key, str(err)
+    assert words in str(err)
+
+
+def test_yaml_1_2_floats_are_numbers():
+    """PyYAML speaks YAML 1.1, where 1e-1 (no dot) is text; a plan means the number."""
+    plan = parse_plan("rate: 1e2\nsteps:\n  - {stride: 1e-1, period: 8E-1, side: +5e-2}\n")
+    s = plan.steps[0]
+    assert (plan.rate, s.stride, s.period, s.side) == (100.0, 0.1, 0.8, 0.05)

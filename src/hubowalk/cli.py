@@ -345,9 +345,13 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                 parsed.append(parse_bump_spec(spec))
             except BumpError as exc:
                 raise InputError(f"--bump {spec!r}: {exc}") from None
-        options = SimOptions(control_period=control_period, physics_step=physics_step,
-                             disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
-                             roughness=roughness, settle=settle)
+        try:
+            options = SimOptions(control_period=control_period, physics_step=physics_step,
+                                 disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
+                                 roughness=roughness, settle=settle)
+        except HubowalkError as exc:
+            raise InputError(f"--control-period {control_period:g}, --physics-step "
+                             f"{physics_step:g}: {exc}") from None
         model = _load_model(model_spec or plan.model, plan_file)
         model.check_simulation()
         _check_size("simulate", output, (plan.duration + settle) / control_period)
@@ -753,7 +757,7 @@ def check_continuity(input_file: str) -> None:
                              check_samples(traj.t, {c: traj.pos[:, i]
                                                     for i, c in enumerate(CHANNELS)})))
     except HubowalkError as exc:
-        raise _input_error(exc) from None
+        raise _blame(exc, input_file) from None
     broken = []
     for title, reports in sections:
         console.print(_report_table(title, reports))

@@ -389,7 +389,8 @@ def _reader_error(exc: "yaml.reader.ReaderError", text: str, path: str | None) -
     pos = exc.position if isinstance(exc.position, int) else 0
     line = text[:pos].count("\n") + 1 if isinstance(text, str) else None
     char = exc.character
-    shown = f"U+{ord(char):04X}" if isinstance(char, str) else repr(char)
+    code = ord(char) if isinstance(char, str) and len(char) == 1 else char
+    shown = f"U+{code:04X}" if isinstance(code, int) else repr(char)
     return PlanError(f"invalid YAML: the character {shown} is not allowed in a YAML file",
                      path, line)
 
