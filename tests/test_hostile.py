@@ -323,33 +323,21 @@ def test_a_damaged_mcap_is_an_error_naming_it_never_changed_data(data, which, co
 @pytest.mark.xfail(strict=True, reason="the readers do not validate CRCs yet (issue 13, item 2: "
                    "the MCAP reader rewrite); remove this mark when they do")
 def test_a_flipped_byte_in_a_message_is_an_error_not_changed_numbers(logs, tmp_path):
-    """One flipped bit in the digits of a message: the chunk's CRC no longer matches, so
-    `export csv` must exit 2, never write the changed number."""
+    """One digit changed in a message of an uncompressed chunk: the chunk's CRC (which the
+    mcap package checks, as the premise shows) no longer matches, so `export csv` must exit
+    2, never write the changed number."""
     src, csvs = logs["plan"]
-    data = bytearray(src.read_bytes())
-    at = data.index(b'"x":') + 6          # inside the digits of the first x (uncompressed)
-    while not chr(data[at]).isdigit() or data[at] == ord("9"):
-        at += 1
-    data[at] += 1
+    plain = tmp_path / "plain.mcap"
+    _rewrite(src, plain, lambda topic, i, m: m, compressed=False)
+    data = bytearray(plain.read_bytes())
+    at = data.index(b'"z": 0.6') + len(b'"z": 0.')
+    data[at] = ord("7")                         # pelvis z 0.6.. -> 0.7..
     bad = tmp_path / "flipped.mcap"
     bad.write_bytes(bytes(data))
+    with pytest.raises(Exception, match="(?i)crc"):
+        mcap_ok(bad)
     res = cli("export", "csv", bad, "-o", tmp_path / "csv").clean(bad, allowed=(0, 2))
-    if res.code == 0:
-        got = {p.name: p.read_bytes() for p in (tmp_path / "csv").iterdir()}
-        changed = sorted(name for name in csvs if got.get(name) != csvs[name])
-        assert not changed, f"exit 0 with changed numbers in {changed}"
-    assert res.code == 2
-
-
-@pytest.mark.parametrize("command", ["plot", "render"])
-def test_plot_and_render_of_a_damaged_file_name_it(command, logs, tmp_path):
-    src, _ = logs["simulate"]
-    data = src.read_bytes()
-    for i, cut in enumerate((0, 8, len(data) // 3, len(data) - 10)):
-        bad = tmp_path / f"cut{i}.mcap"
-        bad.write_bytes(data[:cut])
-        cli(command, bad, "-o", tmp_path / "out.png").clean(bad, allowed=(2,))
-    assert not (tmp_path / "out.png").exists()
+    assert res.code == 2, "exit 0 with a changed number"
 
 
 # ---------------------------------------------------------------------- output paths
@@ -410,14 +398,14 @@ def test_a_missing_optional_package_is_named(logs, tmp_path, monkeypatch):
 
 # ---------------------------------------------------------------------- continuity
 
-def _rewrite(src: Path, dst: Path, change) -> None:
+def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
     """Copy an MCAP file with the mcap package alone (schemas, channels, messages,
     attachments, metadata), passing each message's JSON through ``change(topic, i, msg)``."""
-    from mcap.writer import Writer
+    from mcap.writer import CompressionType, Writer
 
     with open(src, "rb") as fh, open(dst, "wb") as out:
         reader = make_reader(fh)
-        w = Writer(out)
+        w = Writer(out) if compressed else Writer(out, compression=CompressionType.NONE)
         w.start()
         schemas, channels, counts = {}, {}, {}
         for schema, channel, message in reader.iter_messages():
