@@ -149,8 +149,8 @@ def test_a_mutated_plan_is_planned_into_a_valid_file_or_refused(data, tmp_path_f
         cli("check", "continuity", out).clean(out, allowed=(0,))
     else:
         assert not out.exists()
-    assert os.listdir(d) == ([out.name] if res.code == 0 else []) + [plan.name] or \
-        sorted(os.listdir(d)) == sorted(([out.name] if res.code == 0 else []) + [plan.name])
+    # nothing else left behind: no partial file, no lock
+    assert sorted(os.listdir(d)) == sorted([plan.name] + ([out.name] if res.code == 0 else []))
 
 
 # ---------------------------------------------------------------------- bumps
@@ -162,16 +162,26 @@ BUMP_NUMBERS = ["0", "-0", "5e-324", "-5e-324", "1e308", "-1e308", "nan", "inf",
 
 @st.composite
 def bump_spec(draw) -> str:
-    """x and height (mostly), other keys sometimes, values plausible or hostile, junk now
-    and then."""
-    value = st.one_of(st.sampled_from(BUMP_NUMBERS), st.floats().map(repr),
-                      st.floats(-3, 3).map(lambda v: f"{v:.3f}"))
-    keys = [k for k in ("x", "height") if draw(st.integers(0, 9))]
-    keys += draw(st.lists(st.sampled_from(["y", "length", "width", "depth", "X", ""]),
-                          max_size=3))
-    parts = [f"{k}={draw(value)}" for k in keys]
+    """Mostly a plausible bump (x and height, sometimes y, length, width), with hostile
+    values, unknown keys or junk now and then."""
+    hostile = st.one_of(st.sampled_from(BUMP_NUMBERS), st.floats().map(repr))
+
+    def value(lo, hi):
+        return draw(st.one_of(st.floats(lo, hi).map(lambda v: f"{v:.3f}"), hostile)
+                    if draw(st.integers(0, 3)) == 0 else st.floats(lo, hi).map(
+                        lambda v: f"{v:.3f}"))
+
+    parts = []
+    if draw(st.integers(0, 9)):
+        parts.append(f"x={value(-3.0, 3.0)}")
+    if draw(st.integers(0, 9)):
+        parts.append(f"height={value(-0.1, 0.1)}")
+    for key, lo, hi in (("y", -1.0, 1.0), ("length", 0.0, 1.0), ("width", 0.0, 1.0)):
+        if draw(st.booleans()):
+            parts.append(f"{key}={value(lo, hi)}")
     if not draw(st.integers(0, 4)):
-        parts.append(draw(st.sampled_from(["x", "=", "height", "x==1", ",,", "y=1=2"])))
+        parts.append(draw(st.sampled_from(["x", "=", "height", "x==1", ",,", "y=1=2",
+                                           "depth=0.1", "X=1", "=0.1"])))
     return ",".join(draw(st.permutations(parts)) if parts else parts)
 
 
