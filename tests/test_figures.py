@@ -22,7 +22,7 @@ def run_file(tmp_path_factory):
     plan.write_text(RUN_PLAN)
     out = d / "run.mcap"
     res = CliRunner().invoke(main, ["simulate", str(plan), "-o", str(out), "--bump",
-                                    "x=0.3,height=-0.01,width=0.2,y=-0.09"])
+                                    "x=0.32,height=-0.01,width=0.2,y=-0.09"])
     assert res.exit_code == 0, res.output
     return out
 

@@ -142,7 +142,7 @@ def test_a_sway_far_from_the_periods_is_warned_about():
     ("steps:\n  - {stride: " + "9" * 400 + "}\n", 2, "steps[0].stride", "too large"),
     ("rate: " + "9" * 5000 + "\nsteps:\n  - {stride: 0.1}\n", 1, "rate", "invalid value"),
     ("steps:\n  - {dsp_ratio: 5.0e-324}\n", 2, "steps[0].dsp_ratio", "too small"),
-    ("start_duration: 5e-324\nsteps:\n  - {stride: 0.1}\n", 1, "start_duration", "too small"),
+    ("start_duration: 5e-324\nsteps:\n  - {stride: 0.1}\n", 1, "start_duration", "out of range"),
     ("# a\x00b\nsteps:\n  - {stride: 0.1}\n", 1, None, "U+0000"),
     ("steps:\n  - {stride: 0.1}\n# \x07\n", 3, None, "U+0007"),
     ("steps: " + "[" * 1000 + "]" * 1000 + "\n", None, None, "nested too deeply"),

@@ -38,9 +38,15 @@ class KeySpec:
     lo_open: bool = False
     hi_open: bool = False
     degrees: bool = False
+    #: a non-zero magnitude below this is refused (a denormal double support, 5e-324, would
+    #: turn later divisions into overflows); 0: any value in range
+    resolution: float = 0.0
 
     def check(self, value: float) -> str | None:
         """None when ``value`` is in range, else the reason it is not."""
+        if value != 0.0 and abs(value) < self.resolution:
+            return (f"{value!r} is too small to mean anything (write 0, or at least "
+                    f"{self.resolution:g})")
         lo_ok = value > self.lo if self.lo_open else value >= self.lo
         hi_ok = value < self.hi if self.hi_open else value <= self.hi
         if lo_ok and hi_ok:
@@ -55,7 +61,8 @@ class KeySpec:
 STEP_KEYS: dict[str, KeySpec] = {
     "period": KeySpec("s", 0.8, 0.2, 5.0,
                       "one step: the swing plus the double support that follows it"),
-    "dsp_ratio": KeySpec("1", 0.05, 0.0, 0.9, "fraction of the period in double support"),
+    "dsp_ratio": KeySpec("1", 0.05, 0.0, 0.9, "fraction of the period in double support",
+                         resolution=1e-6),
     "stride": KeySpec("m", 0.0, -0.4, 0.6,
                       "the paper's f: landing of the swing ankle ahead of the support ankle"),
     "side": KeySpec("m", 0.0, -0.08, 0.3,
@@ -157,16 +164,13 @@ def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
 
 
 def _as_float(value: int | float, key: str) -> float:
-    """A plan number as a float: finite, and 0 or at least :data:`TINY` in magnitude."""
+    """A plan number as a float, finite."""
     try:
         value = float(value)
     except OverflowError:
         raise PlanError("is too large a number", where=key) from None
     if not math.isfinite(value):
         raise PlanError(f"must be finite, got {value!r}", where=key)
-    if value != 0.0 and abs(value) < TINY:
-        raise PlanError(f"{value!r} is too small to mean anything (write 0, or at least "
-                        f"{TINY:g})", where=key)
     return value
 
 
@@ -366,17 +370,11 @@ class _Loader:
                              where) from None
         if not math.isfinite(value):
             raise self.error(f"must be finite, got {value!r}", node, where)
-        if value != 0.0 and abs(value) < TINY:
-            raise self.error(f"{value!r} is too small to mean anything (write 0, or at least "
-                             f"{TINY:g})", node, where)
         return value
 
 
 #: a YAML 1.2 (core schema) float; YAML 1.1, which PyYAML speaks, reads ``1e-1`` as text
 _FLOAT_12 = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?")
-#: the smallest non-zero magnitude a plan number may have: below it a value is round-off or
-#: a denormal (5e-324) that turns later divisions into overflows
-TINY = 1e-9
 
 
 def _shorten(value: Any, limit: int = 40) -> str:
