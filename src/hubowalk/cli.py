@@ -7,6 +7,7 @@ here, at the edge, and never as tracebacks.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -40,6 +41,99 @@ class Verdict(click.ClickException):
 
 def _input_error(exc: HubowalkError) -> InputError:
     return InputError(str(exc))
+
+
+def _blame(exc: HubowalkError, plan_file: str, *named: str) -> InputError:
+    """The error's message, naming the plan unless it names its own culprit (the model file,
+    the output, an option)."""
+    from .model import ModelError
+
+    text = str(exc)
+    if isinstance(exc, ModelError) or text.startswith((plan_file, "--", *named)):
+        return InputError(text)
+    return InputError(f"{plan_file}: {text}")
+
+
+def _check_output(path: str, option: str = "-o") -> None:
+    """Refuse, before any work, an output path that cannot be written: empty, a directory,
+    in a directory that does not exist or that this user cannot write."""
+    if not path or not path.strip():
+        raise InputError(f"{option} {path!r}: the output path is empty")
+    if os.path.isdir(path):
+        raise InputError(f"{path}: is a directory (give a file name)")
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise InputError(f"{path}: the directory {directory} does not exist")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: cannot write in {directory} (permission denied)")
+
+
+def _check_size(job: str, output: str | None, samples: float) -> None:
+    from .limits import check
+
+    check(job, samples, output)  # LimitError: a HubowalkError, exit 2 at the caller
+
+
+@contextlib.contextmanager
+def _reading(path: str):
+    """Turn any failure of a reader on a damaged file into exit 2 naming the file. The
+    library's own errors (HubowalkError) and click's pass through unchanged."""
+    try:
+        yield
+    except (HubowalkError, click.ClickException):
+        raise
+    except Exception as exc:  # the mcap reader, zstd, lz4, json on a damaged file
+        text = str(exc).strip().splitlines()
+        raise InputError(f"{path}: not a readable hubowalk file ({type(exc).__name__}"
+                         f"{': ' + text[0][:200] if text else ''})") from None
+
+
+@contextlib.contextmanager
+def _exclusive(output: str):
+    """Hold a lock on OUTPUT while a run writes it: a second run on the same path is
+    refused (exit 2) instead of silently overwriting the first's file. The lock is an
+    advisory flock on a hidden file next to OUTPUT, removed when the run ends (one that a
+    killed run leaves is not held, and the next run takes it over)."""
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): no lock
+        yield
+        return
+    directory = os.path.dirname(os.path.abspath(output))
+    lock = os.path.join(directory, f".{os.path.basename(output)}.lock")
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(f"{output}: another hubowalk run is writing this file; wait for "
+                             "it or choose another name") from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the previous holder removed it between our open and our lock
+    try:
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _stage(text: str):
+    """A spinner with what a long job is doing, on a terminal (nothing otherwise)."""
+    if not err_console.is_terminal:
+        return contextlib.nullcontext()
+    return err_console.status(text)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -105,18 +199,25 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .robotviz import write_robot, write_tf
     from .zmp import plan_zmp, support_margins
 
+    _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
     try:
         plan = load_plan(plan_file)
         model = _load_model(model_spec or plan.model, plan_file)
         rate = rate or plan.rate
-        traj = generate(plan, rate=rate, config=gait_config(plan, model))
+        samples = plan.duration * rate + 1
+        _check_size("plan", output, samples)
+        with _stage(f"generating {samples:,.0f} samples"):
+            traj = generate(plan, rate=rate, config=gait_config(plan, model))
         try:
-            joints = plan_joints(model, traj)
+            with _stage(f"solving the legs' joints at {len(traj.t):,} samples"):
+                joints = plan_joints(model, traj)
         except HubowalkError as exc:
             raise InputError(f"{plan_file}: {exc}") from None
-        zmp = plan_zmp(model, traj, joints)
+        with _stage(f"computing the ZMP of {len(traj.t):,} samples (Pinocchio)"):
+            zmp = plan_zmp(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
-        with LogWriter(output) as log:
+        with _stage(f"writing {output}"), LogWriter(output) as log:
             meta = plan_metadata(plan, rate)
             meta["model"] = model.path
             log.metadata("hubowalk", meta)
@@ -127,7 +228,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             write_robot(log, model)
             write_tf(log, model, traj.t, joints.qpos())
     except HubowalkError as exc:
-        raise _input_error(exc) from None
+        raise _blame(exc, plan_file, output) from None
     s = summary(traj)
     table = RichTable(title=f"{plan.name or os.path.basename(plan_file)} -> {output}",
                       show_header=False, box=None, title_justify="left")
@@ -228,8 +329,14 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
     from .plan import load_plan
     from .simlog import write_simulation
     from .simulate import SimOptions, Simulator
-    from .terrain import BumpError, parse_bump_spec
+    from .terrain import MIN_BUMP_SIZE, BumpError, parse_bump_spec
 
+    _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
+    if seed is not None and roughness < 4 * MIN_BUMP_SIZE:
+        raise InputError(f"--roughness {roughness:g}: with --seed the random course needs a "
+                         f"roughness of at least {4 * MIN_BUMP_SIZE:g} m (or leave out --seed "
+                         "for flat ground)")
     try:
         plan = load_plan(plan_file)
         parsed = []
@@ -238,18 +345,28 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                 parsed.append(parse_bump_spec(spec))
             except BumpError as exc:
                 raise InputError(f"--bump {spec!r}: {exc}") from None
-        options = SimOptions(control_period=control_period, physics_step=physics_step,
-                             disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
-                             roughness=roughness, settle=settle)
+        try:
+            options = SimOptions(control_period=control_period, physics_step=physics_step,
+                                 disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
+                                 roughness=roughness, settle=settle)
+        except HubowalkError as exc:
+            raise InputError(f"--control-period {control_period:g}, --physics-step "
+                             f"{physics_step:g}: {exc}") from None
         model = _load_model(model_spec or plan.model, plan_file)
-        sim = Simulator(plan, model, options)
+        model.check_simulation()
+        _check_size("simulate", output, (plan.duration + settle) / control_period)
+        _check_size("check", None, plan.duration * plan.rate + 1)
         # refuse an unreachable plan before simulating it, as `plan` does
-        plan_joints(model, generate(plan, config=gait_config(plan, model)))
+        traj = generate(plan, config=gait_config(plan, model))
+        plan_joints(model, traj)
+        _refuse_bumps_under_the_feet(plan_file, plan, bumps, parsed, model, traj)
+        try:
+            sim = Simulator(plan, model, options)
+        except BumpError as exc:
+            raise InputError(f"--seed {seed}: the random course: {exc}") from None
         log = LogWriter(output)
     except HubowalkError as exc:
-        text = str(exc)
-        raise InputError(text if text.startswith(plan_file) or text.startswith("--")
-                         else f"{plan_file}: {text}") from None
+        raise _blame(exc, plan_file, output) from None
 
     total = plan.duration + settle
     result = None
@@ -276,6 +393,30 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
         fall = next(e for e in result.events if e.kind == "fall")
         raise Verdict(f"the robot fell at t = {fall.t:.2f} s ({fall.detail}); {output} holds "
                       "the run up to the fall")
+
+
+def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) -> None:
+    """A bump or pit where a foot stands at the start: refused, naming where it came from."""
+    from .gait import LEFT, RIGHT
+    from .terrain import under_the_feet
+
+    feet = {}
+    for side, base in (("left", LEFT), ("right", RIGHT)):
+        x, y, yaw = traj.pos[0, base], traj.pos[0, base + 1], traj.pos[0, base + 3]
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        poly = model.sole_polygon(side)                      # (M, 2) ankle frame
+        feet[side] = np.column_stack([x + c * poly[:, 0] - s_ * poly[:, 1],
+                                      y + s_ * poly[:, 0] + c * poly[:, 1]])
+    named = [(f"{plan_file}: terrain[{i}]", b) for i, b in enumerate(plan.terrain)]
+    named += [(f"--bump {spec!r}", b) for spec, b in zip(specs, parsed)]
+    for where, bump in named:
+        side = under_the_feet(bump, feet)
+        if side is not None:
+            kind = "bump" if bump.height > 0 else "pit"
+            x0, x1 = feet[side][:, 0].min(), feet[side][:, 0].max()
+            raise InputError(f"{where}: the {kind} lies under the {side} foot at the start "
+                             f"(the sole spans x {x0:+.3f} to {x1:+.3f} m); the robot must "
+                             "start on flat ground")
 
 
 def _run_with_progress(sim, total: float):
@@ -468,12 +609,11 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
     from .mcaplog import publish
     from .plots import FORMATS, load_walk, plot
 
+    _check_output(output)
     ext = os.path.splitext(output)[1].lower()
     if ext not in FORMATS:
         raise InputError(f"{output}: the figure must be .png, .svg or .pdf")
     directory = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(directory):
-        raise InputError(f"{output}: the directory {directory} does not exist")
     if os.path.isdir(input_file):      # a sweep's directory: success rates (hubowalk.sweepplot)
         from .sweepplot import plot_sweep
 
@@ -484,14 +624,22 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
         console.print(f"{output}: {what}")
         return
     try:
-        walk = load_walk(input_file)
+        with _reading(input_file), _stage(f"reading {input_file}"):
+            walk = load_walk(input_file)
         kind = kind or ("zmp" if walk.is_run else "profile")
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
-                                   dir=directory)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
+                                       dir=directory)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") \
+                from None
         os.close(fd)
         try:
-            plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
+            with _reading(input_file), _stage(f"drawing {output}"):
+                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
             publish(tmp, output)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write: {exc.strerror}") from None
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
@@ -520,15 +668,48 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     libEGL) unless MUJOCO_GL says otherwise (osmesa: apt install libosmesa6). .mp4 needs
     imageio-ffmpeg, .gif Pillow: pip install 'hubowalk[plot]'.
     """
+    _check_output(output)
+    ext = os.path.splitext(output)[1].lower()
+    needs = {".png": ("PIL", "Pillow"), ".gif": ("PIL", "Pillow"),
+             ".mp4": ("imageio_ffmpeg", "imageio-ffmpeg")}.get(ext)
+    if needs is not None:
+        try:
+            __import__(needs[0])
+        except ImportError:
+            raise InputError(f"{output}: writing {ext} needs {needs[1]}: pip install "
+                             "'hubowalk[plot]'") from None
     os.environ.setdefault("MUJOCO_GL", "egl")
     from .render import render_run
 
     try:
-        n = render_run(input_file, output, fps=fps, width=size[0], height=size[1], speed=speed,
-                       at=at)
+        with _reading(input_file), _render_progress() as report:
+            n = render_run(input_file, output, fps=fps, width=size[0], height=size[1],
+                           speed=speed, at=at, progress=report)
     except HubowalkError as exc:
         raise _input_error(exc) from None
+    except OSError as exc:
+        raise InputError(f"{output}: cannot write: {exc.strerror}") from None
     console.print(f"{output}: {n} frames at {fps:g} fps, {size[0]}x{size[1]}")
+
+
+@contextlib.contextmanager
+def _render_progress():
+    """A frame counter on a terminal; the callback render_run calls per frame."""
+    if not err_console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
+        TimeRemainingColumn
+
+    with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("frames"), TimeRemainingColumn(), console=err_console,
+                  transient=True) as bar:
+        task = bar.add_task("render", total=None)
+
+        def report(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield report
 
 
 # ---------------------------------------------------------------------- check
@@ -568,6 +749,67 @@ def _report_table(title: str, reports) -> RichTable:
     return table
 
 
+def _plan_of_file(path: str):
+    """The plan a file of `hubowalk plan` was made from (its attached YAML), its rate and
+    model, or None for any other file (a simulation, another writer's, no attachment)."""
+    from mcap.reader import make_reader
+
+    from .mcaplog import read_metadata
+    from .plan import parse_plan
+
+    meta = read_metadata(path).get("hubowalk", {})
+    if meta.get("kind") != "plan" or not meta.get("rate"):
+        return None
+    with open(path, "rb") as fh:
+        texts = [a for a in make_reader(fh, validate_crcs=True).iter_attachments()
+                 if a.media_type == "application/yaml"]
+    if len(texts) != 1:
+        return None
+    plan = parse_plan(texts[0].data.decode("utf-8"), f"{path} (its plan, {texts[0].name})")
+    return plan, float(meta["rate"]), meta.get("model") or None
+
+
+def _exact_sections(path: str, data, topics):
+    """For a file of `hubowalk plan` that carries its plan: the plan's pieces checked exactly
+    at every boundary, and every sample of the pose and joint topics against the closed form
+    at its time. Returns (sections, topics judged exactly); none for other files."""
+    from .continuity import check_against, check_pieces
+    from .gait import CHANNELS, LEFT, PELVIS, RIGHT, generate
+    from .joints import gait_config, plan_joints
+    from .tables import table as topic_table
+
+    with _reading(path):
+        found = _plan_of_file(path)
+    if found is None:
+        return [], set()
+    plan, rate, model_path = found
+    model = _load_model(model_path)
+    _check_size("check", None, plan.duration * rate + 1)
+    traj = generate(plan, rate=rate, config=gait_config(plan, model))
+    sections = [(f"analytic (the file's plan): {len(traj.pieces.t_start) - 1} piece "
+                 "boundaries", check_pieces(traj.pieces, CHANNELS))]
+    exact = set()
+    bases = {"/plan/pelvis": PELVIS, "/plan/ankle/left": LEFT, "/plan/ankle/right": RIGHT}
+    for topic in topics:
+        with _reading(path):
+            tab = topic_table(data[topic])
+            got = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+        if topic in bases:
+            b = bases[topic]
+            ref = {f"{topic}.{k}": traj.pos[:, b + i] for i, k in enumerate("x y z yaw".split())}
+            angles = (f"{topic}.yaw",)
+        elif topic == "/plan/joints":
+            joints = plan_joints(model, traj)
+            ref = {f"{topic}.{n}": joints.q[:, i] for i, n in enumerate(joints.names)}
+            angles = ()
+        else:
+            continue
+        sections.append((f"{topic}: {len(tab.time)} samples against the plan's closed form",
+                         check_against(tab.time, got, traj.t, ref, angles)))
+        exact.add(topic)
+    return sections, exact
+
+
 @check_group.command("continuity")
 @click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
 def check_continuity(input_file: str) -> None:
@@ -578,9 +820,11 @@ def check_continuity(input_file: str) -> None:
 
     For a plan, the jumps in position and velocity at every boundary between the closed-form
     pieces are evaluated exactly (tolerance 1e-9), and the trajectory sampled at the plan's
-    rate is checked as a file would be. For a file, every signal of the reference topics
-    (/plan/pelvis, /plan/ankle/*, /plan/joints, /sim/command) is checked from its samples,
-    with tolerances that follow the sample rate (see hubowalk.continuity).
+    rate is checked as a file would be. A file of `hubowalk plan` carries its plan: its
+    pieces are checked exactly, and every sample of /plan/pelvis, /plan/ankle/* and
+    /plan/joints must equal the closed form at its time. For other files, every signal of
+    the reference topics is checked from its samples, with tolerances that follow the sample
+    rate and the signal's acceleration around each sample (see hubowalk.continuity).
 
     Prints a table (signal, largest jump, where) and exits 1, naming the worst offenders,
     when any signal is broken.
@@ -593,7 +837,8 @@ def check_continuity(input_file: str) -> None:
             from .mcaplog import read_topics
             from .tables import table as topic_table
 
-            data = read_topics(input_file, None)
+            with _reading(input_file), _stage(f"reading {input_file}"):
+                data = read_topics(input_file, None)
             topics = [t for t in CHECKED_TOPICS if t in data]
             exclude = []
             if "/sim/events" in data:
@@ -610,9 +855,17 @@ def check_continuity(input_file: str) -> None:
             if not topics:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
+            exact = _exact_sections(input_file, data, topics)
+            sections += exact[0]
             for topic in topics:
-                tab = topic_table(data[topic])
-                signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                if topic in exact[1]:
+                    continue
+                with _reading(input_file):
+                    tab = topic_table(data[topic])
+                    signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                    if len(tab.time) > 1 and not np.all(np.diff(tab.time) > 0):
+                        raise InputError(f"{input_file}: {topic}: the sample times do not "
+                                         "increase")
                 sections.append((f"{topic}: {len(tab.time)} samples",
                                  check_samples(tab.time, signals, exclude)))
         else:
@@ -620,6 +873,7 @@ def check_continuity(input_file: str) -> None:
             from .plan import load_plan
 
             plan = load_plan(input_file)
+            _check_size("check", None, plan.duration * plan.rate + 1)
             traj = generate(plan)
             sections.append((f"analytic: {len(traj.pieces.t_start) - 1} piece boundaries",
                              check_pieces(traj.pieces, CHANNELS)))
@@ -627,7 +881,7 @@ def check_continuity(input_file: str) -> None:
                              check_samples(traj.t, {c: traj.pos[:, i]
                                                     for i, c in enumerate(CHANNELS)})))
     except HubowalkError as exc:
-        raise _input_error(exc) from None
+        raise _blame(exc, input_file) from None
     broken = []
     for title, reports in sections:
         console.print(_report_table(title, reports))
@@ -695,14 +949,18 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     from .mcaplog import LogError, list_topics, read_topics
     from .tables import csv_name, table as topic_table
 
+    if not out_dir or not out_dir.strip():
+        raise InputError(f"-o {out_dir!r}: the output directory is empty")
     try:
-        available = list_topics(input_file)
-        wanted = list(dict.fromkeys(topics)) or list(available)
-        missing = [t for t in wanted if t not in available]
-        if missing:
-            raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
-                             f"{', '.join(sorted(available))})")
-        data = read_topics(input_file, wanted)
+        with _reading(input_file), _stage(f"reading {input_file}"):
+            available = list_topics(input_file)
+            wanted = list(dict.fromkeys(topics)) or list(available)
+            missing = [t for t in wanted if t not in available]
+            if missing:
+                raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
+                                 f"{', '.join(sorted(available))})")
+            data = read_topics(input_file, wanted)
+            tables = {topic: topic_table(data[topic]) for topic in wanted if topic in data}
     except (HubowalkError, LogError) as exc:
         raise _input_error(exc) from None
     try:
@@ -712,7 +970,7 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     for topic in wanted:
         if topic not in data:  # a registered topic with no messages
             continue
-        tab = topic_table(data[topic])
+        tab = tables[topic]
         path = os.path.join(out_dir, csv_name(topic))
         try:
             _write_csv(path, tab.time, tab.columns)
