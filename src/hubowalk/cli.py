@@ -80,7 +80,11 @@ def _load_model(spec: str | None, plan_path: str | None = None):
 @click.option("--rate", type=RATE, metavar="HZ", default=None,
               help="Samples per second (default: the plan's rate, else 100).")
 @click.option("--model", "model_spec", metavar="PATH", default=None, help=MODEL_HELP)
-def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None) -> None:
+@click.option("--tf-rate", type=RATE, metavar="HZ", default=100.0, show_default=True,
+              help="Samples per second of /tf, the robot's frames for viewing (at most the "
+                   "plan's rate).")
+def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None,
+             tf_rate: float) -> None:
     """Generate the trajectories of a step plan and write them to MCAP.
 
     Reads the YAML step plan PLAN.yaml, generates the pelvis and ankle trajectories of the
@@ -88,7 +92,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
     whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
     /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
-    /scene for Foxglove's 3D panel. Prints a summary: steps, duration, distance, mean speed,
+    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration, distance, mean speed,
     and the ZMP margin to the support polygon of every step (negative: outside), with a
     warning when the plan is dynamically infeasible.
 
@@ -117,15 +121,13 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
         zmp = plan_zmp(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
         with LogWriter(output) as log:
-            meta = plan_metadata(plan, rate)
-            meta["model"] = model.path
-            log.metadata("hubowalk", meta)
+            log.metadata("hubowalk", plan_metadata(plan, rate))
             attach_plan_source(log, plan)
+            write_robot(log, model)
             write_trajectory(log, traj)
             write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
             write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            write_robot(log, model)
-            write_tf(log, model, traj.t, joints.qpos())
+            write_tf(log, model, traj.t, joints.qpos(), rate=tf_rate)
     except HubowalkError as exc:
         raise _input_error(exc) from None
     s = summary(traj)

@@ -1,23 +1,35 @@
-"""MCAP files: written atomically, JSON-encoded, with Foxglove's well-known schemas.
+"""MCAP files: written with foxglove-sdk's writer, in log-time order, atomically; read back
+with every CRC checked.
 
-Every message is JSON (message encoding ``json``, schema encoding ``jsonschema``), which the
-``mcap`` Python reader decodes with ``json.loads`` (:class:`JsonDecoderFactory`) and Foxglove
-opens natively. Poses use Foxglove's ``foxglove.PoseInFrame`` and transforms
-``foxglove.FrameTransforms``, so the 3D panel shows them; hubowalk's own tables (steps, joints,
-F/T, events) use schemas named ``hubowalk.*``. A message's log time is the trajectory or
+Encodings. Foxglove's well-known types are protobuf messages with the official schemas that
+foxglove-sdk carries (``foxglove.PoseInFrame``, ``foxglove.FrameTransforms``,
+``foxglove.JointStates``, ``foxglove.SceneUpdate``, ``foxglove.Log``); their rows are encoded
+in bulk by :mod:`hubowalk.protowire`. hubowalk's own tables (steps, F/T, ZMP, events, ...)
+are JSON with complete JSON Schemas named ``hubowalk.*``: every object has ``properties``,
+a value that may be missing (``t0`` of a step, the ZMP while no foot is loaded) is left out
+of the message rather than written ``null``. A message's log time is the trajectory or
 simulation time in nanoseconds.
 
-:class:`LogWriter` writes to a hidden temporary file beside the target and renames it into
-place only when the file is complete: a failed run never leaves a half-written file under the
-requested name and never destroys an existing one. :meth:`LogWriter.close` with
-``keep=True`` (the default) finishes and publishes what was written so far, which is what a
-simulation interrupted by a fall or Ctrl-C wants.
+Order. :class:`LogWriter` keeps the messages it is given until :meth:`LogWriter.flush` (or
+:meth:`LogWriter.close`), then hands them to the writer sorted by log time across topics, so
+the chunks (1 MiB, zstd, CRC32) cover consecutive stretches of time and a reader of one
+second opens one or two chunks.
+
+Atomicity. The file is written under a hidden name beside the target,
+``.<name>.<random>.partial`` (:func:`partial_prefix`), and renamed into place only when
+finished: a failed run never leaves a half-written file under the requested name and never
+destroys an existing one. A streaming writer (:meth:`LogWriter.flush` every second of
+simulated time) leaves its partial file readable up to its last flush if the process is
+killed; ``hubowalk recover`` turns it into a complete file (:mod:`hubowalk.recover`).
+
+Reading. :func:`verify` checks the file's data-section and summary CRCs before anything is
+decoded, and the reader checks every chunk's CRC: a damaged file raises
+:class:`DamagedLogError`, it never yields changed numbers.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 import struct
 import tempfile
@@ -26,38 +38,51 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
-from mcap.decoder import DecoderFactory
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
-from mcap.records import Schema
 
 from . import __version__
 from .errors import LogError
+from .protowire import RowEncoder, joint_states, pose_in_frame
 
 _TIME = {"type": "object", "title": "time",
          "properties": {"sec": {"type": "integer", "minimum": 0},
                         "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
-_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
-_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
 
-#: Foxglove's well-known schemas (JSON Schema form, as foxglove/schemas publishes them).
-SCHEMAS: dict[str, dict[str, Any]] = {
-    "foxglove.PoseInFrame": {
-        "title": "foxglove.PoseInFrame",
-        "description": "A timestamped pose for an object or reference frame in 3D space",
-        "type": "object",
-        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE}},
-    "foxglove.FrameTransforms": {
-        "title": "foxglove.FrameTransforms",
-        "description": "An array of FrameTransform messages",
-        "type": "object",
-        "properties": {"transforms": {"type": "array", "items": {
-            "type": "object", "title": "foxglove.FrameTransform",
-            "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"},
-                           "child_frame_id": {"type": "string"},
-                           "translation": _VEC3, "rotation": _QUAT}}}}},
-}
+_MAGIC = b"\x89MCAP0\r\n"
+
+
+class DamagedLogError(LogError):
+    """An MCAP file whose bytes are not what its writer wrote (a CRC does not match, a record
+    is cut short): its content is refused rather than read."""
+
+
+@dataclass(frozen=True)
+class ChannelSchema:
+    """A schema as a channel needs it: name, schema encoding, bytes, message encoding."""
+
+    name: str
+    encoding: str
+    data: bytes
+    message_encoding: str
+
+
+def foxglove_schema(name: str) -> ChannelSchema:
+    """Foxglove's official protobuf schema ``foxglove.<name>``, as foxglove-sdk ships it."""
+    import foxglove.messages as fm
+
+    s = getattr(fm, name).get_schema()
+    return ChannelSchema(s.name, s.encoding, bytes(s.data), "protobuf")
+
+
+def json_schema(name: str, properties: dict[str, Any], description: str) -> ChannelSchema:
+    """A JSON Schema for one of hubowalk's own message types (``hubowalk.*``)."""
+    body = hubowalk_schema(name, properties, description)
+    return ChannelSchema(name, "jsonschema", json.dumps(body).encode(), "json")
+
+
+def hubowalk_schema(name: str, properties: dict[str, Any], description: str) -> dict[str, Any]:
+    """The JSON Schema of one of hubowalk's own message types."""
+    return {"title": name, "description": description, "type": "object",
+            "properties": properties}
 
 
 def publish(tmp: str, path: str) -> None:
@@ -69,10 +94,10 @@ def publish(tmp: str, path: str) -> None:
     os.replace(tmp, path)
 
 
-def hubowalk_schema(name: str, properties: dict[str, Any], description: str) -> dict[str, Any]:
-    """A JSON schema for one of hubowalk's own message types."""
-    return {"title": name, "description": description, "type": "object",
-            "properties": properties}
+def partial_prefix(path: str) -> str:
+    """The start of the name of the partial file of ``path`` while it is written:
+    ``<dir>/.<name>.``; the file is ``.<name>.<random>.partial``."""
+    return os.path.join(os.path.dirname(os.path.abspath(path)), f".{os.path.basename(path)}.")
 
 
 def stamp(t_ns: int) -> dict[str, int]:
@@ -83,245 +108,124 @@ def seconds_to_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def to_ns(t: np.ndarray) -> np.ndarray:
+    """Seconds (N,) -> nanoseconds (N,) int64."""
+    return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+
+
 def yaw_quaternion(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(z, w) of the quaternion of a rotation by ``yaw`` about Z."""
     return np.sin(0.5 * yaw), np.cos(0.5 * yaw)
 
 
-def _num(x: float) -> str:
-    """A float as JSON text (repr round-trips exactly); NaN becomes null."""
-    return repr(float(x)) if math.isfinite(x) else "null"
-
-
-_MAGIC = b"\x89MCAP0\r\n"
-_CHUNK_BYTES = 1 << 20
-
-
-def _str(text: str) -> bytes:
-    b = text.encode()
-    return struct.pack("<I", len(b)) + b
-
-
-def _map(pairs: dict[str, str]) -> bytes:
-    body = b"".join(_str(k) + _str(v) for k, v in pairs.items())
-    return struct.pack("<I", len(body)) + body
-
-
-def _record(op: int, body: bytes) -> bytes:
-    return struct.pack("<BQ", op, len(body)) + body
-
-
-class McapFile:
-    """A minimal MCAP writer (spec: mcap.dev/spec): chunked, zstd-compressed, indexed, with a
-    summary (schemas, channels, statistics, chunk, metadata and attachment indexes) so that
-    readers seek by topic and time. Written for throughput: a message costs one
-    ``struct.pack``; the ``mcap`` package's writer, in pure Python, costs ~20 us a message.
-    """
-
-    def __init__(self, fh, profile: str = "", library: str = "") -> None:
-        import zstandard
-
-        self._fh = fh
-        self._zstd = zstandard.ZstdCompressor(level=3)
-        self._pos = 0
-        self._emit(_MAGIC + _record(0x01, _str(profile) + _str(library)))
-        self._schemas: list[bytes] = []
-        self._channels: list[bytes] = []
-        self._chunk: list[bytes] = []
-        self._chunk_size = 0
-        self._chunk_index: dict[int, list[tuple[int, int]]] = {}
-        self._chunk_t = [2**64 - 1, 0]
-        self._chunk_records: list[bytes] = []
-        self._meta_index: list[bytes] = []
-        self._attach_index: list[bytes] = []
-        self._counts: dict[int, int] = {}
-        self._t = [2**64 - 1, 0]
-        self._n = 0
-
-    def _emit(self, data: bytes) -> None:
-        self._fh.write(data)
-        self._pos += len(data)
-
-    def schema(self, name: str, encoding: str, data: bytes) -> int:
-        sid = len(self._schemas) + 1
-        rec = _record(0x03, struct.pack("<H", sid) + _str(name) + _str(encoding)
-                      + struct.pack("<I", len(data)) + data)
-        self._schemas.append(rec)
-        self._emit(rec)
-        return sid
-
-    def channel(self, topic: str, encoding: str, schema_id: int) -> int:
-        cid = len(self._channels) + 1
-        rec = _record(0x04, struct.pack("<HH", cid, schema_id) + _str(topic) + _str(encoding)
-                      + _map({}))
-        self._channels.append(rec)
-        self._counts[cid] = 0
-        self._emit(rec)
-        return cid
-
-    def message(self, channel: int, t_ns: int, data: bytes) -> None:
-        rec = struct.pack("<BQHIQQ", 0x05, 22 + len(data), channel, 0, t_ns, t_ns) + data
-        self._chunk_index.setdefault(channel, []).append((t_ns, self._chunk_size))
-        self._chunk.append(rec)
-        self._chunk_size += len(rec)
-        self._counts[channel] += 1
-        self._n += 1
-        if t_ns < self._chunk_t[0]:
-            self._chunk_t[0] = t_ns
-        if t_ns > self._chunk_t[1]:
-            self._chunk_t[1] = t_ns
-        if self._chunk_size >= _CHUNK_BYTES:
-            self.flush()
-
-    def messages(self, channel: int, times: np.ndarray, payloads: list[bytes]) -> None:
-        """Many messages of one channel: times (N,) int64 ns, payloads (N,)."""
-        pack = struct.Struct("<BQHIQQ").pack
-        index = self._chunk_index.setdefault(channel, [])
-        for t_ns, data in zip(times.tolist(), payloads):
-            rec = pack(0x05, 22 + len(data), channel, 0, t_ns, t_ns) + data
-            index.append((t_ns, self._chunk_size))
-            self._chunk.append(rec)
-            self._chunk_size += len(rec)
-            if self._chunk_size >= _CHUNK_BYTES:
-                self._chunk_t[0] = min(self._chunk_t[0], index[0][0])
-                self._chunk_t[1] = max(self._chunk_t[1], t_ns)
-                self.flush()
-                index = self._chunk_index.setdefault(channel, [])
-        if len(times):
-            self._counts[channel] += len(times)
-            self._n += len(times)
-            if index:
-                self._chunk_t[0] = min(self._chunk_t[0], min(t for t, _ in index))
-                self._chunk_t[1] = max(self._chunk_t[1], max(t for t, _ in index))
-
-    def flush(self) -> None:
-        """Close the current chunk: compress it, write it and its message indexes."""
-        if not self._chunk:
-            return
-        raw = b"".join(self._chunk)
-        data = self._zstd.compress(raw)
-        t0, t1 = self._chunk_t
-        body = (struct.pack("<QQQI", t0, t1, len(raw), zlib.crc32(raw)) + _str("zstd")
-                + struct.pack("<Q", len(data)) + data)
-        start = self._pos
-        self._emit(_record(0x06, body))
-        chunk_len = self._pos - start
-        offsets = {}
-        index_start = self._pos
-        for cid, entries in sorted(self._chunk_index.items()):
-            offsets[cid] = self._pos
-            arr = np.array(entries, dtype="<u8")
-            self._emit(_record(0x07, struct.pack("<HI", cid, arr.nbytes) + arr.tobytes()))
-        index_len = self._pos - index_start
-        off = b"".join(struct.pack("<HQ", c, o) for c, o in offsets.items())
-        self._chunk_records.append(_record(0x08, struct.pack("<QQQQ", t0, t1, start, chunk_len)
-                                           + struct.pack("<I", len(off)) + off
-                                           + struct.pack("<Q", index_len) + _str("zstd")
-                                           + struct.pack("<QQ", len(data), len(raw))))
-        self._t[0] = min(self._t[0], t0)
-        self._t[1] = max(self._t[1], t1)
-        self._chunk, self._chunk_size, self._chunk_index = [], 0, {}
-        self._chunk_t = [2**64 - 1, 0]
-
-    def metadata(self, name: str, values: dict[str, str]) -> None:
-        start = self._pos
-        self._emit(_record(0x0C, _str(name) + _map(values)))
-        self._meta_index.append(_record(0x0D, struct.pack("<QQ", start, self._pos - start)
-                                        + _str(name)))
-
-    def attachment(self, name: str, media_type: str, data: bytes, t_ns: int = 0) -> None:
-        body = struct.pack("<QQ", t_ns, t_ns) + _str(name) + _str(media_type) \
-            + struct.pack("<Q", len(data)) + data
-        body += struct.pack("<I", zlib.crc32(body))
-        start = self._pos
-        self._emit(_record(0x09, body))
-        self._attach_index.append(_record(0x0A, struct.pack("<QQQQQ", start, self._pos - start,
-                                                            t_ns, t_ns, len(data))
-                                          + _str(name) + _str(media_type)))
-
-    def finish(self) -> None:
-        self.flush()
-        self._emit(_record(0x0F, struct.pack("<I", 0)))
-        summary_start = self._pos
-        groups = []
-        t0, t1 = (self._t if self._n else (0, 0))
-        counts = b"".join(struct.pack("<HQ", c, n) for c, n in self._counts.items())
-        stats = _record(0x0B, struct.pack("<QHIIII", self._n, len(self._schemas),
-                                          len(self._channels), len(self._attach_index),
-                                          len(self._meta_index), len(self._chunk_records))
-                        + struct.pack("<QQ", t0, t1) + struct.pack("<I", len(counts)) + counts)
-        for op, records in ((0x03, self._schemas), (0x04, self._channels), (0x0B, [stats]),
-                            (0x08, self._chunk_records), (0x0A, self._attach_index),
-                            (0x0D, self._meta_index)):
-            if records:
-                start = self._pos
-                for r in records:
-                    self._emit(r)
-                groups.append((op, start, self._pos - start))
-        offset_start = self._pos
-        for op, start, length in groups:
-            self._emit(_record(0x0E, struct.pack("<BQQ", op, start, length)))
-        self._emit(_record(0x02, struct.pack("<QQI", summary_start, offset_start, 0)) + _MAGIC)
-
-
 class LogWriter:
     """An MCAP file being written; published under ``path`` only when closed with keep.
 
-    Use as a context manager: leaving the block normally keeps the file, leaving it by an
-    exception discards it (unless :meth:`close` was already called).
+    Messages given to :meth:`add` (and the helpers) are buffered and reach the file in
+    log-time order at :meth:`flush` (everything before a time) or :meth:`close`. Use as a
+    context manager: leaving the block normally keeps the file, leaving it by an exception
+    discards it (unless :meth:`close` was already called).
     """
 
     def __init__(self, path: str | os.PathLike, profile: str = "") -> None:
+        import foxglove
+        from foxglove.mcap import MCAPWriteOptions
+
         self.path = os.fspath(path)
+        if not self.path:
+            raise LogError("the output path is empty")
         directory = os.path.dirname(os.path.abspath(self.path))
         if not os.path.isdir(directory):
             raise LogError(f"{self.path}: the directory {directory} does not exist")
         if os.path.isdir(self.path):
             raise LogError(f"{self.path}: is a directory")
         try:
-            fd, self._tmp = tempfile.mkstemp(
-                prefix=f".{os.path.basename(self.path)}.", suffix=".partial", dir=directory)
+            fd, self._tmp = tempfile.mkstemp(prefix=f".{os.path.basename(self.path)}.",
+                                             suffix=".partial", dir=directory)
+            os.close(fd)
         except OSError as exc:
             raise LogError(f"{self.path}: cannot write here: {exc.strerror}") from None
-        self._fh = os.fdopen(fd, "wb", buffering=1 << 20)
-        self._writer = McapFile(self._fh, profile=profile, library=f"hubowalk {__version__}")
-        self._schemas: dict[str, int] = {}
+        self._ctx = foxglove.Context()
+        try:
+            self._writer = foxglove.open_mcap(
+                self._tmp, allow_overwrite=True, context=self._ctx,
+                writer_options=MCAPWriteOptions(profile=profile, compression_threads=0))
+        except Exception as exc:  # the SDK raises its own error type for I/O failures
+            os.unlink(self._tmp)
+            raise LogError(f"{self.path}: cannot write: {exc}") from None
         self._channels: dict[str, int] = {}
+        self._log: list[Callable[..., None]] = []
+        self._keep: list[Any] = []
+        self._pending: list[tuple[np.ndarray, int, list[bytes]]] = []
         self._closed = False
         self.count = 0
 
-    def channel(self, topic: str, schema_name: str, schema: dict[str, Any] | None = None) -> int:
+    @property
+    def partial_path(self) -> str:
+        """Where the file is being written until it is closed."""
+        return self._tmp
+
+    def channel(self, topic: str, schema: ChannelSchema,
+                metadata: dict[str, str] | None = None) -> int:
         """Register (once) and return the channel id of ``topic``."""
+        import foxglove
+
         if topic in self._channels:
             return self._channels[topic]
-        if schema_name not in self._schemas:
-            body = schema if schema is not None else SCHEMAS[schema_name]
-            self._schemas[schema_name] = self._writer.schema(
-                schema_name, "jsonschema", json.dumps(body).encode())
-        cid = self._writer.channel(topic, "json", self._schemas[schema_name])
+        ch = foxglove.Channel(topic, schema=foxglove.Schema(
+            name=schema.name, encoding=schema.encoding, data=schema.data),
+            message_encoding=schema.message_encoding, context=self._ctx, metadata=metadata)
+        cid = len(self._log)
+        self._keep.append(ch)
+        self._log.append(ch.base.log)
         self._channels[topic] = cid
         return cid
+
+    def add(self, channel: int, t_ns: np.ndarray, payloads: list[bytes]) -> None:
+        """Messages of one channel at times ``t_ns`` (N,) int64 (buffered until flushed)."""
+        t_ns = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+        if len(t_ns) != len(payloads):
+            raise ValueError("one time per message")
+        if len(t_ns):
+            self._pending.append((t_ns, channel, payloads))
 
     def write(self, channel: int, t_ns: int, data: bytes | str) -> None:
         if isinstance(data, str):
             data = data.encode()
-        self._writer.message(channel, t_ns, data)
-        self.count += 1
-
-    def write_many(self, channel: int, t_ns: np.ndarray, texts: list[str]) -> None:
-        """Messages of one channel at times ``t_ns`` (N,) int64, payloads as JSON texts."""
-        self._writer.messages(channel, np.asarray(t_ns, dtype=np.int64),
-                              [x.encode() for x in texts])
-        self.count += len(texts)
+        self.add(channel, np.array([t_ns]), [data])
 
     def write_json(self, channel: int, t_ns: int, message: dict[str, Any]) -> None:
         self.write(channel, t_ns, json.dumps(message, separators=(",", ":")))
 
+    def flush(self, before_ns: int | None = None) -> None:
+        """Write the buffered messages (those before ``before_ns``, default all) in log-time
+        order, end the current chunk and push it to the disk."""
+        if self._pending:
+            times = np.concatenate([t for t, _, _ in self._pending])
+            chans = np.concatenate([np.full(len(t), c, dtype=np.int64)
+                                    for t, c, _ in self._pending])
+            payloads = [p for _, _, ps in self._pending for p in ps]
+            order = np.argsort(times, kind="stable")
+            if before_ns is not None:
+                cut = int(np.searchsorted(times[order], before_ns, side="left"))
+                rest, order = order[cut:], order[:cut]
+            else:
+                rest = order[:0]
+            logs = self._log
+            for i, c, t in zip(order.tolist(), chans[order].tolist(), times[order].tolist()):
+                logs[c](payloads[i], t)
+            self.count += len(order)
+            self._pending = [(times[rest[chans[rest] == c]], int(c),
+                              [payloads[i] for i in rest[chans[rest] == c].tolist()])
+                             for c in np.unique(chans[rest]).tolist()]
+        self._writer.flush()
+
     def metadata(self, name: str, values: dict[str, str]) -> None:
-        self._writer.metadata(name, {k: str(v) for k, v in values.items()})
+        self._writer.write_metadata(name, {k: str(v) for k, v in values.items()})
 
     def attachment(self, name: str, media_type: str, data: bytes, t_ns: int = 0) -> None:
-        self._writer.attachment(name, media_type, data, t_ns)
+        self._writer.attach(log_time=t_ns, create_time=t_ns, name=name, media_type=media_type,
+                            data=data)
 
     def close(self, keep: bool = True) -> None:
         """Finish the file and rename it into place (``keep``), or throw it away."""
@@ -330,8 +234,8 @@ class LogWriter:
         self._closed = True
         try:
             if keep:
-                self._writer.finish()
-            self._fh.close()
+                self.flush()
+            self._writer.close()
             if keep:
                 publish(self._tmp, self.path)
         finally:
@@ -352,67 +256,70 @@ def number_format(digits: int | None) -> str:
     return "%r" if digits is None else f"%.{digits}g"
 
 
+_POSE_ENCODERS: dict[str, RowEncoder] = {}
+
+
 def write_poses(log: LogWriter, topic: str, t: np.ndarray, xyz: np.ndarray, yaw: np.ndarray,
                 frame_id: str = "world", digits: int | None = None) -> None:
-    """``foxglove.PoseInFrame`` messages: positions (N, 3), yaw (N,) about Z."""
-    cid = log.channel(topic, "foxglove.PoseInFrame")
-    qz, qw = yaw_quaternion(yaw)
+    """``foxglove.PoseInFrame`` messages: positions (N, 3), yaw (N,) about Z.
+
+    Numbers are doubles (``digits`` is accepted for the JSON writers' sake and ignored)."""
+    cid = log.channel(topic, foxglove_schema("PoseInFrame"))
+    qz, qw = yaw_quaternion(np.asarray(yaw, dtype=float))
+    n = len(t)
+    values = np.column_stack([xyz, np.zeros((n, 2)), qz, qw])                 # (N, 7)
+    enc = _POSE_ENCODERS.setdefault(frame_id, RowEncoder(pose_in_frame(frame_id)))
+    ns = to_ns(t)
+    log.add(cid, ns, enc.encode(ns, values))
+
+
+def write_joint_states(log: LogWriter, topic: str, t: np.ndarray, names: list[str],
+                       position: np.ndarray, velocity: np.ndarray | None = None,
+                       effort: np.ndarray | None = None) -> None:
+    """``foxglove.JointStates``: per joint its position (N, J) rad and, when given, velocity
+    (rad/s) and effort (N m)."""
+    cid = log.channel(topic, foxglove_schema("JointStates"))
+    parts = [position] + ([velocity, effort] if velocity is not None else [])
+    enc = RowEncoder(joint_states(list(names), len(parts)))
+    ns = to_ns(t)
+    log.add(cid, ns, enc.encode(ns, np.concatenate(parts, axis=1)))
+
+
+def row_texts(t: np.ndarray, columns: dict[str, np.ndarray], digits: int | None = None
+              ) -> list[str]:
+    """JSON texts ``{"timestamp":{..},"name":value,..}``, one per row; a value that is not
+    finite is left out of its message (the schemas say ``number``: JSON has no NaN)."""
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) \
+        if names else np.zeros((len(t), 0))
+    ns = to_ns(t)
     f = number_format(digits)
-    fmt = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + frame_id + '",'
-           f'"pose":{{"position":{{"x":{f},"y":{f},"z":{f}}},'
-           f'"orientation":{{"x":0.0,"y":0.0,"z":{f},"w":{f}}}}}}}')
-    ns = np.round(t * 1e9).astype(np.int64)
-    rows = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
-    arr = np.column_stack([xyz, qz, qw])
-    vals = arr.tolist()
-    if np.isfinite(arr).all():
-        log.write_many(cid, ns, [fmt % (a[0], a[1], *v) for a, v in zip(rows, vals)])
-    else:   # JSON has no NaN: such a number is written null
-        f = number_format(digits)
-        loose = fmt.replace(f, "%s")
-        num = _num if digits is None else (lambda x: f"{x:.{digits}g}" if math.isfinite(x)
-                                           else "null")
-        log.write_many(cid, ns, [loose % (a[0], a[1], *(num(x) for x in v))
-                                 for a, v in zip(rows, vals)])
+    fmt = '{"timestamp":{"sec":%d,"nsec":%d}' + "".join(f',"{n}":{f}' for n in names) + "}"
+    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
+    finite = np.isfinite(data).all(axis=1)
+    rows = data.tolist()
+    texts = []
+    for k, (a, v) in enumerate(zip(stamps, rows)):
+        if finite[k]:
+            texts.append(fmt % (*a, *v))
+        else:
+            msg = '{"timestamp":{"sec":%d,"nsec":%d}' % tuple(a)
+            msg += "".join(f',"{n}":{f}' % x for n, x in zip(names, v) if np.isfinite(x))
+            texts.append(msg + "}")
+    return texts
 
 
 def write_rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
                columns: dict[str, np.ndarray], description: str,
                digits: int | None = None) -> None:
-    """Flat messages ``{"timestamp": .., name: value, ...}`` (one column per field)."""
-    schema = hubowalk_schema(schema_name, {"timestamp": _TIME, **{
+    """Flat JSON messages ``{"timestamp": .., name: value, ...}`` (one column per field)."""
+    schema = json_schema(schema_name, {"timestamp": _TIME, **{
         name: {"type": "number"} for name in columns}}, description)
-    cid = log.channel(topic, schema_name, schema)
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) \
-        if names else np.zeros((len(t), 0))
-    ns = np.round(t * 1e9).astype(np.int64)
-    head = '{"timestamp":{"sec":%d,"nsec":%d}'
-    finite = np.isfinite(data).all()
-    parts = "".join(f',"{n}":' + (number_format(digits) if finite else "%s")
-                    for n in names) + "}"
-    fmt = head + parts
-    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
-    if finite:
-        texts = [fmt % (*a, *v) for a, v in zip(stamps, data.tolist())]
-    else:
-        num = _num if digits is None else (lambda x: f"{x:.{digits}g}" if math.isfinite(x)
-                                           else "null")
-        texts = [fmt % (*a, *(num(x) for x in v)) for a, v in zip(stamps, data.tolist())]
-    log.write_many(cid, ns, texts)
+    cid = log.channel(topic, schema)
+    log.add(cid, to_ns(t), [s.encode() for s in row_texts(t, columns, digits)])
 
 
 # ---------------------------------------------------------------------- reading
-
-class JsonDecoderFactory(DecoderFactory):
-    """Decodes JSON-encoded messages for :meth:`mcap.reader.McapReader.iter_decoded_messages`."""
-
-    def decoder_for(self, message_encoding: str, schema: Schema | None
-                    ) -> Callable[[bytes], Any] | None:
-        if message_encoding == "json":
-            return json.loads
-        return None
-
 
 @dataclass(frozen=True)
 class TopicData:
@@ -446,22 +353,155 @@ def _open(path: str):
         raise LogError(f"{path}: cannot read: {exc.strerror}") from None
 
 
+def verify(path: str) -> None:
+    """Check that ``path`` is a complete MCAP file whose data section and summary match their
+    CRCs (when the writer set them); raise :class:`DamagedLogError` if not."""
+    with _open(path) as fh:
+        data = fh.read()
+    if len(data) < 8 or data[:8] != _MAGIC:
+        raise LogError(f"{path}: not an MCAP file")
+    if len(data) < 8 + 9 + 29 + 8 or data[-8:] != _MAGIC:
+        raise DamagedLogError(f"{path}: the MCAP file is incomplete (no footer: was its "
+                              "writing interrupted? `hubowalk recover` may save it)")
+    op, length, summary_start, _offsets, summary_crc = struct.unpack("<BQQQI", data[-37:-8])
+    if op != 0x02 or length != 20 or summary_start > len(data) - 37:
+        raise DamagedLogError(f"{path}: the MCAP footer is damaged")
+    if summary_start and summary_crc and zlib.crc32(data[summary_start:-12]) != summary_crc:
+        raise DamagedLogError(f"{path}: the summary does not match its CRC (the file is "
+                              "damaged)")
+    end = summary_start or len(data) - 37
+    if end < 13 + 8:
+        raise DamagedLogError(f"{path}: the MCAP data section is damaged")
+    op, length, data_crc = struct.unpack("<BQI", data[end - 13:end])
+    if op != 0x0F or length != 4:
+        raise DamagedLogError(f"{path}: the MCAP data section's end is damaged")
+    if data_crc and zlib.crc32(data[:end - 13]) != data_crc:
+        raise DamagedLogError(f"{path}: the data does not match its CRC (the file is damaged)")
+
+
+class _Decoders:
+    """JSON with ``json.loads``; protobuf with the file's own descriptors (mcap-protobuf's
+    decoder), turned into dicts shaped like the JSON form (timestamps as sec/nsec)."""
+
+    def __init__(self) -> None:
+        from mcap_protobuf.decoder import DecoderFactory
+
+        self._pb = DecoderFactory()
+        self._cache: dict[int, Callable[[bytes], Any]] = {}
+
+    def get(self, channel, schema) -> Callable[[bytes], Any]:
+        if channel.id in self._cache:
+            return self._cache[channel.id]
+        enc = channel.message_encoding
+        if enc == "json":
+            fn: Callable[[bytes], Any] = json.loads
+            numbers = _number_paths(schema)
+            if numbers:
+                fn = lambda data, n=numbers: _as_numbers(json.loads(data), n)   # noqa: E731
+        elif enc == "protobuf":
+            decode = self._pb.decoder_for(enc, schema)
+            if decode is None:
+                raise LogError(f"channel {channel.topic}: protobuf without a protobuf schema")
+            fn = lambda data, d=decode: message_dict(d(data))      # noqa: E731
+        else:
+            raise LogError(f"channel {channel.topic}: message encoding {enc!r} is not one "
+                           "hubowalk reads (json, protobuf)")
+        self._cache[channel.id] = fn
+        return fn
+
+
+def _number_paths(schema) -> dict[str, Any]:
+    """The fields a JSON Schema types ``number``, as a nested dict (True at a leaf)."""
+    if schema is None or schema.encoding != "jsonschema":
+        return {}
+    try:
+        body = json.loads(schema.data)
+    except ValueError:
+        return {}
+
+    def walk(node: Any) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        props = node.get("properties") if isinstance(node, dict) else None
+        for key, sub in (props or {}).items():
+            if not isinstance(sub, dict):
+                continue
+            if sub.get("type") == "number":
+                out[key] = True
+            elif sub.get("type") == "object":
+                inner = walk(sub)
+                if inner:
+                    out[key] = inner
+        return out
+
+    return walk(body)
+
+
+def _as_numbers(msg: Any, paths: dict[str, Any]) -> Any:
+    """JSON text has no float type for 0 or 1: the fields typed ``number`` become floats."""
+    if isinstance(msg, dict):
+        for key, sub in paths.items():
+            v = msg.get(key)
+            if sub is True:
+                if type(v) is int:
+                    msg[key] = float(v)
+            elif isinstance(v, dict):
+                _as_numbers(v, sub)
+    return msg
+
+
+def _is_repeated(f: Any) -> bool:
+    rep = getattr(f, "is_repeated", None)
+    return bool(rep) if rep is not None else f.label == f.LABEL_REPEATED
+
+
+def message_dict(msg: Any) -> Any:
+    """A protobuf message as a dict of its fields (all of them, defaults included;
+    ``google.protobuf.Timestamp`` and ``Duration`` as ``{"sec", "nsec"}``; an unset optional
+    field as None)."""
+    desc = msg.DESCRIPTOR
+    if desc.full_name in ("google.protobuf.Timestamp", "google.protobuf.Duration"):
+        return {"sec": msg.seconds, "nsec": msg.nanos}
+    out: dict[str, Any] = {}
+    for f in desc.fields:
+        value = getattr(msg, f.name)
+        if _is_repeated(f):
+            if f.message_type is not None:
+                out[f.name] = [message_dict(v) for v in value]
+            else:
+                out[f.name] = list(value)
+        elif f.message_type is not None:
+            out[f.name] = message_dict(value)
+        elif f.has_presence and not msg.HasField(f.name):
+            out[f.name] = None
+        else:
+            out[f.name] = value
+    return out
+
+
+def _reader_errors(path: str, exc: Exception) -> LogError:
+    return DamagedLogError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})")
+
+
 def iter_messages(path: str, topics: Iterable[str] | None = None
-                  ) -> Iterator[tuple[str, str, int, dict[str, Any]]]:
-    """(topic, schema name, log time ns, message) for every message, in log-time order."""
+                  ) -> Iterator[tuple[str, str, int, Any]]:
+    """(topic, schema name, log time ns, message as a dict) for every message, in log-time
+    order, after :func:`verify`; every chunk's CRC is checked as it is read."""
+    from mcap.reader import make_reader
+
+    verify(path)
+    decoders = _Decoders()
     with _open(path) as fh:
         try:
-            reader = make_reader(fh, decoder_factories=[JsonDecoderFactory()])
-            for schema, channel, message, decoded in reader.iter_decoded_messages(
+            reader = make_reader(fh, validate_crcs=True)
+            for schema, channel, message in reader.iter_messages(
                     topics=list(topics) if topics is not None else None):
-                yield channel.topic, schema.name if schema else "", message.log_time, decoded
-        except (McapError, ValueError, EOFError, KeyError) as exc:
-            raise LogError(f"{path}: not a readable MCAP file ({exc})") from None
-        except Exception as exc:  # the mcap reader raises bare errors on truncated files
-            if exc.__class__.__module__.startswith(("mcap", "struct", "zstd", "lz4")) or \
-                    isinstance(exc, (IndexError, TypeError)):
-                raise LogError(f"{path}: not a readable MCAP file ({exc})") from None
+                decode = decoders.get(channel, schema)
+                yield (channel.topic, schema.name if schema else "", message.log_time,
+                       decode(message.data))
+        except LogError:
             raise
+        except Exception as exc:  # the readers raise many types on damaged bytes
+            raise _reader_errors(path, exc) from None
 
 
 def read_topics(path: str, topics: Iterable[str] | None = None) -> dict[str, TopicData]:
@@ -479,12 +519,14 @@ def read_topics(path: str, topics: Iterable[str] | None = None) -> dict[str, Top
 
 def list_topics(path: str) -> dict[str, tuple[str, int]]:
     """topic -> (schema name, message count), from the file's summary."""
+    from mcap.reader import make_reader
+
+    verify(path)
     with _open(path) as fh:
         try:
-            reader = make_reader(fh)
-            summary = reader.get_summary()
+            summary = make_reader(fh, validate_crcs=True).get_summary()
         except Exception as exc:
-            raise LogError(f"{path}: not a readable MCAP file ({exc})") from None
+            raise _reader_errors(path, exc) from None
         if summary is None:
             raise LogError(f"{path}: the MCAP file has no summary (was it finished?)")
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
@@ -496,9 +538,16 @@ def list_topics(path: str) -> dict[str, tuple[str, int]]:
 
 
 def read_metadata(path: str) -> dict[str, dict[str, str]]:
+    from mcap.reader import make_reader
+
+    verify(path)
     with _open(path) as fh:
         try:
-            reader = make_reader(fh)
+            reader = make_reader(fh, validate_crcs=True)
             return {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         except Exception as exc:
-            raise LogError(f"{path}: not a readable MCAP file ({exc})") from None
+            raise _reader_errors(path, exc) from None
+
+
+def library() -> str:
+    return f"hubowalk {__version__}"

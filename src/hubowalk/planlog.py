@@ -9,14 +9,16 @@ from typing import Any
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT, StepRecord, Trajectory
-from .mcaplog import LogWriter, hubowalk_schema, seconds_to_ns, stamp, write_poses, write_rows
+from .mcaplog import (_TIME, LogWriter, json_schema, seconds_to_ns, stamp, write_joint_states,
+                      write_poses, write_rows)
 from .plan import Plan
 
-STEP_SCHEMA = hubowalk_schema("hubowalk.Step", {
-    "index": {"type": "integer"}, "swing": {"type": "string", "enum": ["left", "right"]},
+STEP_SCHEMA = json_schema("hubowalk.Step", {
+    "timestamp": _TIME, "index": {"type": "integer"}, "swing": {"type": "string", "enum": ["left", "right"]},
     "t1": {"type": "number", "description": "lift-off (s)"},
     "t2": {"type": "number", "description": "landing (s)"},
-    "t0": {"type": ["number", "null"], "description": "swing ankle passes the support ankle"},
+    "t0": {"type": "number", "description": "swing ankle passes the support ankle (s); "
+           "absent when it does not"},
     "b": {"type": "number"}, "f": {"type": "number"}, "period": {"type": "number"},
     "dsp_ratio": {"type": "number"}, "sway": {"type": "number"}, "side": {"type": "number"},
     "turn": {"type": "number", "description": "radians"}, "lift": {"type": "number"},
@@ -30,13 +32,16 @@ STEP_SCHEMA = hubowalk_schema("hubowalk.Step", {
 def step_message(r: StepRecord) -> dict[str, Any]:
     """The ``/plan/steps`` message of one step, fields in the CSV's column order."""
     s = r.step
-    return {
+    msg = {
         "timestamp": stamp(seconds_to_ns(r.t1)), "index": r.index, "swing": r.swing,
         "t1": r.t1, "t2": r.t2, "t0": r.t0, "b": r.b, "f": r.f, "period": s.period,
         "dsp_ratio": s.dsp_ratio, "sway": s.sway, "side": s.side, "turn": s.turn,
         "lift": s.lift, "alpha": s.alpha, "beta": s.beta, "sway_velocity": s.sway_velocity,
         "landing": {"x": r.landing[0], "y": r.landing[1], "yaw": r.landing[2]},
     }
+    if msg["t0"] is None:      # no crossing: left out (the schema's t0 is a number)
+        del msg["t0"]
+    return msg
 
 
 def write_trajectory(log: LogWriter, traj: Trajectory, prefix: str = "/plan") -> None:
@@ -45,16 +50,14 @@ def write_trajectory(log: LogWriter, traj: Trajectory, prefix: str = "/plan") ->
     for topic, base in ((f"{prefix}/pelvis", PELVIS), (f"{prefix}/ankle/left", LEFT),
                         (f"{prefix}/ankle/right", RIGHT)):
         write_poses(log, topic, t, traj.pos[:, base:base + 3], traj.pos[:, base + 3])
-    cid = log.channel(f"{prefix}/steps", "hubowalk.Step", STEP_SCHEMA)
+    cid = log.channel(f"{prefix}/steps", STEP_SCHEMA)
     for r in traj.steps:
         log.write_json(cid, seconds_to_ns(r.t1), step_message(r))
 
 
 def write_joints(log: LogWriter, topic: str, t: np.ndarray, names, q: np.ndarray) -> None:
-    """One field per joint, radians (``/plan/joints``)."""
-    write_rows(log, topic, "hubowalk.JointPositions", t,
-               {name: q[:, i] for i, name in enumerate(names)},
-               "Joint positions (rad), one field per joint of the model")
+    """``foxglove.JointStates``: the position of every joint, radians (``/plan/joints``)."""
+    write_joint_states(log, topic, t, list(names), q)
 
 
 def write_zmp(log: LogWriter, topic: str, t: np.ndarray, zmp: np.ndarray,
@@ -70,8 +73,16 @@ def write_zmp(log: LogWriter, topic: str, t: np.ndarray, zmp: np.ndarray,
 
 def plan_metadata(plan: Plan, rate: float) -> dict[str, str]:
     return {"kind": "plan", "name": plan.name or "", "rate": repr(float(rate)),
-            "steps": str(len(plan.steps)), "model": plan.model,
+            "steps": str(len(plan.steps)), "model": model_name(plan.model),
             "source": os.path.basename(plan.source) if plan.source else ""}
+
+
+def model_name(spec: str | None) -> str:
+    """The model as the metadata names it: ``khr3``, or the file's name (never a path of the
+    machine that wrote the file)."""
+    if not spec or spec == "khr3":
+        return "khr3"
+    return os.path.basename(str(spec))
 
 
 def attach_plan_source(log: LogWriter, plan: Plan) -> None:

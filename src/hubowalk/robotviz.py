@@ -1,45 +1,27 @@
 """What Foxglove's 3D panel needs to show the robot: ``/tf``, ``/robot_description``, ``/scene``.
 
-- ``/tf`` (``foxglove.FrameTransforms``): every body of the model relative to its parent body,
-  the pelvis relative to ``world``, at every sample.
+- ``/tf`` (``foxglove.FrameTransforms``, protobuf): every body of the model relative to its
+  parent body, the pelvis relative to ``world``, at a rate of the caller's choice (viewing
+  needs 50-100 Hz, not the planner's 1 kHz).
 - ``/robot_description`` (``std_msgs/msg/String``, JSON ``{"data": URDF}``): a URDF generated
-  from the MJCF (links named as the bodies, joints as the joints), for the 3D panel's URDF
-  layer (source: topic).
-- ``/scene`` (``foxglove.SceneUpdate``, once): the model's geoms as boxes, spheres and
-  cylinders locked to their bodies' frames, so the robot shows without any configuration.
+  from the MJCF (:func:`urdf`), for the 3D panel's URDF layer (source: topic).
+- ``/scene`` (``foxglove.SceneUpdate``, protobuf, once): every geom of the model as a box,
+  sphere or cylinder (a capsule is a cylinder and two spheres) locked to its body's frame, so
+  the robot shows without any configuration.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .mcaplog import _QUAT, _TIME, _VEC3, SCHEMAS, LogWriter, number_format
+from .mcaplog import LogWriter, foxglove_schema, json_schema, to_ns
 from .model import RobotModel
+from .protowire import RowEncoder, frame_transforms
 
-_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
-_COLOR = {"type": "object", "properties": {k: {"type": "number"} for k in "rgba"}}
-_PRIM = {"type": "object", "properties": {"pose": _POSE, "size": _VEC3, "color": _COLOR}}
-SCENE_SCHEMA = {
-    "title": "foxglove.SceneUpdate", "type": "object",
-    "properties": {
-        "deletions": {"type": "array", "items": {"type": "object"}},
-        "entities": {"type": "array", "items": {"type": "object", "properties": {
-            "timestamp": _TIME, "frame_id": {"type": "string"}, "id": {"type": "string"},
-            "lifetime": _TIME, "frame_locked": {"type": "boolean"},
-            "metadata": {"type": "array"},
-            "arrows": {"type": "array"}, "cubes": {"type": "array", "items": _PRIM},
-            "spheres": {"type": "array", "items": _PRIM},
-            "cylinders": {"type": "array", "items": _PRIM},
-            "lines": {"type": "array"}, "triangles": {"type": "array"},
-            "texts": {"type": "array"}, "models": {"type": "array"}}}}}}
-STRING_SCHEMA = {"title": "std_msgs/msg/String", "type": "object",
-                 "properties": {"data": {"type": "string"}}}
-SCHEMAS.setdefault("foxglove.SceneUpdate", SCENE_SCHEMA)
-
+STRING_SCHEMA = {"data": {"type": "string"}}
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of (..., 4) quaternions (w, x, y, z)."""
@@ -95,91 +77,145 @@ class BodyFrames:
         return out
 
 
+def sample_rate(t: np.ndarray, rate: float | None) -> np.ndarray:
+    """Indices of the samples ``t`` (N,) s to keep for a stream at ``rate`` Hz (None or at
+    least the samples' own rate: every sample); the first and last sample are kept."""
+    n = len(t)
+    if n < 2 or rate is None:
+        return np.arange(n)
+    dt = float(np.median(np.diff(t)))
+    step = max(1, int(round(1.0 / (rate * dt)))) if dt > 0 else 1
+    idx = np.arange(0, n, step)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    return idx
+
+
 def write_tf(log: LogWriter, model: RobotModel, t: np.ndarray, qpos: np.ndarray,
              frames: BodyFrames | None = None, topic: str = "/tf",
-             digits: int | None = None) -> None:
-    """``foxglove.FrameTransforms`` of every body at every sample."""
+             rate: float | None = None) -> None:
+    """``foxglove.FrameTransforms`` of every body, at ``rate`` Hz (default: every sample);
+    times t (N,) s, configurations qpos (N, nq)."""
     frames = frames or BodyFrames(model)
-    cid = log.channel(topic, "foxglove.FrameTransforms")
+    idx = sample_rate(t, rate)
+    t, qpos = t[idx], qpos[idx]
+    cid = log.channel(topic, foxglove_schema("FrameTransforms"))
     rel = frames.relative(qpos)
-    ns = np.round(t * 1e9).astype(np.int64)
-    parts = []
-    for (pos, quat), child, parent in zip(rel, frames.names[1:], frames.parents[1:]):
-        parts.append((np.column_stack([pos, quat[:, 1:], quat[:, :1]]), child, parent))
-    f = number_format(digits)
-    tmpl = ('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"%s","child_frame_id":"%s",'
-            '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}'
-            ).replace("%r", f)
-    # one format for the whole message, every body's seven numbers in a row (N, 7 B)
-    fmt = '{"transforms":[' + ",".join(
-        tmpl.replace('"%s","child_frame_id":"%s"', f'"{parent}","child_frame_id":"{child}"')
-        for _, child, parent in parts) + "]}"
-    nb = len(parts)
-    values = np.concatenate([arr for arr, _, _ in parts], axis=1).tolist()      # (N, 7 B)
-    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
-    texts = []
-    for (sec, nsec), v in zip(stamps, values):
-        args = []
-        for b in range(nb):
-            args.append(sec)
-            args.append(nsec)
-            args.extend(v[7 * b:7 * b + 7])
-        texts.append(fmt % tuple(args))
-    log.write_many(cid, ns, texts)
+    values = np.concatenate([np.column_stack([pos, quat[:, 1:], quat[:, :1]])
+                             for pos, quat in rel], axis=1)                # (N, 7 B)
+    enc = RowEncoder(frame_transforms(list(zip(frames.parents[1:], frames.names[1:]))))
+    ns = to_ns(t)
+    log.add(cid, ns, enc.encode(ns, values))
 
 
-def _color(rgba) -> dict[str, float]:
-    return {"r": float(rgba[0]), "g": float(rgba[1]), "b": float(rgba[2]), "a": float(rgba[3])}
-
-
-def scene_update(model: RobotModel) -> dict:
-    """A ``foxglove.SceneUpdate`` with the model's geoms, each locked to its body's frame."""
+def _geoms(model: RobotModel, body: int) -> list[tuple[str, np.ndarray, np.ndarray, tuple,
+                                                        np.ndarray]]:
+    """The shapes of one body's geoms: (kind, position (3,), quaternion (4, wxyz),
+    dimensions, rgba (4,)); kind box (dims: full sizes x y z), sphere (radius,), cylinder
+    (radius, length along the local Z); a capsule is a cylinder and two spheres."""
     import mujoco
 
     mj = model.mj
+    out = []
+    for g in range(mj.ngeom):
+        if mj.geom_bodyid[g] != body:
+            continue
+        size, pos, quat = mj.geom_size[g], mj.geom_pos[g].copy(), mj.geom_quat[g].copy()
+        rgba = mj.geom_rgba[g].copy()
+        kind = mj.geom_type[g]
+        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+            out.append(("box", pos, quat, tuple(2 * size), rgba))
+        elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+            out.append(("sphere", pos, quat, (float(size[0]),), rgba))
+        elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            out.append(("cylinder", pos, quat, (float(size[0]), float(2 * size[1])), rgba))
+            if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                R = np.zeros(9)
+                mujoco.mju_quat2Mat(R, quat)
+                axis = R.reshape(3, 3)[:, 2]
+                for sgn in (-1.0, 1.0):
+                    out.append(("sphere", pos + sgn * size[1] * axis, quat,
+                                (float(size[0]),), rgba))
+        elif kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            out.append(("sphere", pos, quat, (float(max(size)),), rgba))
+    return out
+
+
+def geom_bodies(model: RobotModel) -> list[int]:
+    """The bodies that have at least one geom hubowalk can draw."""
+    return [b for b in range(1, model.mj.nbody) if _geoms(model, b)]
+
+
+def scene_update(model: RobotModel):
+    """A ``foxglove.SceneUpdate`` (foxglove-sdk message) with every geom of the model, each
+    entity locked to its body's frame."""
+    from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, Duration, Pose,
+                                   Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
+                                   Timestamp, Vector3)
+
     entities = []
-    for b in range(1, mj.nbody):
+    for b in range(1, model.mj.nbody):
         cubes, spheres, cylinders = [], [], []
-        for g in range(mj.ngeom):
-            if mj.geom_bodyid[g] != b or mj.geom_rgba[g][3] == 0:
-                continue
-            pose = {"position": dict(zip("xyz", map(float, mj.geom_pos[g]))),
-                    "orientation": dict(zip("wxyz", map(float, mj.geom_quat[g])))}
-            size = mj.geom_size[g]
-            color = _color(mj.geom_rgba[g])
-            kind = mj.geom_type[g]
-            if kind == mujoco.mjtGeom.mjGEOM_BOX:
-                cubes.append({"pose": pose, "size": dict(zip("xyz", map(float, 2 * size))),
-                              "color": color})
-            elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-                d = float(2 * size[0])
-                spheres.append({"pose": pose, "size": {"x": d, "y": d, "z": d}, "color": color})
-            elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
-                d, h = float(2 * size[0]), float(2 * size[1])
-                cylinders.append({"pose": pose, "size": {"x": d, "y": d, "z": h},
-                                  "bottom_scale": 1.0, "top_scale": 1.0, "color": color})
-                if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-                    R = np.zeros(9)
-                    mujoco.mju_quat2Mat(R, mj.geom_quat[g])
-                    axis = R.reshape(3, 3)[:, 2]
-                    for sgn in (-1.0, 1.0):
-                        c = mj.geom_pos[g] + sgn * size[1] * axis
-                        spheres.append({"pose": {"position": dict(zip("xyz", map(float, c))),
-                                                 "orientation": pose["orientation"]},
-                                        "size": {"x": d, "y": d, "z": d}, "color": color})
+        for kind, pos, quat, dims, rgba in _geoms(model, b):
+            pose = Pose(position=Vector3(x=float(pos[0]), y=float(pos[1]), z=float(pos[2])),
+                        orientation=Quaternion(x=float(quat[1]), y=float(quat[2]),
+                                               z=float(quat[3]), w=float(quat[0])))
+            color = Color(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]),
+                          a=float(rgba[3]) if rgba[3] > 0 else 1.0)
+            if kind == "box":
+                cubes.append(CubePrimitive(pose=pose, size=Vector3(
+                    x=float(dims[0]), y=float(dims[1]), z=float(dims[2])), color=color))
+            elif kind == "sphere":
+                d = 2 * dims[0]
+                spheres.append(SpherePrimitive(pose=pose, size=Vector3(x=d, y=d, z=d),
+                                               color=color))
+            else:
+                d = 2 * dims[0]
+                cylinders.append(CylinderPrimitive(pose=pose, size=Vector3(x=d, y=d, z=dims[1]),
+                                                   bottom_scale=1.0, top_scale=1.0,
+                                                   color=color))
         if not (cubes or spheres or cylinders):
             continue
-        entities.append({"timestamp": {"sec": 0, "nsec": 0}, "frame_id": mj.body(b).name,
-                         "id": mj.body(b).name, "lifetime": {"sec": 0, "nsec": 0},
-                         "frame_locked": True, "metadata": [], "arrows": [], "cubes": cubes,
-                         "spheres": spheres, "cylinders": cylinders, "lines": [],
-                         "triangles": [], "texts": [], "models": []})
-    return {"deletions": [], "entities": entities}
+        name = model.mj.body(b).name
+        entities.append(SceneEntity(timestamp=Timestamp(sec=0, nsec=0), frame_id=name, id=name,
+                                    lifetime=Duration(sec=0, nsec=0), frame_locked=True,
+                                    cubes=cubes, spheres=spheres, cylinders=cylinders))
+    return SceneUpdate(entities=entities)
+
+
+def joint_limits(model: RobotModel, joint: int) -> tuple[float, float]:
+    """(effort N m, velocity rad/s) limits of an actuated joint, from its actuator: the
+    effort is the actuator's force range; the velocity is where the position servo's damping
+    alone, kv * qdot, reaches that force (the servo cannot drive the joint faster)."""
+    mj = model.mj
+    for a in range(mj.nu):
+        if mj.actuator_trnid[a, 0] == joint:
+            lo, hi = mj.actuator_forcerange[a]
+            effort = float(max(abs(lo), abs(hi))) if mj.actuator_forcelimited[a] else math.inf
+            kv = -float(mj.actuator_biasprm[a, 2])
+            velocity = effort / kv if kv > 0 and math.isfinite(effort) else math.inf
+            return effort, velocity
+    return 0.0, math.inf
+
+
+def _f(v: float) -> str:
+    return f"{v:.9g}"
+
+
+def _xyz(v) -> str:
+    return " ".join(_f(float(x)) for x in v)
 
 
 def urdf(model: RobotModel) -> str:
-    """A URDF of the model: links named after the bodies (with their mass and inertia),
-    revolute joints named after the hinges, fixed joints for bodies without one."""
+    """A URDF of the model.
+
+    Links are named after the bodies, with their mass, centre of mass and principal inertia
+    (rotated by the inertial frame's orientation); every geom is a ``<visual>`` and a
+    ``<collision>`` (a capsule as a cylinder and two spheres). Actuated hinges are
+    ``revolute`` with the model's range and the limits of :func:`joint_limits`; hinges without
+    an actuator (the ankle compliance, a spring in the MJCF) are ``revolute`` with effort 0
+    and a comment saying so; bodies without a joint hang on ``fixed`` joints.
+    """
     import mujoco
 
     mj = model.mj
@@ -188,49 +224,50 @@ def urdf(model: RobotModel) -> str:
     for b in range(1, mj.nbody):
         body = mj.body(b).name
         lines.append(f'  <link name={quoteattr(body)}>')
-        ipos = " ".join(f"{v:.6g}" for v in mj.body_ipos[b])
         I = mj.body_inertia[b]
-        lines.append(f'    <inertial><origin xyz="{ipos}"/><mass value="{mj.body_mass[b]:.6g}"/>'
-                     f'<inertia ixx="{I[0]:.6g}" iyy="{I[1]:.6g}" izz="{I[2]:.6g}" ixy="0" '
+        lines.append(f'    <inertial><origin xyz="{_xyz(mj.body_ipos[b])}" '
+                     f'rpy="{_rpy(mj.body_iquat[b])}"/><mass value="{_f(mj.body_mass[b])}"/>'
+                     f'<inertia ixx="{_f(I[0])}" iyy="{_f(I[1])}" izz="{_f(I[2])}" ixy="0" '
                      'ixz="0" iyz="0"/></inertial>')
-        for g in range(mj.ngeom):
-            if mj.geom_bodyid[g] != b:
-                continue
-            size = mj.geom_size[g]
-            kind = mj.geom_type[g]
-            if kind == mujoco.mjtGeom.mjGEOM_BOX:
-                shape = '<box size="%s"/>' % " ".join(f"{2 * v:.6g}" for v in size)
-            elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-                shape = f'<sphere radius="{size[0]:.6g}"/>'
-            elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
-                shape = f'<cylinder radius="{size[0]:.6g}" length="{2 * size[1]:.6g}"/>'
+        for k, (kind, pos, quat, dims, rgba) in enumerate(_geoms(model, b)):
+            if kind == "box":
+                shape = f'<box size="{_xyz(dims)}"/>'
+            elif kind == "sphere":
+                shape = f'<sphere radius="{_f(dims[0])}"/>'
             else:
-                continue
-            rpy = _rpy(mj.geom_quat[g])
-            xyz = " ".join(f"{v:.6g}" for v in mj.geom_pos[g])
-            r, gc, bc, a = mj.geom_rgba[g]
-            lines.append(f'    <visual><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{shape}'
-                         f'</geometry><material name="m{g}"><color rgba="{r:.3g} {gc:.3g} '
-                         f'{bc:.3g} {a:.3g}"/></material></visual>')
+                shape = f'<cylinder radius="{_f(dims[0])}" length="{_f(dims[1])}"/>'
+            origin = f'<origin xyz="{_xyz(pos)}" rpy="{_rpy(quat)}"/>'
+            a = rgba[3] if rgba[3] > 0 else 1.0
+            lines.append(f'    <visual name="{body}_{k}">{origin}<geometry>{shape}</geometry>'
+                         f'<material name="{body}_{k}"><color rgba="{_f(rgba[0])} '
+                         f'{_f(rgba[1])} {_f(rgba[2])} {_f(a)}"/></material></visual>')
+            lines.append(f'    <collision name="{body}_{k}">{origin}<geometry>{shape}'
+                         '</geometry></collision>')
         lines.append('  </link>')
     for b in range(2, mj.nbody):
         body, parent = mj.body(b).name, mj.body(mj.body_parentid[b]).name
-        xyz = " ".join(f"{v:.6g}" for v in mj.body_pos[b])
-        rpy = _rpy(mj.body_quat[b])
-        joints = [j for j in range(mj.njnt) if mj.jnt_bodyid[j] == b]
-        if joints:
-            j = joints[0]
-            lo, hi = mj.jnt_range[j] if mj.jnt_limited[j] else (-math.pi, math.pi)
-            axis = " ".join(f"{v:.6g}" for v in mj.jnt_axis[j])
-            lines.append(f'  <joint name={quoteattr(mj.joint(j).name)} type="revolute">'
-                         f'<parent link={quoteattr(parent)}/><child link={quoteattr(body)}/>'
-                         f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
-                         f'<limit lower="{lo:.6g}" upper="{hi:.6g}" effort="400" velocity="10"/>'
-                         '</joint>')
-        else:
-            lines.append(f'  <joint name={quoteattr(body + "_fixed")} type="fixed">'
-                         f'<parent link={quoteattr(parent)}/><child link={quoteattr(body)}/>'
-                         f'<origin xyz="{xyz}" rpy="{rpy}"/></joint>')
+        origin = f'<origin xyz="{_xyz(mj.body_pos[b])}" rpy="{_rpy(mj.body_quat[b])}"/>'
+        joints = [j for j in range(mj.njnt) if mj.jnt_bodyid[j] == b
+                  and mj.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+        links = f'<parent link={quoteattr(parent)}/><child link={quoteattr(body)}/>'
+        if not joints:
+            lines.append(f'  <joint name={quoteattr(body + "_fixed")} type="fixed">{links}'
+                         f'{origin}</joint>')
+            continue
+        j = joints[0]
+        lo, hi = mj.jnt_range[j] if mj.jnt_limited[j] else (-math.pi, math.pi)
+        effort, velocity = joint_limits(model, j)
+        dyn = (f'<dynamics damping="{_f(mj.dof_damping[mj.jnt_dofadr[j]])}" '
+               f'friction="{_f(mj.dof_frictionloss[mj.jnt_dofadr[j]])}"/>')
+        if effort == 0.0:
+            stiffness = float(mj.jnt_stiffness[j])
+            lines.append(f'  <!-- {mj.joint(j).name}: passive, no actuator: a torsional spring '
+                         f'of {stiffness:g} N m/rad in the MJCF (URDF cannot say so) -->')
+            velocity = 100.0
+        lines.append(f'  <joint name={quoteattr(mj.joint(j).name)} type="revolute">{links}'
+                     f'{origin}<axis xyz="{_xyz(mj.jnt_axis[j])}"/>'
+                     f'<limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}" '
+                     f'velocity="{_f(velocity)}"/>{dyn}</joint>')
     lines.append('</robot>')
     return "\n".join(lines) + "\n"
 
@@ -240,24 +277,18 @@ def _rpy(quat: np.ndarray) -> str:
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return f"{roll:.6g} {pitch:.6g} {yaw:.6g}"
+    return f"{roll:.9g} {pitch:.9g} {yaw:.9g}"
+
+
+ROBOT_DESCRIPTION = json_schema("std_msgs/msg/String", STRING_SCHEMA,
+                                "The robot's URDF (std_msgs/String as JSON)")
 
 
 def write_robot(log: LogWriter, model: RobotModel) -> None:
     """``/robot_description`` and ``/scene`` at time 0."""
-    cid = log.channel("/robot_description", "std_msgs/msg/String", STRING_SCHEMA)
+    import json
+
+    cid = log.channel("/robot_description", ROBOT_DESCRIPTION)
     log.write(cid, 0, json.dumps({"data": urdf(model)}))
-    cid = log.channel("/scene", "foxglove.SceneUpdate", SCENE_SCHEMA)
-    log.write(cid, 0, json.dumps(_scene_json(scene_update(model)), separators=(",", ":")))
-
-
-def _scene_json(scene: dict) -> dict:
-    """Foxglove's JSON quaternions are objects with x, y, z, w: reorder from (w, x, y, z)."""
-    for ent in scene["entities"]:
-        for group in ("cubes", "spheres", "cylinders"):
-            for prim in ent[group]:
-                o = prim["pose"]["orientation"]
-                prim["pose"]["orientation"] = {"x": o["x"], "y": o["y"], "z": o["z"],
-                                               "w": o["w"]}
-    return scene
-
+    cid = log.channel("/scene", foxglove_schema("SceneUpdate"))
+    log.write(cid, 0, scene_update(model).encode())

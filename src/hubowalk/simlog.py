@@ -1,36 +1,48 @@
 """Writing a simulation to MCAP: the ``/sim/*`` topics of INTERFACES.md, the executed
-references under ``/plan/*``, and the robot and terrain for Foxglove."""
+references under ``/plan/*``, and the robot and terrain for Foxglove.
+
+:func:`write_simulation` writes a finished run; :class:`SimStream` writes a run as it goes
+(``append`` every second or so of simulated time, ``close`` at the end), so that a killed
+process loses at most the last second (the partial file is readable up to its last append).
+Both write the same messages.
+"""
 
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT
-from .mcaplog import LogWriter, hubowalk_schema, seconds_to_ns, stamp, write_poses, write_rows
-from .planlog import STEP_SCHEMA, attach_plan_source, step_message
-from .robotviz import SCENE_SCHEMA, write_robot, write_tf
+from .mcaplog import (_TIME, LogWriter, json_schema, row_texts, seconds_to_ns, stamp, to_ns,
+                      write_joint_states, write_poses, write_rows)
+from .planlog import STEP_SCHEMA, attach_plan_source, model_name, step_message
+from .robotviz import BodyFrames, write_robot, write_tf
 from .simulate import SimResult
 
-EVENT_SCHEMA = hubowalk_schema("hubowalk.Event", {
-    "kind": {"type": "string"}, "step": {"type": "integer"}, "detail": {"type": "string"}},
+EVENT_SCHEMA = json_schema("hubowalk.Event", {
+    "timestamp": _TIME, "kind": {"type": "string"}, "step": {"type": "integer"},
+    "detail": {"type": "string"}},
     "Something that happened in a simulation (landing_hold_start, landing_hold_end, "
     "landing_hold_timeout, fall, interrupted)")
 
+_XYZ = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
+WRENCH_SCHEMA = json_schema("hubowalk.Wrench", {
+    "timestamp": _TIME, "force": _XYZ, "torque": _XYZ},
+    "The ground's wrench on the foot at the F/T sensor, sensor frame (force N, torque N m; "
+    "force.z > 0 when the foot is loaded)")
 
-#: significant digits of the simulation's numbers (nanometres on metres, and 3x faster to
-#: write than the exact repr a plan uses)
+#: significant digits of the simulation's numbers written as JSON text (nanometres on metres,
+#: and 3x faster to write than the exact repr)
 DIGITS = 10
-
 
 def _rows(*args, **kw) -> None:
     write_rows(*args, digits=DIGITS, **kw)
 
 
 def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> list[str]:
-    """JSON texts ``{"timestamp":..,"g1":{"n1":v,..},..}`` for each row."""
+    """JSON texts ``{"timestamp":..,"g1":{"n1":v,..},..}`` for each row (a number that is not
+    finite is written 0: the F/T sensors always read)."""
     ns = np.round(t * 1e9).astype(np.int64)
     fmt = '{"timestamp":{"sec":%d,"nsec":%d}'
     cols = []
@@ -45,109 +57,152 @@ def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> l
 
 
 def write_terrain(log: LogWriter, result: SimResult) -> None:
-    """The bumps and pits as boxes in the world frame (``/terrain``)."""
+    """The bumps and pits as boxes in the world frame (``/terrain``, ``foxglove.SceneUpdate``)."""
+    from foxglove.messages import (Color, CubePrimitive, Duration, Pose, Quaternion,
+                                   SceneEntity, SceneUpdate, Timestamp, Vector3)
+
+    from .mcaplog import foxglove_schema
+
     entities = []
     for i, b in enumerate(result.terrain):
         h = abs(b.height)
         z = b.height / 2 if b.height > 0 else -h / 2
-        color = {"r": 0.6, "g": 0.5, "b": 0.3, "a": 0.9} if b.height > 0 else \
-            {"r": 0.15, "g": 0.1, "b": 0.1, "a": 0.9}
-        entities.append({"timestamp": {"sec": 0, "nsec": 0}, "frame_id": "world",
-                         "id": f"bump{i}", "lifetime": {"sec": 0, "nsec": 0},
-                         "frame_locked": False, "metadata": [], "arrows": [],
-                         "cubes": [{"pose": {"position": {"x": b.x, "y": b.y, "z": z},
-                                             "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                                    "size": {"x": b.length, "y": b.width, "z": h},
-                                    "color": color}],
-                         "spheres": [], "cylinders": [], "lines": [], "triangles": [],
-                         "texts": [], "models": []})
-    cid = log.channel("/terrain", "foxglove.SceneUpdate", SCENE_SCHEMA)
-    log.write(cid, 0, json.dumps({"deletions": [], "entities": entities}))
+        color = Color(r=0.6, g=0.5, b=0.3, a=0.9) if b.height > 0 else \
+            Color(r=0.15, g=0.1, b=0.1, a=0.9)
+        entities.append(SceneEntity(
+            timestamp=Timestamp(sec=0, nsec=0), frame_id="world", id=f"bump{i}",
+            lifetime=Duration(sec=0, nsec=0), frame_locked=False,
+            cubes=[CubePrimitive(pose=Pose(position=Vector3(x=b.x, y=b.y, z=z),
+                                           orientation=Quaternion(x=0, y=0, z=0, w=1)),
+                                 size=Vector3(x=b.length, y=b.width, z=h), color=color)]))
+    cid = log.channel("/terrain", foxglove_schema("SceneUpdate"))
+    log.write(cid, 0, SceneUpdate(entities=entities).encode())
 
 
-def write_simulation(log: LogWriter, result: SimResult) -> None:
-    """Every topic of a simulation log."""
+def simulation_metadata(result: SimResult) -> dict[str, str]:
+    plan, o = result.plan, result.options
+    return {"kind": "simulation", "name": plan.name or "",
+            "model": model_name(plan.model if result.model.path != _builtin() else "khr3"),
+            "control_period": repr(o.control_period), "physics_step": repr(o.physics_step),
+            "disabled": ",".join(sorted(o.disable)),
+            "seed": "" if o.seed is None else str(o.seed),
+            "source": os.path.basename(plan.source) if plan.source else ""}
+
+
+def _builtin() -> str:
+    from .model import builtin_path
+
+    return builtin_path()
+
+
+def write_start(log: LogWriter, result: SimResult) -> None:
+    """What a simulation log holds from its start: metadata, the plan, the robot, the
+    terrain."""
+    log.metadata("hubowalk", simulation_metadata(result))
+    attach_plan_source(log, result.plan)
+    write_robot(log, result.model)
+    write_terrain(log, result)
+
+
+def step_messages(result: SimResult) -> list[tuple[int, dict]]:
+    """(log time ns, message) of ``/plan/steps``, the schedule's times moved to the
+    simulation clock (the first tick that reached them: landing holds included)."""
     L = result.log
     t = L["t"][:, 0]
     if len(t) == 0:
-        return
-    plan, model = result.plan, result.model
-    log.metadata("hubowalk", {
-        "kind": "simulation", "name": plan.name or "", "model": model.path,
-        "control_period": repr(result.options.control_period),
-        "physics_step": repr(result.options.physics_step),
-        "disabled": ",".join(sorted(result.options.disable)),
-        "seed": "" if result.options.seed is None else str(result.options.seed),
-        "fell": str(result.fell).lower(), "interrupted": str(result.interrupted).lower(),
-        "source": os.path.basename(plan.source) if plan.source else ""})
-    attach_plan_source(log, plan)
-    # the references as executed (schedule holds included), on the simulation clock
-    ref = L["ref"]
-    for topic, base in (("/plan/pelvis", PELVIS), ("/plan/ankle/left", LEFT),
-                        ("/plan/ankle/right", RIGHT)):
-        write_poses(log, topic, t, ref[:, base:base + 3], ref[:, base + 3], digits=DIGITS)
+        return []
     sched = L["sched"][:, 0]
-    cid = log.channel("/plan/steps", "hubowalk.Step", STEP_SCHEMA)
+    out = []
     for r in result.records:
         msg = step_message(r)
-        # schedule times to the simulation clock: the first tick that reached them
         for key in ("t1", "t2", "t0"):
-            if msg[key] is not None:
+            if key in msg:
                 k = min(int(np.searchsorted(sched, msg[key] - 1e-9)), len(t) - 1)
                 msg[key] = float(t[k] + (msg[key] - sched[k]))
         msg["timestamp"] = stamp(seconds_to_ns(msg["t1"]))
-        log.write_json(cid, seconds_to_ns(msg["t1"]), msg)
+        out.append((seconds_to_ns(msg["t1"]), msg))
+    return out
 
-    pel = L["pelvis"]
+
+def write_rows_range(log: LogWriter, result: SimResult, a: int, b: int,
+                     frames: BodyFrames | None = None, tf_rate: float | None = None) -> None:
+    """The per-tick topics for log rows ``a:b``."""
+    L = result.log
+    t = L["t"][a:b, 0]
+    if len(t) == 0:
+        return
+    ref = L["ref"][a:b]
+    for topic, base in (("/plan/pelvis", PELVIS), ("/plan/ankle/left", LEFT),
+                        ("/plan/ankle/right", RIGHT)):
+        write_poses(log, topic, t, ref[:, base:base + 3], ref[:, base + 3])
+    pel = L["pelvis"][a:b]
     _rows(log, "/sim/pelvis", "hubowalk.SimPelvis", t,
-               dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), pel.T)),
-               "Measured pelvis point (m, world) and orientation (rad)")
+          dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), pel.T)),
+          "Measured pelvis point (m, world) and orientation (rad)")
     for side in ("left", "right"):
-        a = L[f"ankle_{side}"]
-        _rows(log, f"/sim/ankle/{side}", "hubowalk.SimAnkle", t,
-                   dict(zip("xyz", a.T)), "Measured ankle point (m, world)")
-    names = list(result.joint_names)
-    cid = log.channel("/sim/joints", "hubowalk.JointState", hubowalk_schema(
-        "hubowalk.JointState", {g: {"type": "object"} for g in ("position", "velocity",
-                                                                 "effort")},
-        "Measured joint states: position (rad), velocity (rad/s), effort (N m)"))
-    ns = np.round(t * 1e9).astype(np.int64)
-    log.write_many(cid, ns, _nested(t, {"position": (names, L["jpos"]),
-                                        "velocity": (names, L["jvel"]),
-                                        "effort": (names, L["jeff"])}))
-    _rows(log, "/sim/command", "hubowalk.JointPositions", t,
-               {n: L["cmd"][:, i] for i, n in enumerate(result.actuator_names)},
-               "Joint position commands after the controllers (rad)")
+        p = L[f"ankle_{side}"][a:b]
+        _rows(log, f"/sim/ankle/{side}", "hubowalk.SimAnkle", t, dict(zip("xyz", p.T)),
+              "Measured ankle point (m, world)")
+    write_joint_states(log, "/sim/joints", t, list(result.joint_names), L["jpos"][a:b],
+                       L["jvel"][a:b], L["jeff"][a:b])
+    write_joint_states(log, "/sim/command", t, list(result.actuator_names), L["cmd"][a:b])
+    ns = to_ns(t)
     for side in ("left", "right"):
-        cid = log.channel(f"/sim/ft/{side}", "hubowalk.Wrench", hubowalk_schema(
-            "hubowalk.Wrench", {"force": {"type": "object"}, "torque": {"type": "object"}},
-            "The ground's wrench on the foot at the F/T sensor, sensor frame "
-            "(force N, torque N m; force.z > 0 when the foot is loaded)"))
-        ft = L[f"ft_{side}"]
-        log.write_many(cid, ns, _nested(t, {"force": (["x", "y", "z"], ft[:, :3]),
-                                            "torque": (["x", "y", "z"], ft[:, 3:])}))
-    z = L["zmp"]
-    _rows(log, "/sim/zmp", "hubowalk.Zmp", t, {"x": z[:, 0], "y": z[:, 1],
-                                                    "margin": z[:, 2]},
-               "ZMP from the ankle F/T sensors (m, world; empty when no foot is loaded); "
-               "margin: inside the polygon of the loaded soles")
-    imu = L["imu"]
+        cid = log.channel(f"/sim/ft/{side}", WRENCH_SCHEMA)
+        ft = L[f"ft_{side}"][a:b]
+        log.add(cid, ns, [x.encode() for x in _nested(t, {"force": (["x", "y", "z"], ft[:, :3]),
+                                                        "torque": (["x", "y", "z"], ft[:, 3:])})])
+    z = L["zmp"][a:b]
+    _rows(log, "/sim/zmp", "hubowalk.Zmp", t, {"x": z[:, 0], "y": z[:, 1], "margin": z[:, 2]},
+          "ZMP from the ankle F/T sensors (m, world; the fields are absent while no foot is "
+          "loaded); margin: inside the polygon of the loaded soles")
+    imu = L["imu"][a:b]
     _rows(log, "/sim/imu", "hubowalk.Imu", t,
-               dict(zip(("gyro.x", "gyro.y", "gyro.z", "accel.x", "accel.y", "accel.z"),
-                        imu.T)), "Torso IMU: rate gyro (rad/s), accelerometer (m/s^2)")
-    c = L["ctrl"]
+          dict(zip(("gyro.x", "gyro.y", "gyro.z", "accel.x", "accel.y", "accel.z"), imu.T)),
+          "Torso IMU: rate gyro (rad/s), accelerometer (m/s^2)")
+    c = L["ctrl"][a:b]
+    off = L["zmpoff"][a:b]
     _rows(log, "/sim/controllers", "hubowalk.Controllers", t, dict(zip((
         "damping.left.roll", "damping.left.pitch", "damping.right.roll", "damping.right.pitch",
         "landing.left.roll", "landing.left.pitch", "landing.right.roll", "landing.right.pitch",
-        "landing_hold", "zmp_active"), c.T)) | {"zmp.dx": L["zmpoff"][:, 0],
-                                               "zmp.dy": L["zmpoff"][:, 1]},
+        "landing_hold", "zmp_active"), c.T)) | {"zmp.dx": off[:, 0], "zmp.dy": off[:, 1]},
         "What the controllers add: ankle angle offsets (rad), landing hold (1 while holding), "
         "ZMP controller activity and pelvis offset (m)")
-    cid = log.channel("/sim/events", "hubowalk.Event", EVENT_SCHEMA)
-    for e in result.events:
-        log.write_json(cid, seconds_to_ns(e.t), {"timestamp": stamp(seconds_to_ns(e.t)),
-                                                 "kind": e.kind, "step": e.step,
-                                                 "detail": e.detail})
-    write_robot(log, model)
-    write_terrain(log, result)
-    write_tf(log, model, t, L["qpos"][:, :model.mj.nq], digits=DIGITS)
+    model = result.model
+    write_tf(log, model, t, L["qpos"][a:b, :model.mj.nq], frames=frames, rate=tf_rate)
+
+
+def write_events(log: LogWriter, events) -> None:
+    """``/sim/events`` (hubowalk.Event) and the same as ``foxglove.Log`` lines on ``/log``."""
+    from foxglove.messages import Log, LogLevel, Timestamp
+
+    from .mcaplog import foxglove_schema
+
+    cid = log.channel("/sim/events", EVENT_SCHEMA)
+    lid = log.channel("/log", foxglove_schema("Log"))
+    for e in events:
+        ns = seconds_to_ns(e.t)
+        log.write_json(cid, ns, {"timestamp": stamp(ns), "kind": e.kind, "step": e.step,
+                                 "detail": e.detail})
+        level = LogLevel.Error if e.kind == "fall" else LogLevel.Info
+        log.write(lid, ns, Log(timestamp=Timestamp(sec=ns // 10**9, nsec=ns % 10**9),
+                               level=level, message=f"{e.kind} (step {e.step}): {e.detail}",
+                               name="hubowalk.simulate").encode())
+
+
+def write_steps(log: LogWriter, steps: list[tuple[int, dict]]) -> None:
+    cid = log.channel("/plan/steps", STEP_SCHEMA)
+    for ns, msg in steps:
+        log.write_json(cid, ns, msg)
+
+
+def write_simulation(log: LogWriter, result: SimResult, tf_rate: float | None = None) -> None:
+    """Every topic of a simulation log."""
+    if result.log.n == 0:
+        return
+    write_start(log, result)
+    write_steps(log, step_messages(result))
+    write_rows_range(log, result, 0, result.log.n, tf_rate=tf_rate)
+    write_events(log, result.events)
+    log.metadata("hubowalk.result", {"fell": str(result.fell).lower(),
+                                     "interrupted": str(result.interrupted).lower()})

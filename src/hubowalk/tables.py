@@ -6,6 +6,9 @@ One rule per kind of message, so that the CSV columns are the ones INTERFACES.md
   a walk that turns past 180 degrees stays continuous);
 - ``foxglove.FrameTransforms``: ``<child>.x <child>.y <child>.z <child>.qx .. <child>.qw`` for
   every child frame;
+- ``foxglove.JointStates``: one column per joint (its position) when the messages carry
+  positions only (``/plan/joints``, ``/sim/command``), else ``position.<joint>``,
+  ``velocity.<joint>``, ``effort.<joint>`` (``/sim/joints``);
 - everything else: the message's fields in order, nested objects joined with ``.``
   (``force.x``), without the ``timestamp``.
 """
@@ -78,6 +81,25 @@ def table(data: TopicData) -> Table:
                             f"{c}.qw": q["w"]})
             rows.append(row)
         return _rows_table(data, rows)
+    if data.schema == "foxglove.JointStates":
+        full = any(j.get("velocity") is not None or j.get("effort") is not None
+                   for m in data.messages for j in m.get("joints", []))
+        rows = []
+        for m in data.messages:
+            row = {}
+            for j in m.get("joints", []):
+                if full:
+                    for key in ("position", "velocity", "effort"):
+                        row[f"{key}.{j['name']}"] = j.get(key)
+                else:
+                    row[j["name"]] = j.get("position")
+            rows.append(row)
+        if full:    # grouped: every position, then every velocity, then every effort
+            names = [k for k in _names(rows)]
+            order = [n for key in ("position", "velocity", "effort") for n in names
+                     if n.startswith(key + ".")]
+            return Table(data.topic, data.t, {n: [r.get(n) for r in rows] for n in order})
+        return _rows_table(data, rows)
     rows = []
     for m in data.messages:
         row = {}
@@ -86,12 +108,29 @@ def table(data: TopicData) -> Table:
     return _rows_table(data, rows)
 
 
-def _rows_table(data: TopicData, rows: list[dict[str, Any]]) -> Table:
-    names: dict[str, None] = {}
+def _names(rows: list[dict[str, Any]]) -> list[str]:
+    """Every key of the rows, a key first seen in a later row placed right after the key
+    that precedes it there (a field absent from the first messages keeps its place)."""
+    names: list[str] = []
+    seen: set[str] = set()
+    last: tuple = ()
     for row in rows:
+        keys = tuple(row)
+        if keys == last:
+            continue
+        last = keys
+        prev = None
         for k in row:
-            names.setdefault(k, None)
-    cols = {n: [row.get(n) for row in rows] for n in names}
+            if k not in seen:
+                at = names.index(prev) + 1 if prev is not None else 0
+                names.insert(at, k)
+                seen.add(k)
+            prev = k
+    return names
+
+
+def _rows_table(data: TopicData, rows: list[dict[str, Any]]) -> Table:
+    cols = {n: [row.get(n) for row in rows] for n in _names(rows)}
     return Table(data.topic, data.t, cols)
 
 
