@@ -17,15 +17,7 @@ from conftest import PLANS, SHIPPED_PLANS
 POSE_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right")
 
 
-def read_raw(path):
-    """Every message by topic, read with the mcap reader and json alone."""
-    out = {}
-    with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        for schema, channel, message in reader.iter_messages():
-            out.setdefault(channel.topic, []).append(
-                (schema.name, message.log_time, json.loads(message.data)))
-    return out
+from readers import joint_positions, read_raw  # noqa: E402  (the mcap and protobuf readers)
 
 
 def test_plan_writes_foxglove_poses_that_match_the_generator(run, tmp_path):
@@ -189,7 +181,8 @@ def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(run, tmp_
     out = tmp_path / "t.mcap"
     assert run("plan", PLANS / "turning.yaml", "-o", out).exit_code == 0
     raw = read_raw(out)
-    joints = [m for _, _, m in raw["/plan/joints"]]
+    assert all(s == "foxglove.JointStates" for s, _, _ in raw["/plan/joints"])
+    joints = [joint_positions(m) for _, _, m in raw["/plan/joints"]]
     assert {"RHY", "RHR", "RHP", "RKN", "RAP", "RAR", "LHY", "LHR", "LHP", "LKN", "LAP",
             "LAR"} <= set(joints[0])
     model = pin.buildModelFromMJCF(builtin_path())
@@ -201,8 +194,7 @@ def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(run, tmp_
         q[:3] = [pose["position"][a] for a in "xyz"]
         q[3:7] = [pose["orientation"][a] for a in "xyzw"]
         for name, value in joints[k].items():
-            if name != "timestamp":
-                q[model.joints[model.getJointId(name)].idx_q] = value
+            q[model.joints[model.getJointId(name)].idx_q] = value
         pin.forwardKinematics(model, data, q)
         for side, topic in (("L", "/plan/ankle/left"), ("R", "/plan/ankle/right")):
             want = raw[topic][k][2]["pose"]["position"]
@@ -262,41 +254,58 @@ def test_plan_with_a_bad_model_exits_2(run, tmp_path):
 
 def test_written_mcap_is_indexed_ordered_and_streamable(run, tmp_path):
     import io
+    import struct
+    import zlib
 
     from mcap.stream_reader import StreamReader
 
     out = tmp_path / "w.mcap"
     run("plan", PLANS / "turning.yaml", "-o", out)
     with open(out, "rb") as fh:
-        reader = make_reader(fh)
+        reader = make_reader(fh, validate_crcs=True)
         summary = reader.get_summary()
-        times = [m.log_time for _, _, m in reader.iter_messages(log_time_order=True)]
+        # the order of the file itself (no sorting by the reader): log time across topics
+        times = [m.log_time for _, _, m in reader.iter_messages(log_time_order=False)]
         counts = summary.statistics.channel_message_counts
         assert sum(counts.values()) == len(times) == summary.statistics.message_count
         assert times == sorted(times)
-        assert summary.chunk_indexes and all(ci.compression == "zstd"
-                                             for ci in summary.chunk_indexes)
+        chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        assert len(chunks) > 1 and all(c.compression == "zstd" for c in chunks)
+        # consecutive stretches of time: a chunk starts where the one before it ended
+        assert all(b.message_start_time >= a.message_end_time for a, b in zip(chunks, chunks[1:]))
         pelvis = [m for _, _, m in reader.iter_messages(topics=["/plan/pelvis"],
                                                         starting_at=2_000_000_000,
                                                         ending_before=3_000_000_000)]
         assert len(pelvis) == 100
-    # a reader that cannot seek reads the same messages, checking every chunk's CRC
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    assert meta["hubowalk"]["model"] == "khr3" and "/" not in "".join(meta["hubowalk"].values())
     data = out.read_bytes()
+    # CRCs set and right: the summary's (footer) and the data section's (data end record)
+    summary_start, _, summary_crc = struct.unpack("<QQI", data[-8 - 20:-8])
+    assert summary_crc != 0 and zlib.crc32(data[summary_start:-12]) == summary_crc
+    assert data[summary_start - 13] == 0x0F
+    data_crc = struct.unpack("<I", data[summary_start - 4:summary_start])[0]
+    assert data_crc != 0 and zlib.crc32(data[:summary_start - 13]) == data_crc
+    # a reader that cannot seek reads the same messages, checking every chunk's CRC
     records = list(StreamReader(io.BytesIO(data), skip_magic=False,
                                 validate_crcs=True).records)
     n = sum(1 for r in records if type(r).__name__ == "Message")
     assert n == len(times)
+    assert all(r.uncompressed_crc != 0 for r in records if type(r).__name__ == "Chunk")
 
 
-def test_numbers_that_are_not_finite_are_written_as_json_null(tmp_path):
+def test_numbers_that_are_not_finite_stay_out_of_json_and_nan_in_protobuf(tmp_path):
     from hubowalk.mcaplog import LogWriter, write_poses, write_rows
 
     out = tmp_path / "nan.mcap"
     t = np.array([0.0, 0.01])
     with LogWriter(out) as log:
         write_poses(log, "/p", t, np.array([[0.0, 1.0, 2.0], [np.nan, 1.0, 2.0]]),
-                    np.zeros(2), digits=10)
-        write_rows(log, "/r", "hubowalk.R", t, {"a": np.array([1.0, np.inf])}, "r")
+                    np.zeros(2))
+        write_rows(log, "/r", "hubowalk.R", t, {"a": np.array([1.0, np.inf]),
+                                                "b": np.array([2.0, 3.0])}, "r")
     raw = read_raw(out)
-    assert raw["/p"][1][2]["pose"]["position"]["x"] is None
-    assert raw["/r"][1][2]["a"] is None
+    assert math.isnan(raw["/p"][1][2]["pose"]["position"]["x"])
+    # JSON has no NaN, and the schema says number: the field is left out, never null
+    assert raw["/r"][0][2]["a"] == 1.0 and "a" not in raw["/r"][1][2]
+    assert raw["/r"][1][2]["b"] == 3.0

@@ -160,11 +160,11 @@ def test_bad_options_are_refused():
 # ---------------------------------------------------------------------- the command line
 
 def read(path):
-    out = {}
-    with open(path, "rb") as fh:
-        for schema, channel, message in make_reader(fh).iter_messages():
-            out.setdefault(channel.topic, []).append(json.loads(message.data))
-    return out
+    """topic -> messages as dicts, read with the mcap reader (JSON, and protobuf through the
+    file's own descriptors)."""
+    from readers import read_raw
+
+    return {topic: [m for _, _, m in msgs] for topic, msgs in read_raw(path).items()}
 
 
 def test_simulate_writes_every_interface_topic(run, tmp_path):
@@ -181,7 +181,9 @@ def test_simulate_writes_every_interface_topic(run, tmp_path):
         assert topic in topics, topic
     n = len(topics["/sim/pelvis"])
     assert len(topics["/sim/joints"]) == n and len(topics["/tf"]) == n
-    assert set(topics["/sim/joints"][0]["position"]) >= {"RHY", "LAR", "LAR_comp"}
+    joints = topics["/sim/joints"][0]["joints"]
+    assert {j["name"] for j in joints} >= {"RHY", "LAR", "LAR_comp"}
+    assert all(j["velocity"] is not None and j["effort"] is not None for j in joints)
     res = run("export", "csv", out, "-o", tmp_path / "c")
     assert res.exit_code == 0
     with open(tmp_path / "c" / "sim.ft.left.csv") as fh:

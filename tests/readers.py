@@ -1,0 +1,56 @@
+"""Reading hubowalk's files the way other tools do, without hubowalk's own reader.
+
+- :func:`read_raw`: the ``mcap`` reader with chunk CRCs checked; JSON with ``json.loads``;
+  protobuf with the descriptors embedded in the file (mcap-protobuf-support, Google's
+  protobuf runtime), turned into plain dicts here (timestamps as ``sec``/``nsec``).
+"""
+
+from __future__ import annotations
+
+import json
+
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+
+def proto_dict(msg):
+    """Every field of a protobuf message (defaults included; an unset optional is None)."""
+    d = msg.DESCRIPTOR
+    if d.full_name in ("google.protobuf.Timestamp", "google.protobuf.Duration"):
+        return {"sec": msg.seconds, "nsec": msg.nanos}
+    out = {}
+    for f in d.fields:
+        v = getattr(msg, f.name)
+        if f.is_repeated:
+            out[f.name] = [proto_dict(x) for x in v] if f.message_type else list(v)
+        elif f.message_type:
+            out[f.name] = proto_dict(v)
+        elif f.has_presence and not msg.HasField(f.name):
+            out[f.name] = None
+        else:
+            out[f.name] = v
+    return out
+
+
+def read_raw(path):
+    """topic -> [(schema name, log time ns, message as a dict)] in the file's order."""
+    out = {}
+    factory = DecoderFactory()
+    decoders = {}
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.message_encoding == "json":
+                value = json.loads(message.data)
+            else:
+                assert channel.message_encoding == "protobuf" and schema.encoding == "protobuf"
+                if channel.id not in decoders:
+                    decoders[channel.id] = factory.decoder_for("protobuf", schema)
+                value = proto_dict(decoders[channel.id](message.data))
+            out.setdefault(channel.topic, []).append((schema.name, message.log_time, value))
+    return out
+
+
+def joint_positions(msg):
+    """name -> position of a foxglove.JointStates message (as a dict)."""
+    return {j["name"]: j["position"] for j in msg["joints"]}
