@@ -599,5 +599,28 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
         console.print(f"{path}: {len(tab.time)} rows, {len(tab.columns)} columns")
 
 
+@export_group.command("ros2")
+@click.argument("input_file", metavar="INPUT.mcap", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The ROS 2 bag file to write.")
+def export_ros2_cmd(input_file: str, output: str) -> None:
+    """Write a hubowalk log as a ROS 2 bag (rosbag2, MCAP storage, CDR messages).
+
+    Standard types: sensor_msgs/JointState (joints, commands), geometry_msgs/PoseStamped
+    (poses), PointStamped (measured ankles, ZMP), WrenchStamped (F/T), sensor_msgs/Imu,
+    tf2_msgs/TFMessage (/tf; fixed joints on /tf_static), std_msgs/String (the URDF on
+    /robot_description, latched; steps, events and controllers as JSON), rcl_interfaces/Log.
+    Needs the rosbags package (pip install 'hubowalk[ros2]').
+    """
+    from .ros2 import export_ros2
+
+    try:
+        counts = export_ros2(input_file, output)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {sum(counts.values())} messages on {len(counts)} topics "
+                  "(rosbag2, MCAP storage, CDR)")
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
