@@ -122,21 +122,24 @@ def _geoms(model: RobotModel, body: int) -> list[tuple[str, np.ndarray, np.ndarr
             continue
         size, pos, quat = mj.geom_size[g], mj.geom_pos[g].copy(), mj.geom_quat[g].copy()
         rgba = mj.geom_rgba[g].copy()
-        kind = mj.geom_type[g]
-        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        # as a plain int: `np.uint8 in (mjtGeom, ...)` is False (the enum's == does not
+        # know numpy scalars), which once left the capsules (legs, arms) out
+        kind = int(mj.geom_type[g])
+        G = mujoco.mjtGeom
+        if kind == int(G.mjGEOM_BOX):
             out.append(("box", pos, quat, tuple(2 * size), rgba))
-        elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        elif kind == int(G.mjGEOM_SPHERE):
             out.append(("sphere", pos, quat, (float(size[0]),), rgba))
-        elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+        elif kind in (int(G.mjGEOM_CAPSULE), int(G.mjGEOM_CYLINDER)):
             out.append(("cylinder", pos, quat, (float(size[0]), float(2 * size[1])), rgba))
-            if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            if kind == int(G.mjGEOM_CAPSULE):
                 R = np.zeros(9)
                 mujoco.mju_quat2Mat(R, quat)
                 axis = R.reshape(3, 3)[:, 2]
                 for sgn in (-1.0, 1.0):
                     out.append(("sphere", pos + sgn * size[1] * axis, quat,
                                 (float(size[0]),), rgba))
-        elif kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        elif kind == int(G.mjGEOM_ELLIPSOID):
             out.append(("sphere", pos, quat, (float(max(size)),), rgba))
     return out
 
