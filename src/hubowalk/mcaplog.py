@@ -30,6 +30,7 @@ decoded, and the reader checks every chunk's CRC: a damaged file raises
 from __future__ import annotations
 
 import json
+import math
 import os
 import struct
 import tempfile
@@ -295,16 +296,19 @@ def row_texts(t: np.ndarray, columns: dict[str, np.ndarray], digits: int | None 
     ns = to_ns(t)
     f = number_format(digits)
     fmt = '{"timestamp":{"sec":%d,"nsec":%d}' + "".join(f',"{n}":{f}' for n in names) + "}"
-    stamps = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000]).tolist()
     finite = np.isfinite(data).all(axis=1)
-    rows = data.tolist()
+    # one list of rows [sec, nsec, values...]: %d formats the whole-number floats exactly
+    # (seconds and nanoseconds stay far below 2**53)
+    rows = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000, data]).tolist()
+    if finite.all():
+        return [fmt % tuple(r) for r in rows]
     texts = []
-    for k, (a, v) in enumerate(zip(stamps, rows)):
-        if finite[k]:
-            texts.append(fmt % (*a, *v))
+    for ok, r in zip(finite.tolist(), rows):
+        if ok:
+            texts.append(fmt % tuple(r))
         else:
-            msg = '{"timestamp":{"sec":%d,"nsec":%d}' % tuple(a)
-            msg += "".join(f',"{n}":{f}' % x for n, x in zip(names, v) if np.isfinite(x))
+            msg = '{"timestamp":{"sec":%d,"nsec":%d}' % (r[0], r[1])
+            msg += "".join(f',"{n}":{f}' % x for n, x in zip(names, r[2:]) if math.isfinite(x))
             texts.append(msg + "}")
     return texts
 

@@ -132,10 +132,9 @@ class RowEncoder:
             width = len(tpl.data)
             buf = np.empty((len(rows), width), dtype=np.uint8)
             buf[:] = np.frombuffer(tpl.data, dtype=np.uint8)
-            if tpl.doubles:
-                dst = np.concatenate([np.arange(o, o + 8) for o, _ in tpl.doubles])
-                src = np.concatenate([np.arange(8 * c, 8 * c + 8) for _, c in tpl.doubles])
-                buf[:, dst] = vbytes[rows][:, src]
+            vb = vbytes if len(rows) == n else vbytes[rows]
+            for o, c in tpl.doubles:          # slices, not fancy indexing: 3x faster
+                buf[:, o:o + 8] = vb[:, 8 * c:8 * c + 8]
             for offsets, v, length in ((tpl.secs, sec[rows], tpl.ls),
                                        (tpl.nanos, nsec[rows], tpl.ln)):
                 if not offsets:
