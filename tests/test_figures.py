@@ -118,3 +118,182 @@ def test_the_foxglove_layout_shows_topics_the_files_have(run, tmp_path, run_file
             assert topic in topics
         for topic in cfg.get("topics", {}):
             assert topic in topics
+
+
+# ---------------------------------------------------------------------- what the figures show
+
+def _lines(fig):
+    return [line for ax in fig.axes for line in ax.get_lines()]
+
+
+def _has_line(fig, x, y, scale=1.0):
+    """A line of the figure whose data are (x, y * scale)."""
+    x, y = np.asarray(x), np.asarray(y) * scale
+    for line in _lines(fig):
+        xd, yd = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+        if xd.shape == x.shape and np.allclose(xd, x, equal_nan=True) and \
+                np.allclose(yd, y, equal_nan=True):
+            return True
+    return False
+
+
+@pytest.fixture(scope="module")
+def walks(run_file):
+    from hubowalk.plots import load_walk
+
+    return {"run": load_walk(str(run_file)), "plan": load_walk(str(PLANS / "marking_time.yaml")),
+            "fig5": load_walk(str(PLANS / "fig5_crossing.yaml"))}
+
+
+def test_profile_draws_the_ankles_and_pelvis_and_marks_each_step(walks):
+    from hubowalk.plots import figure
+
+    w = walks["fig5"]
+    fig = figure(w, "profile")
+    for topic in ("/plan/ankle/left", "/plan/ankle/right", "/plan/pelvis"):
+        assert _has_line(fig, w.table(topic)["time"], w.table(topic)["x"]), topic
+    # every step's t1 and t2 marked (a short walk: lines across the plot)
+    xs = {round(float(line.get_xdata()[0]), 9) for line in _lines(fig)
+          if len(line.get_xdata()) == 2 and line.get_xdata()[0] == line.get_xdata()[1]}
+    for s in w.steps:
+        assert round(s["t1"], 9) in xs and round(s["t2"], 9) in xs
+    # a long walk: no forest of full-height lines
+    run = figure(walks["run"], "profile")
+    full = [line for line in _lines(run) if len(line.get_xdata()) == 2
+            and line.get_xdata()[0] == line.get_xdata()[1]]
+    assert len(full) <= 3 * 8
+
+
+def test_marking_draws_sway_period_and_letters_every_change(walks):
+    from hubowalk.plots import figure, step_changes
+
+    w = walks["plan"]
+    fig = figure(w, "marking")
+    pel = w.table("/plan/pelvis")
+    assert _has_line(fig, pel["time"], pel["y"], 1000)
+    periods = [s["period"] * 1000 for s in w.steps]
+    assert any(len(line.get_ydata()) == len(periods) and np.allclose(line.get_ydata(), periods)
+               for line in _lines(fig))
+    changes = step_changes(w.steps)
+    # the plan changes its period and sway (Fig. 16's A, B, C)
+    assert len(changes) >= 3
+    letters = [t.get_text() for ax in fig.axes for t in ax.texts if len(t.get_text()) == 1]
+    assert letters == [c[0] for c in changes]
+    # no twin axis on top of the period (it hid the period line)
+    assert len(fig.axes) == 3
+    assert fig.axes[0].get_title().count("Fig. 16") == 1
+
+
+def test_forward_draws_strides_ankles_and_one_A_per_landing_hold(walks):
+    from hubowalk.plots import figure
+
+    w = walks["run"]
+    fig = figure(w, "forward")
+    strides = [s["f"] * 1000 for s in w.steps]
+    assert any(len(line.get_ydata()) == len(strides) and np.allclose(line.get_ydata(), strides)
+               for line in _lines(fig))
+    for side in ("left", "right"):
+        tab = w.table(f"/plan/ankle/{side}")
+        assert _has_line(fig, tab["time"], tab["x"])
+    assert not [t for ax in fig.axes for t in ax.texts if t.get_text() == "A"]
+    # two landing holds (the events a pit makes): one "A" each, at their times
+    import dataclasses
+
+    holds = [{"kind": "landing_hold_start", "t": 2.5, "step": 2},
+             {"kind": "landing_hold_end", "t": 2.6, "step": 2},
+             {"kind": "landing_hold_start", "t": 4.1, "step": 4}]
+    fig = figure(dataclasses.replace(w, events=holds), "forward")
+    a = [t for ax in fig.axes for t in ax.texts if t.get_text() == "A"]
+    assert sorted(t.xy[0] for t in a) == [2.5, 4.1]
+    # the labels stay inside the plot, under its title
+    for t in a:
+        assert t.xyann == (2, 0) and t.xy[1] <= 1.0
+
+
+def test_titles_say_the_figure_once():
+    from hubowalk.plots import figure, load_walk
+
+    w = load_walk(str(PLANS / "forward_walk.yaml"))
+    fig = figure(w, "forward")
+    text = fig.axes[0].get_title()
+    assert text.count("Fig. 17") == 1 and text.count("forward walk") == 1
+
+
+def test_zmp_draws_both_zmps_within_its_limits_without_warnings(walks):
+    import warnings
+
+    from hubowalk.plots import figure
+
+    w = walks["run"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = figure(w, "zmp")
+        fig.canvas.draw()
+    zm = w.table("/sim/zmp")
+    assert _has_line(fig, zm["x"], zm["y"])
+    ax = fig.axes[0]
+    lo, hi = ax.get_xlim()
+    ok = np.isfinite(zm["x"])
+    assert lo <= zm["x"][ok].min() and zm["x"][ok].max() <= hi
+    assert len(ax.patches) >= len(w.steps)          # a sole per landing
+
+
+def test_ft_draws_the_forces_scaled_to_the_walk_not_the_spike(walks):
+    from hubowalk.plots import figure
+
+    w = walks["run"]
+    fig = figure(w, "ft")
+    for side in ("left", "right"):
+        ft = w.table(f"/sim/ft/{side}")
+        assert _has_line(fig, ft["time"], ft["force.z"])
+    ax = fig.axes[0]
+    fz = w.table("/sim/ft/left")["force.z"]
+    lo, hi = ax.get_ylim()
+    # most of the samples fill the axis: its top is near the 99.5th percentile
+    assert hi <= 1.5 * np.percentile(fz, 99.5) and hi >= np.percentile(fz, 99.5)
+
+
+def test_joints_draws_every_leg_joint(walks):
+    from hubowalk.model import LEG_JOINTS
+    from hubowalk.plots import figure
+
+    w = walks["run"]
+    fig = figure(w, "joints")
+    cmd = w.table("/sim/command")
+    for name in LEG_JOINTS["right"] + LEG_JOINTS["left"]:
+        assert _has_line(fig, cmd["time"], np.degrees(cmd[name])), name
+
+
+@pytest.mark.parametrize("kind, topic", [
+    ("profile", "/plan/ankle/left"), ("marking", "/plan/pelvis"),
+    ("forward", "/plan/ankle/right"), ("zmp", "/sim/zmp"), ("ft", "/sim/ft/left"),
+    ("joints", "/sim/command")])
+def test_a_figure_without_its_data_is_an_error_not_an_empty_plot(walks, kind, topic):
+    import dataclasses
+
+    from hubowalk.plots import PlotError, figure
+
+    w = walks["run"]
+    tables = dict(w.tables)
+    del tables[topic]
+    if kind == "joints":
+        del tables["/sim/joints"]
+    with pytest.raises(PlotError):
+        figure(dataclasses.replace(w, tables=tables), kind)
+    if kind in ("marking", "forward"):
+        with pytest.raises(PlotError):
+            figure(dataclasses.replace(w, steps=[]), kind)
+
+
+def test_readme_figures_come_from_the_script_with_the_readmes_commands():
+    readme = (ROOT / "README.md").read_text()
+    script = (ROOT / "docs" / "make_figures.sh").read_text()
+    block = readme.split("Made with")[1].split("```sh")[1].split("```")[0]
+    commands = [line.split("#")[0].strip() for line in block.splitlines()
+                if line.strip().startswith("hubowalk")]
+    assert len(commands) >= 3
+    script_lines = [line.strip() for line in script.splitlines()]
+    for cmd in commands:
+        assert cmd in script_lines, cmd
+    for image in ("docs/forward_walk.png", "docs/forward_walk_frame.png"):
+        assert f"({image})" in readme and image in script

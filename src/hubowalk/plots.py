@@ -105,12 +105,35 @@ def load_walk(path: str) -> Walk:
     return _from_mcap(path) if is_mcap(path) else _from_plan(path)
 
 
+def title(name: str, what: str, ref: str = "") -> str:
+    """``name: what (ref)``, without repeating what the name already says (a plan named
+    "forward walk (Fig. 17)" gets no second "(Fig. 17)")."""
+    if ref and ref in name:
+        ref = ""
+    if what and what.lower() in name.lower():
+        what = ""
+    text = ", ".join(x for x in (what, f"({ref})" if ref else "") if x).replace(", (", " (")
+    return f"{name}: {text}" if text else name
+
+
+#: up to this many steps, t1, t0 and t2 are lines across the plot; beyond, ticks at its foot
+LINE_STEPS = 8
+
+
 def _mark_steps(ax, steps, with_t0: bool = True) -> None:
-    for s in steps:
-        ax.axvline(s["t1"], color="0.6", lw=0.6, ls="--")
-        ax.axvline(s["t2"], color="0.3", lw=0.6, ls="-")
-        if with_t0 and s.get("t0") is not None:
-            ax.axvline(s["t0"], color="tab:red", lw=0.6, ls=":")
+    if len(steps) <= LINE_STEPS:
+        for s in steps:
+            ax.axvline(s["t1"], color="0.6", lw=0.6, ls="--")
+            ax.axvline(s["t2"], color="0.3", lw=0.6, ls="-")
+            if with_t0 and s.get("t0") is not None:
+                ax.axvline(s["t0"], color="tab:red", lw=0.6, ls=":")
+        return
+    # a long walk: short ticks along the bottom, not a forest of lines over the curves
+    tr = ax.get_xaxis_transform()
+    for key, color, y in (("t1", "0.6", 0.0), ("t2", "0.3", 0.03), ("t0", "tab:red", 0.015)):
+        ts = [s[key] for s in steps if s.get(key) is not None]
+        if ts and (with_t0 or key != "t0"):
+            ax.vlines(ts, y, y + 0.03, transform=tr, color=color, lw=0.8)
 
 
 def _profile(fig, walk: Walk) -> None:
@@ -132,63 +155,107 @@ def _profile(fig, walk: Walk) -> None:
     ax.plot([], [], color="0.3", lw=0.6, label="t2 (landing)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("x (m)")
-    ax.set_title(f"{walk.title}: ankle and pelvis x (Fig. 5 / Fig. 6)")
+    ax.set_title(title(walk.title, "ankle and pelvis x", "Fig. 5 / Fig. 6"))
     ax.legend(loc="upper left", fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
 
 
+def step_changes(steps: list[dict]) -> list[tuple[str, float, str]]:
+    """Where the period or the sway changes from one step to the next, lettered as the
+    paper's Fig. 16 does: (letter, time of the step's lift-off, what changed)."""
+    out = []
+    for prev, s in zip(steps, steps[1:]):
+        what = []
+        if abs(s["period"] - prev["period"]) > 1e-9:
+            what.append(f"T {prev['period'] * 1000:.0f}->{s['period'] * 1000:.0f} ms")
+        if abs(s["sway"] - prev["sway"]) > 1e-9:
+            what.append(f"Sy {prev['sway'] * 1000:.0f}->{s['sway'] * 1000:.0f} mm")
+        if what:
+            out.append((chr(ord("A") + len(out) % 26), float(s["t1"]), ", ".join(what)))
+    return out
+
+
 def _marking(fig, walk: Walk) -> None:
-    ax1 = fig.add_subplot(2, 1, 1)
+    ax1 = fig.add_subplot(3, 1, 1)
     pel = walk.table("/plan/pelvis")
     ax1.plot(pel["time"], pel["y"] * 1000, label="pelvis y (planned)")
     if walk.is_run:
         sim = walk.table("/sim/pelvis")
         ax1.plot(sim["time"], sim["y"] * 1000, lw=0.8, label="pelvis y (measured)")
-    ax1.set_ylabel("pelvis sway y (mm)")
-    ax1.set_title(f"{walk.title}: marking time (Fig. 16)")
-    ax1.legend(loc="upper right", fontsize=8)
+    ax1.set_ylabel("sway y (mm)")
+    ax1.set_title(title(walk.title, "marking time", "Fig. 16"))
     ax1.grid(alpha=0.3)
-    ax2 = fig.add_subplot(2, 1, 2, sharex=ax1)
-    if walk.steps:
-        t = [s["t1"] for s in walk.steps]
-        ax2.step(t, [s["period"] * 1000 for s in walk.steps], where="post", label="period")
-        ax2b = ax2.twinx()
-        ax2b.step(t, [s["sway"] * 1000 for s in walk.steps], where="post", color="tab:orange",
-                  label="Sy")
-        ax2b.set_ylabel("Sy (mm)", color="tab:orange")
-    ax2.set_ylabel("step period (ms)")
-    ax2.set_xlabel("time (s)")
+    if not walk.steps:
+        raise PlotError("the marking figure needs the steps (/plan/steps)")
+    t = [s["t1"] for s in walk.steps]
+    ax2 = fig.add_subplot(3, 1, 2, sharex=ax1)
+    ax2.step(t, [s["period"] * 1000 for s in walk.steps], where="post", color="tab:blue",
+             label="step period T")
+    ax2.set_ylabel("T (ms)")
     ax2.grid(alpha=0.3)
+    ax3 = fig.add_subplot(3, 1, 3, sharex=ax1)
+    ax3.step(t, [s["sway"] * 1000 for s in walk.steps], where="post", color="tab:orange",
+             label="sway Sy")
+    ax3.set_ylabel("Sy (mm)")
+    ax3.set_xlabel("time (s)")
+    ax3.grid(alpha=0.3)
+    for ax in (ax2, ax3):
+        lo, hi = ax.get_ylim()
+        pad = max(0.15 * (hi - lo), 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
+    changes = step_changes(walk.steps)
+    for letter, tc, what in changes:
+        for ax in (ax1, ax2, ax3):
+            ax.axvline(tc, color="tab:red", lw=0.8, ls="--")
+        ax1.annotate(letter, (tc, 0.97), xycoords=ax1.get_xaxis_transform(), color="tab:red",
+                     ha="left", va="top", fontsize=9, xytext=(2, 0), textcoords="offset points")
+    ax1.legend(loc="lower right", fontsize=8)
+    if changes:
+        ax3.text(0.0, -0.55, "; ".join(f"{a}: {w}" for a, _, w in changes), fontsize=7,
+                 transform=ax3.transAxes, va="top")
 
 
 def _forward(fig, walk: Walk) -> None:
-    ax1 = fig.add_subplot(2, 1, 1)
-    if walk.steps:
-        ax1.step([s["t1"] for s in walk.steps], [s["f"] * 1000 for s in walk.steps],
-                 where="post", label="step length f")
+    if not walk.steps:
+        raise PlotError("the forward figure needs the steps (/plan/steps)")
+    ax1 = fig.add_subplot(3, 1, 1)
+    ax1.step([s["t1"] for s in walk.steps], [s["f"] * 1000 for s in walk.steps],
+             where="post", label="step length f")
     ax1.set_ylabel("step length (mm)")
-    ax1.set_title(f"{walk.title}: forward walk (Fig. 17)")
     ax1.grid(alpha=0.3)
-    ax2 = fig.add_subplot(2, 1, 2, sharex=ax1)
+    lo, hi = ax1.get_ylim()
+    ax1.set_ylim(lo, hi + 0.25 * (hi - lo))          # headroom for the "A" labels
+    ax2 = fig.add_subplot(3, 1, 2, sharex=ax1)
     for side in ("left", "right"):
         tab = walk.table(f"/plan/ankle/{side}")
         ax2.plot(tab["time"], tab["x"], label=f"{side} ankle x")
     ax2.set_ylabel("ankle x (m)")
-    ax2.set_xlabel("time (s)")
-    ax3 = ax2.twinx()
+    ax2.legend(loc="upper left", fontsize=8)
+    ax2.grid(alpha=0.3)
+    ax3 = fig.add_subplot(3, 1, 3, sharex=ax1)
     for side, color in (("left", "tab:green"), ("right", "tab:red")):
         tab = walk.table(f"/plan/ankle/{side}")
-        ax3.plot(tab["time"], (tab["z"] - tab["z"][0]) * 1000, color=color, lw=0.7,
-                 alpha=0.7, label=f"{side} ankle lift")
-    ax3.set_ylabel("ankle lift (mm)")
-    for e in walk.events:
-        if e.get("kind") == "landing_hold_start":
-            ax1.axvline(e["t"], color="tab:red", lw=1)
-            ax1.annotate("A", (e["t"], ax1.get_ylim()[1]), color="tab:red")
-    lines = ax2.get_legend_handles_labels()
-    more = ax3.get_legend_handles_labels()
-    ax2.legend(lines[0] + more[0], lines[1] + more[1], loc="upper left", fontsize=8)
-    ax2.grid(alpha=0.3)
+        ax3.plot(tab["time"], (tab["z"] - tab["z"][0]) * 1000, color=color, lw=0.8,
+                 label=f"{side} ankle lift (planned)")
+    if walk.is_run:
+        for side, color in (("left", "tab:green"), ("right", "tab:red")):
+            tab = walk.table(f"/sim/ankle/{side}")
+            ax3.plot(tab["time"], (tab["z"] - tab["z"][0]) * 1000, color=color, lw=0.6,
+                     ls=":", label=f"{side} ankle (measured)")
+    ax3.set_ylabel("ankle z (mm)")
+    ax3.set_xlabel("time (s)")
+    lo, hi = ax3.get_ylim()
+    ax3.set_ylim(lo, hi + 0.7 * (hi - lo))          # the legend above the curves
+    ax3.legend(loc="upper left", fontsize=7, ncol=4)
+    ax3.grid(alpha=0.3)
+    holds = [e["t"] for e in walk.events if e.get("kind") == "landing_hold_start"]
+    for th in holds:
+        for ax in (ax1, ax2, ax3):
+            ax.axvline(th, color="tab:red", lw=0.8)
+        ax1.annotate("A", (th, 0.95), xycoords=ax1.get_xaxis_transform(), color="tab:red",
+                     ha="left", va="top", xytext=(2, 0), textcoords="offset points")
+    ax1.set_title(title(walk.title, "step length and ankles"
+                        + (", landing holds A" if holds else ""), "Fig. 17"))
 
 
 def _footprints(walk: Walk) -> list[np.ndarray]:
@@ -267,10 +334,12 @@ def _zmp(fig, walk: Walk) -> None:
     ys = np.concatenate([zm["y"][np.isfinite(zm["y"])], pel["y"]])
     ax.set_xlim(xs.min() - 0.2, xs.max() + 0.2)
     ax.set_ylim(ys.min() - 0.2, ys.max() + 0.2)
-    ax.set_aspect("equal", adjustable="datalim")
+    # equal scales by the box, so that the limits above hold (adjustable="datalim" with
+    # fixed limits is ignored, with a warning)
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{walk.title}: ZMP, planned and measured")
+    ax.set_title(title(walk.title, "ZMP, planned and measured"))
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
 
@@ -285,10 +354,17 @@ def _ft(fig, walk: Walk) -> None:
         ax = fig.add_subplot(3, 1, i + 1, sharex=axes[0] if axes else None)
         ax.plot(ft["time"], ft["force.z"], label="force z (N)")
         ax.set_ylabel(f"{side} Fz (N)")
+        # a landing spike lasts a few ticks: scale to the walk, and say when it is cut
+        ax.set_ylim(*robust_limits(ft["force.z"], include=0.0))
         axm = ax.twinx()
         axm.plot(ft["time"], ft["torque.x"], lw=0.7, color="tab:orange", label="Mx (N m)")
         axm.plot(ft["time"], ft["torque.y"], lw=0.7, color="tab:green", label="My (N m)")
+        axm.set_ylim(*robust_limits(np.concatenate([ft["torque.x"], ft["torque.y"]])))
         axm.set_ylabel("moment (N m)")
+        peak = float(np.nanmax(ft["force.z"])) if len(ft["force.z"]) else 0.0
+        if peak > ax.get_ylim()[1]:
+            ax.text(0.01, 0.95, f"peaks up to {peak:.0f} N cut", transform=ax.transAxes,
+                    fontsize=7, va="top")
         hold = ctrl["landing_hold"] > 0.5
         ax.fill_between(ft["time"], 0, 1, where=hold, color="tab:red", alpha=0.3,
                         transform=ax.get_xaxis_transform(), label="landing hold")
@@ -311,7 +387,22 @@ def _ft(fig, walk: Walk) -> None:
     ax.set_xlabel("time (s)")
     ax.legend(loc="upper right", fontsize=7, ncol=3)
     ax.grid(alpha=0.3)
-    axes[0].set_title(f"{walk.title}: ankle F/T and the controllers")
+    axes[0].set_title(title(walk.title, "ankle F/T and the controllers"))
+
+
+def robust_limits(values: np.ndarray, include: float | None = None,
+                  q: float = 0.5) -> tuple[float, float]:
+    """Axis limits from the q-th and (100-q)-th percentiles with 15 % headroom, so that a
+    few ticks of impact do not squash the rest."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return (-1.0, 1.0)
+    lo, hi = np.percentile(v, [q, 100 - q])
+    if include is not None:
+        lo, hi = min(lo, include), max(hi, include)
+    pad = 0.15 * (hi - lo) if hi > lo else 1.0
+    return float(lo - pad), float(hi + pad)
 
 
 def _joints(fig, walk: Walk) -> None:
@@ -339,27 +430,30 @@ def _joints(fig, walk: Walk) -> None:
             ax.set_ylabel("deg", fontsize=8)
         if i >= 9:
             ax.set_xlabel("time (s)", fontsize=8)
-    fig.suptitle(f"{walk.title}: leg joints")
+    fig.suptitle(title(walk.title, "leg joints"))
 
 
 _DRAW = {"profile": _profile, "marking": _marking, "forward": _forward, "zmp": _zmp,
          "ft": _ft, "joints": _joints}
 
 
-def plot(walk: Walk, kind: str, path: str, width: float = 10.0, height: float = 6.0,
-         dpi: int = 100) -> None:
-    """Draw ``kind`` of ``walk`` into ``path`` (.png, .svg or .pdf)."""
+def figure(walk: Walk, kind: str, width: float = 10.0, height: float = 6.0, dpi: int = 100):
+    """The matplotlib Figure of ``kind`` (the caller closes it)."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     if kind not in _DRAW:
         raise PlotError(f"unknown kind {kind!r} (kinds: {', '.join(KINDS)})")
-    fig = plt.figure(figsize=(width, height), dpi=dpi)
-    try:
-        _DRAW[kind](fig, walk)
-        fig.tight_layout()
-        fig.savefig(path, dpi=dpi)
-    finally:
-        plt.close(fig)
+    fig = Figure(figsize=(width, height), dpi=dpi)
+    _DRAW[kind](fig, walk)
+    fig.tight_layout()
+    return fig
+
+
+def plot(walk: Walk, kind: str, path: str, width: float = 10.0, height: float = 6.0,
+         dpi: int = 100) -> None:
+    """Draw ``kind`` of ``walk`` into ``path`` (.png, .svg or .pdf)."""
+    fig = figure(walk, kind, width, height, dpi)
+    fig.savefig(path, dpi=dpi)
