@@ -103,21 +103,45 @@ def test_render_refuses_what_it_cannot_show(run, tmp_path):
     assert res.exit_code == 2
 
 
-def test_the_foxglove_layout_shows_topics_the_files_have(run, tmp_path, run_file):
-    from hubowalk.mcaplog import list_topics
+def _resolve(msg, path):
+    """The value at a Foxglove message path (``a.b``, ``joints[:]{name=="LKN"}.position``)."""
+    import re
+
+    for part in re.findall(r'[^.{]+(?:\{[^}]*\})?', path):
+        m = re.fullmatch(r'(\w+)\[:\]\{(\w+)=="(\w+)"\}', part)
+        if m:
+            msg = next(x for x in msg[m.group(1)] if x[m.group(2)] == m.group(3))
+        else:
+            msg = msg[part]
+    return msg
+
+
+def test_the_foxglove_layout_shows_fields_the_files_have(run, tmp_path, run_file):
+    from readers import read_raw
 
     layout = json.loads((ROOT / "layouts" / "hubowalk.json").read_text())
     plan_file = tmp_path / "p.mcap"
     run("plan", PLANS / "fig5_crossing.yaml", "-o", plan_file)
-    topics = set(list_topics(str(run_file))) | set(list_topics(str(plan_file)))
-    assert any(k.startswith("3D!") for k in layout["configById"])
-    for key, cfg in layout["configById"].items():
+    raw = read_raw(plan_file) | read_raw(run_file)       # the run's topics where both have one
+    topics = set(raw)
+    cfgs = layout["configById"]
+    three_d = [c for k, c in cfgs.items() if k.startswith("3D!")]
+    assert three_d and all(three_d[0]["topics"][t]["visible"] for t in ("/scene", "/tf"))
+    for key, cfg in cfgs.items():
         for p in cfg.get("paths", []):
             topic = next(t for t in sorted(topics, key=len, reverse=True)
                          if p["value"].startswith(t + "."))
-            assert topic in topics
+            field = p["value"][len(topic) + 1:]
+            # every path names a number the messages have
+            values = [_resolve(m, field) for _, _, m in raw[topic][1:50]]
+            assert all(isinstance(v, (int, float)) for v in values), p["value"]
         for topic in cfg.get("topics", {}):
             assert topic in topics
+    plotted = {k: {p["value"] for p in c.get("paths", [])} for k, c in cfgs.items()}
+    # the planned against the measured ZMP, in one plot
+    assert any({"/plan/zmp.y", "/sim/zmp.y"} <= v for v in plotted.values())
+    # the landing holds on an axis of their own
+    assert {"/sim/controllers.landing_hold"} in plotted.values()
 
 
 # ---------------------------------------------------------------------- what the figures show

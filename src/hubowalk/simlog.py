@@ -124,8 +124,31 @@ def step_messages(result: SimResult) -> list[tuple[int, dict]]:
     return out
 
 
+def reference_zmp(model, t: np.ndarray, ref: np.ndarray, pm=None) -> np.ndarray:
+    """ZMP (N, 2) of the references as executed, t (N,) s, ref (N, 12): joints by the leg
+    kinematics, ZMP by Pinocchio over the sampled motion (central differences of the
+    samples; NaN at the ends, and where a controller moved the references, a hold or a foot
+    sent lower, so that the second difference is no acceleration: more than 0.4 m from the
+    pelvis)."""
+    from .joints import solve_joints
+    from .zmp import PinocchioModel, zmp_from_configurations
+
+    n = len(t)
+    z = np.full((n, 2), np.nan)
+    if n < 3:
+        return z
+    pm = pm or PinocchioModel(model)
+    q = pm.q(solve_joints(model, t, ref, strict=False).qpos())
+    dt = float(np.median(np.diff(t)))
+    z[1:-1] = zmp_from_configurations(pm, q[:-2], q[1:-1], q[2:], dt)
+    far = np.hypot(z[:, 0] - ref[:, PELVIS], z[:, 1] - ref[:, PELVIS + 1]) > 0.4
+    z[far] = np.nan
+    return z
+
+
 def write_rows_range(log: LogWriter, result: SimResult, a: int, b: int,
-                     frames: BodyFrames | None = None, tf_rate: float | None = None) -> None:
+                     frames: BodyFrames | None = None, tf_rate: float | None = None,
+                     pm=None) -> None:
     """The per-tick topics for log rows ``a:b``."""
     L = result.log
     t = L["t"][a:b, 0]
@@ -135,6 +158,12 @@ def write_rows_range(log: LogWriter, result: SimResult, a: int, b: int,
     for topic, base in (("/plan/pelvis", PELVIS), ("/plan/ankle/left", LEFT),
                         ("/plan/ankle/right", RIGHT)):
         write_poses(log, topic, t, ref[:, base:base + 3], ref[:, base + 3])
+    # the planned ZMP of these references: one sample either side for the differences
+    lo, hi = max(a - 1, 0), min(b + 1, result.log.n)
+    zr = reference_zmp(result.model, L["t"][lo:hi, 0], L["ref"][lo:hi], pm)
+    zr = zr[a - lo:len(zr) - (hi - b)]
+    _rows(log, "/plan/zmp", "hubowalk.Zmp", t, {"x": zr[:, 0], "y": zr[:, 1]},
+          "ZMP of the references as executed (m, world), from multibody dynamics")
     pel = L["pelvis"][a:b]
     _rows(log, "/sim/pelvis", "hubowalk.SimPelvis", t,
           dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), pel.T)),
