@@ -1,0 +1,116 @@
+"""Writing logs: `hubowalk plan` of a two-minute walk at 1 kHz against bare MuJoCo physics of
+the same walk, and the bulk protobuf encoder against foxglove-sdk's typed messages.
+
+Runs, side by side in this run (CPU time of each process, user + system, best of 3):
+1. ``hubowalk plan`` of a 2-minute walk (148 steps of 0.8 s) at ``--rate 1000``, the whole
+   process: start-up, generator, kinematics, ZMP (Pinocchio), writing the MCAP (/tf at the
+   default 100 Hz);
+2. a process that loads the same scene and calls ``mujoco.mj_step`` for the same simulated
+   time at 1 ms (the bare physics of the walk, as in bench_simulate.py);
+and prints the ratio (the aim: at most 0.5x). Then, in this process, where `plan`'s time goes
+(library to numpy arrays, then the file), and 120,000 ``foxglove.PoseInFrame`` rows encoded by
+:mod:`hubowalk.protowire` against foxglove-sdk's message objects.
+
+Run: python benchmarks/bench_logs.py
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+from bench_simulate import BARE  # noqa: E402
+
+PLAN = ("name: two minutes\nstart_duration: 1.2\nstop_duration: 1.2\n"
+        "defaults: {period: 0.8}\nsteps:\n  - {stride: 0.07, repeat: 147}\n  - {stride: 0.0}\n")
+
+
+def cpu(cmd: list[str]) -> float:
+    """CPU seconds (user + system) of a child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def main() -> None:
+    import numpy as np
+
+    print(f"machine: {platform.machine()} python {platform.python_version()} "
+          f"numpy {np.__version__}, {os.cpu_count()} cores")
+    with tempfile.TemporaryDirectory() as tmp:
+        plan = os.path.join(tmp, "two_minutes.yaml")
+        with open(plan, "w") as fh:
+            fh.write(PLAN)
+        out = os.path.join(tmp, "walk.mcap")
+        duration = 1.2 + 148 * 0.8 + 1.2
+        hw = min(cpu([sys.executable, "-m", "hubowalk.cli", "plan", plan, "-o", out,
+                      "--rate", "1000"]) for _ in range(3))
+        size = os.path.getsize(out)
+        bare = min(cpu([sys.executable, "-c", BARE, str(duration)]) for _ in range(3))
+        print(f"walk: {duration:.1f} s, {int(duration * 1000) + 1} samples at 1 kHz")
+        print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU (file {size / 1e6:.1f} MB)")
+        print(f"bare mj_step, whole process:              {bare:6.2f} s CPU")
+        print(f"ratio: {hw / bare:.2f}x (aim <= 0.5x)")
+
+        # where the time goes, in this process
+        from hubowalk.gait import generate
+        from hubowalk.joints import gait_config, plan_joints
+        from hubowalk.mcaplog import LogWriter
+        from hubowalk.model import RobotModel
+        from hubowalk.plan import load_plan
+        from hubowalk.planlog import write_joints, write_trajectory, write_zmp
+        from hubowalk.robotviz import write_robot, write_tf
+        from hubowalk.zmp import plan_zmp, support_margins
+
+        p = load_plan(plan)
+        model = RobotModel.load()
+        c0 = time.process_time()
+        traj = generate(p, rate=1000, config=gait_config(p, model))
+        c1 = time.process_time()
+        joints = plan_joints(model, traj)
+        c2 = time.process_time()
+        zmp = plan_zmp(model, traj, joints)
+        margin, _ = support_margins(model, traj, zmp)
+        c3 = time.process_time()
+        with LogWriter(out) as log:
+            write_robot(log, model)
+            write_trajectory(log, traj)
+            write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
+            write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
+            write_tf(log, model, traj.t, joints.qpos(), rate=100.0)
+            c4 = time.process_time()
+        c5 = time.process_time()
+        print(f"  generator {c1 - c0:.2f} s, kinematics {c2 - c1:.2f} s, ZMP {c3 - c2:.2f} s, "
+              f"encoding {c4 - c3:.2f} s, writing in time order {c5 - c4:.2f} s "
+              f"({log.count} messages)")
+
+        # the encoder
+        from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
+
+        from hubowalk.protowire import RowEncoder, pose_in_frame
+
+        n = 120_000
+        t = np.arange(n, dtype=np.int64) * 1_000_000
+        v = np.random.default_rng(0).uniform(-1, 1, (n, 7))
+        c0 = time.process_time()
+        RowEncoder(pose_in_frame("world")).encode(t, v)
+        c1 = time.process_time()
+        for ti, x in zip(t.tolist(), v.tolist()):
+            PoseInFrame(timestamp=Timestamp(sec=ti // 10**9, nsec=ti % 10**9), frame_id="world",
+                        pose=Pose(position=Vector3(x=x[0], y=x[1], z=x[2]),
+                                  orientation=Quaternion(x=x[3], y=x[4], z=x[5], w=x[6]))
+                        ).encode()
+        c2 = time.process_time()
+        print(f"PoseInFrame x {n}: bulk {1e6 * (c1 - c0) / n:.2f} us/row, foxglove-sdk "
+              f"messages {1e6 * (c2 - c1) / n:.2f} us/row ({(c2 - c1) / (c1 - c0):.0f}x)")
+
+
+if __name__ == "__main__":
+    main()
