@@ -622,5 +622,26 @@ def export_ros2_cmd(input_file: str, output: str) -> None:
                   "(rosbag2, MCAP storage, CDR)")
 
 
+@main.command("recover")
+@click.argument("partial", metavar="PARTIAL", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The complete MCAP file to write.")
+def recover_cmd(partial: str, output: str) -> None:
+    """Turn the partial file a killed run left (OUT.mcap.partial) into a complete file.
+
+    Keeps every message up to the last chunk the run finished (a streaming simulation
+    finishes one every second of simulated time), checked against its CRC, and writes them
+    with an index and a summary. PARTIAL is removed when it is OUT.mcap's own
+    (OUT.mcap.partial), else left as it was.
+    """
+    from .recover import recover
+
+    try:
+        r = recover(partial, output)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {r.messages} messages recovered, up to t = {r.end_time:.3f} s")
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -15,12 +15,15 @@ Order. :class:`LogWriter` keeps the messages it is given until :meth:`LogWriter.
 the chunks (1 MiB, zstd, CRC32) cover consecutive stretches of time and a reader of one
 second opens one or two chunks.
 
-Atomicity. The file is written under a hidden name beside the target,
-``.<name>.<random>.partial`` (:func:`partial_prefix`), and renamed into place only when
-finished: a failed run never leaves a half-written file under the requested name and never
-destroys an existing one. A streaming writer (:meth:`LogWriter.flush` every second of
-simulated time) leaves its partial file readable up to its last flush if the process is
-killed; ``hubowalk recover`` turns it into a complete file (:mod:`hubowalk.recover`).
+Atomicity. The file is written under the name :func:`partial_path` gives,
+``OUT.mcap.partial`` beside the target, and renamed into place only when finished: a failed
+run never leaves a half-written file under the requested name and never destroys an existing
+one. While a run writes, it holds a lock on its partial file: a second run on the same output
+is refused (:class:`OutputBusyError`) rather than racing it. A streaming writer
+(:meth:`LogWriter.flush` every second of simulated time) leaves its partial file readable up
+to its last flush if the process is killed; ``hubowalk recover OUT.mcap.partial -o OUT.mcap``
+(:mod:`hubowalk.recover`) turns it into a complete file, and a new run on that output is
+refused until then, so that nothing recoverable is overwritten.
 
 Reading. :func:`verify` checks the file's data-section and summary CRCs before anything is
 decoded, and the reader checks every chunk's CRC: a damaged file raises
@@ -33,7 +36,6 @@ import json
 import math
 import os
 import struct
-import tempfile
 import zlib
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
@@ -95,10 +97,16 @@ def publish(tmp: str, path: str) -> None:
     os.replace(tmp, path)
 
 
-def partial_prefix(path: str) -> str:
-    """The start of the name of the partial file of ``path`` while it is written:
-    ``<dir>/.<name>.``; the file is ``.<name>.<random>.partial``."""
-    return os.path.join(os.path.dirname(os.path.abspath(path)), f".{os.path.basename(path)}.")
+PARTIAL_SUFFIX = ".partial"
+
+
+def partial_path(path: str) -> str:
+    """Where the log of ``path`` is written until it is finished: ``path + ".partial"``."""
+    return os.fspath(path) + PARTIAL_SUFFIX
+
+
+class OutputBusyError(LogError):
+    """The output's partial file exists: another run is writing it, or a killed run left it."""
 
 
 def stamp(t_ns: int) -> dict[str, int]:
@@ -128,7 +136,8 @@ class LogWriter:
     discards it (unless :meth:`close` was already called).
     """
 
-    def __init__(self, path: str | os.PathLike, profile: str = "") -> None:
+    def __init__(self, path: str | os.PathLike, profile: str = "",
+                 partial: str | None = None) -> None:
         import foxglove
         from foxglove.mcap import MCAPWriteOptions
 
@@ -140,19 +149,15 @@ class LogWriter:
             raise LogError(f"{self.path}: the directory {directory} does not exist")
         if os.path.isdir(self.path):
             raise LogError(f"{self.path}: is a directory")
-        try:
-            fd, self._tmp = tempfile.mkstemp(prefix=f".{os.path.basename(self.path)}.",
-                                             suffix=".partial", dir=directory)
-            os.close(fd)
-        except OSError as exc:
-            raise LogError(f"{self.path}: cannot write here: {exc.strerror}") from None
+        self._tmp = partial or partial_path(self.path)
+        self._lock_fd = _claim(self._tmp, self.path)
         self._ctx = foxglove.Context()
         try:
             self._writer = foxglove.open_mcap(
                 self._tmp, allow_overwrite=True, context=self._ctx,
                 writer_options=MCAPWriteOptions(profile=profile, compression_threads=0))
         except Exception as exc:  # the SDK raises its own error type for I/O failures
-            os.unlink(self._tmp)
+            self._release(remove=True)
             raise LogError(f"{self.path}: cannot write: {exc}") from None
         self._channels: dict[str, int] = {}
         self._log: list[Callable[..., None]] = []
@@ -173,9 +178,10 @@ class LogWriter:
 
         if topic in self._channels:
             return self._channels[topic]
-        ch = foxglove.Channel(topic, schema=foxglove.Schema(
-            name=schema.name, encoding=schema.encoding, data=schema.data),
-            message_encoding=schema.message_encoding, context=self._ctx, metadata=metadata)
+        fs = foxglove.Schema(name=schema.name, encoding=schema.encoding, data=schema.data) \
+            if schema.name or schema.data else None
+        ch = foxglove.Channel(topic, schema=fs, message_encoding=schema.message_encoding,
+                              context=self._ctx, metadata=metadata)
         cid = len(self._log)
         self._keep.append(ch)
         self._log.append(ch.base.log)
@@ -221,6 +227,14 @@ class LogWriter:
                              for c in np.unique(chans[rest]).tolist()]
         self._writer.flush()
 
+    def sync(self) -> None:
+        """:meth:`flush`, then make the disk hold it (a power cut loses nothing written)."""
+        self.flush()
+        try:
+            os.fsync(self._lock_fd)
+        except OSError:
+            pass
+
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._writer.write_metadata(name, {k: str(v) for k, v in values.items()})
 
@@ -240,14 +254,61 @@ class LogWriter:
             if keep:
                 publish(self._tmp, self.path)
         finally:
-            if os.path.exists(self._tmp):
-                os.unlink(self._tmp)
+            self._release(remove=True)
+
+    def abandon(self) -> None:
+        """Stop without finishing or removing the partial file (what a killed process leaves;
+        for tests and for a caller that wants the partial kept)."""
+        self._closed = True
+        self._release(remove=False)
+
+    def _release(self, remove: bool) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)           # the lock goes with the descriptor
+            self._lock_fd = None
+        if remove and os.path.exists(self._tmp):
+            os.unlink(self._tmp)
 
     def __enter__(self) -> "LogWriter":
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close(keep=exc_type is None)
+
+
+def _claim(partial: str, path: str) -> int:
+    """Create ``partial`` (exclusively) and lock it; return the locked descriptor."""
+    import fcntl
+
+    try:
+        fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:
+        try:
+            fd = os.open(partial, os.O_RDONLY)
+        except OSError:
+            fd = -1
+        busy = False
+        if fd >= 0:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except OSError:
+                busy = True
+            finally:
+                os.close(fd)
+        if busy:
+            raise OutputBusyError(f"{path}: another run is writing it now ({partial} is "
+                                  "locked); choose another output") from None
+        raise OutputBusyError(f"{path}: {partial} is left from a run that did not finish: "
+                              f"recover it (hubowalk recover {partial} -o {path}) or delete it"
+                              ) from None
+    except OSError as exc:
+        raise LogError(f"{path}: cannot write here: {exc.strerror}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise OutputBusyError(f"{path}: another run is writing it now") from None
+    return fd
 
 
 # ---------------------------------------------------------------------- batch writers

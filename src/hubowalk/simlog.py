@@ -124,7 +124,8 @@ def step_messages(result: SimResult) -> list[tuple[int, dict]]:
     return out
 
 
-def reference_zmp(model, t: np.ndarray, ref: np.ndarray, pm=None) -> np.ndarray:
+def reference_zmp(model, t: np.ndarray, ref: np.ndarray, pm=None,
+                  dt: float | None = None) -> np.ndarray:
     """ZMP (N, 2) of the references as executed, t (N,) s, ref (N, 12): joints by the leg
     kinematics, ZMP by Pinocchio over the sampled motion (central differences of the
     samples; NaN at the ends, and where a controller moved the references, a hold or a foot
@@ -139,7 +140,7 @@ def reference_zmp(model, t: np.ndarray, ref: np.ndarray, pm=None) -> np.ndarray:
         return z
     pm = pm or PinocchioModel(model)
     q = pm.q(solve_joints(model, t, ref, strict=False).qpos())
-    dt = float(np.median(np.diff(t)))
+    dt = dt or float(np.median(np.diff(t)))         # the sample spacing (s)
     z[1:-1] = zmp_from_configurations(pm, q[:-2], q[1:-1], q[2:], dt)
     far = np.hypot(z[:, 0] - ref[:, PELVIS], z[:, 1] - ref[:, PELVIS + 1]) > 0.4
     z[far] = np.nan
@@ -160,7 +161,8 @@ def write_rows_range(log: LogWriter, result: SimResult, a: int, b: int,
         write_poses(log, topic, t, ref[:, base:base + 3], ref[:, base + 3])
     # the planned ZMP of these references: one sample either side for the differences
     lo, hi = max(a - 1, 0), min(b + 1, result.log.n)
-    zr = reference_zmp(result.model, L["t"][lo:hi, 0], L["ref"][lo:hi], pm)
+    zr = reference_zmp(result.model, L["t"][lo:hi, 0], L["ref"][lo:hi], pm,
+                       dt=result.options.control_period)
     zr = zr[a - lo:len(zr) - (hi - b)]
     _rows(log, "/plan/zmp", "hubowalk.Zmp", t, {"x": zr[:, 0], "y": zr[:, 1]},
           "ZMP of the references as executed (m, world), from multibody dynamics")
@@ -235,3 +237,87 @@ def write_simulation(log: LogWriter, result: SimResult, tf_rate: float | None = 
     write_events(log, result.events)
     log.metadata("hubowalk.result", {"fell": str(result.fell).lower(),
                                      "interrupted": str(result.interrupted).lower()})
+
+
+class SimStream:
+    """A simulation log written as the run goes: what a killed process leaves is readable.
+
+    The simulator calls :meth:`append` every second or so of simulated time with the result
+    so far and the log rows that are new (``result.log`` rows ``row_start:row_end``), and
+    :meth:`close` at the end. Each append writes those rows' messages (the last row is kept
+    for the next append: the planned ZMP needs its neighbour), the events and the steps the
+    run has reached, in log-time order, ends the chunk and syncs the file: a kill -9 or a power
+    cut loses at most what came after the last append. The partial file is
+    ``OUT.mcap.partial`` (:func:`hubowalk.mcaplog.partial_path`); ``close`` renames it to
+    ``OUT.mcap``. Same messages as :func:`write_simulation`.
+
+    Args:
+        path: the output file.
+        tf_rate: samples per second of /tf (None: every row).
+    """
+
+    def __init__(self, path: str | os.PathLike, tf_rate: float | None = None) -> None:
+        self.log = LogWriter(path)
+        self.tf_rate = tf_rate
+        self._started = False
+        self._row = 0           # rows written: 0.._row
+        self._events = 0
+        self._steps = 0
+        self._frames: BodyFrames | None = None
+        self._pm = None
+
+    @property
+    def partial_path(self) -> str:
+        return self.log.partial_path
+
+    def _start(self, result: SimResult) -> None:
+        from .zmp import PinocchioModel
+
+        write_start(self.log, result)
+        self._frames = BodyFrames(result.model)
+        self._pm = PinocchioModel(result.model)
+        self._started = True
+
+    def _write(self, result: SimResult, end: int) -> None:
+        if end > self._row:
+            write_rows_range(self.log, result, self._row, end, frames=self._frames,
+                             tf_rate=self.tf_rate, pm=self._pm)
+            self._row = end
+        # the steps whose lift-off the schedule has reached, and the new events
+        L = result.log
+        sched_now = float(L["sched"][self._row - 1, 0]) if self._row else -1.0
+        reached = [r for r in result.records if r.t1 <= sched_now + 1e-9]
+        if len(reached) > self._steps:
+            steps = step_messages(result)[self._steps:len(reached)]
+            write_steps(self.log, steps)
+            self._steps = len(reached)
+        # the events up to the last row written (a later one waits for its rows)
+        t_now = float(L["t"][self._row - 1, 0]) if self._row else -1.0
+        new = [e for e in result.events[self._events:] if e.t <= t_now + 1e-9 or end == L.n]
+        if new:
+            write_events(self.log, new)
+            self._events += len(new)
+
+    def append(self, result: SimResult, row_start: int, row_end: int) -> None:
+        """Write rows up to ``row_end`` (all but the last: it waits for its neighbour), and
+        push them to the disk. ``row_start`` is where the caller's new rows begin (checked:
+        every row is written once, in order)."""
+        if row_start > self._row + 1:
+            raise ValueError(f"rows {self._row}..{row_start} were never appended")
+        if not self._started:
+            if result.log.n == 0:
+                return
+            self._start(result)
+        self._write(result, max(self._row, row_end - 1))
+        self.log.sync()
+
+    def close(self, result: SimResult | None = None, keep: bool = True) -> None:
+        """Write what is left of ``result`` and the verdict, and publish the file (``keep``),
+        or throw it away."""
+        if keep and result is not None and result.log.n:
+            if not self._started:
+                self._start(result)
+            self._write(result, result.log.n)
+            self.log.metadata("hubowalk.result", {"fell": str(result.fell).lower(),
+                                                  "interrupted": str(result.interrupted).lower()})
+        self.log.close(keep=keep and self._started)

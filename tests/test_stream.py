@@ -1,0 +1,146 @@
+"""A log written as the run goes: a killed process leaves a partial file that readers read and
+`hubowalk recover` completes; a second run on one output is refused."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+
+from readers import read_raw
+
+PLAN = "steps:\n  - {stride: 0.05, repeat: 3}\n  - {}\n"
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.simulate import Simulator
+
+    d = tmp_path_factory.mktemp("stream")
+    plan = d / "p.yaml"
+    plan.write_text(PLAN)
+    return Simulator(load_plan(str(plan)), RobotModel.load()).run()
+
+
+def _by_topic(path):
+    return {topic: [(t, m) for _, t, m in msgs] for topic, msgs in read_raw(path).items()}
+
+
+def test_a_streamed_log_holds_the_same_messages_as_one_written_at_the_end(result, tmp_path):
+    from hubowalk.mcaplog import LogWriter
+    from hubowalk.simlog import SimStream, write_simulation
+
+    whole = tmp_path / "whole.mcap"
+    with LogWriter(whole) as log:
+        write_simulation(log, result)
+    streamed = tmp_path / "streamed.mcap"
+    stream = SimStream(streamed)
+    t = result.t
+    edges = list(np.searchsorted(t, np.arange(1.0, t[-1], 1.0))) + [len(t)]
+    start = 0
+    for end in edges:
+        stream.append(result, start, int(end))
+        start = int(end)
+    stream.close(result)
+    a, b = _by_topic(whole), _by_topic(streamed)
+    assert set(a) == set(b)
+    for topic in a:
+        assert sorted(a[topic], key=lambda x: (x[0], str(x[1]))) == \
+            sorted(b[topic], key=lambda x: (x[0], str(x[1]))), topic
+    # chunks of at most about a second, in time order
+    with open(streamed, "rb") as fh:
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    spans = [(c.message_start_time, c.message_end_time) for c in chunks]
+    assert all(e - s <= 1.05e9 for s, e in spans[1:])
+    assert all(b0 >= a1 for (_, a1), (b0, _) in zip(spans, spans[1:]))
+
+
+KILLED = textwrap.dedent("""
+    import os, signal, sys
+    import numpy as np
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.simulate import Simulator
+    from hubowalk.simlog import SimStream
+    res = Simulator(load_plan(sys.argv[1]), RobotModel.load()).run()
+    stream = SimStream(sys.argv[2])
+    t = res.t
+    start = 0
+    for end in np.searchsorted(t, [1.0, 2.0, 3.0]):
+        stream.append(res, start, int(end))
+        start = int(end)
+    # half of the next second is given to the writer, not yet flushed: then kill -9
+    from hubowalk.simlog import write_rows_range
+    write_rows_range(stream.log, res, stream._row, int(np.searchsorted(t, 3.5)))
+    print(stream._row, flush=True)
+    os.kill(os.getpid(), signal.SIGKILL)
+""")
+
+
+def test_kill_9_loses_at_most_the_last_second_and_recover_completes_it(tmp_path, run):
+    plan = tmp_path / "p.yaml"
+    plan.write_text(PLAN)
+    out = tmp_path / "run.mcap"
+    proc = subprocess.run([sys.executable, "-c", KILLED, str(plan), str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -9, proc.stderr
+    rows = int(proc.stdout.split()[0])
+    partial = tmp_path / "run.mcap.partial"
+    assert partial.exists() and not out.exists()
+    # the mcap package reads the partial file up to its end (no footer: a stream)
+    with open(partial, "rb") as fh:
+        n = 0
+        try:
+            for rec in StreamReader(fh, skip_magic=False, validate_crcs=True).records:
+                n += type(rec).__name__ == "Message"
+        except Exception:
+            pass
+    assert n > 0
+    # a new run on that output is refused while the partial is there (nothing overwritten)
+    res = run("plan", plan, "-o", out)
+    assert res.exit_code == 2 and "recover" in res.stderr and "Traceback" not in res.stderr
+    res = run("recover", partial, "-o", out)
+    assert res.exit_code == 0, res.output
+    assert not partial.exists()          # the output's own partial, now complete
+    got = _by_topic(out)
+    pelvis = got["/sim/pelvis"]
+    # every row written before the last append is there: 3 s of simulation
+    assert len(pelvis) >= rows and pelvis[-1][0] >= 2.99e9
+    assert got["/robot_description"] and got["/sim/events"]
+    with open(out, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == sum(len(v) for v in got.values())
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    assert meta["hubowalk.recovered"]["from"] == "run.mcap.partial"
+    assert meta["hubowalk"]["kind"] == "simulation"
+
+
+def test_recover_refuses_what_is_not_a_partial_log(run, tmp_path):
+    junk = tmp_path / "junk.partial"
+    junk.write_bytes(b"not mcap")
+    res = run("recover", junk, "-o", tmp_path / "o.mcap")
+    assert res.exit_code == 2 and "Traceback" not in res.stderr
+    res = run("recover", tmp_path / "none.partial", "-o", tmp_path / "o.mcap")
+    assert res.exit_code == 2
+
+
+def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_path):
+    from hubowalk.mcaplog import LogWriter, OutputBusyError
+
+    out = tmp_path / "o.mcap"
+    first = LogWriter(out)
+    with pytest.raises(OutputBusyError, match="another run"):
+        LogWriter(out)
+    first.close(keep=True)
+    assert out.exists() and not os.path.exists(str(out) + ".partial")
+    with LogWriter(out):                 # free again once the first is done
+        pass
