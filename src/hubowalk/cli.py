@@ -174,7 +174,11 @@ def _load_model(spec: str | None, plan_path: str | None = None):
 @click.option("--rate", type=RATE, metavar="HZ", default=None,
               help="Samples per second (default: the plan's rate, else 100).")
 @click.option("--model", "model_spec", metavar="PATH", default=None, help=MODEL_HELP)
-def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None) -> None:
+@click.option("--tf-rate", type=RATE, metavar="HZ", default=100.0, show_default=True,
+              help="Samples per second of /tf, the robot's frames for viewing (at most the "
+                   "plan's rate).")
+def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None,
+             tf_rate: float) -> None:
     """Generate the trajectories of a step plan and write them to MCAP.
 
     Reads the YAML step plan PLAN.yaml, generates the pelvis and ankle trajectories of the
@@ -182,7 +186,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
     whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
     /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
-    /scene for Foxglove's 3D panel. Prints a summary: steps, duration, distance, mean speed,
+    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration, distance, mean speed,
     and the ZMP margin to the support polygon of every step (negative: outside), with a
     warning when the plan is dynamically infeasible.
 
@@ -218,15 +222,13 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             zmp = plan_zmp(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
         with _stage(f"writing {output}"), LogWriter(output) as log:
-            meta = plan_metadata(plan, rate)
-            meta["model"] = model.path
-            log.metadata("hubowalk", meta)
+            log.metadata("hubowalk", plan_metadata(plan, rate))
             attach_plan_source(log, plan)
+            write_robot(log, model)
             write_trajectory(log, traj)
             write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
             write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            write_robot(log, model)
-            write_tf(log, model, traj.t, joints.qpos())
+            write_tf(log, model, traj.t, joints.qpos(), rate=tf_rate)
     except HubowalkError as exc:
         raise _blame(exc, plan_file, output) from None
     s = summary(traj)
@@ -977,6 +979,50 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
         except OSError as exc:
             raise InputError(f"{path}: cannot write: {exc.strerror}") from None
         console.print(f"{path}: {len(tab.time)} rows, {len(tab.columns)} columns")
+
+
+@export_group.command("ros2")
+@click.argument("input_file", metavar="INPUT.mcap", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The ROS 2 bag file to write.")
+def export_ros2_cmd(input_file: str, output: str) -> None:
+    """Write a hubowalk log as a ROS 2 bag (rosbag2, MCAP storage, CDR messages).
+
+    Standard types: sensor_msgs/JointState (joints, commands), geometry_msgs/PoseStamped
+    (poses), PointStamped (measured ankles, ZMP), WrenchStamped (F/T), sensor_msgs/Imu,
+    tf2_msgs/TFMessage (/tf; fixed joints on /tf_static), std_msgs/String (the URDF on
+    /robot_description, latched; steps, events and controllers as JSON), rcl_interfaces/Log.
+    Needs the rosbags package (pip install 'hubowalk[ros2]').
+    """
+    from .ros2 import export_ros2
+
+    try:
+        counts = export_ros2(input_file, output)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {sum(counts.values())} messages on {len(counts)} topics "
+                  "(rosbag2, MCAP storage, CDR)")
+
+
+@main.command("recover")
+@click.argument("partial", metavar="PARTIAL", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The complete MCAP file to write.")
+def recover_cmd(partial: str, output: str) -> None:
+    """Turn the partial file a killed run left (OUT.mcap.partial) into a complete file.
+
+    Keeps every message up to the last chunk the run finished (a streaming simulation
+    finishes one every second of simulated time), checked against its CRC, and writes them
+    with an index and a summary. PARTIAL is removed when it is OUT.mcap's own
+    (OUT.mcap.partial), else left as it was.
+    """
+    from .recover import recover
+
+    try:
+        r = recover(partial, output)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {r.messages} messages recovered, up to t = {r.end_time:.3f} s")
 
 
 if __name__ == "__main__":  # pragma: no cover
