@@ -330,24 +330,41 @@ def test_a_damaged_mcap_is_an_error_naming_it_never_changed_data(data, which, co
         res = cli("check", "continuity", bad).clean(bad, allowed=(0, 2))
 
 
-@pytest.mark.xfail(strict=True, reason="the readers do not validate CRCs yet (issue 13, item 2: "
-                   "the MCAP reader rewrite); remove this mark when they do")
 def test_a_flipped_byte_in_a_message_is_an_error_not_changed_numbers(logs, tmp_path):
-    """One digit changed in a message of an uncompressed chunk: the chunk's CRC (which the
-    mcap package checks, as the premise shows) no longer matches, so `export csv` must exit
-    2, never write the changed number."""
+    """One byte of the pelvis height changed in a message of an uncompressed chunk: the
+    chunk's CRC (which the mcap package checks, as the premise shows) no longer matches, so
+    `export csv` must exit 2, never write the changed number."""
+    import struct
+
+    from mcap.reader import make_reader as reader_of
+
     src, csvs = logs["plan"]
     plain = tmp_path / "plain.mcap"
     _rewrite(src, plain, lambda topic, i, m: m, compressed=False)
+    with open(plain, "rb") as fh:
+        first = next(m for _, c, m in reader_of(fh).iter_messages(topics=["/plan/pelvis"]))
+    z = _through_protobuf_value(plain, first.data)
     data = bytearray(plain.read_bytes())
-    at = data.index(b'"z": 0.6') + len(b'"z": 0.')
-    data[at] = ord("7")                         # pelvis z 0.6.. -> 0.7..
+    at = data.index(struct.pack("<d", z)) + 6    # a high mantissa byte of the pelvis z
+    data[at] ^= 0x10
     bad = tmp_path / "flipped.mcap"
     bad.write_bytes(bytes(data))
     with pytest.raises(Exception, match="(?i)crc"):
         mcap_ok(bad)
     res = cli("export", "csv", bad, "-o", tmp_path / "csv").clean(bad, allowed=(0, 2))
     assert res.code == 2, "exit 0 with a changed number"
+
+
+def _through_protobuf_value(path: Path, data: bytes) -> float:
+    """The pelvis z of one /plan/pelvis message (protobuf PoseInFrame or JSON)."""
+    with open(path, "rb") as fh:
+        schema, _, _ = next(make_reader(fh).iter_messages(topics=["/plan/pelvis"]))
+    seen: dict = {}
+    if schema.encoding == "protobuf":
+        _through_protobuf(schema, data, lambda m: seen.update(m) or m)
+    else:
+        seen = json.loads(data)
+    return float(seen["pose"]["position"]["z"])
 
 
 # ---------------------------------------------------------------------- output paths
@@ -408,9 +425,32 @@ def test_a_missing_optional_package_is_named(logs, tmp_path, monkeypatch):
 
 # ---------------------------------------------------------------------- continuity
 
+_PROTO_CLASSES: dict = {}
+
+
+def _through_protobuf(schema, data: bytes, change) -> bytes:
+    """Decode a protobuf message with the file's own descriptors (google.protobuf alone),
+    pass it through ``change`` as a dict, encode it again."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
+
+    key = (schema.name, schema.data)
+    if key not in _PROTO_CLASSES:
+        fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+        pool = descriptor_pool.DescriptorPool()
+        for fd in fds.file:
+            pool.Add(fd)
+        _PROTO_CLASSES[key] = message_factory.GetMessageClass(
+            pool.FindMessageTypeByName(schema.name))
+    cls = _PROTO_CLASSES[key]
+    msg = json_format.MessageToDict(cls.FromString(data), preserving_proto_field_name=True,
+                                   always_print_fields_with_no_presence=True)
+    return json_format.ParseDict(change(msg), cls()).SerializeToString()
+
+
 def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
     """Copy an MCAP file with the mcap package alone (schemas, channels, messages,
-    attachments, metadata), passing each message's JSON through ``change(topic, i, msg)``."""
+    attachments, metadata), passing each message (JSON, or protobuf decoded with the file's
+    own descriptors) through ``change(topic, i, msg)``."""
     from mcap.writer import CompressionType, Writer
 
     with open(src, "rb") as fh, open(dst, "wb") as out:
@@ -426,9 +466,12 @@ def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
                                                           channel.message_encoding,
                                                           schemas[schema.id])
             i = counts[channel.topic] = counts.get(channel.topic, -1) + 1
-            msg = change(channel.topic, i, json.loads(message.data))
-            w.add_message(channels[channel.id], message.log_time, json.dumps(msg).encode(),
-                          message.publish_time)
+            if schema.encoding == "protobuf":
+                data = _through_protobuf(schema, message.data,
+                                         lambda m: change(channel.topic, i, m))
+            else:
+                data = json.dumps(change(channel.topic, i, json.loads(message.data))).encode()
+            w.add_message(channels[channel.id], message.log_time, data, message.publish_time)
         fh.seek(0)
         for a in make_reader(fh).iter_attachments():
             w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
