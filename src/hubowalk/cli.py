@@ -7,6 +7,7 @@ here, at the edge, and never as tracebacks.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -40,6 +41,99 @@ class Verdict(click.ClickException):
 
 def _input_error(exc: HubowalkError) -> InputError:
     return InputError(str(exc))
+
+
+def _blame(exc: HubowalkError, plan_file: str, *named: str) -> InputError:
+    """The error's message, naming the plan unless it names its own culprit (the model file,
+    the output, an option)."""
+    from .model import ModelError
+
+    text = str(exc)
+    if isinstance(exc, ModelError) or text.startswith((plan_file, "--", *named)):
+        return InputError(text)
+    return InputError(f"{plan_file}: {text}")
+
+
+def _check_output(path: str, option: str = "-o") -> None:
+    """Refuse, before any work, an output path that cannot be written: empty, a directory,
+    in a directory that does not exist or that this user cannot write."""
+    if not path or not path.strip():
+        raise InputError(f"{option} {path!r}: the output path is empty")
+    if os.path.isdir(path):
+        raise InputError(f"{path}: is a directory (give a file name)")
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise InputError(f"{path}: the directory {directory} does not exist")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: cannot write in {directory} (permission denied)")
+
+
+def _check_size(job: str, output: str | None, samples: float) -> None:
+    from .limits import check
+
+    check(job, samples, output)  # LimitError: a HubowalkError, exit 2 at the caller
+
+
+@contextlib.contextmanager
+def _reading(path: str):
+    """Turn any failure of a reader on a damaged file into exit 2 naming the file. The
+    library's own errors (HubowalkError) and click's pass through unchanged."""
+    try:
+        yield
+    except (HubowalkError, click.ClickException):
+        raise
+    except Exception as exc:  # the mcap reader, zstd, lz4, json on a damaged file
+        text = str(exc).strip().splitlines()
+        raise InputError(f"{path}: not a readable hubowalk file ({type(exc).__name__}"
+                         f"{': ' + text[0][:200] if text else ''})") from None
+
+
+@contextlib.contextmanager
+def _exclusive(output: str):
+    """Hold a lock on OUTPUT while a run writes it: a second run on the same path is
+    refused (exit 2) instead of silently overwriting the first's file. The lock is an
+    advisory flock on a hidden file next to OUTPUT, removed when the run ends (one that a
+    killed run leaves is not held, and the next run takes it over)."""
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): no lock
+        yield
+        return
+    directory = os.path.dirname(os.path.abspath(output))
+    lock = os.path.join(directory, f".{os.path.basename(output)}.lock")
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(f"{output}: another hubowalk run is writing this file; wait for "
+                             "it or choose another name") from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the previous holder removed it between our open and our lock
+    try:
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _stage(text: str):
+    """A spinner with what a long job is doing, on a terminal (nothing otherwise)."""
+    if not err_console.is_terminal:
+        return contextlib.nullcontext()
+    return err_console.status(text)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -80,7 +174,11 @@ def _load_model(spec: str | None, plan_path: str | None = None):
 @click.option("--rate", type=RATE, metavar="HZ", default=None,
               help="Samples per second (default: the plan's rate, else 100).")
 @click.option("--model", "model_spec", metavar="PATH", default=None, help=MODEL_HELP)
-def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None) -> None:
+@click.option("--tf-rate", type=RATE, metavar="HZ", default=100.0, show_default=True,
+              help="Samples per second of /tf, the robot's frames for viewing (at most the "
+                   "plan's rate).")
+def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | None,
+             tf_rate: float) -> None:
     """Generate the trajectories of a step plan and write them to MCAP.
 
     Reads the YAML step plan PLAN.yaml, generates the pelvis and ankle trajectories of the
@@ -88,7 +186,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
     whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
     /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
-    /scene for Foxglove's 3D panel. Prints a summary: steps, duration, distance, mean speed,
+    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration, distance, mean speed,
     and the ZMP margin to the support polygon of every step (negative: outside), with a
     warning when the plan is dynamically infeasible.
 
@@ -105,29 +203,34 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .robotviz import write_robot, write_tf
     from .zmp import plan_zmp, support_margins
 
+    _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
     try:
         plan = load_plan(plan_file)
         model = _load_model(model_spec or plan.model, plan_file)
         rate = rate or plan.rate
-        traj = generate(plan, rate=rate, config=gait_config(plan, model))
+        samples = plan.duration * rate + 1
+        _check_size("plan", output, samples)
+        with _stage(f"generating {samples:,.0f} samples"):
+            traj = generate(plan, rate=rate, config=gait_config(plan, model))
         try:
-            joints = plan_joints(model, traj)
+            with _stage(f"solving the legs' joints at {len(traj.t):,} samples"):
+                joints = plan_joints(model, traj)
         except HubowalkError as exc:
             raise InputError(f"{plan_file}: {exc}") from None
-        zmp = plan_zmp(model, traj, joints)
+        with _stage(f"computing the ZMP of {len(traj.t):,} samples (Pinocchio)"):
+            zmp = plan_zmp(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
-        with LogWriter(output) as log:
-            meta = plan_metadata(plan, rate)
-            meta["model"] = model.path
-            log.metadata("hubowalk", meta)
+        with _stage(f"writing {output}"), LogWriter(output) as log:
+            log.metadata("hubowalk", plan_metadata(plan, rate))
             attach_plan_source(log, plan)
+            write_robot(log, model)
             write_trajectory(log, traj)
             write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
             write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            write_robot(log, model)
-            write_tf(log, model, traj.t, joints.qpos())
+            write_tf(log, model, traj.t, joints.qpos(), rate=tf_rate)
     except HubowalkError as exc:
-        raise _input_error(exc) from None
+        raise _blame(exc, plan_file, output) from None
     s = summary(traj)
     table = RichTable(title=f"{plan.name or os.path.basename(plan_file)} -> {output}",
                       show_header=False, box=None, title_justify="left")
@@ -228,8 +331,14 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
     from .plan import load_plan
     from .simlog import write_simulation
     from .simulate import SimOptions, Simulator
-    from .terrain import BumpError, parse_bump_spec
+    from .terrain import MIN_BUMP_SIZE, BumpError, parse_bump_spec
 
+    _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
+    if seed is not None and roughness < 4 * MIN_BUMP_SIZE:
+        raise InputError(f"--roughness {roughness:g}: with --seed the random course needs a "
+                         f"roughness of at least {4 * MIN_BUMP_SIZE:g} m (or leave out --seed "
+                         "for flat ground)")
     try:
         plan = load_plan(plan_file)
         parsed = []
@@ -238,18 +347,28 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                 parsed.append(parse_bump_spec(spec))
             except BumpError as exc:
                 raise InputError(f"--bump {spec!r}: {exc}") from None
-        options = SimOptions(control_period=control_period, physics_step=physics_step,
-                             disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
-                             roughness=roughness, settle=settle)
+        try:
+            options = SimOptions(control_period=control_period, physics_step=physics_step,
+                                 disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
+                                 roughness=roughness, settle=settle)
+        except HubowalkError as exc:
+            raise InputError(f"--control-period {control_period:g}, --physics-step "
+                             f"{physics_step:g}: {exc}") from None
         model = _load_model(model_spec or plan.model, plan_file)
-        sim = Simulator(plan, model, options)
+        model.check_simulation()
+        _check_size("simulate", output, (plan.duration + settle) / control_period)
+        _check_size("check", None, plan.duration * plan.rate + 1)
         # refuse an unreachable plan before simulating it, as `plan` does
-        plan_joints(model, generate(plan, config=gait_config(plan, model)))
+        traj = generate(plan, config=gait_config(plan, model))
+        plan_joints(model, traj)
+        _refuse_bumps_under_the_feet(plan_file, plan, bumps, parsed, model, traj)
+        try:
+            sim = Simulator(plan, model, options)
+        except BumpError as exc:
+            raise InputError(f"--seed {seed}: the random course: {exc}") from None
         log = LogWriter(output)
     except HubowalkError as exc:
-        text = str(exc)
-        raise InputError(text if text.startswith(plan_file) or text.startswith("--")
-                         else f"{plan_file}: {text}") from None
+        raise _blame(exc, plan_file, output) from None
 
     total = plan.duration + settle
     result = None
@@ -276,6 +395,30 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
         fall = next(e for e in result.events if e.kind == "fall")
         raise Verdict(f"the robot fell at t = {fall.t:.2f} s ({fall.detail}); {output} holds "
                       "the run up to the fall")
+
+
+def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) -> None:
+    """A bump or pit where a foot stands at the start: refused, naming where it came from."""
+    from .gait import LEFT, RIGHT
+    from .terrain import under_the_feet
+
+    feet = {}
+    for side, base in (("left", LEFT), ("right", RIGHT)):
+        x, y, yaw = traj.pos[0, base], traj.pos[0, base + 1], traj.pos[0, base + 3]
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        poly = model.sole_polygon(side)                      # (M, 2) ankle frame
+        feet[side] = np.column_stack([x + c * poly[:, 0] - s_ * poly[:, 1],
+                                      y + s_ * poly[:, 0] + c * poly[:, 1]])
+    named = [(f"{plan_file}: terrain[{i}]", b) for i, b in enumerate(plan.terrain)]
+    named += [(f"--bump {spec!r}", b) for spec, b in zip(specs, parsed)]
+    for where, bump in named:
+        side = under_the_feet(bump, feet)
+        if side is not None:
+            kind = "bump" if bump.height > 0 else "pit"
+            x0, x1 = feet[side][:, 0].min(), feet[side][:, 0].max()
+            raise InputError(f"{where}: the {kind} lies under the {side} foot at the start "
+                             f"(the sole spans x {x0:+.3f} to {x1:+.3f} m); the robot must "
+                             "start on flat ground")
 
 
 def _run_with_progress(sim, total: float):
@@ -317,10 +460,123 @@ def _print_sim_summary(result, output: str) -> None:
     console.print(table)
 
 
+# ---------------------------------------------------------------------- sweep
+
+@main.command("sweep")
+@click.argument("sweep_file", metavar="SWEEP.yaml", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", required=True, metavar="DIR",
+              type=click.Path(file_okay=False), help="The directory of results.csv, "
+              "summary.csv (and runs/ with log: full).")
+@click.option("--workers", type=click.IntRange(1, 4096), default=None, metavar="N",
+              help="Local worker processes (default: one per core; 1: in this process). "
+                   "With --ray auto: the CPUs of the local Ray.")
+@click.option("--ray", "ray_address", metavar="ADDRESS|auto", default=None,
+              help="Run on Ray: 'auto' starts a local Ray, ADDRESS (host:port of `ray start "
+                   "--head`) joins a running cluster. Needs pip install 'hubowalk[ray]'.")
+def sweep_cmd(sweep_file: str, out_dir: str, workers: int | None,
+              ray_address: str | None) -> None:
+    """Run many seeded simulations and count the falls: robustness statistics.
+
+    SWEEP.yaml names plans, seeds, roughness levels, controller sets to disable and
+    simulation options (a list value is a grid axis); every combination is one run, a
+    deterministic function of its plan, terrain, seed and options. DIR/results.csv gets one
+    row per run as it finishes; DIR/summary.csv the success rate per group (plan,
+    roughness, disabled, options) with its 95 % Wilson interval, shown as a table.
+
+    Running the same command again does only the runs still missing (and those that ended
+    in an error). Ctrl-C stops the workers and keeps what finished.
+
+    Exit status: 0 every run ran (falls are results); 1 some run had an error (its row
+    says why); 2 bad input, nothing run; 130 interrupted.
+    """
+    from .sweep import SweepAborted, load_sweep, run_sweep
+
+    try:
+        sweep = load_sweep(sweep_file)
+        outcome = run_sweep(sweep, out_dir, workers=workers, ray=ray_address,
+                            reporter=_SweepProgress())
+    except SweepAborted as exc:
+        raise Verdict(str(exc)) from None
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    _print_sweep_summary(sweep, outcome, out_dir)
+    if outcome.interrupted:
+        err_console.print(f"interrupted: {outcome.ran} runs finished and kept in "
+                          f"{os.path.join(out_dir, 'results.csv')}; run the same command "
+                          "to do the rest")
+        sys.exit(130)
+    if outcome.errors:
+        first = next(r for r in outcome.rows if r["error"])
+        raise Verdict(f"{outcome.errors} of {len(outcome.rows)} runs had an error (the "
+                      f"'error' column says why), first: {first['plan']} seed {first['seed']}:"
+                      f" {first['error']}")
+
+
+class _SweepProgress:
+    """The sweep's progress bar on stderr: runs done, falls so far, errors, time left."""
+
+    def __init__(self) -> None:
+        self.bar = None
+        self.falls = self.errors = self.todo = 0
+
+    def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
+        if skipped:
+            err_console.print(f"skipping {skipped} of {total} runs already in results.csv")
+        if retried:
+            err_console.print(f"running {retried} runs again that had an error")
+        err_console.print(f"{todo} runs to do on {where}")
+        self.todo = todo
+
+    def begin(self) -> None:
+        if not self.todo or not err_console.is_terminal:
+            return
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+
+        self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("runs, {task.fields[falls]} falls, "
+                                       "{task.fields[errors]} errors"),
+                            TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
+                            console=err_console, transient=True)
+        self.bar.start()
+        self.task = self.bar.add_task("sweep", total=self.todo, falls=0, errors=0)
+
+    def done(self, row: dict) -> None:
+        self.falls += row["fell"] == "1"
+        self.errors += bool(row["error"])
+        if self.bar is not None:
+            self.bar.update(self.task, advance=1, falls=self.falls, errors=self.errors)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
+    table = RichTable(title=f"{sweep.name or os.path.basename(sweep.source or 'sweep')} -> "
+                            f"{out_dir}: success rate (95 % Wilson interval)",
+                      title_justify="left")
+    for col in ("plan", "roughness (m)", "disabled", *sweep.option_columns):
+        table.add_column(col, no_wrap=col in ("plan", "disabled"))
+    for col in ("runs", "falls", "success", "95 % interval", "errors"):
+        table.add_column(col, justify="right")
+    for g in outcome.summary:
+        n = int(g["runs"])
+        rate = f"{float(g['success']) * 100:.0f} %" if n else "-"
+        ci = (f"{float(g['success_low']) * 100:.0f}-{float(g['success_high']) * 100:.0f} %"
+              if n else "-")
+        errors = int(g["errors"])
+        table.add_row(g["plan"], f"{float(g['roughness']):g}", g["disabled"],
+                      *(f"{float(g[c]):g}" for c in sweep.option_columns), str(n),
+                      g["falls"], rate, ci, f"[red]{errors}[/]" if errors else "0")
+    console.print(table)
+
+
 # ---------------------------------------------------------------------- plot, render
 
 @main.command("plot")
-@click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
+@click.argument("input_file", metavar="INPUT", type=click.Path())
 @click.option("-o", "--output", "output", required=True, metavar="FIGURE",
               type=click.Path(dir_okay=False), help="The figure: .png, .svg or .pdf.")
 @click.option("--kind", type=click.Choice(["profile", "marking", "forward", "zmp", "ft",
@@ -332,7 +588,9 @@ def _print_sim_summary(result, output: str) -> None:
 def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> None:
     """Redraw the paper's figures from a plan or a run.
 
-    INPUT is a plan (.yaml) or an MCAP file from `hubowalk plan` or `hubowalk simulate`.
+    INPUT is a plan (.yaml) or an MCAP file from `hubowalk plan` or `hubowalk simulate`,
+    or the directory of a `hubowalk sweep` (success rate against roughness per plan with
+    95 % intervals, and a gain grid as a heat map; --kind does not apply).
 
     \b
       profile   ankle and pelvis x against time, t1, t0, t2 marked (Fig. 5, 6)
@@ -353,21 +611,37 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
     from .mcaplog import publish
     from .plots import FORMATS, load_walk, plot
 
+    _check_output(output)
     ext = os.path.splitext(output)[1].lower()
     if ext not in FORMATS:
         raise InputError(f"{output}: the figure must be .png, .svg or .pdf")
     directory = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(directory):
-        raise InputError(f"{output}: the directory {directory} does not exist")
+    if os.path.isdir(input_file):      # a sweep's directory: success rates (hubowalk.sweepplot)
+        from .sweepplot import plot_sweep
+
+        try:
+            what = plot_sweep(input_file, output, width=size[0], height=size[1], dpi=dpi)
+        except HubowalkError as exc:
+            raise _input_error(exc) from None
+        console.print(f"{output}: {what}")
+        return
     try:
-        walk = load_walk(input_file)
+        with _reading(input_file), _stage(f"reading {input_file}"):
+            walk = load_walk(input_file)
         kind = kind or ("zmp" if walk.is_run else "profile")
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
-                                   dir=directory)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
+                                       dir=directory)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") \
+                from None
         os.close(fd)
         try:
-            plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
+            with _reading(input_file), _stage(f"drawing {output}"):
+                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
             publish(tmp, output)
+        except OSError as exc:
+            raise InputError(f"{output}: cannot write: {exc.strerror}") from None
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
@@ -396,15 +670,48 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     libEGL) unless MUJOCO_GL says otherwise (osmesa: apt install libosmesa6). .mp4 needs
     imageio-ffmpeg, .gif Pillow: pip install 'hubowalk[plot]'.
     """
+    _check_output(output)
+    ext = os.path.splitext(output)[1].lower()
+    needs = {".png": ("PIL", "Pillow"), ".gif": ("PIL", "Pillow"),
+             ".mp4": ("imageio_ffmpeg", "imageio-ffmpeg")}.get(ext)
+    if needs is not None:
+        try:
+            __import__(needs[0])
+        except ImportError:
+            raise InputError(f"{output}: writing {ext} needs {needs[1]}: pip install "
+                             "'hubowalk[plot]'") from None
     os.environ.setdefault("MUJOCO_GL", "egl")
     from .render import render_run
 
     try:
-        n = render_run(input_file, output, fps=fps, width=size[0], height=size[1], speed=speed,
-                       at=at)
+        with _reading(input_file), _render_progress() as report:
+            n = render_run(input_file, output, fps=fps, width=size[0], height=size[1],
+                           speed=speed, at=at, progress=report)
     except HubowalkError as exc:
         raise _input_error(exc) from None
+    except OSError as exc:
+        raise InputError(f"{output}: cannot write: {exc.strerror}") from None
     console.print(f"{output}: {n} frames at {fps:g} fps, {size[0]}x{size[1]}")
+
+
+@contextlib.contextmanager
+def _render_progress():
+    """A frame counter on a terminal; the callback render_run calls per frame."""
+    if not err_console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
+        TimeRemainingColumn
+
+    with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("frames"), TimeRemainingColumn(), console=err_console,
+                  transient=True) as bar:
+        task = bar.add_task("render", total=None)
+
+        def report(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield report
 
 
 # ---------------------------------------------------------------------- check
@@ -444,6 +751,67 @@ def _report_table(title: str, reports) -> RichTable:
     return table
 
 
+def _plan_of_file(path: str):
+    """The plan a file of `hubowalk plan` was made from (its attached YAML), its rate and
+    model, or None for any other file (a simulation, another writer's, no attachment)."""
+    from mcap.reader import make_reader
+
+    from .mcaplog import read_metadata
+    from .plan import parse_plan
+
+    meta = read_metadata(path).get("hubowalk", {})
+    if meta.get("kind") != "plan" or not meta.get("rate"):
+        return None
+    with open(path, "rb") as fh:
+        texts = [a for a in make_reader(fh, validate_crcs=True).iter_attachments()
+                 if a.media_type == "application/yaml"]
+    if len(texts) != 1:
+        return None
+    plan = parse_plan(texts[0].data.decode("utf-8"), f"{path} (its plan, {texts[0].name})")
+    return plan, float(meta["rate"]), meta.get("model") or None
+
+
+def _exact_sections(path: str, data, topics):
+    """For a file of `hubowalk plan` that carries its plan: the plan's pieces checked exactly
+    at every boundary, and every sample of the pose and joint topics against the closed form
+    at its time. Returns (sections, topics judged exactly); none for other files."""
+    from .continuity import check_against, check_pieces
+    from .gait import CHANNELS, LEFT, PELVIS, RIGHT, generate
+    from .joints import gait_config, plan_joints
+    from .tables import table as topic_table
+
+    with _reading(path):
+        found = _plan_of_file(path)
+    if found is None:
+        return [], set()
+    plan, rate, model_path = found
+    model = _load_model(model_path)
+    _check_size("check", None, plan.duration * rate + 1)
+    traj = generate(plan, rate=rate, config=gait_config(plan, model))
+    sections = [(f"analytic (the file's plan): {len(traj.pieces.t_start) - 1} piece "
+                 "boundaries", check_pieces(traj.pieces, CHANNELS))]
+    exact = set()
+    bases = {"/plan/pelvis": PELVIS, "/plan/ankle/left": LEFT, "/plan/ankle/right": RIGHT}
+    for topic in topics:
+        with _reading(path):
+            tab = topic_table(data[topic])
+            got = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+        if topic in bases:
+            b = bases[topic]
+            ref = {f"{topic}.{k}": traj.pos[:, b + i] for i, k in enumerate("x y z yaw".split())}
+            angles = (f"{topic}.yaw",)
+        elif topic == "/plan/joints":
+            joints = plan_joints(model, traj)
+            ref = {f"{topic}.{n}": joints.q[:, i] for i, n in enumerate(joints.names)}
+            angles = ()
+        else:
+            continue
+        sections.append((f"{topic}: {len(tab.time)} samples against the plan's closed form",
+                         check_against(tab.time, got, traj.t, ref, angles)))
+        exact.add(topic)
+    return sections, exact
+
+
 @check_group.command("continuity")
 @click.argument("input_file", metavar="INPUT", type=click.Path(dir_okay=False))
 def check_continuity(input_file: str) -> None:
@@ -454,9 +822,11 @@ def check_continuity(input_file: str) -> None:
 
     For a plan, the jumps in position and velocity at every boundary between the closed-form
     pieces are evaluated exactly (tolerance 1e-9), and the trajectory sampled at the plan's
-    rate is checked as a file would be. For a file, every signal of the reference topics
-    (/plan/pelvis, /plan/ankle/*, /plan/joints, /sim/command) is checked from its samples,
-    with tolerances that follow the sample rate (see hubowalk.continuity).
+    rate is checked as a file would be. A file of `hubowalk plan` carries its plan: its
+    pieces are checked exactly, and every sample of /plan/pelvis, /plan/ankle/* and
+    /plan/joints must equal the closed form at its time. For other files, every signal of
+    the reference topics is checked from its samples, with tolerances that follow the sample
+    rate and the signal's acceleration around each sample (see hubowalk.continuity).
 
     Prints a table (signal, largest jump, where) and exits 1, naming the worst offenders,
     when any signal is broken.
@@ -469,7 +839,8 @@ def check_continuity(input_file: str) -> None:
             from .mcaplog import read_topics
             from .tables import table as topic_table
 
-            data = read_topics(input_file, None)
+            with _reading(input_file), _stage(f"reading {input_file}"):
+                data = read_topics(input_file, None)
             topics = [t for t in CHECKED_TOPICS if t in data]
             exclude = []
             if "/sim/events" in data:
@@ -486,9 +857,17 @@ def check_continuity(input_file: str) -> None:
             if not topics:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
+            exact = _exact_sections(input_file, data, topics)
+            sections += exact[0]
             for topic in topics:
-                tab = topic_table(data[topic])
-                signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                if topic in exact[1]:
+                    continue
+                with _reading(input_file):
+                    tab = topic_table(data[topic])
+                    signals = {f"{topic}.{k}": v for k, v in tab.numeric().items()}
+                    if len(tab.time) > 1 and not np.all(np.diff(tab.time) > 0):
+                        raise InputError(f"{input_file}: {topic}: the sample times do not "
+                                         "increase")
                 sections.append((f"{topic}: {len(tab.time)} samples",
                                  check_samples(tab.time, signals, exclude)))
         else:
@@ -496,6 +875,7 @@ def check_continuity(input_file: str) -> None:
             from .plan import load_plan
 
             plan = load_plan(input_file)
+            _check_size("check", None, plan.duration * plan.rate + 1)
             traj = generate(plan)
             sections.append((f"analytic: {len(traj.pieces.t_start) - 1} piece boundaries",
                              check_pieces(traj.pieces, CHANNELS)))
@@ -503,7 +883,7 @@ def check_continuity(input_file: str) -> None:
                              check_samples(traj.t, {c: traj.pos[:, i]
                                                     for i, c in enumerate(CHANNELS)})))
     except HubowalkError as exc:
-        raise _input_error(exc) from None
+        raise _blame(exc, input_file) from None
     broken = []
     for title, reports in sections:
         console.print(_report_table(title, reports))
@@ -571,14 +951,18 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     from .mcaplog import LogError, list_topics, read_topics
     from .tables import csv_name, table as topic_table
 
+    if not out_dir or not out_dir.strip():
+        raise InputError(f"-o {out_dir!r}: the output directory is empty")
     try:
-        available = list_topics(input_file)
-        wanted = list(dict.fromkeys(topics)) or list(available)
-        missing = [t for t in wanted if t not in available]
-        if missing:
-            raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
-                             f"{', '.join(sorted(available))})")
-        data = read_topics(input_file, wanted)
+        with _reading(input_file), _stage(f"reading {input_file}"):
+            available = list_topics(input_file)
+            wanted = list(dict.fromkeys(topics)) or list(available)
+            missing = [t for t in wanted if t not in available]
+            if missing:
+                raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
+                                 f"{', '.join(sorted(available))})")
+            data = read_topics(input_file, wanted)
+            tables = {topic: topic_table(data[topic]) for topic in wanted if topic in data}
     except (HubowalkError, LogError) as exc:
         raise _input_error(exc) from None
     try:
@@ -588,13 +972,57 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     for topic in wanted:
         if topic not in data:  # a registered topic with no messages
             continue
-        tab = topic_table(data[topic])
+        tab = tables[topic]
         path = os.path.join(out_dir, csv_name(topic))
         try:
             _write_csv(path, tab.time, tab.columns)
         except OSError as exc:
             raise InputError(f"{path}: cannot write: {exc.strerror}") from None
         console.print(f"{path}: {len(tab.time)} rows, {len(tab.columns)} columns")
+
+
+@export_group.command("ros2")
+@click.argument("input_file", metavar="INPUT.mcap", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The ROS 2 bag file to write.")
+def export_ros2_cmd(input_file: str, output: str) -> None:
+    """Write a hubowalk log as a ROS 2 bag (rosbag2, MCAP storage, CDR messages).
+
+    Standard types: sensor_msgs/JointState (joints, commands), geometry_msgs/PoseStamped
+    (poses), PointStamped (measured ankles, ZMP), WrenchStamped (F/T), sensor_msgs/Imu,
+    tf2_msgs/TFMessage (/tf; fixed joints on /tf_static), std_msgs/String (the URDF on
+    /robot_description, latched; steps, events and controllers as JSON), rcl_interfaces/Log.
+    Needs the rosbags package (pip install 'hubowalk[ros2]').
+    """
+    from .ros2 import export_ros2
+
+    try:
+        counts = export_ros2(input_file, output)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {sum(counts.values())} messages on {len(counts)} topics "
+                  "(rosbag2, MCAP storage, CDR)")
+
+
+@main.command("recover")
+@click.argument("partial", metavar="PARTIAL", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", required=True, metavar="OUT.mcap",
+              type=click.Path(dir_okay=False), help="The complete MCAP file to write.")
+def recover_cmd(partial: str, output: str) -> None:
+    """Turn the partial file a killed run left (OUT.mcap.partial) into a complete file.
+
+    Keeps every message up to the last chunk the run finished (a streaming simulation
+    finishes one every second of simulated time), checked against its CRC, and writes them
+    with an index and a summary. PARTIAL is removed when it is OUT.mcap's own
+    (OUT.mcap.partial), else left as it was.
+    """
+    from .recover import recover
+
+    try:
+        r = recover(partial, output)
+    except HubowalkError as exc:
+        raise _input_error(exc) from None
+    console.print(f"{output}: {r.messages} messages recovered, up to t = {r.end_time:.3f} s")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,4 +1,6 @@
-"""Why a simulated walk fell: what happened first, and which way the robot went.
+"""Fall detection, and why a simulated walk fell.
+
+:class:`FallDetector`: the run ends when the torso tilts past a limit or the pelvis sinks.
 
 A fall is told by its first cause among what the simulation noticed in the seconds before it
 (the events of the run), and by the direction it fell (the torso's roll and pitch when the
@@ -17,8 +19,11 @@ swing foot hit a bump at step 7, then rolled right".
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterable, Protocol
+
+from .events import Event
 
 #: how far back before the fall an event may be its cause (s)
 LOOKBACK = 3.0
@@ -76,3 +81,19 @@ def fall_cause(events: Iterable[EventLike], t_fall: float, roll: float, pitch: f
     if key == "trip":
         return FallCause(key, way, f"{what}, then {way}")
     return FallCause(key, way, f"{way} after {what}")
+
+
+class FallDetector:
+    """A fall: tilt (the angle between the pelvis's Z axis and the world's) over ``max_tilt``
+    (rad), or the pelvis below ``min_height`` (m)."""
+
+    def __init__(self, max_tilt: float, min_height: float) -> None:
+        self.max_tilt = max_tilt
+        self.min_height = min_height
+
+    def check(self, t: float, tilt: float, height: float, step: int) -> Event | None:
+        """The fall event if this state is a fall, else None."""
+        if tilt > self.max_tilt or height < self.min_height:
+            return Event(t, "fall", step, f"tilt {math.degrees(tilt):.1f} deg, pelvis height "
+                                          f"{height:.3f} m")
+        return None
