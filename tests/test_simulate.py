@@ -79,7 +79,8 @@ def test_damping_lowers_the_single_support_oscillation(marking_run, marking):
 
 
 def test_landing_orientation_lowers_the_landing_moment_on_an_uneven_landing():
-    plan = Plan(steps=(Step(),) * 6 + (Step(),))
+    # walking on (marking time would land where it started: the robot would stand on it)
+    plan = Plan(steps=(Step(stride=0.1),) * 6 + (Step(),))
     rec = generate(plan, config=gait_config(plan, MODEL)).steps[3]
     side = 1.0 if rec.swing == "left" else -1.0
     # a 6 mm bump under the outer half of the sole where step 3 lands

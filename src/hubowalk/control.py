@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from typing import ClassVar, Literal, Protocol
 
-from .controllers import (Damping, DampingGains, LandingGains, LandingOrientation,
-                          ZmpControl, ZmpGains)
+from .controllers import (AttitudeGains, Damping, DampingGains, LandingGains,
+                          LandingOrientation, TorsoAttitude, ZmpControl, ZmpGains)
 from .landing import LandingScheduler
 from .sensing import Reading
 from .sides import SIDES
@@ -145,3 +145,39 @@ class ZmpPelvisControl:
             z.active = False
         tick.pelvis_dx += z.dx
         tick.pelvis_dy += z.dy
+
+
+class TorsoAttitudeControl:
+    """Torso attitude feedback on the ankles of the feet that carry weight (measured: the F/T
+    sensor over the contact threshold), whatever the schedule says, except while a landing
+    hold searches the ground (the body must be let down into a pit). The torso's roll and
+    pitch come from its orientation (the inclination sensor), their rates from the gyro.
+    See :class:`~hubowalk.controllers.TorsoAttitude`."""
+
+    name: ClassVar[str] = "torso_attitude"
+    stage: ClassVar[Stage] = "ankle"
+
+    def __init__(self, gains: AttitudeGains, gyro: int) -> None:
+        self.ankles = {s: TorsoAttitude(gains) for s in SIDES}
+        self.gyro = gyro
+
+    def reset(self) -> None:
+        for a in self.ankles.values():
+            a.reset()
+
+    def update(self, tick: Tick) -> None:
+        d = tick.d
+        w, x, y, z = d.qpos[3], d.qpos[4], d.qpos[5], d.qpos[6]
+        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+        gx, gy = float(d.sensordata[self.gyro]), float(d.sensordata[self.gyro + 1])
+        holding = tick.schedule.holding       # the foot searches the ground: let the body go
+        w = tick.reading.wrench
+        total = max(w["left"][2], 0.0) + max(w["right"][2], 0.0)
+        for s in SIDES:
+            a = self.ankles[s]
+            share = max(w[s][2], 0.0) / total if total > 0.0 else 0.0
+            a.update(roll, pitch, tick.reading.touching[s] and not holding, tick.dt, gx, gy,
+                     share)
+            tick.ankle_roll[s] += a.roll
+            tick.ankle_pitch[s] += a.pitch

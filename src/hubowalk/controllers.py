@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp")
+CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude")
 
 
 @dataclass(frozen=True)
@@ -239,16 +239,22 @@ class ZmpControl:
 class AttitudeGains:
     """Torso attitude feedback: ankle offset per radian of torso roll and pitch (rad/rad) and
     per rad/s of their rates (s, from the gyro), the time constant (s) of the filter on the
-    inclination, the largest offset (rad) and how fast (s) an ankle that stops carrying
-    weight lets its offset go."""
+    inclination, the largest offset (rad) and the time constant (s) with which an ankle
+    engages when it carries weight and lets go when it does not."""
 
-    roll: float = 1.0
+    roll: float = 0.5
     pitch: float = 1.0
-    roll_rate: float = 0.3
+    roll_rate: float = 0.15
     pitch_rate: float = 0.3
     filter: float = 0.08
+    deadband: float = 0.0
     limit: float = 0.1
     recovery: float = 0.1
+
+
+def _dead(x: float, band: float) -> float:
+    """``x`` less a dead band either side of zero."""
+    return x - band if x > band else (x + band if x < -band else 0.0)
 
 
 class TorsoAttitude:
@@ -256,8 +262,8 @@ class TorsoAttitude:
     ``u_m = u + k theta_f + k_d omega_f`` with ``theta_f`` the torso's roll or pitch (the
     inclination sensor) and ``omega_f`` its rate (the gyro), each through a first-order
     filter (unfiltered, the gyro's landing impacts make the loaded ankles chatter); the
-    sign turns the ankle so that the floor's reaction rights the torso. Unloaded, the offset
-    recovers to zero."""
+    sign turns the ankle so that the floor's reaction rights the torso. The offset scales
+    with the foot's share of the weight and engages or lets go smoothly."""
 
     def __init__(self, gains: AttitudeGains | None = None) -> None:
         self.g = gains or AttitudeGains()
@@ -266,22 +272,28 @@ class TorsoAttitude:
     def reset(self) -> None:
         self.f_roll = self.f_pitch = self.w_roll = self.w_pitch = 0.0
         self.roll = self.pitch = 0.0
+        self.engaged = 1.0
         self.active = False
 
     def update(self, torso_roll: float, torso_pitch: float, loaded: bool, dt: float,
-               roll_rate: float = 0.0, pitch_rate: float = 0.0) -> None:
+               roll_rate: float = 0.0, pitch_rate: float = 0.0, share: float = 1.0) -> None:
+        """``share``: the part of the robot's weight this foot carries (0..1); the offset
+        scales with it, so that a lightly loaded foot (landing, lifting) is not turned on the
+        ground (it would creep)."""
         g = self.g
         a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
         self.f_roll += a * (torso_roll - self.f_roll)
         self.f_pitch += a * (torso_pitch - self.f_pitch)
         self.w_roll += a * (roll_rate - self.w_roll)
         self.w_pitch += a * (pitch_rate - self.w_pitch)
+
         self.active = loaded
-        if loaded:
-            r = g.roll * self.f_roll + g.roll_rate * self.w_roll
-            p = g.pitch * self.f_pitch + g.pitch_rate * self.w_pitch
-            self.roll = min(max(r, -g.limit), g.limit)
-            self.pitch = min(max(p, -g.limit), g.limit)
-        else:
-            self.roll = _recover(self.roll, dt, g.recovery)
-            self.pitch = _recover(self.pitch, dt, g.recovery)
+        # engaged while loaded, let go when not, both over ``recovery`` (no kick either way)
+        target = 1.0 if loaded else 0.0
+        self.engaged = target + (self.engaged - target) * math.exp(-dt / g.recovery) \
+            if g.recovery > 0.0 else target
+        share = self.engaged * min(max(share, 0.0), 1.0)
+        r = share * (g.roll * _dead(self.f_roll, g.deadband) + g.roll_rate * self.w_roll)
+        p = share * (g.pitch * _dead(self.f_pitch, g.deadband) + g.pitch_rate * self.w_pitch)
+        self.roll = min(max(r, -g.limit), g.limit)
+        self.pitch = min(max(p, -g.limit), g.limit)

@@ -10,7 +10,15 @@ The paper's time scheduler runs the walking pattern on its own clock (the *sched
   schedule clock stops while the foot keeps reaching down (:class:`LandingTiming`) until it
   touches or the wait runs out.
 - A swing foot that meets the ground before its landing, in the second half of its swing and
-  above the deadband (a bump), stops where it met it (an *early touch-down*).
+  above the deadband (a bump), stops where it met it (an *early touch-down*), its reference
+  levelling off smoothly (a soft maximum over :data:`EARLY_SMOOTH`, not a kink).
+- When a hold ends on contact the foot's reference does not jump to the ground it found: it
+  starts from where the foot is (or where the hold had reached) and comes to the ground over
+  :data:`SOFT_LANDING` seconds (a soft landing instead of a slam).
+- Contact, not only the schedule, says which foot supports: a foot that has not left the
+  ground since its lift-off time (its F/T under :data:`LIFT_FORCE`) still supports. A swing
+  foot that touches in the first part of its swing, after it left the ground, has hit
+  something: a ``swing_contact`` event (a trip).
 - A foot that stood off the plan's ground returns to it over the first :data:`OFFSET_BLEND`
   of its next swing, on a cycloid ``b(u) = u - sin(2 pi u) / 2 pi``, while it has hardly moved
   forward (so that it clears the edge of the pit or bump it stood on).
@@ -37,6 +45,20 @@ from .sides import SIDES
 GROUND_DEADBAND = 0.008
 #: a foot that stood off the plan's ground returns to it over this fraction of its next swing
 OFFSET_BLEND = 0.4
+#: a swing foot has left the ground once its normal force is under this (N)
+LIFT_FORCE = 30.0
+#: how long a foot takes to come to the ground a landing hold found (s)
+SOFT_LANDING = 0.15
+#: the width of the soft maximum that levels an early touch-down's reference off (m)
+EARLY_SMOOTH = 0.002
+#: a swing foot touching before this fraction of its swing has tripped
+TRIP_PHASE = 0.6
+
+
+def _soft_max(a: float, b: float, eps: float) -> float:
+    """``max(a, b)`` with a continuous slope: ``b + eps log(1 + exp((a - b) / eps))``."""
+    x = (a - b) / eps
+    return a + eps * math.log1p(math.exp(-x)) if x > 0.0 else b + eps * math.log1p(math.exp(x))
 #: index of each ankle's first channel in the generator's 12 channels
 ANKLE_CHANNEL = {"left": LEFT, "right": RIGHT}
 _ANKLE_Z = tuple((s, ANKLE_CHANNEL[s] + 2) for s in SIDES)
@@ -68,9 +90,18 @@ class LandingScheduler:
         self.offset = {"left": 0.0, "right": 0.0}        # ground found under each foot (m)
         self.offset_from = {"left": 0.0, "right": 0.0}   # ... when its swing began
         self.early: dict[str, float | None] = {"left": None, "right": None}
+        self.soft: dict[str, list[float] | None] = {"left": None, "right": None}
+        self.lifted = {"left": -1, "right": -1}   # the step whose swing left the ground
+        self.landed = {"left": -1, "right": -1}   # ... and touched it again (a landing)
+        self.tripped = {"left": -1, "right": -1}
         self.swing: str | None = None   # the swinging leg at this tick (None: both support)
         self.step = -1                  # the step at this tick
         self.at_rest = False            # the walk is over: the robot stands
+
+    def stand_on(self, ground: dict[str, float]) -> None:
+        """The feet start on the ground found under their soles (m, from the plan's)."""
+        for s, h in ground.items():
+            self.offset[s] = self.offset_from[s] = h
 
     @property
     def holding(self) -> bool:
@@ -115,6 +146,10 @@ class LandingScheduler:
             side = records[self.last_checked].swing
             if timing.update(touching[side], self.dt):
                 self._settle(side, self._ground(d, side) if touching[side] else -timing.reach)
+                if touching[side]:
+                    # from where the foot is (or the hold reached, if lower) to the ground
+                    now = float(d.xpos[self.sensors.ankle_body[side]][2]) - self.ankle_height
+                    self.soft[side] = [max(now, -timing.reach) - self.offset[side], 0.0]
                 self.hold_times.append(timing.waited)
                 text = f"waited {timing.waited:.3f} s, reached {timing.reach * 1000:.1f} mm lower"
                 if timing.timed_out:
@@ -140,6 +175,16 @@ class LandingScheduler:
                 self.offset_from[s] = self.offset[s]
             ref[z] += self.offset[s]
             if lifted:
+                if self.lifted[s] != k and reading.wrench[s][2] < LIFT_FORCE:
+                    self.lifted[s] = k
+                if self.lifted[s] == k and touching[s]:
+                    if u > 0.5:
+                        self.landed[s] = k
+                    elif u < TRIP_PHASE and self.tripped[s] != k:
+                        self.tripped[s] = k
+                        self.events.append(Event(d.time, "swing_contact", k,
+                                                 f"{s} foot met the ground at {u:.0%} of "
+                                                 "its swing"))
                 # early touch-down (a bump): the foot stops where it met the ground
                 if self.early[s] is None and touching[s] and u > 0.5 and \
                         self._ground(d, s) >= GROUND_DEADBAND:
@@ -150,14 +195,23 @@ class LandingScheduler:
                                              "its swing"))
                 early = self.early[s]
                 if early is not None:
-                    ref[z] = max(ref[z], self.ankle_height + early)
+                    ref[z] = _soft_max(ref[z], self.ankle_height + early, EARLY_SMOOTH)
+            soft = self.soft[s]
+            if soft is not None:
+                v = min(soft[1] / SOFT_LANDING, 1.0)
+                ref[z] += soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
+                soft[1] += self.dt
+                if v >= 1.0:
+                    self.soft[s] = None
         if timing.holding:
             ref[ANKLE_CHANNEL[records[self.last_checked].swing] + 2] -= timing.reach
         self.at_rest = gen.stopped and t >= gen.end_time - 1e-9
 
     def support(self, side: str) -> bool:
-        """The schedule calls this foot a support foot (or it touched down early)."""
-        return self.swing != side or self.early[side] is not None
+        """This foot supports: the schedule says so, or it touched down early on a bump, or it
+        has not left the ground since its lift-off time."""
+        return self.swing != side or self.early[side] is not None or \
+            self.lifted[side] != self.step
 
     def advance(self) -> None:
         """After a control period: the schedule moves on, unless a landing holds it (it keeps

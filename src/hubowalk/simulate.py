@@ -26,11 +26,13 @@ from typing import Callable
 import numpy as np
 
 from .control import (Controller, DampingControl, LandingOrientationControl, Tick,
+                      TorsoAttitudeControl,
                       ZmpPelvisControl)
-from .controllers import (CONTROLLERS, DampingGains, LandingGains, TimingGains, ZmpGains)
+from .controllers import (CONTROLLERS, AttitudeGains, DampingGains, LandingGains, TimingGains,
+                          ZmpGains)
 from .errors import HubowalkError
 from .events import Event
-from .falls import FallDetector
+from .falls import FallDetector, fall_cause
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick
@@ -40,7 +42,7 @@ from .plan import Plan
 from .recording import LogLevel, Recorder, SimLog, measured_margins
 from .sensing import Reading, SensorError, Sensors
 from .sides import SIDES
-from .simscene import build_scene, random_course
+from .simscene import build_scene, footholds, ground_under, random_course
 from .terrain import Bump
 
 __all__ = ["Event", "SimLog", "SimOptions", "SimResult", "SimulationError", "Simulator"]
@@ -68,6 +70,7 @@ class SimOptions:
     landing_gains: LandingGains = field(default_factory=LandingGains)
     timing_gains: TimingGains = field(default_factory=TimingGains)
     zmp_gains: ZmpGains = field(default_factory=ZmpGains)
+    attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -152,9 +155,8 @@ class Simulator:
         self.options = opt = options or SimOptions()
         self.config = model.gait_config(plan)
         terrain = tuple(plan.terrain) + tuple(opt.bumps)
-        if opt.seed is not None:
-            length = abs(sum(s.stride for s in plan.steps)) / 2.0 + 0.5
-            terrain += random_course(opt.seed, length, opt.roughness)
+        if opt.seed is not None:      # along the plan's own footholds and swing paths
+            terrain += random_course(opt.seed, footholds(plan, self.config), opt.roughness)
         self.terrain = terrain
         self.mj = m = build_scene(_scene_for(model), terrain)
         m.opt.timestep = opt.physics_step
@@ -188,6 +190,16 @@ class Simulator:
         gen = WalkGenerator(self.config)
         gen.push(self.plan.steps[0])
         pos = gen.sample(0.0)[None].copy()
+        # the robot is set down on its course: each foot on the ground under its sole
+        self.start_ground = {}
+        for side, base in (("left", LEFT), ("right", RIGHT)):
+            P = self.model.sole_polygon(side)
+            sole = (float(P[:, 0].max()), float(-P[:, 0].min()),
+                    float(P[:, 1].max() - P[:, 1].min()))
+            h = ground_under(self.terrain, float(pos[0, base]), float(pos[0, base + 1]),
+                             float(pos[0, base + 3]), sole) if self.terrain else 0.0
+            self.start_ground[side] = h
+            pos[0, base + 2] += h
         q0 = solve_joints(self.model, np.zeros(1), pos).qpos()[0]
         d = self.data
         mujoco.mj_resetData(self.mj, d)
@@ -205,7 +217,8 @@ class Simulator:
         return {"zmp": ZmpPelvisControl(opt.zmp_gains, self.sensors.ankle_body,
                                         self.model.sole_center, LEFT + 3, RIGHT + 3),
                 "damping": DampingControl(opt.damping_gains),
-                "landing_orientation": LandingOrientationControl(opt.landing_gains)}
+                "landing_orientation": LandingOrientationControl(opt.landing_gains),
+                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains, self.sensors.gyro)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
@@ -224,6 +237,7 @@ class Simulator:
         dt = opt.control_period
         schedule = LandingScheduler(gen, steps[1:], self.sensors, self.config.ankle_height,
                                     opt.timing_gains, opt.enabled("landing_timing"), dt, events)
+        schedule.stand_on(self.start_ground)
         controllers = self.controllers()
         pelvis_stage = [c for c in controllers.values()
                         if c.stage == "pelvis" and opt.enabled(c.name)]
@@ -285,7 +299,12 @@ class Simulator:
                 fall = falls.check(d.time, tilt, d.qpos[2], schedule.step)
                 if fall is not None:
                     fell = True
-                    events.append(fall)
+                    q = d.qpos
+                    roll_ = math.atan2(2 * (q[3] * q[4] + q[5] * q[6]), 1 - 2 * (q[4] ** 2 + q[5] ** 2))
+                    pitch_ = math.asin(max(-1.0, min(1.0, 2 * (q[3] * q[5] - q[6] * q[4]))))
+                    cause = fall_cause(events, d.time, roll_, pitch_)
+                    events.append(Event(fall.t, "fall", fall.step,
+                                        f"{cause.key}: {cause.text}; {fall.detail}"))
                     break
                 if schedule.at_rest:
                     steps_done = len(gen.records)
