@@ -203,8 +203,13 @@ def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
     res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
               "--disable", "landing_timing")
     assert res.exit_code == 1 and "fell" in res.stderr
-    events = [m["kind"] for m in read(out)["/sim/events"]]
-    assert events[-2:] == ["fall", "end"]
+    events = read(out)["/sim/events"]
+    assert [m["kind"] for m in events][-2:] == ["fall", "end"]
+    # the fall says what happened first: the foot found no ground at the pit (no hold: the
+    # landing timing is off, so it is the direction the robot went)
+    fall = next(m for m in events if m["kind"] == "fall")
+    assert fall["detail"].split(":")[0] in ("pitched back", "pitched forward", "rolled left",
+                                            "rolled right")
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -246,3 +251,64 @@ def test_fast_walk_reaches_khr3s_top_speed_of_table_1():
     pel = res.log["pelvis"]
     speed = (pel[k2, 0] - pel[k1, 0]) / (res.t[k2] - res.t[k1])
     assert speed * 3.6 >= 1.25
+
+
+def test_torso_attitude_keeps_the_robot_up_on_the_same_seeded_courses():
+    plan = load_plan(PLANS / "turning.yaml")
+    tilt = {}
+    for seed in (0, 2, 5):
+        on = simulate(plan, seed=seed, roughness=0.01, settle=0.5)
+        off = simulate(plan, seed=seed, roughness=0.01, settle=0.5, disable=["torso_attitude"])
+        assert not on.fell
+        tilt[seed] = (on.summary()["max_tilt"], off.summary()["max_tilt"], off.fell)
+        assert tilt[seed][0] < 0.7 * tilt[seed][1], tilt
+    assert any(fell for _, _, fell in tilt.values())
+
+
+def test_the_seeded_course_lies_along_the_plans_own_footholds():
+    from hubowalk.simscene import footholds
+
+    plan = load_plan(PLANS / "side_step.yaml")
+    sim = Simulator(plan, MODEL, SimOptions(seed=4, roughness=0.01))
+    assert sim.terrain == random_course(4, footholds(plan, gait_config(plan, MODEL)), 0.01)
+    # some box reaches the side step's far footholds (0.24 m and more to the left)
+    assert any(b.y + b.width / 2 > 0.24 for b in sim.terrain)
+
+
+def test_the_robot_is_set_down_on_its_course():
+    plan = Plan(steps=(Step(),) * 4)
+    # a 10 mm bump under the whole left sole where the robot starts
+    bump = Bump(x=0.036, y=0.0885, length=0.3, width=0.2, height=0.01)
+    res = simulate(plan, bumps=(bump,), settle=0.3)
+    assert not res.fell
+    assert res.log["ankle_left"][0, 2] == pytest.approx(MODEL.ankle_height + 0.01, abs=1e-3)
+    assert res.log["ankle_right"][0, 2] == pytest.approx(MODEL.ankle_height, abs=1e-3)
+    # it stood, rather than being thrown off a foot sunk into the bump
+    assert np.max(np.abs(res.log["ft_left"][:20, 2])) < 1.5 * 9.81 * MODEL.mass
+
+
+def test_a_landing_in_the_pit_is_soft_and_never_airborne(forward):
+    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+    assert not res.fell
+    fz_l, fz_r = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
+    assert not np.any((fz_l < 20.0) & (fz_r < 20.0))
+    # the swing ankle's reference does not jump where the hold ends
+    end = next(e for e in res.events if e.kind == "landing_hold_end")
+    k = int(np.searchsorted(res.t, end.t - 1e-9))
+    zref = res.log["ref"][k - 3:k + 4, 6]          # left ankle z (the pit is on the left)
+    assert np.max(np.abs(np.diff(zref))) < 0.003
+    # the peak at the landing: 6.3x the weight when the reference jumped to the pit's bottom
+    assert max(fz_l.max(), fz_r.max()) < 3.5 * 9.81 * MODEL.mass
+
+
+def test_an_early_touch_down_levels_the_reference_off_without_a_kink():
+    # the early touch-down's reference is max(plan, ground) made smooth: its slope, taken
+    # numerically across the crossing, changes by little per step and runs from 0 to 1
+    from hubowalk.landing import EARLY_SMOOTH, _soft_max
+
+    a = np.linspace(-5 * EARLY_SMOOTH, 5 * EARLY_SMOOTH, 2001)
+    y = np.array([_soft_max(x, 0.0, EARLY_SMOOTH) for x in a])
+    slope = np.diff(y) / np.diff(a)
+    assert np.max(np.abs(np.diff(slope))) < 0.01
+    assert slope[0] < 0.01 and slope[-1] > 0.99
+    assert np.all(y >= np.maximum(a, 0.0))
