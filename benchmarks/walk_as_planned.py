@@ -1,0 +1,128 @@
+"""Does the robot walk the way it was planned? Every shipped plan on a flat floor, measured
+from the files' own quantities: lift-offs and touch-downs from the ankle F/T sensors against
+the plan's steps, the pelvis sway at mid-swing against the planned sway, travel and turn.
+
+- lift-off: the swing foot's normal force first under 30 N; touch-down: then over a fifth of
+  the robot's weight; each compared with the step's t1 and t2 (schedule time mapped to
+  simulation time, so landing holds do not count as late);
+- sway: the pelvis's distance from the centre line between the planned feet at mid-swing,
+  against the planned pelvis's (median and worst ratio over the steps after the second);
+- unloading: stretches of 20 ms or more where a foot goes under 30 N outside its swings;
+- travel: the pelvis from start to end against the plan; turn: its yaw against the plan's;
+- peak: the largest normal force on a foot over the robot's weight; air: time with both feet
+  under 20 N.
+
+Run: python benchmarks/walk_as_planned.py [PLAN.yaml ...] (default: every shipped plan)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import sys
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _unloaded(t: np.ndarray, fz: np.ndarray, weight: float) -> list[tuple[float, float]]:
+    """(start, end) of each stretch from under 30 N to over a fifth of the weight."""
+    out, i, n = [], 0, len(t)
+    while i < n:
+        if fz[i] < 30.0:
+            j = i
+            while j < n and fz[j] <= weight / 5.0:
+                j += 1
+            out.append((t[i], t[j] if j < n else math.nan))
+            i = j
+        else:
+            i += 1
+    return out
+
+
+def measure(path: str) -> dict[str, float]:
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.simulate import SimOptions, Simulator
+
+    plan = load_plan(path)
+    model = RobotModel.load()
+    res = Simulator(plan, model, SimOptions()).run()
+    t, log = res.t, res.log
+    weight = 9.81 * model.mass
+    sched = log["sched"][:, 0]
+    fz = {s: log[f"ft_{s}"][:, 2] for s in ("left", "right")}
+    stretches = {s: _unloaded(t, fz[s], weight) for s in fz}
+    used, lift, land = set(), [], []
+
+    def sim_time(ts: float) -> float:
+        return float(t[min(int(np.searchsorted(sched, ts - 1e-9)), len(t) - 1)])
+
+    for rec in res.records:
+        t1, t2 = sim_time(rec.t1), sim_time(rec.t2)
+        best, overlap = None, 0.0
+        for k, (a, b) in enumerate(stretches[rec.swing]):
+            o = min(b if math.isfinite(b) else t[-1], t2) - max(a, t1)
+            if o > overlap:
+                best, overlap = k, o
+        if best is None:
+            continue
+        used.add((rec.swing, best))
+        a, b = stretches[rec.swing][best]
+        lift.append(a - t1)
+        land.append(b - t2)
+    unload = [b - a for s in stretches for k, (a, b) in enumerate(stretches[s])
+              if (s, k) not in used and math.isfinite(b) and b - a >= 0.02]
+    ref, pel = log["ref"], log["pelvis"]
+    ratios = []
+    for rec in res.records[2:]:
+        i = int(np.searchsorted(sched, 0.5 * (rec.t1 + rec.t2) - 1e-9))
+        if i >= len(t):
+            break
+        c = 0.5 * (ref[i, 4:6] + ref[i, 8:10])
+        n = np.array([-math.sin(ref[i, 3]), math.cos(ref[i, 3])])
+        planned = float((ref[i, 0:2] - c) @ n)
+        if abs(planned) > 1e-3:
+            ratios.append(float((pel[i, 0:2] - c) @ n) / planned)
+    both = np.abs(np.r_[lift, land])
+    return {"fell": float(res.fell),
+            "lift_off_ms": 1000 * float(np.median(np.abs(lift))),
+            "lift_off_mean_ms": 1000 * float(np.mean(lift)),
+            "touch_down_ms": 1000 * float(np.median(np.abs(land))),
+            "touch_down_mean_ms": 1000 * float(np.mean(land)),
+            "worst_ms": 1000 * float(both.max()) if both.size else math.nan,
+            "sway": float(np.median(ratios)) if ratios else math.nan,
+            "sway_min": float(np.min(ratios)) if ratios else math.nan,
+            "unloads": float(len(unload)),
+            "travel": float(np.hypot(*(pel[-1, :2] - pel[0, :2]))),
+            "travel_plan": float(np.hypot(*(ref[-1, :2] - ref[0, :2]))),
+            "turn_deg": math.degrees(float(pel[-1, 5] - pel[0, 5])),
+            "turn_plan_deg": math.degrees(float(ref[-1, 3] - ref[0, 3])),
+            "peak": float(max(fz["left"].max(), fz["right"].max()) / weight),
+            "air_s": 0.01 * float(np.sum((fz["left"] < 20.0) & (fz["right"] < 20.0)))}
+
+
+def main() -> None:
+    plans = sys.argv[1:] or sorted(str(p) for p in (ROOT / "plans").glob("*.yaml"))
+    print("| plan | fell | lift-off late, median (mean) | touch-down, median (mean) | worst | "
+          "sway / plan (worst) | unloadings | travel / plan | turn / plan | peak / weight | "
+          "airborne |")
+    print("|" + "---|" * 11)
+    with Pool(os.cpu_count() or 1) as pool:
+        for p, d in zip(plans, pool.map(measure, plans)):
+            print(f"| {Path(p).stem} | {int(d['fell'])} | {d['lift_off_ms']:.0f} "
+                  f"({d['lift_off_mean_ms']:+.0f}) ms | {d['touch_down_ms']:.0f} "
+                  f"({d['touch_down_mean_ms']:+.0f}) ms | {d['worst_ms']:.0f} ms | "
+                  f"{d['sway']:.2f} ({d['sway_min']:.2f}) | {d['unloads']:.0f} | "
+                  f"{d['travel']:.3f} / {d['travel_plan']:.3f} m | {d['turn_deg']:.0f} / "
+                  f"{d['turn_plan_deg']:.0f} deg | {d['peak']:.2f} | {d['air_s']:.2f} s |",
+                  flush=True)
+    print(f"\n{platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}")
+
+
+if __name__ == "__main__":
+    main()
