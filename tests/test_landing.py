@@ -209,3 +209,40 @@ def test_an_offset_returns_to_the_plans_ground_on_a_cycloid_over_the_next_swing(
         w.sched.advance()
         w.d.time += DT
     assert seen > 50 and w.sched.offset[side] == 0.0
+
+
+def test_a_hold_that_finds_the_ground_lands_softly_without_a_jump():
+    from hubowalk.landing import SOFT_LANDING
+
+    w = Walk()
+    w.until(lambda: w.sched.swing is not None)
+    side = w.sched.swing
+    found = {"now": False}
+    w.contact = lambda s, sched: s != side or found["now"]
+    w.until(lambda: w.sched.holding)
+    for _ in range(30):                              # 30 mm down, then the ground at -12 mm
+        w.step()
+    w.sensors.ground[side] = -0.012
+    z_before = w.ref[Z[side]]
+    found["now"] = True
+    zs = []
+    for _ in range(int(SOFT_LANDING / DT) + 3):
+        w.step()
+        zs.append(w.ref[Z[side]])
+    # no jump where the hold ends (it had reached 31 mm down; the ground is 12 mm down) ...
+    assert abs(zs[0] - z_before) < 0.003
+    assert np.max(np.abs(np.diff(zs))) < 0.004
+    # ... and after the soft landing the foot stands on the ground it found
+    assert zs[-1] == pytest.approx(w.config.ankle_height - 0.012, abs=1e-6)
+
+
+def test_a_swing_foot_that_touches_early_in_its_swing_has_tripped():
+    w = Walk()
+    w.until(lambda: w.sched.swing is not None)
+    side = w.sched.swing
+    rec = w.gen.records[w.sched.step]
+    w.until(lambda: w.sched.t_sched > rec.t1 + 0.2 * (rec.t2 - rec.t1))   # it left the ground
+    w.contact = lambda s, sched: True                                     # and hits a bump
+    w.step()
+    assert [e.kind for e in w.events][-1] == "swing_contact"
+    assert w.events[-1].step == rec.index

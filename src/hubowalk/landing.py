@@ -13,8 +13,8 @@ The paper's time scheduler runs the walking pattern on its own clock (the *sched
   above the deadband (a bump), stops where it met it (an *early touch-down*), its reference
   levelling off smoothly (a soft maximum over :data:`EARLY_SMOOTH`, not a kink).
 - When a hold ends on contact the foot's reference does not jump to the ground it found: it
-  starts from where the foot is (or where the hold had reached) and comes to the ground over
-  :data:`SOFT_LANDING` seconds (a soft landing instead of a slam).
+  starts from where the hold had reached and comes to the ground over :data:`SOFT_LANDING`
+  seconds on a cycloid (a soft landing instead of a slam).
 - Contact, not only the schedule, says which foot supports: a foot that has not left the
   ground since its lift-off time (its F/T under :data:`LIFT_FORCE`) still supports. A swing
   foot that touches in the first part of its swing, after it left the ground, has hit
@@ -145,11 +145,11 @@ class LandingScheduler:
         if timing.holding:
             side = records[self.last_checked].swing
             if timing.update(touching[side], self.dt):
+                before = self.offset[side] - timing.reach     # where the hold had reached
                 self._settle(side, self._ground(d, side) if touching[side] else -timing.reach)
                 if touching[side]:
-                    # from where the foot is (or the hold reached, if lower) to the ground
-                    now = float(d.xpos[self.sensors.ankle_body[side]][2]) - self.ankle_height
-                    self.soft[side] = [max(now, -timing.reach) - self.offset[side], 0.0]
+                    # from there to the ground it found, not in one jump
+                    self.soft[side] = [before - self.offset[side], 0.0]
                 self.hold_times.append(timing.waited)
                 text = f"waited {timing.waited:.3f} s, reached {timing.reach * 1000:.1f} mm lower"
                 if timing.timed_out:
@@ -175,7 +175,8 @@ class LandingScheduler:
                 self.offset_from[s] = self.offset[s]
             ref[z] += self.offset[s]
             if lifted:
-                if self.lifted[s] != k and reading.wrench[s][2] < LIFT_FORCE:
+                if self.lifted[s] != k and not touching[s] and \
+                        reading.wrench[s][2] < LIFT_FORCE:
                     self.lifted[s] = k
                 if self.lifted[s] == k and touching[s]:
                     if u > 0.5:
