@@ -219,7 +219,10 @@ def test_forward_draws_strides_ankles_and_one_A_per_landing_hold(walks):
     for side in ("left", "right"):
         tab = w.table(f"/plan/ankle/{side}")
         assert _has_line(fig, tab["time"], tab["x"])
-    assert not [t for ax in fig.axes for t in ax.texts if t.get_text() == "A"]
+    # one "A" per landing hold of the run itself, at its time
+    starts = sorted(e["t"] for e in w.events if e["kind"] == "landing_hold_start")
+    assert sorted(t.xy[0] for ax in fig.axes for t in ax.texts if t.get_text() == "A") == \
+        pytest.approx(starts)
     # two landing holds (the events a pit makes): one "A" each, at their times
     import dataclasses
 
