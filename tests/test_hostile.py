@@ -362,8 +362,20 @@ def test_output_paths_that_cannot_be_written_are_refused_before_the_work(logs, t
     cli("export", "csv", src, "-o", "").clean("-o", allowed=(2,))
     cli("plan", plan, "-o", tmp_path).clean(tmp_path, allowed=(2,))
     cli("plan", plan, "-o", tmp_path / "no" / "dir" / "x.mcap").clean("x.mcap", allowed=(2,))
+    # a directory no one may write in, even root: /sys (where there is one)
+    unwritable = Path("/sys")
+    try:
+        (unwritable / "hubowalk-probe").open("w").close()
+        writable = True
+    except OSError:
+        writable = False
+    if unwritable.is_dir() and not writable:
+        for args in (("plan", plan), ("simulate", plan), ("plot", src), ("render", src),
+                     ("export", "csv", src)):
+            out = unwritable / ("x.png" if args[0] in ("plot", "render") else "x.mcap")
+            cli(*args, "-o", out).clean(out, allowed=(2,))
     if os.geteuid() == 0:
-        return  # root writes anywhere: the read-only cases cannot be staged
+        return  # root writes in any directory: the permission cases cannot be staged
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)

@@ -82,6 +82,11 @@ def _reading(path: str):
         yield
     except (HubowalkError, click.ClickException):
         raise
+    except OSError as exc:
+        if exc.filename is not None and os.path.abspath(os.fsdecode(exc.filename)) != \
+                os.path.abspath(path):
+            raise  # writing an output, not reading the input: the caller names it
+        raise InputError(f"{path}: cannot read it: {exc.strerror or exc}") from None
     except Exception as exc:  # the mcap reader, zstd, lz4, json on a damaged file
         text = str(exc).strip().splitlines()
         raise InputError(f"{path}: not a readable hubowalk file ({type(exc).__name__}"
@@ -495,6 +500,7 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
     from .plots import FORMATS, load_walk, plot
 
     _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
     ext = os.path.splitext(output)[1].lower()
     if ext not in FORMATS:
         raise InputError(f"{output}: the figure must be .png, .svg or .pdf")
@@ -546,6 +552,8 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     """
     _check_output(output)
     ext = os.path.splitext(output)[1].lower()
+    if ext in (".png", ".gif", ".mp4"):
+        click.get_current_context().with_resource(_exclusive(output))
     needs = {".png": ("PIL", "Pillow"), ".gif": ("PIL", "Pillow"),
              ".mp4": ("imageio_ffmpeg", "imageio-ffmpeg")}.get(ext)
     if needs is not None:
