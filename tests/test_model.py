@@ -153,3 +153,36 @@ def test_a_model_missing_what_the_simulation_needs_is_refused_naming_it(run, tmp
     res = run("simulate", plan, "-o", tmp_path / "run.mcap", "--model", robot)
     assert res.exit_code == 2 and named in res.output and "robot.xml" in res.output, res.output
     assert not (tmp_path / "run.mcap").exists()
+
+
+CUBE_OBJ = "".join(f"v {x} {y} {z}\n" for z in (-0.05, 0.05) for x, y in
+                   ((-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05))) + \
+    "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\n" \
+    "f 3 8 7\nf 4 1 5\nf 4 5 8\n"
+
+
+def test_a_mesh_relative_to_the_model_gives_pinocchio_mujocos_masses(tmp_path, monkeypatch):
+    """A 2 kg box of mesh, whose inertia MuJoCo computes from the mesh file next to the
+    model: run from another folder, Pinocchio's robot has MuJoCo's mass and centre of mass."""
+    from hubowalk.zmp import PinocchioModel
+
+    (tmp_path / "robot" / "meshes").mkdir(parents=True)
+    (tmp_path / "robot" / "meshes" / "cube.obj").write_text(CUBE_OBJ)
+    text = open(builtin_path(), encoding="utf-8").read()
+    text = text.replace("<worldbody>", '<asset><mesh name="cube" file="meshes/cube.obj"/>'
+                        "</asset><worldbody>", 1)
+    text = text.replace('<site name="imu" pos="0 0 0.15"/>', '<site name="imu" pos="0 0 0.15"/>'
+                        '<body name="pack" pos="-0.2 0 0.2"><geom type="mesh" mesh="cube" '
+                        'mass="2"/></body>', 1)
+    (tmp_path / "robot" / "robot.xml").write_text(text)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    model = RobotModel.load(str(tmp_path / "robot" / "robot.xml"))
+    assert model.mass == pytest.approx(57.0)
+    pm = PinocchioModel(model)
+    assert pm.mass == pytest.approx(model.mass, abs=1e-9)
+    d = mujoco.MjData(model.mj)
+    mujoco.mj_forward(model.mj, d)
+    com = pin.centerOfMass(pm.model, pm.model.createData(), pm.q(d.qpos[None])[0])
+    np.testing.assert_allclose(com, d.subtree_com[1], atol=1e-9)
