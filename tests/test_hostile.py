@@ -506,3 +506,53 @@ def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_p
         assert not out.exists()
     cli("plan", PLANS / "fig5_crossing.yaml", "-o", out).clean(allowed=(0,))  # then free
     assert mcap_ok(out) and sorted(os.listdir(tmp_path)) == ["walk.mcap"]
+
+
+@st.composite
+def random_plan(draw):
+    """Plans with short phases: periods from 0.2 s, double support up to 90 %, start and stop
+    from 0.1 s, sampled from 20 Hz (a phase may last less than a sample)."""
+    from hubowalk.plan import Plan, Step
+
+    steps = []
+    for _ in range(draw(st.integers(1, 4))):
+        period = draw(st.floats(0.2, 3.0))
+        dsp = draw(st.floats(0.0, 0.9))
+        if period * (1 - dsp) < 0.1 or dsp < 1e-6:
+            dsp = 0.0
+        steps.append(Step(period=period, dsp_ratio=dsp, stride=draw(st.floats(-0.3, 0.5)),
+                          side=draw(st.floats(0.0, 0.2)), turn=draw(st.floats(-0.7, 0.7)),
+                          lift=draw(st.floats(0.0, 0.1))))
+    return Plan(steps=tuple(steps), rate=draw(st.sampled_from([20.0, 50.0, 100.0, 200.0])),
+                start_duration=draw(st.floats(0.1, 2.0)),
+                stop_duration=draw(st.floats(0.1, 2.0)))
+
+
+@settings(max_examples=EXAMPLES or 60, suppress_health_check=[HealthCheck.too_slow])
+@given(plan=random_plan(), where=st.floats(0.05, 0.95))
+def test_the_sampled_check_passes_what_the_exact_check_proves_and_catches_a_plant(plan, where):
+    """The sampled check never flags a plan the exact check proves C1 (phases too short to
+    judge from samples are left to the exact check, and said so), and it catches a 1 mm jump
+    or a 0.05 m/s kink planted in the pelvis height, which the paper holds constant."""
+    import numpy as np
+
+    from hubowalk.continuity import check_pieces, check_samples, short_phases
+    from hubowalk.gait import CHANNELS, generate
+
+    traj = generate(plan)
+    assert all(r.ok for r in check_pieces(traj.pieces, CHANNELS))
+    short = short_phases(traj.pieces.t_start.tolist() + [traj.pieces.end], 1.0 / plan.rate)
+    signals = {c: traj.pos[:, i] for i, c in enumerate(CHANNELS)}
+    bad = [r for r in check_samples(traj.t, signals, short) if not r.ok]
+    assert not bad, bad
+    z = traj.pos[:, CHANNELS.index("pelvis.z")]
+    assert np.ptp(z) < 1e-12                       # the premise: a flat pelvis height
+    k = int(where * (len(traj.t) - 8)) + 4
+    t_mid = 0.5 * (traj.t[k - 1] + traj.t[k])
+    if any(a <= t_mid <= b for a, b in short):
+        return
+    jump = z + np.where(np.arange(len(z)) >= k, 0.001, 0.0)
+    kink = z + np.maximum(traj.t - traj.t[k - 1], 0.0) * 0.05
+    for planted in (jump, kink):
+        (r,) = check_samples(traj.t, {"z": planted}, short)
+        assert not r.ok, r

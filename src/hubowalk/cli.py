@@ -633,6 +633,25 @@ def _report_table(title: str, reports) -> RichTable:
     return table
 
 
+def _short_phases_of_file(data) -> list[tuple[float, float]]:
+    """The phases of the file's /plan/steps (start, swings split at t0, double supports,
+    stop) too short for the sampled check at the file's sample period."""
+    from .continuity import short_phases
+
+    if "/plan/steps" not in data or "/plan/pelvis" not in data:
+        return []
+    t = data["/plan/pelvis"].t
+    if len(t) < 2:
+        return []
+    bounds = [float(t[0]), float(t[-1])]
+    for m in data["/plan/steps"].messages:
+        for key in ("t1", "t0", "t2"):
+            v = m.get(key)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                bounds.append(float(v))
+    return short_phases(bounds, float(np.median(np.diff(t))))
+
+
 def _plan_of_file(path: str):
     """The plan a file of `hubowalk plan` was made from (its attached YAML), its rate and
     model, or None for any other file (a simulation, another writer's, no attachment)."""
@@ -713,7 +732,7 @@ def check_continuity(input_file: str) -> None:
     Prints a table (signal, largest jump, where) and exits 1, naming the worst offenders,
     when any signal is broken.
     """
-    from .continuity import check_pieces, check_samples
+    from .continuity import MIN_PHASE_SAMPLES, check_pieces, check_samples, short_phases
 
     sections = []
     try:
@@ -740,6 +759,11 @@ def check_continuity(input_file: str) -> None:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
             exact = _exact_sections(input_file, data, topics)
+            short = _short_phases_of_file(data)
+            if short:
+                exclude += short
+                console.print(f"{len(short)} phases shorter than {MIN_PHASE_SAMPLES} samples "
+                              "are not judged from the samples (see hubowalk.continuity)")
             sections += exact[0]
             for topic in topics:
                 if topic in exact[1]:
@@ -761,9 +785,13 @@ def check_continuity(input_file: str) -> None:
             traj = generate(plan)
             sections.append((f"analytic: {len(traj.pieces.t_start) - 1} piece boundaries",
                              check_pieces(traj.pieces, CHANNELS)))
-            sections.append((f"sampled at {plan.rate:g} Hz: {len(traj.t)} samples",
+            short = short_phases(traj.pieces.t_start.tolist() + [traj.pieces.end],
+                                 1.0 / plan.rate)
+            note = (f"; {len(short)} phases shorter than {MIN_PHASE_SAMPLES} samples not "
+                    "judged (the analytic check above is exact)") if short else ""
+            sections.append((f"sampled at {plan.rate:g} Hz: {len(traj.t)} samples{note}",
                              check_samples(traj.t, {c: traj.pos[:, i]
-                                                    for i, c in enumerate(CHANNELS)})))
+                                                    for i, c in enumerate(CHANNELS)}, short)))
     except HubowalkError as exc:
         raise _blame(exc, input_file) from None
     broken = []

@@ -169,3 +169,23 @@ def check_against(t: np.ndarray, signals: dict[str, np.ndarray], t_ref: np.ndarr
                                     float(t[k]) if len(t) else 0.0, 0.0, 0.0,
                                     FIDELITY_TOL, np.inf))
     return reports
+
+
+#: a phase shorter than this many sample periods cannot be judged from samples
+MIN_PHASE_SAMPLES = 5
+
+
+def short_phases(boundaries, dt: float, min_samples: int = MIN_PHASE_SAMPLES
+                 ) -> list[tuple[float, float]]:
+    """Time windows the sampled check cannot judge: around each phase (between consecutive
+    ``boundaries``, seconds) shorter than ``min_samples`` sample periods ``dt``, widened by
+    two samples each side (the reach of the second differences). Inside such a phase the
+    acceleration may be large for fewer samples than the neighbour window sees, so a C1
+    signal can look like a kink there; only the exact check (a plan's pieces) can tell."""
+    b = np.unique(np.asarray([x for x in boundaries if x is not None and np.isfinite(x)],
+                             dtype=float))
+    windows = []
+    for a, c in zip(b[:-1], b[1:]):
+        if c - a < min_samples * dt:
+            windows.append((float(a - 2.0 * dt), float(c + 2.0 * dt)))
+    return windows
