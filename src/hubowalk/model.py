@@ -17,7 +17,13 @@ from importlib import resources
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from .errors import HubowalkError
+
+if TYPE_CHECKING:
+    from .gait import GaitConfig
+    from .plan import Plan
 
 LEG_JOINTS = {"right": ("RHY", "RHR", "RHP", "RKN", "RAP", "RAR"),
               "left": ("LHY", "LHR", "LHP", "LKN", "LAP", "LAR")}
@@ -28,6 +34,16 @@ BUILTIN = "khr3"
 
 class ModelError(HubowalkError):
     """A model file is missing, does not load, or lacks the structure hubowalk needs."""
+
+
+def descends(mj, body: int, ancestor: int) -> bool:
+    """Whether ``body`` is ``ancestor`` or below it in the kinematic tree of MuJoCo model
+    ``mj``."""
+    while body > 0:
+        if body == ancestor:
+            return True
+        body = int(mj.body_parentid[body])
+    return False
 
 
 def builtin_path(name: str = BUILTIN) -> str:
@@ -292,11 +308,7 @@ class RobotModel:
         return {side: float(np.mean(self.sole_polygon(side)[:, 0])) for side in ("left", "right")}
 
     def _descends(self, body: int, ancestor: int) -> bool:
-        while body > 0:
-            if body == ancestor:
-                return True
-            body = self.mj.body_parentid[body]
-        return False
+        return descends(self.mj, body, ancestor)
 
     # ------------------------------------------------------------------ names
     @cached_property
@@ -318,3 +330,13 @@ class RobotModel:
     @property
     def mass(self) -> float:
         return float(self.mj.body_mass.sum())
+
+    def gait_config(self, plan: "Plan") -> "GaitConfig":
+        """The plan's gait geometry on this robot: what the plan leaves out (ankle height
+        above the sole, hip spacing, the leg's reach) comes from the model."""
+        from .gait import GaitConfig
+
+        left, right = self.legs["left"], self.legs["right"]
+        return GaitConfig.from_plan(plan, ankle_height=self.ankle_height,
+                                    hip_spacing=left.hip[1] - right.hip[1],
+                                    reach=min(left.reach, right.reach))
