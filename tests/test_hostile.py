@@ -323,7 +323,7 @@ def test_a_damaged_mcap_is_an_error_naming_it_never_changed_data(data, which, co
     bad.write_bytes(_damage(original, kind, flips, cut))
     if command == "export":
         res = cli("export", "csv", bad, "-o", d / "csv").clean(bad, allowed=(0, 2))
-        if res.code == 0 and kind != "flip":  # flips: see the CRC test below
+        if res.code == 0:  # a byte the reader never uses, or none: the data unchanged
             got = {p.name: p.read_bytes() for p in (d / "csv").iterdir()}
             assert got == csvs, f"{kind} {cut}: exit 0 with changed data"
     else:
