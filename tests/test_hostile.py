@@ -599,3 +599,55 @@ def test_the_sampled_check_passes_what_the_exact_check_proves_and_catches_a_plan
     for planted in (jump, kink):
         (r,) = check_samples(traj.t, {"z": planted}, short)
         assert not r.ok, r
+
+
+# ---------------------------------------------------------------------- sweep files
+
+SWEEPS = sorted((ROOT / "sweeps").glob("*.yaml"))
+
+
+@st.composite
+def mutated_sweep(draw) -> bytes:
+    """A shipped sweep file with one hostile edit, as for plans."""
+    text = Path(draw(st.sampled_from(SWEEPS))).read_text(encoding="utf-8")
+    kind = draw(st.sampled_from(["number", "char", "byte", "cut", "nest", "key"]))
+    if kind == "number" and list(NUMBER.finditer(text)):
+        spots = list(NUMBER.finditer(text))
+        m = spots[draw(st.integers(0, len(spots) - 1))]
+        text = text[:m.start()] + draw(st.sampled_from(HOSTILE_NUMBERS)) + text[m.end():]
+    elif kind == "char":
+        at = draw(st.integers(0, len(text)))
+        text = text[:at] + draw(st.sampled_from(HOSTILE_TEXT)) + text[at:]
+    elif kind == "cut":
+        text = text[:draw(st.integers(0, len(text)))]
+    elif kind == "nest":
+        text += "\nx: " + "[" * draw(st.sampled_from([50, 1000, 3000])) + "\n"
+    elif kind == "key":
+        key = draw(st.sampled_from(["plans", "seeds", "roughness", "disable", "options", "log",
+                                    "name", "workers"]))
+        text = f"{key}: {draw(st.sampled_from(HOSTILE_NUMBERS + ['[nowhere.yaml]']))}\n" + text
+    data = text.encode("utf-8", "surrogatepass")
+    if kind == "byte":
+        at = draw(st.integers(0, len(data) - 1))
+        data = data[:at] + bytes([data[at] ^ (1 << draw(st.integers(0, 7)))]) + data[at + 1:]
+    return data
+
+
+@settings(max_examples=EXAMPLES or 30, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(data=mutated_sweep())
+def test_a_mutated_sweep_file_is_read_or_refused_with_its_file(data, tmp_path_factory):
+    """The sweep file is read (not run here: a hostile one may ask for 10^30 runs) or
+    refused, by the reader and by `hubowalk sweep`, with exit 2 naming it."""
+    from hubowalk.errors import HubowalkError
+    from hubowalk.sweep import parse_sweep
+
+    d = tmp_path_factory.mktemp("sweep")
+    shutil.copytree(PLANS, d / "plans")          # the shipped sweeps name ../plans/...
+    (d / "sweeps").mkdir()
+    sweep = d / "sweeps" / "hostile.yaml"
+    sweep.write_bytes(data)
+    try:
+        parse_sweep(data.decode("utf-8"), os.fspath(sweep))
+    except (UnicodeDecodeError, HubowalkError):
+        cli("sweep", sweep, "-o", d / "out").clean(sweep, allowed=(2,))
