@@ -651,3 +651,23 @@ def test_a_mutated_sweep_file_is_read_or_refused_with_its_file(data, tmp_path_fa
         parse_sweep(data.decode("utf-8"), os.fspath(sweep))
     except (UnicodeDecodeError, HubowalkError):
         cli("sweep", sweep, "-o", d / "out").clean(sweep, allowed=(2,))
+
+
+def test_the_plan_zmp_in_slices_with_a_bar_is_the_zmp_in_one_go(monkeypatch):
+    """`plan` on a terminal computes the ZMP in slices to show progress: the same numbers."""
+    import numpy as np
+
+    from hubowalk import cli as cli_module
+    from hubowalk.gait import generate
+    from hubowalk.joints import gait_config, plan_joints
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.zmp import plan_zmp
+
+    plan, model = load_plan(PLANS / "turning.yaml"), RobotModel.load()
+    traj = generate(plan, config=gait_config(plan, model))
+    joints = plan_joints(model, traj)
+    monkeypatch.setattr(type(cli_module.err_console), "is_terminal", property(lambda s: True))
+    sliced = cli_module._zmp_with_progress(model, traj, joints, chunk=333)
+    assert len(traj.t) > 3 * 333
+    assert np.array_equal(sliced, plan_zmp(model, traj, joints))

@@ -206,7 +206,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .planlog import (attach_plan_source, pelvis_reversal, plan_metadata, summary,
                           write_joints, write_trajectory, write_zmp)
     from .robotviz import write_robot, write_tf
-    from .zmp import plan_zmp, support_margins
+    from .zmp import support_margins
 
     _check_output(output)
     click.get_current_context().with_resource(_exclusive(output))
@@ -223,8 +223,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
                 joints = plan_joints(model, traj)
         except HubowalkError as exc:
             raise InputError(f"{plan_file}: {exc}") from None
-        with _stage(f"computing the ZMP of {len(traj.t):,} samples (Pinocchio)"):
-            zmp = plan_zmp(model, traj, joints)
+        zmp = _zmp_with_progress(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
         with _stage(f"writing {output}"), LogWriter(output) as log:
             log.metadata("hubowalk", plan_metadata(plan, rate))
@@ -260,6 +259,37 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             f"in {len(outside)} of {len(phases)} phases (worst {worst.margin * 1000:+.1f} mm, "
             f"{worst.phase} at t = {worst.time:.2f} s); on the robot the controllers must "
             "make up for it")
+
+
+def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
+    """The planned ZMP (N, 2), with a bar on a terminal: computed in slices of ``chunk``
+    samples, which gives the same numbers as in one go (each sample's ZMP is its own)."""
+    import dataclasses
+
+    from .zmp import PinocchioModel, plan_zmp
+
+    n = len(traj.t)
+    if not err_console.is_terminal or n <= chunk:
+        return plan_zmp(model, traj, joints)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
+        TimeRemainingColumn
+
+    pm = PinocchioModel(model)
+    parts = []
+    with Progress(TextColumn("ZMP (Pinocchio)"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("samples"), TimeRemainingColumn(), console=err_console,
+                  transient=True) as bar:
+        task = bar.add_task("zmp", total=n)
+        for a in range(0, n, chunk):
+            b = min(n, a + chunk)
+            part = dataclasses.replace(traj, t=traj.t[a:b], pos=traj.pos[a:b],
+                                       vel=traj.vel[a:b])
+            jpart = dataclasses.replace(joints, t=joints.t[a:b], q=joints.q[a:b],
+                                        root_pos=joints.root_pos[a:b],
+                                        root_quat=joints.root_quat[a:b])
+            parts.append(plan_zmp(model, part, jpart, pm))
+            bar.update(task, completed=b)
+    return np.concatenate(parts)
 
 
 def _warn_sway(plan) -> None:
