@@ -671,3 +671,29 @@ def test_the_plan_zmp_in_slices_with_a_bar_is_the_zmp_in_one_go(monkeypatch):
     sliced = cli_module._zmp_with_progress(model, traj, joints, chunk=333)
     assert len(traj.t) > 3 * 333
     assert np.array_equal(sliced, plan_zmp(model, traj, joints))
+
+
+def test_inputs_that_never_end_are_refused_not_read(tmp_path):
+    """/dev/zero and a named pipe: read, they would never end (or never start)."""
+    fifo = tmp_path / "pipe.mcap"
+    os.mkfifo(fifo)
+    plan = tmp_path / "pipe.yaml"
+    os.mkfifo(plan)
+    ends = [p for p in (Path("/dev/zero"),) if p.exists()]
+    for bad in ends + [fifo, plan]:
+        for args in (("check", "continuity", bad), ("export", "csv", bad, "-o", tmp_path / "c"),
+                     ("plot", bad, "-o", tmp_path / "x.png"),
+                     ("render", bad, "-o", tmp_path / "x.png"),
+                     ("plan", bad, "-o", tmp_path / "x.mcap"),
+                     ("simulate", bad, "-o", tmp_path / "x.mcap")):
+            res = cli(*args).clean(bad, allowed=(2,))
+            assert "regular file" in res.out, res
+
+
+def test_a_plan_with_too_many_bumps_is_refused(tmp_path):
+    plan = tmp_path / "bumpy.yaml"
+    plan.write_text("terrain:\n" + "".join(f"  - {{x: {1 + 0.01 * i:.2f}, height: -0.01, "
+                                           "length: 0.005, width: 0.005}\n" for i in range(501))
+                    + "steps:\n  - {stride: 0.1}\n")
+    res = cli("simulate", plan, "-o", tmp_path / "x.mcap").clean(plan, allowed=(2,))
+    assert "at most 500" in res.out and "terrain" in res.out

@@ -77,7 +77,16 @@ def _check_size(job: str, output: str | None, samples: float) -> None:
 @contextlib.contextmanager
 def _reading(path: str):
     """Turn any failure of a reader on a damaged file into exit 2 naming the file. The
-    library's own errors (HubowalkError) and click's pass through unchanged."""
+    library's own errors (HubowalkError) and click's pass through unchanged. A path that is
+    not a regular file (/dev/zero, a pipe: a read that may never end) is refused first."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        mode = None  # missing or unreadable: the reader says which
+    if mode is not None and not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+        raise InputError(f"{path}: not a regular file")
     try:
         yield
     except (HubowalkError, click.ClickException):
@@ -376,6 +385,11 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                          "for flat ground)")
     try:
         plan = load_plan(plan_file)
+        from .plan import MAX_TERRAIN
+
+        if len(bumps) + len(plan.terrain) > MAX_TERRAIN:
+            raise InputError(f"--bump: {len(bumps)} bumps and pits (and {len(plan.terrain)} in "
+                             f"the plan); at most {MAX_TERRAIN} in all")
         parsed = []
         for spec in bumps:
             try:
@@ -769,6 +783,8 @@ CONTROLLER_EVENTS = ("landing_hold_start", "landing_hold_end", "early_touch_down
 def _is_mcap(path: str) -> bool:
     from .mcaplog import is_mcap
 
+    with _reading(path):  # refuses a pipe or a device before is_mcap opens it
+        pass
     return is_mcap(path)
 
 

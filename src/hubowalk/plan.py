@@ -14,6 +14,7 @@ import difflib
 import math
 import os
 import re
+import stat
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
@@ -108,6 +109,9 @@ PLAN_KEYS = ("name", "model", "rate", "first_swing", "defaults", "steps", "terra
 STEP_ENTRY_KEYS = (*STEP_KEYS, "repeat")
 MAX_REPEAT = 100000
 MAX_STEPS = 200000
+#: largest plan file read (bytes), and most bumps and pits in a plan's terrain
+MAX_PLAN_BYTES = 50_000_000
+MAX_TERRAIN = 500
 
 
 #: the linear inverted pendulum behind the default sway: KHR-3's centre of mass height (m)
@@ -502,6 +506,9 @@ def parse_plan(text: str, path: str | None = None) -> Plan:
         if not isinstance(tnode, yaml.SequenceNode):
             raise ld.error("must be a list of bumps", tnode, "terrain")
         bumps = []
+        if len(tnode.value) > MAX_TERRAIN:
+            raise ld.error(f"{len(tnode.value)} bumps and pits; at most {MAX_TERRAIN}", tnode,
+                           "terrain")
         for i, entry in enumerate(tnode.value):
             where = f"terrain[{i}]"
             values = {}
@@ -533,8 +540,17 @@ def load_plan(path: str | os.PathLike) -> Plan:
     """
     path = os.fspath(path)
     try:
+        info = os.stat(path)
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError(path)
+        if not stat.S_ISREG(info.st_mode):   # /dev/zero, a pipe: it may never end
+            raise PlanError("not a regular file (a plan is a YAML file)", path)
+        if info.st_size > MAX_PLAN_BYTES:
+            raise PlanError(f"{info.st_size / 1e6:.0f} MB is too large for a plan (at most "
+                            f"{MAX_PLAN_BYTES / 1e6:.0f} MB: {MAX_STEPS} steps need far "
+                            "less)", path)
         with open(path, encoding="utf-8") as fh:
-            text = fh.read()
+            text = fh.read(MAX_PLAN_BYTES + 1)
     except FileNotFoundError:
         raise PlanError("no such file", path) from None
     except IsADirectoryError:
