@@ -693,7 +693,7 @@ def test_inputs_that_never_end_are_refused_not_read(tmp_path):
 def test_a_plan_with_too_many_bumps_is_refused(tmp_path):
     plan = tmp_path / "bumpy.yaml"
     plan.write_text("terrain:\n" + "".join(f"  - {{x: {1 + 0.01 * i:.2f}, height: -0.01, "
-                                           "length: 0.005, width: 0.005}\n" for i in range(501))
+                                           "length: 0.005, width: 0.005}\n" for i in range(201))
                     + "steps:\n  - {stride: 0.1}\n")
     res = cli("simulate", plan, "-o", tmp_path / "x.mcap").clean(plan, allowed=(2,))
-    assert "at most 500" in res.out and "terrain" in res.out
+    assert "at most 200" in res.out and "terrain" in res.out

@@ -109,9 +109,10 @@ PLAN_KEYS = ("name", "model", "rate", "first_swing", "defaults", "steps", "terra
 STEP_ENTRY_KEYS = (*STEP_KEYS, "repeat")
 MAX_REPEAT = 100000
 MAX_STEPS = 200000
-#: largest plan file read (bytes), and most bumps and pits in a plan's terrain
+#: largest plan file read (bytes), and most bumps and pits in a plan's terrain (with --bump:
+#: 200 pits of adversarial extents need 20,000 ground tiles, a second to compile)
 MAX_PLAN_BYTES = 50_000_000
-MAX_TERRAIN = 500
+MAX_TERRAIN = 200
 
 
 #: the linear inverted pendulum behind the default sway: KHR-3's centre of mass height (m)
