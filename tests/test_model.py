@@ -186,3 +186,26 @@ def test_a_mesh_relative_to_the_model_gives_pinocchio_mujocos_masses(tmp_path, m
     mujoco.mj_forward(model.mj, d)
     com = pin.centerOfMass(pm.model, pm.model.createData(), pm.q(d.qpos[None])[0])
     np.testing.assert_allclose(com, d.subtree_com[1], atol=1e-9)
+
+
+def test_a_model_with_a_frame_gives_pinocchio_the_whole_robot(tmp_path):
+    """<frame> (MuJoCo 3) around the torso: Pinocchio's MJCF parser, read directly, leaves
+    the frame's bodies out (29.5 of 55 kg); given MuJoCo's compiled model it has them all,
+    and the centre of mass MuJoCo computes at a bent pose."""
+    from hubowalk.zmp import PinocchioModel
+
+    text = open(builtin_path(), encoding="utf-8").read()
+    text = text.replace('<body name="torso" pos="0 0 0.09">',
+                        '<frame pos="0 0 0.01"><body name="torso" pos="0 0 0.08">', 1)
+    at = text.index('<body name="RHY_link"')
+    robot = tmp_path / "framed.xml"
+    robot.write_text(text[:at] + "</frame>\n" + text[at:])
+    model = RobotModel.load(str(robot))
+    pm = PinocchioModel(model)
+    assert model.mass == pytest.approx(55.0) and pm.mass == pytest.approx(55.0, abs=1e-9)
+    d = mujoco.MjData(model.mj)
+    d.qpos[:] = model.mj.qpos0
+    d.qpos[7:] = np.random.default_rng(0).uniform(-0.3, 0.3, model.mj.nq - 7)
+    mujoco.mj_forward(model.mj, d)
+    com = pin.centerOfMass(pm.model, pm.model.createData(), pm.q(d.qpos[None])[0])
+    np.testing.assert_allclose(com, d.subtree_com[1], atol=1e-12)

@@ -92,6 +92,57 @@ class LegGeometry:
         return self.thigh + self.shank
 
 
+def _v(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def compiled_mjcf(m) -> str:
+    """A plain MJCF of a compiled MuJoCo model (MjModel): the body tree with each body's pose
+    in its parent, its joints and its inertia, exactly as compiled (``repr`` of every double),
+    in radians; no geometry, no assets. What Pinocchio needs for the dynamics, and nothing
+    its MJCF parser could miss."""
+    import mujoco
+    from xml.sax.saxutils import quoteattr
+
+    kinds = {mujoco.mjtJoint.mjJNT_HINGE: "hinge", mujoco.mjtJoint.mjJNT_SLIDE: "slide",
+             mujoco.mjtJoint.mjJNT_BALL: "ball"}
+    children: dict[int, list[int]] = {}
+    for b in range(1, m.nbody):
+        children.setdefault(int(m.body_parentid[b]), []).append(b)
+
+    def name(obj, i: int, prefix: str) -> str:
+        return quoteattr(obj(i).name or f"{prefix}{i}")
+
+    def body(b: int, depth: int) -> list[str]:
+        pad = "  " * depth
+        lines = [f"{pad}<body name={name(m.body, b, 'body')} pos=\"{_v(m.body_pos[b])}\" "
+                 f"quat=\"{_v(m.body_quat[b])}\">"]
+        for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                lines.append(f"{pad}  <freejoint name={name(m.joint, j, 'joint')}/>")
+                continue
+            limit = (f' limited="true" range="{_v(m.jnt_range[j])}"' if m.jnt_limited[j]
+                     else ' limited="false"')
+            lines.append(f"{pad}  <joint name={name(m.joint, j, 'joint')} "
+                         f"type=\"{kinds[int(m.jnt_type[j])]}\" pos=\"{_v(m.jnt_pos[j])}\" "
+                         f"axis=\"{_v(m.jnt_axis[j])}\"{limit}/>")
+        if m.body_mass[b] > 0.0:
+            lines.append(f"{pad}  <inertial pos=\"{_v(m.body_ipos[b])}\" "
+                         f"quat=\"{_v(m.body_iquat[b])}\" mass=\"{float(m.body_mass[b])!r}\" "
+                         f"diaginertia=\"{_v(m.body_inertia[b])}\"/>")
+        for c in children.get(b, []):
+            lines += body(c, depth + 1)
+        lines.append(f"{pad}</body>")
+        return lines
+
+    lines = ['<mujoco model="hubowalk compiled">', '  <compiler angle="radian"/>',
+             "  <worldbody>"]
+    for c in children.get(0, []):
+        lines += body(c, 2)
+    lines += ["  </worldbody>", "</mujoco>", ""]
+    return "\n".join(lines)
+
+
 class RobotModel:
     """A loaded model: MuJoCo's view of it, its leg geometry, and its joint names."""
 
@@ -117,47 +168,24 @@ class RobotModel:
     def pinocchio_path(self) -> str:
         """An MJCF file of this robot that Pinocchio's parser (``buildModelFromMJCF``) reads.
 
-        Pinocchio's parser knows neither ``<include>`` nor MuJoCo's compiler steps (inertias
-        from geometry, mesh directories relative to the file), so hubowalk gives it MuJoCo's
-        own view: the model flattened by ``MjSpec.to_xml`` (what ``mj_saveLastXML`` writes),
-        asset directories made absolute, and every body's inertia the compiled one, written
-        out explicitly. The built-in robot is read as it is. The file lives in a private
-        temporary directory removed with this object (or at exit)."""
+        Pinocchio's parser knows neither ``<include>``, nor ``<frame>``, nor MuJoCo's compiler
+        steps (inertias from meshes, asset directories relative to the file), and it silently
+        leaves out what it does not know. So hubowalk gives it MuJoCo's compiled model written
+        out plainly: every body with its compiled pose, joints (name, type, axis, position,
+        range) and inertia (mass, centre, principal axes and moments), nothing else. The
+        dynamics Pinocchio computes from it are its own (an independent second opinion); the
+        numbers it starts from are the ones MuJoCo simulates. The built-in robot is read as
+        it is. The file lives in a private temporary directory removed with this object."""
         if os.path.abspath(self.path) == os.path.abspath(builtin_path()):
             return self.path
-        import mujoco
-
-        base = os.path.dirname(os.path.abspath(self.path))
-        try:
-            spec = mujoco.MjSpec.from_file(self.path)
-            for attr in ("meshdir", "texturedir"):
-                value = getattr(spec, attr, "") or ""
-                setattr(spec, attr, os.path.join(base, value) if not os.path.isabs(value)
-                        else value)
-            compiled = spec.compile()
-            for body in spec.bodies[1:]:
-                i = mujoco.mj_name2id(compiled, mujoco.mjtObj.mjOBJ_BODY, body.name) \
-                    if body.name else -1
-                if i < 0:
-                    continue
-                body.explicitinertial = True
-                body.mass = float(compiled.body_mass[i])
-                body.ipos = compiled.body_ipos[i].copy()
-                body.iquat = compiled.body_iquat[i].copy()
-                body.inertia = compiled.body_inertia[i].copy()
-            xml = spec.to_xml()
-        except (ValueError, OSError) as exc:
-            raise ModelError(f"{self.path}: MuJoCo cannot flatten it for Pinocchio: "
-                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else exc}"
-                             ) from None
         import tempfile
         import weakref
 
         self._pin_dir = tempfile.TemporaryDirectory(prefix="hubowalk-model-")
         weakref.finalize(self, self._pin_dir.cleanup)
-        out = os.path.join(self._pin_dir.name, os.path.basename(self.path))
+        out = os.path.join(self._pin_dir.name, "compiled.xml")
         with open(out, "w", encoding="utf-8") as fh:
-            fh.write(xml)
+            fh.write(compiled_mjcf(self.mj))
         return out
 
     def check_simulation(self) -> None:
