@@ -17,6 +17,7 @@ from typing import Literal
 
 import numpy as np
 
+from .polygon import hull_margin
 from .rotations import quat_rpy, quat_tilt
 
 LogLevel = Literal["full", "none"]
@@ -134,8 +135,8 @@ def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: f
     The polygon is fixed over each stretch of rows with the same loaded feet at the same place
     (to the millimetre), at the first row's pose. With one loaded foot the ZMP is brought into
     that foot's frame, ``p_local = R(yaw)^T (p - (x, y))``, and measured against the sole's own
-    polygon, all such rows of a foot at once; with two, the convex hull of both soles is built
-    per stretch.
+    polygon, all such rows of a foot at once; with two, against the convex hull of both soles
+    (:func:`polygon.hull_margin`), all such rows at once.
     """
     from .zmp import _hull, signed_distance
 
@@ -169,14 +170,15 @@ def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: f
         dx, dy = zmp[rows, 0] - pose[:, 0], zmp[rows, 1] - pose[:, 1]
         local = np.stack([c * dx + s_ * dy, -s_ * dx + c * dy], 1)          # (k, 2)
         out[rows] = signed_distance(local, poly)
-    both = ok & loaded[:, 0] & loaded[:, 1]
-    for r in np.unique(first[both]):
-        seg = np.flatnonzero(both & (first == r))
-        pts = []
+    both = np.flatnonzero(ok & loaded[:, 0] & loaded[:, 1])
+    if both.size:
+        starts, which = np.unique(first[both], return_inverse=True)      # (S,), (k,)
+        clouds = []
         for j, side in enumerate(("left", "right")):
-            x, y, yaw = feet[r, 3 * j], feet[r, 3 * j + 1], feet[r, 3 * j + 2]
-            c, s_ = math.cos(yaw), math.sin(yaw)
-            pts.append(soles[side] @ np.array([[c, s_], [-s_, c]]) + (x, y))
-        poly = _hull(np.concatenate(pts))
-        if len(poly) >= 3:
-            out[seg] = signed_distance(zmp[seg], poly)
+            pose = feet[starts, 3 * j:3 * j + 3]                           # (S, 3)
+            c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+            sole = soles[side]                                              # (M, 2)
+            x = c[:, None] * sole[None, :, 0] - s_[:, None] * sole[None, :, 1] + pose[:, :1]
+            y = s_[:, None] * sole[None, :, 0] + c[:, None] * sole[None, :, 1] + pose[:, 1:2]
+            clouds.append(np.stack([x, y], axis=2))                         # (S, M, 2)
+        out[both] = hull_margin(zmp[both], np.concatenate(clouds, axis=1), which)
