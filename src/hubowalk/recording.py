@@ -3,8 +3,9 @@
 Two levels (``Simulator.run(log=...)``):
 
 - ``"full"``: everything the ``/sim/*`` topics carry (:data:`FULL`);
-- ``"none"``: only what :meth:`SimResult.summary` needs (:data:`SUMMARY`): time, pelvis,
-  tilt, feet, F/T, ZMP and support; the fast path of sweeps, which write no log.
+- ``"none"``: only what :meth:`SimResult.summary` needs (:data:`SUMMARY`): time, pelvis
+  position (its roll, pitch and yaw columns stay NaN), tilt, feet, F/T, ZMP and support; the
+  fast path of sweeps, which write no log.
 
 Rows hold the state at the start of a control period and the commands sent in it.
 """
@@ -90,10 +91,7 @@ class Recorder:
         A = log.arrays
         A["t"][r, 0] = d.time
         A["sched"][r, 0] = schedule.t_sched
-        qp = d.qpos
-        w_, x_, y_, z_ = qp[3], qp[4], qp[5], qp[6]
-        roll, pitch, yaw = quat_rpy(w_, x_, y_, z_)
-        A["pelvis"][r] = (qp[0], qp[1], qp[2], roll, pitch, yaw)
+        x, y, z, w_, x_, y_, z_ = d.qpos[:7].tolist()
         self.tilt = tilt = quat_tilt(x_, y_)
         A["tilt"][r, 0] = tilt
         A["ankle_left"][r] = d.xpos[self.ankle_body["left"]]
@@ -104,26 +102,31 @@ class Recorder:
         A["ref"][r] = ref          # the ZMP controller's offset is in "zmpoff"
         swing = schedule.swing
         A["support"][r, 0] = 0 if swing is None else (1 if swing == "right" else 2)
-        if self.full:
-            sim = self.sim
-            A["qpos"][r] = qp
-            jpos = A["jpos"][r]
-            jpos[:] = qp[sim.qadr]
-            A["jvel"][r] = d.qvel[sim.vadr]
-            # passive joints: the spring's torque; actuated ones: the servo's force
-            eff = A["jeff"][r]
-            np.multiply(sim.passive_stiff, jpos, out=eff)
-            eff *= -1.0
-            eff[sim.act_joint_index] = d.actuator_force
-            A["cmd"][r] = d.ctrl
-            A["imu"][r, :3] = d.sensordata[self.gyro:self.gyro + 3]
-            A["imu"][r, 3:] = d.sensordata[self.accel:self.accel + 3]
-            dl, dr, ll, lr = (self.damping["left"], self.damping["right"],
-                              self.landing["left"], self.landing["right"])
-            A["ctrl"][r] = (dl.roll, dl.pitch, dr.roll, dr.pitch, ll.roll, ll.pitch,
-                            lr.roll, lr.pitch, 1.0 if schedule.holding else 0.0,
-                            1.0 if self.zmp.active else 0.0)
-            A["zmpoff"][r, 0], A["zmpoff"][r, 1] = self.zmp.dx, self.zmp.dy
+        if not self.full:
+            A["pelvis"][r, :3] = (x, y, z)     # the summary needs no attitude but the tilt
+            return tilt
+        roll, pitch, yaw = quat_rpy(w_, x_, y_, z_)
+        A["pelvis"][r] = (x, y, z, roll, pitch, yaw)
+        sim = self.sim
+        qp = d.qpos
+        A["qpos"][r] = qp
+        jpos = A["jpos"][r]
+        jpos[:] = qp[sim.qadr]
+        A["jvel"][r] = d.qvel[sim.vadr]
+        # passive joints: the spring's torque; actuated ones: the servo's force
+        eff = A["jeff"][r]
+        np.multiply(sim.passive_stiff, jpos, out=eff)
+        eff *= -1.0
+        eff[sim.act_joint_index] = d.actuator_force
+        A["cmd"][r] = d.ctrl
+        A["imu"][r, :3] = d.sensordata[self.gyro:self.gyro + 3]
+        A["imu"][r, 3:] = d.sensordata[self.accel:self.accel + 3]
+        dl, dr, ll, lr = (self.damping["left"], self.damping["right"],
+                          self.landing["left"], self.landing["right"])
+        A["ctrl"][r] = (dl.roll, dl.pitch, dr.roll, dr.pitch, ll.roll, ll.pitch,
+                        lr.roll, lr.pitch, 1.0 if schedule.holding else 0.0,
+                        1.0 if self.zmp.active else 0.0)
+        A["zmpoff"][r, 0], A["zmpoff"][r, 1] = self.zmp.dx, self.zmp.dy
         return tilt
 
 
