@@ -69,10 +69,11 @@ from typing import Iterable, Literal
 
 import numpy as np
 
+from . import balance as bl
 from . import profiles as pr
 from .crossing import CrossingMethod, crossing, crossing_exists
 from .errors import LateStepError
-from .plan import Plan, Side, Step
+from .plan import PelvisMode, Plan, Side, Step
 
 CHANNELS: tuple[str, ...] = tuple(
     f"{body}.{axis}" for body in ("pelvis", "left", "right") for axis in ("x", "y", "z", "yaw"))
@@ -107,6 +108,8 @@ class GaitConfig:
     first_swing: Side = "right"
     start_duration: float = 0.4
     stop_duration: float = 0.8
+    pelvis: PelvisMode = "paper"
+    balance: bl.BalanceModel = field(default_factory=bl.BalanceModel)
 
     @classmethod
     def from_plan(cls, plan: Plan, ankle_height: float = 0.083, hip_spacing: float = 0.177,
@@ -118,7 +121,9 @@ class GaitConfig:
         spacing = plan.foot_spacing if plan.foot_spacing is not None else hip_spacing
         return cls(height=height, ankle_height=ankle_height, foot_spacing=spacing,
                    crossing=plan.crossing, first_swing=plan.first_swing,
-                   start_duration=plan.start_duration, stop_duration=plan.stop_duration)
+                   start_duration=plan.start_duration, stop_duration=plan.stop_duration,
+                   pelvis=plan.pelvis,
+                   balance=bl.BalanceModel(com_height=height + 0.003))
 
 
 @dataclass(frozen=True)
@@ -224,6 +229,172 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+#: a sub-piece of one swing: ``(tau_a, tau_b, coef)``, coef (6,) over its own u in [0, 1]
+SubPiece = tuple[float, float, np.ndarray]
+
+
+@dataclass(frozen=True)
+class StepFrame:
+    """The paper's local frame of one step (section II, Figs. 2 and 3) and what it fixes.
+
+    x~ along the support foot's heading, origin on the support ankle ``s``; y~ across it.
+    ``a`` is where the swing ankle lifts, ``l`` where it lands: ``l~ = (f, +-(spacing +
+    side))``. ``b = -a~_x`` (behind the support ankle, positive) and ``f`` (ahead) are eq.
+    (1)'s. Shapes: ``*_xy`` and ``*_loc`` (2,), ``R`` (2, 2) (support frame to world).
+    """
+
+    index: int
+    swing: Side
+    support: Side
+    sigma_s: float          # the support leg's side (+1: left, +y)
+    s_xy: np.ndarray
+    s_yaw: float
+    R: np.ndarray
+    a_loc: np.ndarray
+    a_yaw: float            # the swing ankle's yaw at lift-off, the short way round to l_yaw
+    l_loc: np.ndarray
+    l_xy: np.ndarray
+    l_yaw: float
+    b: float
+    f: float
+    t1: float
+    Ts: float
+    D: float
+    th_b: float             # the pelvis heading at landing: the mean of the two ankle yaws
+
+    @property
+    def t2(self) -> float:
+        return self.t1 + self.Ts
+
+
+def step_frame(feet: dict[str, np.ndarray], swing: Side, step: Step, t1: float,
+               foot_spacing: float, index: int) -> StepFrame:
+    """Frame maths of one step: the support frame, the landing pose ``s + R(s_yaw) l~`` with
+    ``l~ = (f, sigma_sw (spacing + side))`` and yaw ``s_yaw + turn``, and the paper's ``b``
+    (``feet``: world ``(x, y, yaw)`` of each ankle, ``index`` the step's number)."""
+    support: Side = "left" if swing == "right" else "right"
+    sigma_sw = 1.0 if swing == "left" else -1.0   # the swing leg's side (+y: left)
+    s_xy, s_yaw = feet[support][:2].copy(), float(feet[support][2])
+    a_xy, a_yaw = feet[swing][:2].copy(), float(feet[swing][2])
+    R = _rot(s_yaw)
+    f = step.stride
+    l_loc = np.array([f, sigma_sw * (foot_spacing + step.side)])
+    l_xy = s_xy + R @ l_loc
+    l_yaw = s_yaw + step.turn
+    a_loc = R.T @ (a_xy - s_xy)
+    b = -float(a_loc[0]) + 0.0   # + 0.0: no signed zero in the records
+    return StepFrame(index=index, swing=swing, support=support, sigma_s=-sigma_sw, s_xy=s_xy,
+                     s_yaw=s_yaw, R=R, a_loc=a_loc, a_yaw=l_yaw + _wrap(a_yaw - l_yaw),
+                     l_loc=l_loc, l_xy=l_xy, l_yaw=l_yaw, b=b, f=f, t1=t1,
+                     Ts=step.swing_time, D=step.dsp_time, th_b=0.5 * (s_yaw + l_yaw))
+
+
+def paper_end_state(fr: StepFrame, step: Step) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's end conditions at t2 (eqs. (2) and (4)), world ``(p2, v2)`` (2,) each.
+
+    In the frame of the pelvis heading at landing ``th_b`` (``e_b`` along, ``n_b`` across),
+    with ``d`` the spacing of the ankles along ``e_b`` (``d = f`` when not turning)::
+
+        v2 = alpha d e_b - sigma_s alpha_1 n_b        (eq. 2: alpha f; eq. 4: -alpha_1)
+        p2 = (s + l)/2 - v2 D/2                       (eq. 2: f/2; eq. 4: 0, centre line)
+
+    The ``- v2 D/2`` centres the double support's glide on the paper's point (``D = 0``:
+    exactly the paper's ``P(t2) = f/2`` and the centre line).
+    """
+    e_b = np.array([math.cos(fr.th_b), math.sin(fr.th_b)])
+    n_b = np.array([-math.sin(fr.th_b), math.cos(fr.th_b)])
+    d = float((fr.l_xy - fr.s_xy) @ e_b)
+    v2 = step.alpha * d * e_b - fr.sigma_s * step.sway_velocity * n_b
+    p2 = 0.5 * (fr.s_xy + fr.l_xy) - 0.5 * fr.D * v2
+    return p2, v2
+
+
+def pelvis_x_eq2(fr: StepFrame, step: Step, p1: float, v1: float, p2: float, v2: float,
+                 direction: float, method: CrossingMethod
+                 ) -> tuple[list[SubPiece], float | None, float]:
+    """Pelvis x~ of the paper mode: eq. (2), the cubic(s) of one swing, support frame.
+
+    **Eq. (2)'s boundary conditions are set here.** With ``tau = (t - t1)/(t2 - t1)``:
+
+    - ``P(t1) = -b/2``, ``P'(t1) = alpha b``: handed over by the step before (``p1``, ``v1``;
+      exactly these with constant parameters and no double support);
+    - ``P(t2) = f/2``, ``P'(t2) = alpha f``: ``p2``, ``v2`` from :func:`paper_end_state`;
+    - when ``b f > 0`` (the swing ankle passes the support ankle, at ``t0``: eq. (3), solved
+      exactly by :func:`crossing.crossing` unless ``method`` is ``"paper"``) two cubics,
+      on ``[t1, t0]`` and ``[t0, t2]``, with ``P(t0) = 0`` and ``P'(t0) = beta |f - b|``
+      signed like f.
+
+    Guards (never acting on a walk with constant parameters, nor on Fig. 5): where
+    ``beta |f - b|`` would make a cubic run backward, the knot speed is limited
+    (:func:`_monotone_knot_speed`); where the handed-over state is too fast to stop where the
+    paper says, the end moves on (:func:`_monotone_end`), or the knot at t0 is dropped.
+    Returns the sub-pieces, t0 (None without a crossing) and the (possibly moved) end ``p2``.
+    """
+    t0: float | None = None
+    x_pieces: list[SubPiece] | None = None
+    Ts = fr.Ts
+    b, f = fr.b, fr.f
+    p2x = p2
+    if crossing_exists(b, f):
+        tau0 = crossing(b, f, method)
+        if abs(tau0 - 0.5) < 1e-12:   # one knot, not a sliver of a piece between two
+            tau0 = 0.5
+        t0 = fr.t1 + tau0 * Ts
+        d1, d2 = tau0 * Ts, (1.0 - tau0) * Ts
+        if _monotone_slope(p1, v1, 0.0, d1, direction) <= 3.0:
+            v0 = _monotone_knot_speed(math.copysign(step.beta * abs(f - b), f),
+                                      p1, v1, d1, p2, v2, d2)
+            p2x = _monotone_end(0.0, v0, p2, v2, d2, direction)
+            x_pieces = [(0.0, tau0, pr.hermite(p1, 0.0, v1, v0, d1)),
+                        (tau0, 1.0, pr.hermite(0.0, p2x, v0, v2, d2))]
+    if x_pieces is None:
+        p2x = _monotone_end(p1, v1, p2, v2, Ts, direction)
+        x_pieces = [(0.0, 1.0, pr.hermite(p1, p2x, v1, v2, Ts))]
+    return x_pieces, t0, p2x
+
+
+def sway_eq4(fr: StepFrame, step: Step, p1: float, v1: float, p2: float, v2: float
+             ) -> list[SubPiece]:
+    """Pelvis y~ sway of the paper mode: eq. (4), two cubics about the centre line.
+
+    With ``tm = (t1 + t2)/2`` and the centre line at ``mid1`` (t1) and ``mid2`` (t2), the
+    sway (added to the centre-line cycloid by :meth:`WalkGenerator._add_swing`) has
+    ``P(t1) = p1 - mid1`` (0 with the paper's hand-over), ``P'(t1) = v1`` (alpha_1 toward the
+    support foot), ``P(tm) = Sy`` toward the support foot with ``P'(tm) = 0``, and
+    ``P(t2) = p2 - mid2``, ``P'(t2) = v2`` (alpha_1 away from it, :func:`paper_end_state`).
+    """
+    mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
+    peak = fr.sigma_s * step.sway
+    h = 0.5 * fr.Ts
+    return [(0.0, 0.5, pr.hermite(p1 - mid1, peak, v1, 0.0, h)),
+            (0.5, 1.0, pr.hermite(peak, p2 - mid2, 0.0, v2, h))]
+
+
+def _spline_pieces(knots: list[float], Ts: float, start: tuple[float, float, float],
+                   end: tuple[float, float, float | None], positions: dict[int, float],
+                   velocities: dict[int, float], scale: float = 1.0
+                   ) -> tuple[list[SubPiece], tuple[float, float, float]]:
+    """Sub-pieces ``(tau_a, tau_b, coef)`` of the C2 chain :func:`balance.c2_spline` over
+    the swing's ``knots`` (fractions of ``Ts``), multiplied by ``scale``, and the unscaled
+    value, speed and acceleration at the last knot."""
+    d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
+    P, V = bl.c2_spline(d, start, end, positions, velocities)
+    pieces = [(knots[k], knots[k + 1],
+               scale * pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k])) for k in range(len(d))]
+    a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
+    return pieces, (float(P[-1]), float(V[-1]), a_end)
+
+
+def swing_ankle(fr: StepFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The swing ankle's x~, y~ and yaw over the swing (coefficients (6,) each, in tau).
+
+    x~: eq. (1), the cycloid ``(b + f)(tau - sin(2 pi tau)/(2 pi)) - b``; y~: the "1 - cos"
+    velocity profile (a cycloid) from where it lifted to where it lands; yaw: a cycloid from
+    its old heading to ``s_yaw + turn``. All have zero velocity at t1 and t2."""
+    return (pr.cycloid(-fr.b, fr.f), pr.cycloid(float(fr.a_loc[1]), float(fr.l_loc[1])),
+            pr.cycloid(fr.a_yaw, fr.l_yaw))
+
+
 class WalkGenerator:
     """The online generator: give it steps while it walks, sample it tick by tick.
 
@@ -245,6 +416,10 @@ class WalkGenerator:
         self._feet = {"left": np.array([0.0, half, 0.0]), "right": np.array([0.0, -half, 0.0])}
         self._p = np.zeros(2)   # pelvis x, y at the cursor
         self._v = np.zeros(2)   # pelvis x, y velocity at the cursor
+        self._a = np.zeros(2)   # pelvis x, y acceleration at the cursor
+        # how the state at the cursor was handed over: "balanced" (C2, by a balanced
+        # double support or start), "jump" (no double support) or "paper"
+        self._handover: Literal["balanced", "jump", "paper"] = "paper"
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
         self._cursor = 0.0      # end of the pieces built so far
@@ -419,16 +594,18 @@ class WalkGenerator:
         self._add("start" if not self.records else "stop", -1, t0, t1, coef)
 
     def _pelvis_pieces(self, kind: PhaseKind, t0: float, durations: list[float],
-                       x_coef: np.ndarray, y_pieces: list[np.ndarray], heading: float,
-                       origin: np.ndarray) -> None:
+                       x_coef: np.ndarray | list[np.ndarray], y_pieces: list[np.ndarray],
+                       heading: float, origin: np.ndarray, omega: float = pr.TWO_PI) -> None:
         """Pieces where only the pelvis moves: along the heading by one cubic ``x_coef`` over
-        the whole phase, across it by one cubic per piece (in a frame at ``origin``)."""
+        the whole phase (or one profile per piece, a list), across it by one profile per
+        piece (in a frame at ``origin``); ``omega`` the pieces' frequency."""
         cfg = self.config
         c, s_ = math.cos(heading), math.sin(heading)
         total = sum(durations)
         start = 0.0
-        for d, cy in zip(durations, y_pieces):
-            cx = pr.restrict(x_coef, start / total, d / total)
+        for i, (d, cy) in enumerate(zip(durations, y_pieces)):
+            cx = x_coef[i] if isinstance(x_coef, list) else \
+                pr.restrict(x_coef, start / total, d / total)
             coef = np.zeros((NCH, pr.NBASIS))
             self._feet_coef(coef)
             coef[PELVIS + X] = c * cx - s_ * cy
@@ -437,7 +614,7 @@ class WalkGenerator:
             coef[PELVIS + Y, 0] += origin[1]
             coef[PELVIS + Z, 0] = cfg.height
             coef[PELVIS + YAW, 0] = heading
-            self._add(kind, -1, t0 + start, t0 + start + d, coef)
+            self._add(kind, -1, t0 + start, t0 + start + d, coef, omega)
             start += d
 
     @staticmethod
@@ -461,6 +638,9 @@ class WalkGenerator:
         cfg = self.config
         T = cfg.start_duration
         sigma_s = 1.0 if cfg.first_swing == "right" else -1.0   # support left: toward +y
+        if (first.pelvis or cfg.pelvis) == "balanced":
+            self._build_start_balanced(first, sigma_s)
+            return
         speed = first.sway_velocity
         e = 0.5 * speed * first.dsp_time
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
@@ -482,82 +662,71 @@ class WalkGenerator:
         self._cursor = t0 + T
 
     def _build_step(self, step: Step) -> None:
+        """One step: the swing (t1 to t2) and the double support after it (t2 to t2 + D).
+
+        The frame maths is :func:`step_frame`; the swing ankle :func:`swing_ankle` (eq. 1);
+        the pelvis either the paper's (:func:`paper_end_state`, :func:`pelvis_x_eq2`,
+        :func:`sway_eq4`) or the balanced mode's (:meth:`_balanced_pelvis`); the pieces are
+        assembled in the world frame by :meth:`_add_swing`.
+        """
         cfg = self.config
-        j = self._steps_taken
-        swing: Side = self._next_swing
-        support: Side = "left" if swing == "right" else "right"
-        sigma_sw = 1.0 if swing == "left" else -1.0   # the swing leg's side (+y: left)
-        sigma_s = -sigma_sw                             # the support leg's side
-        s_xy, s_yaw = self._feet[support][:2].copy(), float(self._feet[support][2])
-        a_xy, a_yaw = self._feet[swing][:2].copy(), float(self._feet[swing][2])
-        R = _rot(s_yaw)
+        fr = step_frame(self._feet, self._next_swing, step, self._cursor, cfg.foot_spacing,
+                        self._steps_taken)
+        if fr.f != 0.0 or fr.b != 0.0:   # the way the walk goes, kept through steps in place
+            self._direction = math.copysign(1.0, fr.f if fr.f != 0.0 else fr.b)
+        mode = step.pelvis or cfg.pelvis
+        # the pelvis state handed over, in the support frame (origin on the support ankle)
+        p1_loc, v1_loc = fr.R.T @ (self._p - fr.s_xy), fr.R.T @ self._v
+        a1_loc = fr.R.T @ self._a
+        if mode == "balanced":
+            x_pieces, y_pieces, t0, end = self._balanced_pelvis(fr, step, p1_loc, v1_loc,
+                                                                a1_loc)
+        else:
+            p2, v2 = paper_end_state(fr, step)
+            p2_loc, v2_loc = fr.R.T @ (p2 - fr.s_xy), fr.R.T @ v2
+            # b f < 0 turns the walk around: the pelvis is meant to reverse, nothing to guard
+            direction = self._direction if fr.b * fr.f >= 0.0 else 0.0
+            x_pieces, t0, p2x = pelvis_x_eq2(fr, step, p1_loc[0], v1_loc[0], p2_loc[0],
+                                             v2_loc[0], direction, cfg.crossing)
+            if p2x != p2_loc[0]:     # the end moved on: hand the moved state to what follows
+                p2 = p2 + (p2x - p2_loc[0]) * fr.R[:, 0]
+                p2_loc = fr.R.T @ (p2 - fr.s_xy)
+            y_pieces = sway_eq4(fr, step, p1_loc[1], v1_loc[1], p2_loc[1], v2_loc[1])
+            end = None
+        self._add_swing(fr, step, x_pieces, y_pieces)
+        self._feet[fr.swing] = np.array([fr.l_xy[0], fr.l_xy[1], fr.l_yaw])
+        if mode == "balanced":
+            assert end is not None
+            self._balanced_dsp(fr, step, *end)
+        else:
+            self._paper_dsp(fr, step, p2, v2)
+        self.records.append(StepRecord(
+            index=fr.index, swing=fr.swing, t1=fr.t1, t2=fr.t2, t0=t0, b=fr.b, f=fr.f,
+            step=step, support=(float(fr.s_xy[0]), float(fr.s_xy[1]), fr.s_yaw),
+            landing=(float(fr.l_xy[0]), float(fr.l_xy[1]), fr.l_yaw)))
+        self._steps_taken += 1
+        self._next_swing = fr.support
 
-        # landing pose, in the support frame and in the world
-        f = step.stride
-        l_loc = np.array([f, sigma_sw * (cfg.foot_spacing + step.side)])
-        l_xy = s_xy + R @ l_loc
-        l_yaw = s_yaw + step.turn
-        a_loc = R.T @ (a_xy - s_xy)
-        b = -float(a_loc[0]) + 0.0   # + 0.0: no signed zero in the records
-        a_yaw = l_yaw + _wrap(a_yaw - l_yaw)   # the short way round
+    def _add_swing(self, fr: "StepFrame", step: Step, x_pieces: list[SubPiece],
+                   y_pieces: list[SubPiece]) -> None:
+        """Coefficient assembly of one swing, in the world frame.
 
-        t1 = self._cursor
-        Ts, D = step.swing_time, step.dsp_time
-        t2 = t1 + Ts
-
-        # the paper's end conditions at t2, in the frame of the pelvis heading at landing
-        th_b = 0.5 * (s_yaw + l_yaw)
-        e_b = np.array([math.cos(th_b), math.sin(th_b)])
-        n_b = np.array([-math.sin(th_b), math.cos(th_b)])
-        d = float((l_xy - s_xy) @ e_b)
-        v2 = step.alpha * d * e_b - sigma_s * step.sway_velocity * n_b
-        p2 = 0.5 * (s_xy + l_xy) - 0.5 * D * v2
-
-        # everything in the support frame (origin on the support ankle)
-        p1_loc, v1_loc = R.T @ (self._p - s_xy), R.T @ self._v
-        p2_loc, v2_loc = R.T @ (p2 - s_xy), R.T @ v2
-
-        # pelvis x~: eq. (2), split at t0 when the swing ankle passes the support ankle
-        t0: float | None = None
-        x_pieces = None
-        if f != 0.0 or b != 0.0:   # the way the walk goes, kept through steps in place
-            self._direction = math.copysign(1.0, f if f != 0.0 else b)
-        # b f < 0 turns the walk around: the pelvis is meant to reverse, nothing to guard
-        direction = self._direction if b * f >= 0.0 else 0.0
-        if crossing_exists(b, f):
-            tau0 = crossing(b, f, cfg.crossing)
-            if abs(tau0 - 0.5) < 1e-12:   # one knot, not a sliver of a piece between two
-                tau0 = 0.5
-            t0 = t1 + tau0 * Ts
-            d1, d2 = tau0 * Ts, (1.0 - tau0) * Ts
-            if _monotone_slope(p1_loc[0], v1_loc[0], 0.0, d1, direction) <= 3.0:
-                v0 = _monotone_knot_speed(math.copysign(step.beta * abs(f - b), f),
-                                          p1_loc[0], v1_loc[0], d1, p2_loc[0], v2_loc[0], d2)
-                p2x = _monotone_end(0.0, v0, p2_loc[0], v2_loc[0], d2, direction)
-                x_pieces = [(0.0, tau0, pr.hermite(p1_loc[0], 0.0, v1_loc[0], v0, d1)),
-                            (tau0, 1.0, pr.hermite(0.0, p2x, v0, v2_loc[0], d2))]
-        if x_pieces is None:
-            p2x = _monotone_end(p1_loc[0], v1_loc[0], p2_loc[0], v2_loc[0], Ts, direction)
-            x_pieces = [(0.0, 1.0, pr.hermite(p1_loc[0], p2x, v1_loc[0], v2_loc[0], Ts))]
-        if p2x != p2_loc[0]:     # the end moved on: hand the moved state to what follows
-            p2 = p2 + (p2x - p2_loc[0]) * R[:, 0]
-            p2_loc = R.T @ (p2 - s_xy)
-
-        # pelvis y~: centre line (cycloid) + sway of eq. (4), split at tm
-        mid1, mid2 = 0.5 * a_loc[1], 0.5 * l_loc[1]
+        Each piece is cut where any of the sub-pieces ends (t0 in x~, tm in y~); on each, the
+        pelvis is ``s + R(s_yaw) (x~, centre + y~)`` (``centre``: the cycloid between the
+        centre lines at t1 and t2), the swing ankle the same rotation of eq. (1) and its y~
+        and yaw cycloids (:func:`swing_ankle`), lifted by :func:`profiles.lift`; the pelvis
+        yaw the mean of the two ankles' yaws, the pelvis height constant.
+        """
+        cfg = self.config
+        mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
         centre = pr.cycloid(mid1, mid2)
-        peak = sigma_s * step.sway
-        y_pieces = [(0.0, 0.5, pr.hermite(p1_loc[1] - mid1, peak, v1_loc[1], 0.0, 0.5 * Ts)),
-                    (0.5, 1.0, pr.hermite(peak, p2_loc[1] - mid2, 0.0, v2_loc[1], 0.5 * Ts))]
-        # swing ankle: eq. (1) in x~, cycloid in y~ and yaw, lift in z
-        ank_x = pr.cycloid(-b, f)
-        ank_y = pr.cycloid(float(a_loc[1]), float(l_loc[1]))
-        ank_yaw = pr.cycloid(a_yaw, l_yaw)
+        ank_x, ank_y, ank_yaw = swing_ankle(fr)
+        cos_s, sin_s = math.cos(fr.s_yaw), math.sin(fr.s_yaw)
+        breaks = sorted({0.0, 1.0} | {a for a, _, _ in x_pieces} | {a for a, _, _ in y_pieces})
+        sb = _BODY[fr.swing]
+        s_xy, Ts = fr.s_xy, fr.Ts
 
-        cos_s, sin_s = math.cos(s_yaw), math.sin(s_yaw)
-        breaks = sorted({0.0, 0.5, 1.0} | {a for a, _, _ in x_pieces})
-        sb = _BODY[swing]
-        def part(pieces, lo, hi):
+        def part(pieces: list[SubPiece], lo: float, hi: float) -> np.ndarray:
             a, z, c = next(p for p in pieces if p[0] <= 0.5 * (lo + hi) <= p[1])
             return pr.restrict(c, (lo - a) / (z - a), (hi - lo) / (z - a))
 
@@ -568,7 +737,7 @@ class WalkGenerator:
             a_x, a_y = pr.restrict(ank_x, lo, w), pr.restrict(ank_y, lo, w)
             a_yaw = pr.restrict(ank_yaw, lo, w)
             coef = np.zeros((NCH, pr.NBASIS))
-            self._feet_coef(coef, skip=swing)
+            self._feet_coef(coef, skip=fr.swing)
             coef[PELVIS + X] = cos_s * cx - sin_s * cy
             coef[PELVIS + Y] = sin_s * cx + cos_s * cy
             coef[PELVIS + X, 0] += s_xy[0]
@@ -582,28 +751,187 @@ class WalkGenerator:
             coef[sb + Z, 0] += cfg.ankle_height
             coef[sb + YAW] = a_yaw
             coef[PELVIS + YAW] = 0.5 * a_yaw
-            coef[PELVIS + YAW, 0] += 0.5 * s_yaw
-            self._add("swing", j, t1 + lo * Ts, t1 + hi * Ts, coef, pr.TWO_PI * w)
+            coef[PELVIS + YAW, 0] += 0.5 * fr.s_yaw
+            self._add("swing", fr.index, fr.t1 + lo * Ts, fr.t1 + hi * Ts, coef, pr.TWO_PI * w)
 
-        self._feet[swing] = np.array([l_xy[0], l_xy[1], l_yaw])
-        # double support: constant-velocity glide, centred on the midpoint of the feet
+    def _paper_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray) -> None:
+        """Double support of the paper mode: a constant-velocity glide ``p2 + v2 (t - t2)``,
+        centred on the midpoint of the feet (:func:`paper_end_state`)."""
+        D = fr.D
         if D > 0.0:
             coef = np.zeros((NCH, pr.NBASIS))
             self._feet_coef(coef)
             coef[PELVIS + X] = pr.linear(p2[0], v2[0] * D)
             coef[PELVIS + Y] = pr.linear(p2[1], v2[1] * D)
-            coef[PELVIS + Z, 0] = cfg.height
-            coef[PELVIS + YAW, 0] = th_b
-            self._add("dsp", j, t2, t2 + D, coef)
+            coef[PELVIS + Z, 0] = self.config.height
+            coef[PELVIS + YAW, 0] = fr.th_b
+            self._add("dsp", fr.index, fr.t2, fr.t2 + D, coef)
         self._p = p2 + D * v2
         self._v = v2
-        self._cursor = t2 + D
-        self.records.append(StepRecord(
-            index=j, swing=swing, t1=t1, t2=t2, t0=t0, b=b, f=f, step=step,
-            support=(float(s_xy[0]), float(s_xy[1]), s_yaw),
-            landing=(float(l_xy[0]), float(l_xy[1]), l_yaw)))
-        self._steps_taken += 1
-        self._next_swing = support
+        self._a = np.zeros(2)
+        self._handover = "paper" if D > 0.0 else "jump"
+        self._cursor = fr.t2 + D
+
+    # ------------------------------------------------------------------ balanced mode
+    def _balanced_pelvis(self, fr: "StepFrame", step: Step, p1: np.ndarray, v1: np.ndarray,
+                         a1: np.ndarray) -> tuple[list[SubPiece], list[SubPiece], float | None,
+                                                  tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The pelvis of one swing in the balanced mode (:mod:`balance`), support frame.
+
+        Each axis is a C2 chain of cubics (:func:`balance.c2_spline`) from the state handed
+        over at t1 (position, speed, acceleration) to the state this step has at t2 in
+        steady walking (:func:`balance.steady_x`, :func:`balance.steady_y`: the ZMP on the
+        support ankle at the knots), keeping the paper's knots:
+
+        - x~ (eq. 2): ``P(t0) = 0`` where the swing ankle passes the support ankle; cubics
+          on ``[t1, t0]`` and ``[t0, t2]``, each split once more at its middle (the knots
+          whose speeds carry a change of stride or period: one free speed per knot);
+          without a crossing (or one within :data:`balance.MIN_KNOT_FRACTION` of an end)
+          three cubics over the swing;
+        - y~ (eq. 4, about the centre line): ``P(tm) = Sy`` and ``P'(tm) = 0``, with the
+          steady walk's ``Sy`` (:func:`balance.steady_y`) held within
+          :func:`balance.sway_limits`; cubics on ``[t1, tm]`` and ``[tm, t2]`` split once
+          more at their middles; the end acceleration is what the chain gives (the steady
+          walk's when nothing changes), the double support takes it from there.
+
+        When the state handed over has no acceleration to join (no double support before
+        this step: there the ZMP must jump from one sole to the other) the start
+        acceleration is the steady walk's.
+
+        Returns the x~ and y~ sub-pieces, t0 (None when the ankle does not pass), and the
+        state ``(p, v, a)`` at t2 (world).
+        """
+        w2 = self.config.balance.omega2
+        Ts, D = fr.Ts, fr.D
+        sigma = fr.sigma_s
+        mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
+        if self._handover == "jump":
+            a1 = np.array([bl.steady_x(fr.b, Ts, D, w2).a1,
+                           sigma * bl.steady_y(abs(mid1), Ts, D, w2).a1])
+        sx = bl.steady_x(fr.f, Ts, D, w2)
+        sy = bl.steady_y(abs(mid2), Ts, D, w2)
+        # x~: eq. (2)'s knot P(t0) = 0, the speeds chosen for C2 and the steady end
+        t0: float | None = None
+        tau0 = crossing(fr.b, fr.f, self.config.crossing) if crossing_exists(fr.b, fr.f) \
+            else None
+        if tau0 is not None:
+            if abs(tau0 - 0.5) < 1e-9:   # the knot at tm, not a sliver of a piece beside it
+                tau0 = 0.5
+            t0 = fr.t1 + tau0 * Ts
+        if tau0 is not None and min(tau0, 1.0 - tau0) >= bl.MIN_KNOT_FRACTION:
+            knots_x = [0.0, 0.5 * tau0, tau0, 0.5 * (1.0 + tau0), 1.0]
+            fixed_x = {2: 0.0}
+        else:
+            knots_x = [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]
+            fixed_x = {}
+        x_pieces, x_end = _spline_pieces(knots_x, Ts, (p1[0], v1[0], a1[0]),
+                                         (-sx.p1, sx.v1, -sx.a1), fixed_x, {})
+        # y~: eq. (4)'s knot P'(tm) = 0, about the centre line, toward the support foot
+        knots_y = [0.0, 0.25, 0.5, 0.75, 1.0]
+        start_y = (sigma * (p1[1] - mid1), sigma * v1[1], sigma * a1[1])
+        lo, hi = bl.sway_limits(step.sway)
+        peak = min(max(sy.sway, lo), hi)
+        y_pieces, y_end = _spline_pieces(knots_y, Ts, start_y, (sy.e, -sy.v1, None),
+                                         {2: peak}, {2: 0.0}, scale=sigma)
+        R = fr.R
+        p2 = fr.s_xy + R @ np.array([x_end[0], mid2 + sigma * y_end[0]])
+        v2 = R @ np.array([x_end[1], sigma * y_end[1]])
+        a2 = R @ np.array([x_end[2], sigma * y_end[2]])
+        return x_pieces, y_pieces, t0, (p2, v2, a2)
+
+    def _balanced_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray,
+                      a2: np.ndarray) -> None:
+        """Double support of the balanced mode: one :func:`profiles.hermite6` piece per axis
+        from the swing's end ``(p2, v2, a2)`` to the start of this step repeated (the next
+        support the landing foot: :func:`balance.steady_x`, :func:`balance.steady_y` in its
+        frame), C2 at both ends. With no double support the next step starts from the
+        swing's end, and its acceleration jumps there (the ZMP changes foot)."""
+        D = fr.D
+        if D <= 0.0:
+            self._p, self._v, self._a = p2, v2, a2
+            self._handover = "jump"
+            self._cursor = fr.t2
+            return
+        bm = self.config.balance
+        sx = bl.steady_x(fr.f, fr.Ts, D, bm.omega2)
+        sy = bl.steady_y(0.5 * abs(fr.l_loc[1]), fr.Ts, D, bm.omega2)
+        R_l = _rot(fr.l_yaw)
+        toward = -fr.sigma_s            # the next support foot (the landing one), in its frame
+        m = 0.5 * (fr.s_xy + fr.l_xy)
+        p3 = m + R_l @ np.array([0.5 * sx.v1 * D, toward * sy.e])
+        v3 = R_l @ np.array([sx.v1, toward * sy.v1])
+        a3 = R_l @ np.array([sx.a1, toward * sy.a1])
+        coef = np.zeros((NCH, pr.NBASIS))
+        self._feet_coef(coef)
+        coef[PELVIS + X] = pr.hermite6(p2[0], v2[0], a2[0], p3[0], v3[0], a3[0], D)
+        coef[PELVIS + Y] = pr.hermite6(p2[1], v2[1], a2[1], p3[1], v3[1], a3[1], D)
+        coef[PELVIS + Z, 0] = self.config.height
+        coef[PELVIS + YAW, 0] = fr.th_b
+        self._add("dsp", fr.index, fr.t2, fr.t2 + D, coef, pr.BLEND_OMEGA)
+        self._p, self._v, self._a = p3, v3, a3
+        self._handover = "balanced"
+        self._cursor = fr.t2 + D
+
+    def _build_start_balanced(self, first: Step, sigma_s: float) -> None:
+        """The start phase of the balanced mode: the same shift toward the first swing foot
+        and back, as two :func:`profiles.hermite6` pieces, from rest to the state the first
+        swing starts from in the balanced steady walk in place (:func:`balance.steady_y`: the
+        ZMP already on the support foot, the acceleration continuous into the swing)."""
+        cfg = self.config
+        T = cfg.start_duration
+        heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
+        t0 = self._cursor
+        origin = self._p.copy()
+        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, first.dsp_time,
+                         cfg.balance.omega2)
+        Ta, Tb = self._split(T, 2.0 * (first.sway + sy.e) / max(sy.v1, 1e-9))
+        peak = first.sway
+        y_pieces = [pr.hermite6(0.0, 0.0, 0.0, -sigma_s * peak, 0.0, 0.0, Ta),
+                    pr.hermite6(-sigma_s * peak, 0.0, 0.0, sigma_s * sy.e, sigma_s * sy.v1,
+                                sigma_s * sy.a1, Tb)]
+        self._pelvis_pieces("start", t0, [Ta, Tb], pr.constant(0.0), y_pieces, heading, origin,
+                            pr.BLEND_OMEGA)
+        n = np.array([-math.sin(heading), math.cos(heading)])
+        self._p = origin + sigma_s * sy.e * n
+        self._v = sigma_s * sy.v1 * n
+        self._a = sigma_s * sy.a1 * n
+        self._handover = "balanced"
+        self._cursor = t0 + T
+
+    def _build_stop_balanced(self) -> None:
+        """The stop phase of the balanced mode: the paper mode's stop (:meth:`_build_stop`),
+        each piece a :func:`profiles.hermite6` that starts from the acceleration handed over
+        and ends at rest with zero acceleration: C2 from the last swing to standing."""
+        T = self.config.stop_duration
+        last = self.records[-1].step
+        heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
+        R = _rot(heading)
+        m = 0.5 * (self._feet["left"][:2] + self._feet["right"][:2])
+        p_loc, v_loc, a_loc = R.T @ (self._p - m), R.T @ self._v, R.T @ self._a
+        x_end = p_loc[0] + v_loc[0] * T / 3.0
+        toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
+        reach = max(STOP_SWAY * last.sway, abs(p_loc[1]))
+        if toward == 0.0 or reach <= abs(p_loc[1]) + 1e-9:
+            durations = [T]
+            y_pieces = [pr.hermite6(p_loc[1], v_loc[1], a_loc[1], 0.0, 0.0, 0.0, T)]
+            x_pieces = [pr.hermite6(p_loc[0], v_loc[0], a_loc[0], x_end, 0.0, 0.0, T)]
+        else:
+            Ta, Tb = self._split(T, 2.0 * (reach - abs(p_loc[1])) / abs(v_loc[1]))
+            durations = [Tb, Ta]
+            peak = toward * reach
+            y_pieces = [pr.hermite6(p_loc[1], v_loc[1], a_loc[1], peak, 0.0, 0.0, Tb),
+                        pr.hermite6(peak, 0.0, 0.0, 0.0, 0.0, 0.0, Ta)]
+            # x: through the paper mode's stop cubic at the split (value, speed, acceleration)
+            ref = pr.hermite(p_loc[0], x_end, v_loc[0], 0.0, T)
+            xs, vs, acc = pr.end_state(ref, T, u=Tb / T)
+            x_pieces = [pr.hermite6(p_loc[0], v_loc[0], a_loc[0], xs, vs, acc, Tb),
+                        pr.hermite6(xs, vs, acc, x_end, 0.0, 0.0, Ta)]
+        self._pelvis_pieces("stop", self._cursor, durations, x_pieces, y_pieces, heading, m,
+                            pr.BLEND_OMEGA)
+        self._p = m + R @ np.array([x_end, 0.0])
+        self._v = np.zeros(2)
+        self._a = np.zeros(2)
+        self._cursor += T
 
     def _build_stop(self) -> None:
         """Come to rest: the last half sway, then back to the centre line.
@@ -614,6 +942,10 @@ class WalkGenerator:
         direction one cubic brings it to rest ``v T / 3`` further on: monotone, and ending with
         zero velocity and zero acceleration.
         """
+        last_step = self.records[-1].step
+        if (last_step.pelvis or self.config.pelvis) == "balanced":
+            self._build_stop_balanced()
+            return
         T = self.config.stop_duration
         last = self.records[-1].step
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
@@ -694,6 +1026,31 @@ class PieceTable:
                 dB = pr.basis_rate(u, om) * self.inv_d[k, None]
                 np.einsum("nck,nk->nc", C, dB, out=vel[lo:hi])
         return pos, vel
+
+    def evaluate_on(self, k: np.ndarray, t: np.ndarray, velocity: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Positions (N, 12) (and velocities) of piece ``k[i]``'s own formula at ``t[i]``,
+        shapes (N,) each: times outside the piece extend its closed form (the one-sided
+        limits at its ends, for differences that must not straddle a boundary)."""
+        k = np.asarray(k, dtype=int)
+        u = (np.asarray(t, dtype=float) - self.t_start[k]) * self.inv_d[k]
+        om = self.omega[k]
+        C = self.coef[k]
+        pos = np.einsum("nck,nk->nc", C, pr.basis(u, om))
+        vel = np.einsum("nck,nk->nc", C, pr.basis_rate(u, om) * self.inv_d[k, None]) \
+            if velocity else None
+        return pos, vel
+
+    def acceleration_jumps(self) -> np.ndarray:
+        """Right minus left second derivative (P-1, 12) of every channel at every interior
+        piece boundary, from the closed forms of the two pieces that meet there."""
+        tb = self.t_start[1:]
+        out = []
+        for sl in (slice(0, len(tb)), slice(1, len(tb) + 1)):
+            u = (tb - self.t_start[sl]) * self.inv_d[sl]
+            A = pr.basis_accel(u, self.omega[sl]) * (self.inv_d[sl] ** 2)[:, None]
+            out.append(np.einsum("nck,nk->nc", self.coef[sl], A))
+        return out[1] - out[0]
 
     def evaluate_at_boundaries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Left and right limits at every interior piece boundary: positions and velocities

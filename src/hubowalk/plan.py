@@ -22,6 +22,10 @@ from .errors import PlanError
 from .terrain import Bump, BumpError
 
 Side = Literal["left", "right"]
+#: ``pelvis:``: the paper's eqs. (1)-(4) as printed, or the same closed forms with the free
+#: speeds chosen for balance (:mod:`hubowalk.balance`)
+PelvisMode = Literal["paper", "balanced"]
+PELVIS_MODES = ("paper", "balanced")
 
 
 @dataclass(frozen=True)
@@ -96,8 +100,8 @@ PLAN_NUMBERS: dict[str, KeySpec] = {
 }
 
 PLAN_KEYS = ("name", "model", "rate", "first_swing", "defaults", "steps", "terrain",
-             "crossing", *[k for k in PLAN_NUMBERS if k != "rate"])
-STEP_ENTRY_KEYS = (*STEP_KEYS, "repeat")
+             "crossing", "pelvis", *[k for k in PLAN_NUMBERS if k != "rate"])
+STEP_ENTRY_KEYS = (*STEP_KEYS, "pelvis", "repeat")
 MAX_REPEAT = 100000
 MAX_STEPS = 200000
 
@@ -174,11 +178,17 @@ class Step:
     alpha: float | None = None
     beta: float | None = None
     sway_velocity: float | None = None
+    pelvis: PelvisMode | None = None     # None: the plan's
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if value is None:
+                continue
+            if f.name == "pelvis":
+                if value not in PELVIS_MODES:
+                    raise PlanError(f"must be 'paper' or 'balanced', got {value!r}",
+                                    where="pelvis")
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise PlanError(f"must be a number, got {value!r}", where=f.name)
@@ -224,6 +234,7 @@ class Plan:
     height: float | None = None
     foot_spacing: float | None = None
     crossing: Literal["exact", "paper"] = "exact"
+    pelvis: PelvisMode = "paper"
     terrain: tuple[Bump, ...] = ()
     source: str | None = field(default=None, compare=False)
 
@@ -238,6 +249,9 @@ class Plan:
         if self.crossing not in ("exact", "paper"):
             raise PlanError(f"must be 'exact' or 'paper', got {self.crossing!r}",
                             self.source, where="crossing")
+        if self.pelvis not in PELVIS_MODES:
+            raise PlanError(f"must be 'paper' or 'balanced', got {self.pelvis!r}",
+                            self.source, where="pelvis")
         for key, spec in PLAN_NUMBERS.items():
             value = getattr(self, key)
             if value is None:
@@ -332,11 +346,19 @@ class _Loader:
         return float(value)
 
 
+def _pelvis_mode(ld: _Loader, node: yaml.Node, where: str) -> str:
+    value = ld.scalar(node, where)
+    if value not in PELVIS_MODES:
+        raise ld.error(f"must be 'paper' (eqs. 1-4 as printed) or 'balanced' (the free "
+                       f"speeds chosen for the ZMP), got {value!r}", node, where)
+    return value
+
+
 def _step_values(ld: _Loader, node: yaml.Node, where: str, allow_repeat: bool
-                 ) -> tuple[dict[str, tuple[float, yaml.Node]], int]:
-    values: dict[str, tuple[float, yaml.Node]] = {}
+                 ) -> tuple[dict[str, tuple[Any, yaml.Node]], int]:
+    values: dict[str, tuple[Any, yaml.Node]] = {}
     repeat = 1
-    known = STEP_ENTRY_KEYS if allow_repeat else tuple(STEP_KEYS)
+    known = STEP_ENTRY_KEYS if allow_repeat else (*STEP_KEYS, "pelvis")
     for key, knode, vnode in ld.mapping(node, where):
         kwhere = f"{where}.{key}"
         if key not in known:
@@ -351,6 +373,9 @@ def _step_values(ld: _Loader, node: yaml.Node, where: str, allow_repeat: bool
                                vnode, kwhere)
             repeat = value
             continue
+        if key == "pelvis":
+            values[key] = (_pelvis_mode(ld, vnode, kwhere), vnode)
+            continue
         value = ld.number(vnode, kwhere)
         problem = STEP_KEYS[key].check(value)
         if problem:
@@ -359,11 +384,12 @@ def _step_values(ld: _Loader, node: yaml.Node, where: str, allow_repeat: bool
     return values, repeat
 
 
-def _make_step(ld: _Loader, values: dict[str, tuple[float, yaml.Node]], node: yaml.Node,
+def _make_step(ld: _Loader, values: dict[str, tuple[Any, yaml.Node]], node: yaml.Node,
                where: str) -> Step:
     kwargs = {}
     for key, (value, _) in values.items():
-        kwargs[key] = math.radians(value) if STEP_KEYS[key].degrees else value
+        kwargs[key] = math.radians(value) if key in STEP_KEYS and STEP_KEYS[key].degrees \
+            else value
     try:
         return Step(**kwargs)
     except PlanError as exc:
@@ -409,6 +435,8 @@ def parse_plan(text: str, path: str | None = None) -> Plan:
             raise ld.error(f"must be 'exact' (solve eq. 1 for t0) or 'paper' (eq. 3), "
                            f"got {value!r}", top["crossing"][1], "crossing")
         kwargs["crossing"] = value
+    if "pelvis" in top:
+        kwargs["pelvis"] = _pelvis_mode(ld, top["pelvis"][1], "pelvis")
     for key, spec in PLAN_NUMBERS.items():
         if key in top:
             value = ld.number(top[key][1], key)
@@ -417,7 +445,7 @@ def parse_plan(text: str, path: str | None = None) -> Plan:
                 raise ld.error(problem, top[key][1], key)
             kwargs[key] = value
 
-    defaults: dict[str, tuple[float, yaml.Node]] = {}
+    defaults: dict[str, tuple[Any, yaml.Node]] = {}
     if "defaults" in top:
         defaults, _ = _step_values(ld, top["defaults"][1], "defaults", allow_repeat=False)
 

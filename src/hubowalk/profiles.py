@@ -60,6 +60,68 @@ def basis_rate(u: np.ndarray, omega: np.ndarray | float = TWO_PI) -> np.ndarray:
     return out
 
 
+def basis_accel(u: np.ndarray, omega: np.ndarray | float = TWO_PI) -> np.ndarray:
+    """d2B/du2 for arrays of normalised times and frequencies: (N,), (N,) -> (N, 6).
+
+    Divide by the piece's duration squared to get the second time derivative.
+    """
+    u = np.asarray(u, dtype=float)
+    omega = np.broadcast_to(np.asarray(omega, dtype=float), u.shape)
+    out = np.zeros(u.shape + (NBASIS,))
+    out[..., 2] = 2.0
+    out[..., 3] = 6.0 * u
+    w = omega * u
+    out[..., 4] = -omega * omega * np.sin(w)
+    out[..., 5] = -omega * omega * np.cos(w)
+    return out
+
+
+def end_state(coef: np.ndarray, duration: float, omega: float = TWO_PI,
+              u: float = 1.0) -> tuple[float, float, float]:
+    """Value, time derivative and second time derivative of one profile (6,) at ``u``."""
+    w = omega * u
+    sw, cw = math.sin(w), math.cos(w)
+    c0, c1, c2, c3, cs, cc = coef
+    p = c0 + u * (c1 + u * (c2 + u * c3)) + cs * sw + cc * cw
+    v = (c1 + u * (2.0 * c2 + 3.0 * c3 * u) + omega * (cs * cw - cc * sw)) / duration
+    a = (2.0 * c2 + 6.0 * c3 * u - omega * omega * (cs * sw + cc * cw)) / duration ** 2
+    return p, v, a
+
+
+#: the frequency of the sinusoid in :func:`hermite6` pieces (half a period over the piece)
+BLEND_OMEGA = math.pi
+
+
+def _blend_inverse(omega: float) -> np.ndarray:
+    # rows: value, rate, curvature (per unit u) at u = 0 and u = 1, of the six basis functions
+    B = np.stack([basis(np.array([0.0, 1.0]), omega), basis_rate(np.array([0.0, 1.0]), omega),
+                  basis_accel(np.array([0.0, 1.0]), omega)], axis=1)   # (2, 3, 6)
+    return np.linalg.inv(B.reshape(6, 6))
+
+
+_BLEND_INV = _blend_inverse(BLEND_OMEGA)
+
+
+def hermite6(p_a: float, v_a: float, a_a: float, p_b: float, v_b: float, a_b: float,
+             duration: float) -> np.ndarray:
+    """The profile in the span of B(u) (frequency :data:`BLEND_OMEGA`) with given value,
+    velocity and acceleration at both ends of ``duration`` seconds: coefficients (6,).
+
+    Six conditions fix the six coefficients (a 6 x 6 system, inverted once): the piece joins
+    what comes before and after it C2. hubowalk uses it only where the paper gives no
+    formula: the double support and the start and stop phases of the balanced pelvis mode.
+    """
+    if not duration > 0.0:
+        raise ValueError("hermite6 interval must have positive length")
+    d = duration
+    # relative to p_a (the constant is exact), in the inverse's row order (value, rate,
+    # curvature at u = 0, then at u = 1)
+    rhs = np.array([0.0, v_a * d, a_a * d * d, p_b - p_a, v_b * d, a_b * d * d])
+    c = _BLEND_INV @ rhs
+    c[0] += p_a
+    return c
+
+
 def constant(value: float) -> np.ndarray:
     """The constant ``value``: coefficients (6,)."""
     c = np.zeros(NBASIS)
@@ -123,14 +185,15 @@ def hermite(p_a: float, p_b: float, v_a: float, v_b: float, duration: float) -> 
     return c
 
 
-def restrict(coef: np.ndarray, tau_a: float, w: float) -> np.ndarray:
-    """Rewrite a profile given over a whole swing (in ``tau``, frequency 2 pi) for the piece
-    ``tau = tau_a + w u``, u in [0, 1], whose frequency is ``omega = 2 pi w``.
+def restrict(coef: np.ndarray, tau_a: float, w: float, omega: float = TWO_PI) -> np.ndarray:
+    """Rewrite a profile given over a whole swing (in ``tau``, frequency ``omega``, 2 pi by
+    default) for the piece ``tau = tau_a + w u``, u in [0, 1], whose frequency is
+    ``omega w``.
 
     Polynomial part: ``sum c_k (tau_a + w u)^k`` expanded in powers of u (``w <= 1``: no
     amplification). Trigonometric part: ``sin(2 pi tau) = sin(omega u) cos(phi) +
     cos(omega u) sin(phi)`` and ``cos(2 pi tau) = cos(omega u) cos(phi) - sin(omega u)
-    sin(phi)``, ``phi = 2 pi tau_a``.
+    sin(phi)``, ``phi = omega tau_a`` (written for omega = 2 pi).
     """
     c0, c1, c2, c3, cs, cc = coef
     s = tau_a
@@ -139,7 +202,7 @@ def restrict(coef: np.ndarray, tau_a: float, w: float) -> np.ndarray:
     out[1] = w * (c1 + 2.0 * c2 * s + 3.0 * c3 * s * s)
     out[2] = w * w * (c2 + 3.0 * c3 * s)
     out[3] = w * w * w * c3
-    phi = TWO_PI * s
+    phi = omega * s
     cp, sp = math.cos(phi), math.sin(phi)
     out[4] = cs * cp - cc * sp
     out[5] = cs * sp + cc * cp

@@ -10,7 +10,14 @@ which the contact moment has no horizontal part::
     p_x = c_x - (tau_y + c_z F_x) / F_z,      p_y = c_y + (tau_x - c_z F_y) / F_z
 
 Velocities and accelerations come from the closed-form trajectory by central differences of
-the configuration over ``h = 1e-4 s`` (on the Lie group, ``pinocchio.difference``).
+the configuration over ``h = 1e-4 s`` (on the Lie group, ``pinocchio.difference``). The three
+configurations of a sample are evaluated on *one* piece of the trajectory, the one the sample
+lies in, extended past its ends by its own closed form: so a sample at the first instant, the
+last, or a piece boundary gets the one-sided limit (the motion of that piece), never a
+difference clipped at the ends or straddling an acceleration jump.
+
+:func:`planned_margins` evaluates the ZMP on a grid of every piece (both its ends included)
+fine enough that the worst margin does not depend on any output rate.
 """
 
 from __future__ import annotations
@@ -19,9 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gait import LEFT, RIGHT, Trajectory
-from .joints import JointTrajectory, solve_joints
+import math
+
+from .gait import LEFT, RIGHT, GaitConfig, PieceTable, StepRecord, Trajectory, build
+from .joints import JointTrajectory, gait_config, solve_joints
 from .model import RobotModel
+from .plan import Plan
 
 #: time step of the central differences (s)
 DIFF_STEP = 1e-4
@@ -78,19 +88,32 @@ def zmp_from_configurations(pm: PinocchioModel, q_minus: np.ndarray, q: np.ndarr
 def plan_zmp(model: RobotModel, traj: Trajectory, joints: JointTrajectory | None = None,
              pm: PinocchioModel | None = None, h: float = DIFF_STEP) -> np.ndarray:
     """ZMP (N, 2) of a sampled plan at its sample times."""
-    pm = pm or PinocchioModel(model)
     joints = joints or solve_joints(model, traj.t, traj.pos, traj.steps)
-    t = traj.t
-    end = traj.duration
-    tm, tp = np.clip(t - h, 0.0, end), np.clip(t + h, 0.0, end)
-    pos_m, _ = traj.pieces.evaluate(tm, velocity=False)
-    pos_p, _ = traj.pieces.evaluate(tp, velocity=False)
-    q_m = pm.q(solve_joints(model, tm, pos_m).qpos())
-    q_p = pm.q(solve_joints(model, tp, pos_p).qpos())
-    q0 = pm.q(joints.qpos())
-    # one-sided at the ends: rescale by the actual spacing (both ends are at rest anyway)
-    zmp = zmp_from_configurations(pm, q_m, q0, q_p, h)
-    return zmp
+    return zmp_on_pieces(model, traj.pieces, traj.t, piece_index(traj.pieces, traj.t), pm=pm,
+                         h=h, q0=joints.qpos())
+
+
+def piece_index(table: PieceTable, t: np.ndarray) -> np.ndarray:
+    """The piece (N,) each time (N,) lies in (``t_start <= t < t_end``; the ends clamped)."""
+    return np.clip(np.searchsorted(table.t_start, t, side="right") - 1, 0,
+                   len(table.t_start) - 1)
+
+
+def zmp_on_pieces(model: RobotModel, table: PieceTable, t: np.ndarray, k: np.ndarray,
+                  pm: PinocchioModel | None = None, h: float = DIFF_STEP,
+                  q0: np.ndarray | None = None) -> np.ndarray:
+    """ZMP (N, 2) at times ``t`` (N,), each on piece ``k`` (N,): the configurations at
+    ``t - h``, ``t``, ``t + h`` all from that piece's closed form (``q0``: MuJoCo qpos at
+    ``t`` when already solved)."""
+    pm = pm or PinocchioModel(model)
+    pos_m, _ = table.evaluate_on(k, t - h)
+    pos_p, _ = table.evaluate_on(k, t + h)
+    if q0 is None:
+        pos0, _ = table.evaluate_on(k, t)
+        q0 = solve_joints(model, t, pos0).qpos()
+    q_m = pm.q(solve_joints(model, t - h, pos_m).qpos())
+    q_p = pm.q(solve_joints(model, t + h, pos_p).qpos())
+    return zmp_from_configurations(pm, q_m, pm.q(q0), q_p, h)
 
 
 # ---------------------------------------------------------------------- support polygon
@@ -178,3 +201,98 @@ def support_margins(model: RobotModel, traj: Trajectory, zmp: np.ndarray
             j = sel[int(np.argmin(margin[sel]))]
             phases.append(StepMargin(name, float(margin[j]), float(t[j])))
     return margin, phases
+
+
+# ---------------------------------------------------------------------- planned margins
+
+#: grid spacing of :func:`planned_margins` (s): every piece gets at least this density,
+#: both its ends included
+MARGIN_RESOLUTION = 5e-4
+
+
+@dataclass(frozen=True)
+class PlannedMargins:
+    """The ZMP margin (m) of a planned motion to its support polygon, on a fine grid.
+
+    ``worst``: the smallest margin anywhere (start, swings, double supports, stop), at
+    ``worst_time`` (s); ``single_worst`` and ``single_p05``: the smallest and the 5th
+    percentile (time-weighted: the grid is uniform within each piece) in single support;
+    ``outside``: the fraction of the walk's time with the ZMP outside its polygon.
+    """
+
+    worst: float
+    worst_time: float
+    single_worst: float
+    single_p05: float
+    outside: float
+    resolution: float
+
+
+def support_polygon(model: RobotModel, pos: np.ndarray, feet: list[str]) -> np.ndarray:
+    """Convex hull (M, 2) of the soles of ``feet`` at the ankle poses in ``pos`` (12,)."""
+    pts = []
+    for side in feet:
+        base = LEFT if side == "left" else RIGHT
+        x, y, yaw = pos[base], pos[base + 1], pos[base + 3]
+        c, s = np.cos(yaw), np.sin(yaw)
+        pts.append(model.sole_polygon(side) @ np.array([[c, s], [-s, c]]) + [x, y])
+    return _hull(np.concatenate(pts))
+
+
+def margins_on_grid(model: RobotModel, table: PieceTable, steps: tuple[StepRecord, ...],
+                    resolution: float = MARGIN_RESOLUTION, pm: PinocchioModel | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Times (N,), pieces (N,), ZMP (N, 2), margins (N,) and single-support flags (N,) on a
+    grid that has
+    every piece's two ends and at least one point every ``resolution`` seconds inside it
+    (each point evaluated on its own piece: :func:`zmp_on_pieces`)."""
+    ts, ks = [], []
+    for k in range(len(table.t_start)):
+        a, b = float(table.t_start[k]), float(table.t_end[k])
+        n = max(2, int(math.ceil((b - a) / resolution)) + 1)
+        tk = np.linspace(a, b, n)
+        ts.append(tk)
+        ks.append(np.full(n, k))
+    t, k = np.concatenate(ts), np.concatenate(ks)
+    zmp = zmp_on_pieces(model, table, t, k, pm=pm)
+    margin = np.empty(len(t))
+    single = np.zeros(len(t), dtype=bool)
+    for piece in range(len(table.t_start)):
+        sel = k == piece
+        feet = ["left", "right"]
+        if table.kind[piece] == "swing":
+            swing = steps[table.step[piece]].swing
+            feet = ["right" if swing == "left" else "left"]
+            single[sel] = True
+        pos, _ = table.evaluate_on(np.array([piece]), np.array([table.t_start[piece]]))
+        margin[sel] = signed_distance(zmp[sel], support_polygon(model, pos[0], feet))
+    return t, k, zmp, margin, single
+
+
+def planned_margins(plan: Plan, model: RobotModel, resolution: float = MARGIN_RESOLUTION,
+                    config: GaitConfig | None = None, pm: PinocchioModel | None = None
+                    ) -> PlannedMargins:
+    """The planned ZMP margins of ``plan`` on ``model`` (:class:`PlannedMargins`), whatever
+    rate the plan is sampled at: every piece on a grid of ``resolution`` seconds with both
+    its ends (where the worst usually is: just after lift-off)."""
+    config = config or gait_config(plan, model)
+    gen = build(plan.steps, config)
+    table = PieceTable.from_pieces(gen.pieces)
+    t, k, _, margin, single = margins_on_grid(model, table, tuple(gen.records), resolution,
+                                              pm)
+    # time weights: the grid is uniform within a piece, so weight each point by its spacing
+    counts = np.bincount(k, minlength=len(table.t_start))
+    w = (table.t_end - table.t_start)[k] / counts[k]
+    j = int(np.argmin(margin))
+    ss = margin[single]
+    if ss.size:
+        order = np.argsort(ss)
+        cw = np.cumsum(w[single][order])
+        p05 = float(ss[order][np.searchsorted(cw, 0.05 * cw[-1])])
+        single_worst = float(ss.min())
+    else:
+        p05 = single_worst = math.nan
+    return PlannedMargins(worst=float(margin[j]), worst_time=float(t[j]),
+                          single_worst=single_worst, single_p05=p05,
+                          outside=float(w[margin < 0.0].sum() / w.sum()),
+                          resolution=resolution)

@@ -1,0 +1,238 @@
+"""The balanced pelvis mode: the speeds the paper leaves free, chosen for the ZMP.
+
+The paper fixes the pelvis *positions* at the knots of each step (eq. (2): midway between the
+ankles at t1 and t2, over the support ankle at t0; eq. (4): on the centre line at t1 and t2,
+``Sy`` toward the support foot at ``tm``) and leaves the *speeds* to constants (alpha, beta,
+alpha_1). ``pelvis: balanced`` keeps the same closed forms (cubic pieces split at t0 and tm,
+cycloid ankles) and chooses those speeds, and the sway, so that the ZMP of the planned motion
+stays on the support foot. This module is the choice, in closed form, for one step repeated
+("steady walking"); :mod:`gait` chains it from step to step.
+
+**The model.** The pelvis carries the centre of mass (KHR-3's is 11 mm ahead of the pelvis
+point and at its height, 0.643 m); its ZMP is the linear inverted pendulum's::
+
+    zmp = c - c'' / w^2,      w^2 = g / z_c
+
+A cubic has a linear acceleration, so the ZMP of a cubic piece is a cubic too; the speeds are
+chosen so that it sits *on the support ankle at the knots* (t1, t0, t2 in x; t1, tm, t2 in y)
+and the pieces join C2 (see :func:`steady_x`, :func:`steady_y`).
+
+**Double support** (``D`` > 0) is where the ZMP goes from one foot to the other: the pelvis
+acceleration changes sign there. The paper has no formula for it; the balanced mode joins the
+end of one swing to the start of the next with one :func:`profiles.hermite6` piece (value,
+velocity and acceleration at both ends), so the pelvis is C2 across it. With ``D = 0`` the ZMP
+must jump from one sole to the other at lift-off, so the pelvis acceleration jumps there
+(by about ``w^2`` times the distance between the soles): the one boundary that cannot be C2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+G = 9.81
+
+#: the balanced sway stays within these factors of the step's ``sway`` (the band in which
+#: :func:`plan.sway_warnings` stays quiet) and within the key's range
+SWAY_BAND = (0.7, 1.5)
+SWAY_RANGE = (0.0, 0.15)
+
+#: the crossing knot t0 is kept only when both its pieces last this fraction of the swing;
+#: nearer the ends one cubic over the swing (a knot a few ms from t1 would need a huge speed)
+MIN_KNOT_FRACTION = 0.2
+
+
+@dataclass(frozen=True)
+class BalanceModel:
+    """What the balanced mode knows of the robot: the height of its centre of mass (m) and
+    how far ahead of the pelvis point it is (m). Defaults: the built-in KHR-3 (55 kg, centre
+    of mass 0.643 m high and 11 mm ahead of the pelvis point while walking)."""
+
+    com_height: float = 0.643
+    com_ahead: float = 0.011
+
+    @property
+    def omega2(self) -> float:
+        """``w^2 = g / z_c`` of the linear inverted pendulum (1/s^2)."""
+        return G / self.com_height
+
+
+@dataclass(frozen=True)
+class SteadyX:
+    """Steady walking along x~ with stride ``s`` (support frame, support ankle at 0).
+
+    ``p1, v1, a1``: pelvis at t1 (``-s/2 + c``, ``c`` the double support's share);
+    ``v0``: the knot speed at t0; at t2 the pelvis is at ``-p1`` with ``v1`` and ``-a1``.
+    """
+
+    p1: float
+    v1: float
+    a1: float
+    v0: float
+
+
+@dataclass(frozen=True)
+class SteadyY:
+    """Steady swaying across y~, toward the support foot positive, from the centre line.
+
+    ``e, v1, a1``: pelvis at t1 (``e`` past the centre line, ``v1`` toward the support foot,
+    ``a1`` its acceleration); ``sway``: the peak at tm (zero speed); at t2 the pelvis is back
+    at ``e`` with ``-v1`` and ``a1`` (the motion is symmetric about tm).
+    """
+
+    e: float
+    v1: float
+    a1: float
+    sway: float
+
+
+def steady_x(stride: float, swing_time: float, dsp_time: float, omega2: float) -> SteadyX:
+    """The pelvis x~ of one step repeated, balanced.
+
+    Two cubics split at t0 = (t1 + t2)/2 (b = f = s: eq. (3)'s crossing is mid-swing), with
+    the paper's positions ``P(t1) = -b/2 + c``, ``P(t0) = 0``, ``P(t2) = f/2 - c`` (``c``: the
+    double support's share, ``v1 D/2``). The free speeds ``v1 = alpha f`` and ``v0`` (the
+    knot speed, beta |f - b| in the paper, 0 here) are chosen so that, with ``h = Ts/2`` and
+    ``D = f/2 - c``:
+
+    - C2 at t0: the motion is odd about t0, so ``P''(t0) = 0``, i.e. ``2 v0 + v1 = 3 D/h``;
+    - ZMP on the support ankle at t1 and t2: ``P(t1) - P''(t1)/w^2 = 0`` with
+      ``P''(t1) = 3 D/h^2 - 3 v1/h``, which gives::
+
+          v1 (1 + D/2 (k + 1/h)) = k s/2 + s/(2 h),   k = h w^2 / 3
+
+    The double support then turns ``-a1`` into ``a1`` (:func:`profiles.hermite6`).
+    """
+    s, h, Dt = stride, 0.5 * swing_time, dsp_time
+    k = h * omega2 / 3.0
+    v1 = (k * 0.5 * s + 0.5 * s / h) / (1.0 + 0.5 * Dt * (k + 1.0 / h))
+    c = 0.5 * v1 * Dt
+    delta = 0.5 * s - c
+    v0 = 0.5 * (3.0 * delta / h - v1)
+    a1 = 3.0 * delta / h ** 2 - 3.0 * v1 / h
+    return SteadyX(p1=-delta, v1=v1, a1=a1, v0=v0)
+
+
+def steady_y(half_spacing: float, swing_time: float, dsp_time: float, omega2: float
+             ) -> SteadyY:
+    """The sway of eq. (4) of one step repeated, balanced.
+
+    Two cubics split at tm = (t1 + t2)/2, ``h = Ts/2``: from ``(e, v1)`` at t1 to
+    ``(Sy, 0)`` at tm (the paper's conditions, with ``e = v1 D/2`` the double support's
+    share of the centre line), mirrored to t2. The free ``v1`` (alpha_1) and ``Sy`` put the
+    ZMP on the support ankle (``d`` = half the spacing of the ankles from the centre line) at
+    t1 and at tm::
+
+        e - P''(t1)/w^2 = d,     P''(t1) = 6 (Sy - e)/h^2 - 4 v1/h
+        Sy - P''(tm)/w^2 = d,    P''(tm) = -6 (Sy - e)/h^2 + 2 v1/h
+
+    two linear equations in ``(v1, Sy)``. By symmetry the pieces meet C2 at tm; the double
+    support turns the swing's end acceleration into the next one's start.
+    """
+    h, Dt, w2, d = 0.5 * swing_time, dsp_time, omega2, half_spacing
+    A = np.array([[0.5 * Dt + (3.0 * Dt / h ** 2 + 4.0 / h) / w2, -6.0 / (h ** 2 * w2)],
+                  [-(3.0 * Dt / h ** 2 + 2.0 / h) / w2, 1.0 + 6.0 / (h ** 2 * w2)]])
+    v1, sway = np.linalg.solve(A, np.array([d, d]))
+    e = 0.5 * v1 * Dt
+    a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
+    return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
+
+
+def sway_limits(step_sway: float) -> tuple[float, float]:
+    """The sway the balanced mode may choose for a step whose ``sway`` is ``step_sway``:
+    within :data:`SWAY_BAND` of it and :data:`SWAY_RANGE`."""
+    lo = max(SWAY_RANGE[0], SWAY_BAND[0] * step_sway)
+    hi = min(SWAY_RANGE[1], SWAY_BAND[1] * step_sway)
+    return lo, max(lo, hi)
+
+
+def knot_speed_c2(p_a: float, v_a: float, a_a: float, p_b: float, d: float) -> float:
+    """The end speed of the cubic from ``(p_a, v_a)`` to ``p_b`` over ``d`` whose start
+    acceleration is ``a_a`` (so that it joins what came before C2)::
+
+        P''(0) = 6 (p_b - p_a)/d^2 - (4 v_a + 2 v_b)/d = a_a
+        =>  v_b = (6 (p_b - p_a)/d - 4 v_a - a_a d) / 2
+    """
+    return 0.5 * (6.0 * (p_b - p_a) / d - 4.0 * v_a - a_a * d)
+
+
+def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -> float:
+    """``P''(d)`` of the cubic from ``(p_a, v_a)`` to ``(p_b, v_b)`` over ``d``::
+
+        P''(d) = -6 (p_b - p_a)/d^2 + (2 v_a + 4 v_b)/d
+    """
+    return -6.0 * (p_b - p_a) / d ** 2 + (2.0 * v_a + 4.0 * v_b) / d
+
+
+def sway_peak_c2(q_a: float, v_a: float, a_a: float, h: float) -> float:
+    """The peak ``Sy`` at tm (zero speed there) of the sway cubic from ``(q_a, v_a)`` whose
+    start acceleration is ``a_a``: ``6 (Sy - q_a)/h^2 - 4 v_a/h = a_a``."""
+    return q_a + h * h * (a_a + 4.0 * v_a / h) / 6.0
+
+
+__all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
+           "knot_speed_c2", "end_acceleration", "sway_peak_c2", "MIN_KNOT_FRACTION"]
+
+
+def c2_spline(durations: list[float], start: tuple[float, float, float],
+              end: tuple[float, float, float | None], positions: dict[int, float],
+              velocities: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The C2 piecewise cubic (one cubic per duration) through the given conditions: knot
+    values ``P`` (n+1,) and speeds ``V`` (n+1,), each piece then ``hermite(P_k, P_k+1, V_k,
+    V_k+1, d_k)`` (eqs. (2) and (4)'s polynomial).
+
+    Conditions: ``(P, V, P'')`` at the first knot (``start``), at the last (``end``; its
+    acceleration may be None: free), ``P_k`` for the knots in ``positions`` and ``V_k`` for
+    those in ``velocities`` (the paper's knots: ``P(t0) = 0``; ``P'(tm) = 0``), and C2 at
+    every interior knot, with the accelerations of a cubic from ``(P_a, V_a)`` to
+    ``(P_b, V_b)`` over ``d``::
+
+        P''(start) = 6 (P_b - P_a)/d^2 - (4 V_a + 2 V_b)/d
+        P''(end)   = -6 (P_b - P_a)/d^2 + (2 V_a + 4 V_b)/d
+
+    The conditions must be as many as the unknowns, ``2 (n + 1)``.
+    """
+    n = len(durations)
+    N = 2 * (n + 1)
+    rows: list[np.ndarray] = []
+    rhs: list[float] = []
+
+    def eq(coeffs: dict[int, float], value: float) -> None:
+        r = np.zeros(N)
+        for i, c in coeffs.items():
+            r[i] += c
+        rows.append(r)
+        rhs.append(value)
+
+    P = lambda k: k            # noqa: E731 - index of P_k among the unknowns
+    V = lambda k: n + 1 + k    # noqa: E731
+
+    def acc_start(k: int) -> dict[int, float]:
+        d = durations[k]
+        return {P(k + 1): 6.0 / d ** 2, P(k): -6.0 / d ** 2, V(k): -4.0 / d,
+                V(k + 1): -2.0 / d}
+
+    def acc_end(k: int) -> dict[int, float]:
+        d = durations[k]
+        return {P(k + 1): -6.0 / d ** 2, P(k): 6.0 / d ** 2, V(k): 2.0 / d,
+                V(k + 1): 4.0 / d}
+
+    eq({P(0): 1.0}, start[0])
+    eq({V(0): 1.0}, start[1])
+    eq(acc_start(0), start[2])
+    eq({P(n): 1.0}, end[0])
+    eq({V(n): 1.0}, end[1])
+    if end[2] is not None:
+        eq(acc_end(n - 1), end[2])
+    for k in range(1, n):
+        r = acc_end(k - 1)
+        for i, c in acc_start(k).items():
+            r[i] = r.get(i, 0.0) - c
+        eq(r, 0.0)
+    for k, value in positions.items():
+        eq({P(k): 1.0}, value)
+    for k, value in velocities.items():
+        eq({V(k): 1.0}, value)
+    x = np.linalg.solve(np.array(rows), np.array(rhs))
+    return x[:n + 1], x[n + 1:]
