@@ -8,10 +8,11 @@ cycloid ankles) and chooses those speeds, and the sway, so that the ZMP of the p
 stays on the support foot. This module is the choice, in closed form, for one step repeated
 ("steady walking"); :mod:`gait` chains it from step to step.
 
-**The model.** The pelvis carries the centre of mass (KHR-3's is 11 mm ahead of the pelvis
-point and at its height, 0.643 m); its ZMP is the linear inverted pendulum's::
+**The model.** The whole-body ZMP is, to a millimetre across and a few along, linear in the
+pelvis position and acceleration and the swing ankle's position (:class:`BalanceModel`, a
+linear inverted pendulum corrected for the legs)::
 
-    zmp = c - c'' / w^2,      w^2 = g / z_c
+    zmp = gain p - tau2 p'' + swing s + offset
 
 A cubic has a linear acceleration, so the ZMP of a cubic piece is a cubic too; the speeds are
 chosen so that it sits *on the support ankle at the knots* (t1, t0, t2 in x; t1, tm, t2 in y)
@@ -22,7 +23,7 @@ acceleration changes sign there. The paper has no formula for it; the balanced m
 end of one swing to the start of the next with one :func:`profiles.hermite6` piece (value,
 velocity and acceleration at both ends), so the pelvis is C2 across it. With ``D = 0`` the ZMP
 must jump from one sole to the other at lift-off, so the pelvis acceleration jumps there
-(by about ``w^2`` times the distance between the soles): the one boundary that cannot be C2.
+(by about the distance between the soles over ``tau2``): the one boundary that cannot be C2.
 """
 
 from __future__ import annotations
@@ -31,11 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-G = 9.81
-
-#: the balanced sway stays within these factors of the step's ``sway`` (the band in which
-#: :func:`plan.sway_warnings` stays quiet) and within the key's range
-SWAY_BAND = (0.7, 1.5)
+#: the balanced sway is what puts the ZMP on the support ankle (:func:`steady_y`), held
+#: within the range of the ``sway`` key; the step's own ``sway`` is not used
 SWAY_RANGE = (0.0, 0.15)
 
 #: the crossing knot t0 is kept only when both its pieces last this fraction of the swing;
@@ -45,17 +43,30 @@ MIN_KNOT_FRACTION = 0.2
 
 @dataclass(frozen=True)
 class BalanceModel:
-    """What the balanced mode knows of the robot: the height of its centre of mass (m) and
-    how far ahead of the pelvis point it is (m). Defaults: the built-in KHR-3 (55 kg, centre
-    of mass 0.643 m high and 11 mm ahead of the pelvis point while walking)."""
+    """What the balanced mode knows of the robot: a linear model of its whole-body ZMP in the
+    support frame (support ankle at the origin), per axis::
 
-    com_height: float = 0.643
-    com_ahead: float = 0.011
+        zmp = gain p - tau2 p'' + swing s + offset
+
+    ``p`` the pelvis point, ``p''`` its acceleration, ``s`` the swing ankle. The linear
+    inverted pendulum is ``gain = 1``, ``tau2 = z_c / g``, ``swing = 0``; the legs make the
+    real robot differ (the support leg tilts, the swing leg is carried). The defaults are a
+    least-squares fit of the built-in KHR-3's whole-body ZMP (Pinocchio, over the single
+    supports of the Fig. 17 walk in both modes): rms error 1 mm across, 6 mm along.
+    """
+
+    gain_x: float = 0.828
+    tau2_x: float = 0.1158
+    swing_x: float = 0.0934
+    offset_x: float = 0.0113
+    gain_y: float = 0.884
+    tau2_y: float = 0.1129
+    swing_y: float = 0.0637
 
     @property
     def omega2(self) -> float:
-        """``w^2 = g / z_c`` of the linear inverted pendulum (1/s^2)."""
-        return G / self.com_height
+        """The pendulum's ``w^2 = 1 / tau2`` across the walking direction (1/s^2)."""
+        return 1.0 / self.tau2_y
 
 
 @dataclass(frozen=True)
@@ -87,26 +98,30 @@ class SteadyY:
     sway: float
 
 
-def steady_x(stride: float, swing_time: float, dsp_time: float, omega2: float) -> SteadyX:
+def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel) -> SteadyX:
     """The pelvis x~ of one step repeated, balanced.
 
-    Two cubics split at t0 = (t1 + t2)/2 (b = f = s: eq. (3)'s crossing is mid-swing), with
-    the paper's positions ``P(t1) = -b/2 + c``, ``P(t0) = 0``, ``P(t2) = f/2 - c`` (``c``: the
-    double support's share, ``v1 D/2``). The free speeds ``v1 = alpha f`` and ``v0`` (the
-    knot speed, beta |f - b| in the paper, 0 here) are chosen so that, with ``h = Ts/2`` and
-    ``D = f/2 - c``:
+    Two cubics split at t0 = (t1 + t2)/2 (b = f = s: the crossing is mid-swing), with the
+    paper's positions ``P(t1) = -b/2 + c``, ``P(t0) = 0``, ``P(t2) = f/2 - c`` (``c = v1 D/2``:
+    the double support's share). The free speeds ``v1 = alpha f`` and ``v0`` (the knot speed,
+    beta |f - b| in the paper, where it is 0) are chosen so that, with ``h = Ts/2`` and
+    ``E = s/2 - c``:
 
-    - C2 at t0: the motion is odd about t0, so ``P''(t0) = 0``, i.e. ``2 v0 + v1 = 3 D/h``;
-    - ZMP on the support ankle at t1 and t2: ``P(t1) - P''(t1)/w^2 = 0`` with
-      ``P''(t1) = 3 D/h^2 - 3 v1/h``, which gives::
+    - C2 at t0: the motion is odd about t0, so ``P''(t0) = 0``, i.e. ``2 v0 + v1 = 3 E/h``
+      (the ZMP at t0 is then ``offset``, just ahead of the support ankle);
+    - the ZMP (:class:`BalanceModel`, swing ankle at ``-s``) at t1 at the same point::
 
-          v1 (1 + D/2 (k + 1/h)) = k s/2 + s/(2 h),   k = h w^2 / 3
+          -gain E - tau2 P''(t1) - swing s = 0,   P''(t1) = 3 E/h^2 - 3 v1/h
 
-    The double support then turns ``-a1`` into ``a1`` (:func:`profiles.hermite6`).
+      (and by symmetry at t2), which is linear in ``v1``.
+
+    The double support then turns ``-a1`` at t2 into ``a1`` (:func:`profiles.hermite6`).
     """
     s, h, Dt = stride, 0.5 * swing_time, dsp_time
-    k = h * omega2 / 3.0
-    v1 = (k * 0.5 * s + 0.5 * s / h) / (1.0 + 0.5 * Dt * (k + 1.0 / h))
+    g, t2, mu = bm.gain_x, bm.tau2_x, bm.swing_x
+    k = g + 3.0 * t2 / h ** 2
+    # -g E - t2 (3E/h^2 - 3 v1/h) = mu s  with  E = s/2 - v1 Dt/2
+    v1 = (mu * s + 0.5 * s * k) / (3.0 * t2 / h + 0.5 * Dt * k)
     c = 0.5 * v1 * Dt
     delta = 0.5 * s - c
     v0 = 0.5 * (3.0 * delta / h - v1)
@@ -114,37 +129,38 @@ def steady_x(stride: float, swing_time: float, dsp_time: float, omega2: float) -
     return SteadyX(p1=-delta, v1=v1, a1=a1, v0=v0)
 
 
-def steady_y(half_spacing: float, swing_time: float, dsp_time: float, omega2: float
+def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: BalanceModel
              ) -> SteadyY:
     """The sway of eq. (4) of one step repeated, balanced.
 
     Two cubics split at tm = (t1 + t2)/2, ``h = Ts/2``: from ``(e, v1)`` at t1 to
     ``(Sy, 0)`` at tm (the paper's conditions, with ``e = v1 D/2`` the double support's
     share of the centre line), mirrored to t2. The free ``v1`` (alpha_1) and ``Sy`` put the
-    ZMP on the support ankle (``d`` = half the spacing of the ankles from the centre line) at
-    t1 and at tm::
+    ZMP (:class:`BalanceModel`; ``d`` half the spacing of the ankles, the swing ankle at
+    ``2 d`` from the support one) on the support ankle at t1 and at tm::
 
-        e - P''(t1)/w^2 = d,     P''(t1) = 6 (Sy - e)/h^2 - 4 v1/h
-        Sy - P''(tm)/w^2 = d,    P''(tm) = -6 (Sy - e)/h^2 + 2 v1/h
+        gain e - tau2 P''(t1) = d (gain + 2 swing),   P''(t1) = 6 (Sy - e)/h^2 - 4 v1/h
+        gain Sy - tau2 P''(tm) = d (gain + 2 swing),  P''(tm) = -6 (Sy - e)/h^2 + 2 v1/h
 
     two linear equations in ``(v1, Sy)``. By symmetry the pieces meet C2 at tm; the double
     support turns the swing's end acceleration into the next one's start.
     """
-    h, Dt, w2, d = 0.5 * swing_time, dsp_time, omega2, half_spacing
-    A = np.array([[0.5 * Dt + (3.0 * Dt / h ** 2 + 4.0 / h) / w2, -6.0 / (h ** 2 * w2)],
-                  [-(3.0 * Dt / h ** 2 + 2.0 / h) / w2, 1.0 + 6.0 / (h ** 2 * w2)]])
-    v1, sway = np.linalg.solve(A, np.array([d, d]))
+    h, Dt, d = 0.5 * swing_time, dsp_time, half_spacing
+    g, t2 = bm.gain_y, bm.tau2_y
+    target = d * (g + 2.0 * bm.swing_y)
+    A = np.array([[0.5 * g * Dt + t2 * (3.0 * Dt / h ** 2 + 4.0 / h), -6.0 * t2 / h ** 2],
+                  [-t2 * (3.0 * Dt / h ** 2 + 2.0 / h), g + 6.0 * t2 / h ** 2]])
+    v1, sway = np.linalg.solve(A, np.array([target, target]))
     e = 0.5 * v1 * Dt
     a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
     return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
 
 
 def sway_limits(step_sway: float) -> tuple[float, float]:
-    """The sway the balanced mode may choose for a step whose ``sway`` is ``step_sway``:
-    within :data:`SWAY_BAND` of it and :data:`SWAY_RANGE`."""
-    lo = max(SWAY_RANGE[0], SWAY_BAND[0] * step_sway)
-    hi = min(SWAY_RANGE[1], SWAY_BAND[1] * step_sway)
-    return lo, max(lo, hi)
+    """The sway the balanced mode may choose (m): :data:`SWAY_RANGE`, whatever the step's
+    ``sway`` (``step_sway``, kept for the paper mode) says: the balanced sway is the one
+    that puts the ZMP on the support ankle at tm for the step's period and spacing."""
+    return SWAY_RANGE
 
 
 def knot_speed_c2(p_a: float, v_a: float, a_a: float, p_b: float, d: float) -> float:

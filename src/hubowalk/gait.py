@@ -123,7 +123,7 @@ class GaitConfig:
                    crossing=plan.crossing, first_swing=plan.first_swing,
                    start_duration=plan.start_duration, stop_duration=plan.stop_duration,
                    pelvis=plan.pelvis,
-                   balance=bl.BalanceModel(com_height=height + 0.003))
+                   )
 
 
 @dataclass(frozen=True)
@@ -693,7 +693,7 @@ class WalkGenerator:
                 p2_loc = fr.R.T @ (p2 - fr.s_xy)
             y_pieces = sway_eq4(fr, step, p1_loc[1], v1_loc[1], p2_loc[1], v2_loc[1])
             end = None
-        self._add_swing(fr, step, x_pieces, y_pieces)
+        self._add_swing(fr, step, x_pieces, y_pieces, centre_line=mode != "balanced")
         self._feet[fr.swing] = np.array([fr.l_xy[0], fr.l_xy[1], fr.l_yaw])
         if mode == "balanced":
             assert end is not None
@@ -708,18 +708,19 @@ class WalkGenerator:
         self._next_swing = fr.support
 
     def _add_swing(self, fr: "StepFrame", step: Step, x_pieces: list[SubPiece],
-                   y_pieces: list[SubPiece]) -> None:
+                   y_pieces: list[SubPiece], centre_line: bool = True) -> None:
         """Coefficient assembly of one swing, in the world frame.
 
         Each piece is cut where any of the sub-pieces ends (t0 in x~, tm in y~); on each, the
         pelvis is ``s + R(s_yaw) (x~, centre + y~)`` (``centre``: the cycloid between the
         centre lines at t1 and t2), the swing ankle the same rotation of eq. (1) and its y~
         and yaw cycloids (:func:`swing_ankle`), lifted by :func:`profiles.lift`; the pelvis
-        yaw the mean of the two ankles' yaws, the pelvis height constant.
+        yaw the mean of the two ankles' yaws, the pelvis height constant. Without
+        ``centre_line`` the y~ sub-pieces are the whole y~ (the balanced mode).
         """
         cfg = self.config
         mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
-        centre = pr.cycloid(mid1, mid2)
+        centre = pr.cycloid(mid1, mid2) if centre_line else pr.constant(0.0)
         ank_x, ank_y, ank_yaw = swing_ankle(fr)
         cos_s, sin_s = math.cos(fr.s_yaw), math.sin(fr.s_yaw)
         breaks = sorted({0.0, 1.0} | {a for a, _, _ in x_pieces} | {a for a, _, _ in y_pieces})
@@ -788,11 +789,13 @@ class WalkGenerator:
           whose speeds carry a change of stride or period: one free speed per knot);
           without a crossing (or one within :data:`balance.MIN_KNOT_FRACTION` of an end)
           three cubics over the swing;
-        - y~ (eq. 4, about the centre line): ``P(tm) = Sy`` and ``P'(tm) = 0``, with the
-          steady walk's ``Sy`` (:func:`balance.steady_y`) held within
-          :func:`balance.sway_limits`; cubics on ``[t1, tm]`` and ``[tm, t2]`` split once
-          more at their middles; the end acceleration is what the chain gives (the steady
-          walk's when nothing changes), the double support takes it from there.
+        - y~ (eq. 4): ``P(tm) = Sy`` past the centre line and ``P'(tm) = 0``, with the
+          steady walk's ``Sy`` for the spacing at tm (:func:`balance.steady_y`) held within
+          :func:`balance.sway_limits`; here the whole y~, the centre line's motion in a side
+          step included (so the pelvis does not overshoot the support foot); cubics on
+          ``[t1, tm]`` and ``[tm, t2]`` split once more at their middles; the end
+          acceleration is what the chain gives (the steady walk's when nothing changes), the
+          double support takes it from there.
 
         When the state handed over has no acceleration to join (no double support before
         this step: there the ZMP must jump from one sole to the other) the start
@@ -801,15 +804,15 @@ class WalkGenerator:
         Returns the x~ and y~ sub-pieces, t0 (None when the ankle does not pass), and the
         state ``(p, v, a)`` at t2 (world).
         """
-        w2 = self.config.balance.omega2
+        bm = self.config.balance
         Ts, D = fr.Ts, fr.D
         sigma = fr.sigma_s
         mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
         if self._handover == "jump":
-            a1 = np.array([bl.steady_x(fr.b, Ts, D, w2).a1,
-                           sigma * bl.steady_y(abs(mid1), Ts, D, w2).a1])
-        sx = bl.steady_x(fr.f, Ts, D, w2)
-        sy = bl.steady_y(abs(mid2), Ts, D, w2)
+            a1 = np.array([bl.steady_x(fr.b, Ts, D, bm).a1,
+                           sigma * bl.steady_y(abs(mid1), Ts, D, bm).a1])
+        sx = bl.steady_x(fr.f, Ts, D, bm)
+        sy = bl.steady_y(abs(mid2), Ts, D, bm)
         # x~: eq. (2)'s knot P(t0) = 0, the speeds chosen for C2 and the steady end
         t0: float | None = None
         tau0 = crossing(fr.b, fr.f, self.config.crossing) if crossing_exists(fr.b, fr.f) \
@@ -826,17 +829,18 @@ class WalkGenerator:
             fixed_x = {}
         x_pieces, x_end = _spline_pieces(knots_x, Ts, (p1[0], v1[0], a1[0]),
                                          (-sx.p1, sx.v1, -sx.a1), fixed_x, {})
-        # y~: eq. (4)'s knot P'(tm) = 0, about the centre line, toward the support foot
-        knots_y = [0.0, 0.25, 0.5, 0.75, 1.0]
-        start_y = (sigma * (p1[1] - mid1), sigma * v1[1], sigma * a1[1])
+        # y~: eq. (4)'s knots P(tm) = Sy past the centre line, P'(tm) = 0 (of the whole y~:
+        # the centre line moves in a side step), Sy the steady one for the spacing at tm
+        d_m = 0.5 * (abs(mid1) + abs(mid2))
         lo, hi = bl.sway_limits(step.sway)
-        peak = min(max(sy.sway, lo), hi)
-        y_pieces, y_end = _spline_pieces(knots_y, Ts, start_y, (sy.e, -sy.v1, None),
-                                         {2: peak}, {2: 0.0}, scale=sigma)
+        peak = min(max(bl.steady_y(d_m, Ts, D, bm).sway, lo), hi)
+        y_pieces, y_end = _spline_pieces(
+            [0.0, 0.25, 0.5, 0.75, 1.0], Ts, (p1[1], v1[1], a1[1]),
+            (mid2 + sigma * sy.e, -sigma * sy.v1, None), {2: sigma * (peak - d_m)}, {2: 0.0})
         R = fr.R
-        p2 = fr.s_xy + R @ np.array([x_end[0], mid2 + sigma * y_end[0]])
-        v2 = R @ np.array([x_end[1], sigma * y_end[1]])
-        a2 = R @ np.array([x_end[2], sigma * y_end[2]])
+        p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
+        v2 = R @ np.array([x_end[1], y_end[1]])
+        a2 = R @ np.array([x_end[2], y_end[2]])
         return x_pieces, y_pieces, t0, (p2, v2, a2)
 
     def _balanced_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray,
@@ -853,8 +857,8 @@ class WalkGenerator:
             self._cursor = fr.t2
             return
         bm = self.config.balance
-        sx = bl.steady_x(fr.f, fr.Ts, D, bm.omega2)
-        sy = bl.steady_y(0.5 * abs(fr.l_loc[1]), fr.Ts, D, bm.omega2)
+        sx = bl.steady_x(fr.f, fr.Ts, D, bm)
+        sy = bl.steady_y(0.5 * abs(fr.l_loc[1]), fr.Ts, D, bm)
         R_l = _rot(fr.l_yaw)
         toward = -fr.sigma_s            # the next support foot (the landing one), in its frame
         m = 0.5 * (fr.s_xy + fr.l_xy)
@@ -873,22 +877,25 @@ class WalkGenerator:
         self._cursor = fr.t2 + D
 
     def _build_start_balanced(self, first: Step, sigma_s: float) -> None:
-        """The start phase of the balanced mode: the same shift toward the first swing foot
-        and back, as two :func:`profiles.hermite6` pieces, from rest to the state the first
-        swing starts from in the balanced steady walk in place (:func:`balance.steady_y`: the
-        ZMP already on the support foot, the acceleration continuous into the swing)."""
+        """The start phase of the balanced mode: from rest, the second half of the sway a
+        swing of the other foot would have ended with (:func:`balance.steady_y`): a shift to
+        the steady sway ``Sy`` toward the first swing foot (arriving with the steady
+        acceleration at the peak), then, over half a swing, the steady half sway to the state
+        the first swing starts from (the ZMP already on the support foot, the acceleration
+        continuous into the swing). Two :func:`profiles.hermite6` pieces."""
         cfg = self.config
         T = cfg.start_duration
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
         t0 = self._cursor
         origin = self._p.copy()
-        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, first.dsp_time,
-                         cfg.balance.omega2)
-        Ta, Tb = self._split(T, 2.0 * (first.sway + sy.e) / max(sy.v1, 1e-9))
-        peak = first.sway
-        y_pieces = [pr.hermite6(0.0, 0.0, 0.0, -sigma_s * peak, 0.0, 0.0, Ta),
-                    pr.hermite6(-sigma_s * peak, 0.0, 0.0, sigma_s * sy.e, sigma_s * sy.v1,
-                                sigma_s * sy.a1, Tb)]
+        h = 0.5 * first.swing_time
+        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, first.dsp_time, cfg.balance)
+        a_m = bl.end_acceleration(sy.e, sy.v1, sy.sway, 0.0, h)
+        Tb = min(h, 0.6 * T)
+        Ta = T - Tb
+        y_pieces = [pr.hermite6(0.0, 0.0, 0.0, -sigma_s * sy.sway, 0.0, -sigma_s * a_m, Ta),
+                    pr.hermite6(-sigma_s * sy.sway, 0.0, -sigma_s * a_m, sigma_s * sy.e,
+                                sigma_s * sy.v1, sigma_s * sy.a1, Tb)]
         self._pelvis_pieces("start", t0, [Ta, Tb], pr.constant(0.0), y_pieces, heading, origin,
                             pr.BLEND_OMEGA)
         n = np.array([-math.sin(heading), math.cos(heading)])
@@ -899,29 +906,37 @@ class WalkGenerator:
         self._cursor = t0 + T
 
     def _build_stop_balanced(self) -> None:
-        """The stop phase of the balanced mode: the paper mode's stop (:meth:`_build_stop`),
-        each piece a :func:`profiles.hermite6` that starts from the acceleration handed over
-        and ends at rest with zero acceleration: C2 from the last swing to standing."""
-        T = self.config.stop_duration
-        last = self.records[-1].step
+        """The stop phase of the balanced mode: across, the first half of the sway the next
+        swing would have had (to the steady ``Sy`` over the landing foot, zero speed, over
+        half a swing: the ZMP stays on that foot), then a shift back to rest on the centre
+        line; along, the paper mode's stop cubic (:meth:`_build_stop`) followed through its
+        value, speed and acceleration at the split. Each piece a :func:`profiles.hermite6`,
+        C2 from the last double support to standing."""
+        cfg = self.config
+        T = cfg.stop_duration
+        rec = self.records[-1]
+        last = rec.step
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
         R = _rot(heading)
         m = 0.5 * (self._feet["left"][:2] + self._feet["right"][:2])
         p_loc, v_loc, a_loc = R.T @ (self._p - m), R.T @ self._v, R.T @ self._a
         x_end = p_loc[0] + v_loc[0] * T / 3.0
+        h = 0.5 * last.swing_time
+        half = 0.5 * float(np.hypot(*(np.array(rec.landing[:2]) - np.array(rec.support[:2]))))
+        sy = bl.steady_y(half, last.swing_time, last.dsp_time, cfg.balance)
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
-        reach = max(STOP_SWAY * last.sway, abs(p_loc[1]))
-        if toward == 0.0 or reach <= abs(p_loc[1]) + 1e-9:
+        Tb = min(h, 0.6 * T)
+        Ta = T - Tb
+        if toward == 0.0:
             durations = [T]
             y_pieces = [pr.hermite6(p_loc[1], v_loc[1], a_loc[1], 0.0, 0.0, 0.0, T)]
             x_pieces = [pr.hermite6(p_loc[0], v_loc[0], a_loc[0], x_end, 0.0, 0.0, T)]
         else:
-            Ta, Tb = self._split(T, 2.0 * (reach - abs(p_loc[1])) / abs(v_loc[1]))
             durations = [Tb, Ta]
-            peak = toward * reach
-            y_pieces = [pr.hermite6(p_loc[1], v_loc[1], a_loc[1], peak, 0.0, 0.0, Tb),
-                        pr.hermite6(peak, 0.0, 0.0, 0.0, 0.0, 0.0, Ta)]
-            # x: through the paper mode's stop cubic at the split (value, speed, acceleration)
+            peak = toward * max(sy.sway, abs(p_loc[1]))
+            a_m = toward * bl.end_acceleration(sy.e, sy.v1, sy.sway, 0.0, h)
+            y_pieces = [pr.hermite6(p_loc[1], v_loc[1], a_loc[1], peak, 0.0, a_m, Tb),
+                        pr.hermite6(peak, 0.0, a_m, 0.0, 0.0, 0.0, Ta)]
             ref = pr.hermite(p_loc[0], x_end, v_loc[0], 0.0, T)
             xs, vs, acc = pr.end_state(ref, T, u=Tb / T)
             x_pieces = [pr.hermite6(p_loc[0], v_loc[0], a_loc[0], xs, vs, acc, Tb),
