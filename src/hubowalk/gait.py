@@ -827,8 +827,15 @@ class WalkGenerator:
         else:
             knots_x = [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]
             fixed_x = {}
+        # the steady state at t2, in the frame of the pelvis heading at landing (the frame
+        # of the double support that follows, so that a turn does not kink it)
+        R_b = _rot(fr.th_b)
+        m = 0.5 * (fr.s_xy + fr.l_xy)
+        p_end = fr.R.T @ (m + R_b @ np.array([-0.5 * sx.v1 * D, sigma * sy.e]) - fr.s_xy)
+        v_end = fr.R.T @ R_b @ np.array([sx.v1, -sigma * sy.v1])
+        a_end = fr.R.T @ R_b @ np.array([-sx.a1, sigma * sy.a1])
         x_pieces, x_end = _spline_pieces(knots_x, Ts, (p1[0], v1[0], a1[0]),
-                                         (-sx.p1, sx.v1, -sx.a1), fixed_x, {})
+                                         (p_end[0], v_end[0], a_end[0]), fixed_x, {})
         # y~: eq. (4)'s knots P(tm) = Sy past the centre line, P'(tm) = 0 (of the whole y~:
         # the centre line moves in a side step), Sy the steady one for the spacing at tm
         d_m = 0.5 * (abs(mid1) + abs(mid2))
@@ -836,7 +843,7 @@ class WalkGenerator:
         peak = min(max(bl.steady_y(d_m, Ts, D, bm).sway, lo), hi)
         y_pieces, y_end = _spline_pieces(
             [0.0, 0.25, 0.5, 0.75, 1.0], Ts, (p1[1], v1[1], a1[1]),
-            (mid2 + sigma * sy.e, -sigma * sy.v1, None), {2: sigma * (peak - d_m)}, {2: 0.0})
+            (p_end[1], v_end[1], None), {2: sigma * (peak - d_m)}, {2: 0.0})
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
@@ -847,8 +854,8 @@ class WalkGenerator:
                       a2: np.ndarray) -> None:
         """Double support of the balanced mode: one :func:`profiles.hermite6` piece per axis
         from the swing's end ``(p2, v2, a2)`` to the start of this step repeated (the next
-        support the landing foot: :func:`balance.steady_x`, :func:`balance.steady_y` in its
-        frame), C2 at both ends. With no double support the next step starts from the
+        support the landing foot: :func:`balance.steady_x`, :func:`balance.steady_y` in the
+        frame of the pelvis heading at landing), C2 at both ends. With no double support the next step starts from the
         swing's end, and its acceleration jumps there (the ZMP changes foot)."""
         D = fr.D
         if D <= 0.0:
@@ -859,8 +866,8 @@ class WalkGenerator:
         bm = self.config.balance
         sx = bl.steady_x(fr.f, fr.Ts, D, bm)
         sy = bl.steady_y(0.5 * abs(fr.l_loc[1]), fr.Ts, D, bm)
-        R_l = _rot(fr.l_yaw)
-        toward = -fr.sigma_s            # the next support foot (the landing one), in its frame
+        R_l = _rot(fr.th_b)             # the pelvis heading at landing, as the swing's end
+        toward = -fr.sigma_s            # the next support foot (the landing one)
         m = 0.5 * (fr.s_xy + fr.l_xy)
         p3 = m + R_l @ np.array([0.5 * sx.v1 * D, toward * sy.e])
         v3 = R_l @ np.array([sx.v1, toward * sy.v1])
@@ -882,7 +889,8 @@ class WalkGenerator:
         the steady sway ``Sy`` toward the first swing foot (arriving with the steady
         acceleration at the peak), then, over half a swing, the steady half sway to the state
         the first swing starts from (the ZMP already on the support foot, the acceleration
-        continuous into the swing). Two :func:`profiles.hermite6` pieces."""
+        continuous into the swing). Two :func:`profiles.hermite6` pieces, the second half a
+        swing and half a double support long."""
         cfg = self.config
         T = cfg.start_duration
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
@@ -891,7 +899,7 @@ class WalkGenerator:
         h = 0.5 * first.swing_time
         sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, first.dsp_time, cfg.balance)
         a_m = bl.end_acceleration(sy.e, sy.v1, sy.sway, 0.0, h)
-        Tb = min(h, 0.6 * T)
+        Tb = min(h + 0.5 * first.dsp_time, 0.6 * T)   # the half sway and half a double support
         Ta = T - Tb
         y_pieces = [pr.hermite6(0.0, 0.0, 0.0, -sigma_s * sy.sway, 0.0, -sigma_s * a_m, Ta),
                     pr.hermite6(-sigma_s * sy.sway, 0.0, -sigma_s * a_m, sigma_s * sy.e,
