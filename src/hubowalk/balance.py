@@ -28,6 +28,7 @@ must jump from one sole to the other at lift-off, so the pelvis acceleration jum
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -252,3 +253,95 @@ def c2_spline(durations: list[float], start: tuple[float, float, float],
         eq({V(k): 1.0}, value)
     x = np.linalg.solve(np.array(rows), np.array(rhs))
     return x[:n + 1], x[n + 1:]
+
+
+#: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
+ZMP_SAMPLES = 8
+#: weight of the acceleration (s^2, relative to the ZMP's metres) that keeps
+#: :func:`zmp_spline` well posed where the ZMP alone does not decide
+ACCEL_WEIGHT = 1e-3
+
+
+def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
+               end: tuple[float, float, float | None], positions: dict[int, float],
+               velocities: dict[int, float], gain: float, tau2: float,
+               known: "np.ndarray | None", target: float) -> tuple[np.ndarray, np.ndarray]:
+    """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
+    ``Ts``) whose ZMP stays nearest ``target``: knot values ``P`` and speeds ``V`` (n+1,).
+
+    The constraints are those of :func:`c2_spline` (an acceleration given as None is free):
+    the state handed over at t1, the steady state at t2, the paper's knots, C2 inside. Of
+    the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
+    ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
+    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
+    offset at the samples, in order). An equality-constrained least squares: one KKT solve.
+    """
+    n = len(knots) - 1
+    d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
+    N = 2 * (n + 1)
+    C: list[np.ndarray] = []
+    rhs: list[float] = []
+
+    def row(coeffs: dict[int, float]) -> np.ndarray:
+        r = np.zeros(N)
+        for i, c in coeffs.items():
+            r[i] += c
+        return r
+
+    def acc(k: int, u: float) -> dict[int, float]:
+        dk = d[k]
+        return {k: (12.0 * u - 6.0) / dk ** 2, k + 1: (6.0 - 12.0 * u) / dk ** 2,
+                n + 1 + k: (6.0 * u - 4.0) / dk, n + 2 + k: (6.0 * u - 2.0) / dk}
+
+    def val(k: int, u: float) -> dict[int, float]:
+        dk = d[k]
+        return {k: 2 * u ** 3 - 3 * u ** 2 + 1, k + 1: -2 * u ** 3 + 3 * u ** 2,
+                n + 1 + k: dk * (u ** 3 - 2 * u ** 2 + u), n + 2 + k: dk * (u ** 3 - u ** 2)}
+
+    def add(coeffs: dict[int, float], value: float) -> None:
+        C.append(row(coeffs))
+        rhs.append(value)
+
+    add({0: 1.0}, start[0])
+    add({n + 1: 1.0}, start[1])
+    if start[2] is not None:
+        add(acc(0, 0.0), start[2])
+    add({n: 1.0}, end[0])
+    add({2 * n + 1: 1.0}, end[1])
+    if end[2] is not None:
+        add(acc(n - 1, 1.0), end[2])
+    for k in range(1, n):
+        r = row(acc(k - 1, 1.0)) - row(acc(k, 0.0))
+        C.append(r)
+        rhs.append(0.0)
+    for k, value in positions.items():
+        add({k: 1.0}, value)
+    for k, value in velocities.items():
+        add({n + 1 + k: 1.0}, value)
+    # objective rows
+    A: list[np.ndarray] = []
+    b: list[float] = []
+    j = 0
+    w = math.sqrt(ACCEL_WEIGHT)
+    for k in range(n):
+        for u in (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES:
+            a_row, v_row = row(acc(k, u)), row(val(k, u))
+            A.append(gain * v_row - tau2 * a_row)
+            b.append(target - (known[j] if known is not None else 0.0))
+            A.append(w * a_row)
+            b.append(0.0)
+            j += 1
+    Am, bm, Cm = np.array(A), np.array(b), np.array(C)
+    m = len(C)
+    K = np.zeros((N + m, N + m))
+    K[:N, :N] = 2.0 * Am.T @ Am
+    K[:N, N:] = Cm.T
+    K[N:, :N] = Cm
+    sol = np.linalg.solve(K, np.concatenate([2.0 * Am.T @ bm, np.array(rhs)]))
+    return sol[:n + 1], sol[n + 1:N]
+
+
+def sample_fractions(knots: list[float]) -> np.ndarray:
+    """The fractions of the swing (n * ZMP_SAMPLES,) at which :func:`zmp_spline` samples."""
+    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
+    return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])])

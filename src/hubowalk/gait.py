@@ -385,6 +385,21 @@ def _spline_pieces(knots: list[float], Ts: float, start: tuple[float, float, flo
     return pieces, (float(P[-1]), float(V[-1]), a_end)
 
 
+def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float | None],
+                end: tuple[float, float, float | None], positions: dict[int, float],
+                velocities: dict[int, float], gain: float, tau2: float, known: np.ndarray,
+                target: float) -> tuple[list[SubPiece], tuple[float, float, float]]:
+    """Sub-pieces ``(tau_a, tau_b, coef)`` of :func:`balance.zmp_spline` over the swing's
+    ``knots`` (fractions of ``Ts``), and the value, speed and acceleration at the last."""
+    d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
+    P, V = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2, known,
+                         target)
+    pieces = [(knots[k], knots[k + 1], pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k]))
+              for k in range(len(d))]
+    a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
+    return pieces, (float(P[-1]), float(V[-1]), a_end)
+
+
 def swing_ankle(fr: StepFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The swing ankle's x~, y~ and yaw over the swing (coefficients (6,) each, in tau).
 
@@ -822,10 +837,11 @@ class WalkGenerator:
                 tau0 = 0.5
             t0 = fr.t1 + tau0 * Ts
         if tau0 is not None and min(tau0, 1.0 - tau0) >= bl.MIN_KNOT_FRACTION:
-            knots_x = [0.0, 0.5 * tau0, tau0, 0.5 * (1.0 + tau0), 1.0]
-            fixed_x = {2: 0.0}
+            knots_x = [0.0, tau0 / 3.0, 2.0 * tau0 / 3.0, tau0, (1.0 + 2.0 * tau0) / 3.0,
+                       (2.0 + tau0) / 3.0, 1.0]
+            fixed_x = {3: 0.0}
         else:
-            knots_x = [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]
+            knots_x = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
             fixed_x = {}
         # the steady state at t2, in the frame of the pelvis heading at landing (the frame
         # of the double support that follows, so that a turn does not kink it)
@@ -833,17 +849,28 @@ class WalkGenerator:
         m = 0.5 * (fr.s_xy + fr.l_xy)
         p_end = fr.R.T @ (m + R_b @ np.array([-0.5 * sx.v1 * D, sigma * sy.e]) - fr.s_xy)
         v_end = fr.R.T @ R_b @ np.array([sx.v1, -sigma * sy.v1])
-        a_end = fr.R.T @ R_b @ np.array([-sx.a1, sigma * sy.a1])
-        x_pieces, x_end = _spline_pieces(knots_x, Ts, (p1[0], v1[0], a1[0]),
-                                         (p_end[0], v_end[0], a_end[0]), fixed_x, {})
-        # y~: eq. (4)'s knots P(tm) = Sy past the centre line, P'(tm) = 0 (of the whole y~:
-        # the centre line moves in a side step), Sy the steady one for the spacing at tm
+        a_start: list[float | None] = [None, None] if self._handover == "jump" \
+            else [float(a1[0]), float(a1[1])]
+        ank_x, ank_y, _ = swing_ankle(fr)
+        tx = bl.sample_fractions(knots_x)
+        known_x = bm.swing_x * np.array([pr.evaluate(ank_x, u) for u in tx]) + bm.offset_x
+        x_pieces, x_end = _zmp_pieces(knots_x, Ts, (p1[0], v1[0], a_start[0]),
+                                      (p_end[0], v_end[0], None), fixed_x, {}, bm.gain_x,
+                                      bm.tau2_x, known_x, bm.offset_x)
+        # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
+        # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
+        knots_y = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
+        ty = bl.sample_fractions(knots_y)
+        known_y = bm.swing_y * np.array([pr.evaluate(ank_y, u) for u in ty])
         d_m = 0.5 * (abs(mid1) + abs(mid2))
+        args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
+        P, _ = bl.zmp_spline(knots_y, Ts, *args, {}, {3: 0.0}, bm.gain_y, bm.tau2_y, known_y,
+                             0.0)
         lo, hi = bl.sway_limits(step.sway)
-        peak = min(max(bl.steady_y(d_m, Ts, D, bm).sway, lo), hi)
-        y_pieces, y_end = _spline_pieces(
-            [0.0, 0.25, 0.5, 0.75, 1.0], Ts, (p1[1], v1[1], a1[1]),
-            (p_end[1], v_end[1], None), {2: sigma * (peak - d_m)}, {2: 0.0})
+        sway = sigma * P[3] + d_m            # past the centre line, toward the support foot
+        fixed_y = {} if lo <= sway <= hi else {3: sigma * (min(max(sway, lo), hi) - d_m)}
+        y_pieces, y_end = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0}, bm.gain_y,
+                                      bm.tau2_y, known_y, 0.0)
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
