@@ -44,25 +44,34 @@ MIN_KNOT_FRACTION = 0.2
 
 @dataclass(frozen=True)
 class BalanceModel:
-    """What the balanced mode knows of the robot: a linear model of its whole-body ZMP in the
-    support frame (support ankle at the origin), per axis::
+    """What the balanced mode knows of the robot: a model of its whole-body ZMP in the
+    support frame (support ankle at the origin), for the pelvis point ``p`` (its acceleration
+    ``p''``) and the swing ankle ``s`` (``s''``; ``z''`` its vertical acceleration)::
 
-        zmp = gain p - tau2 p'' + swing s + offset
+        zmp_x = gain_x p - tau2_x p'' + swing_x s + swing_acc_x s'' + lift_acc_x z''
+                + quad_xx p^2 + quad_xs p s + quad_ss s^2 + offset_x
+        zmp_y = gain_y p - tau2_y p'' + swing_y s + swing_acc_y s''
 
-    ``p`` the pelvis point, ``p''`` its acceleration, ``s`` the swing ankle. The linear
-    inverted pendulum is ``gain = 1``, ``tau2 = z_c / g``, ``swing = 0``; the legs make the
-    real robot differ (the support leg tilts, the swing leg is carried). The defaults are a
-    least-squares fit of the built-in KHR-3's whole-body ZMP (Pinocchio, over the single
-    supports of the Fig. 17 walk in both modes): rms error 1 mm across, 6 mm along.
+    The linear inverted pendulum is ``gain = 1``, ``tau2 = z_c / g`` and nothing else; the
+    legs make the real robot differ (the support leg tilts and bends, the swing leg is
+    carried and thrown forward). The defaults are a least-squares fit of the built-in KHR-3's
+    whole-body ZMP (Pinocchio, single supports of five shipped plans in both modes, 150 to
+    300 mm strides, 0.65 to 1.6 s periods): rms error 6 mm along, 3 mm across.
     """
 
-    gain_x: float = 0.828
-    tau2_x: float = 0.1158
-    swing_x: float = 0.0934
-    offset_x: float = 0.0113
-    gain_y: float = 0.884
-    tau2_y: float = 0.1129
-    swing_y: float = 0.0637
+    gain_x: float = 0.8226
+    tau2_x: float = 0.1165
+    swing_x: float = 0.0919
+    swing_acc_x: float = -0.0079
+    lift_acc_x: float = -0.0108
+    quad_xx: float = 10.587
+    quad_xs: float = -5.147
+    quad_ss: float = 0.2486
+    offset_x: float = 0.0135
+    gain_y: float = 0.8843
+    tau2_y: float = 0.1162
+    swing_y: float = 0.0745
+    swing_acc_y: float = -0.0043
 
     @property
     def omega2(self) -> float:
@@ -264,7 +273,7 @@ ACCEL_WEIGHT = 1e-3
 
 def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                end: tuple[float, float, float | None], positions: dict[int, float],
-               velocities: dict[int, float], gain: float, tau2: float,
+               velocities: dict[int, float], gain: "float | np.ndarray", tau2: float,
                known: "np.ndarray | None", target: float) -> tuple[np.ndarray, np.ndarray]:
     """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
     ``Ts``) whose ZMP stays nearest ``target``: knot values ``P`` and speeds ``V`` (n+1,).
@@ -274,7 +283,9 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
     of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
-    offset at the samples, in order). An equality-constrained least squares: one KKT solve.
+    offset at the samples, in order; ``gain`` a number or one per sample, for a model
+    linearised about a first solution). An equality-constrained least squares: one KKT
+    solve.
     """
     n = len(knots) - 1
     d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
@@ -323,10 +334,11 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     b: list[float] = []
     j = 0
     w = math.sqrt(ACCEL_WEIGHT)
+    gains = np.broadcast_to(np.asarray(gain, dtype=float), (n * ZMP_SAMPLES,))
     for k in range(n):
         for u in (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES:
             a_row, v_row = row(acc(k, u)), row(val(k, u))
-            A.append(gain * v_row - tau2 * a_row)
+            A.append(gains[j] * v_row - tau2 * a_row)
             b.append(target - (known[j] if known is not None else 0.0))
             A.append(w * a_row)
             b.append(0.0)
@@ -339,6 +351,17 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     K[N:, :N] = Cm
     sol = np.linalg.solve(K, np.concatenate([2.0 * Am.T @ bm, np.array(rhs)]))
     return sol[:n + 1], sol[n + 1:N]
+
+
+def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
+                  fractions: np.ndarray) -> np.ndarray:
+    """Values (M,) of the cubic chain ``(P, V)`` over ``knots`` at swing ``fractions`` (M,)."""
+    k = np.clip(np.searchsorted(knots, fractions, side="right") - 1, 0, len(knots) - 2)
+    a, b = np.asarray(knots)[k], np.asarray(knots)[k + 1]
+    u = (fractions - a) / (b - a)
+    d = (b - a) * Ts
+    return ((2 * u ** 3 - 3 * u ** 2 + 1) * P[k] + (-2 * u ** 3 + 3 * u ** 2) * P[k + 1]
+            + d * (u ** 3 - 2 * u ** 2 + u) * V[k] + d * (u ** 3 - u ** 2) * V[k + 1])
 
 
 def sample_fractions(knots: list[float]) -> np.ndarray:

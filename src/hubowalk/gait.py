@@ -387,7 +387,8 @@ def _spline_pieces(knots: list[float], Ts: float, start: tuple[float, float, flo
 
 def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                 end: tuple[float, float, float | None], positions: dict[int, float],
-                velocities: dict[int, float], gain: float, tau2: float, known: np.ndarray,
+                velocities: dict[int, float], gain: float | np.ndarray, tau2: float,
+                known: np.ndarray,
                 target: float) -> tuple[list[SubPiece], tuple[float, float, float]]:
     """Sub-pieces ``(tau_a, tau_b, coef)`` of :func:`balance.zmp_spline` over the swing's
     ``knots`` (fractions of ``Ts``), and the value, speed and acceleration at the last."""
@@ -851,17 +852,29 @@ class WalkGenerator:
         v_end = fr.R.T @ R_b @ np.array([sx.v1, -sigma * sy.v1])
         a_start: list[float | None] = [None, None] if self._handover == "jump" \
             else [float(a1[0]), float(a1[1])]
-        ank_x, ank_y, _ = swing_ankle(fr)
         tx = bl.sample_fractions(knots_x)
-        known_x = bm.swing_x * np.array([pr.evaluate(ank_x, u) for u in tx]) + bm.offset_x
-        x_pieces, x_end = _zmp_pieces(knots_x, Ts, (p1[0], v1[0], a_start[0]),
-                                      (p_end[0], v_end[0], None), fixed_x, {}, bm.gain_x,
-                                      bm.tau2_x, known_x, bm.offset_x)
+        # the swing ankle at the samples: x~ (eq. 1) and its acceleration, the lift's
+        w = pr.TWO_PI * tx
+        sx_pos = (fr.b + fr.f) * (tx - np.sin(w) / pr.TWO_PI) - fr.b
+        sx_acc = (fr.b + fr.f) * pr.TWO_PI * np.sin(w) / Ts ** 2
+        lift_acc = step.lift * 0.5 * pr.TWO_PI ** 2 * np.cos(w) / Ts ** 2
+        known_x = (bm.swing_x * sx_pos + bm.swing_acc_x * sx_acc + bm.lift_acc_x * lift_acc
+                   + bm.quad_ss * sx_pos ** 2 + bm.offset_x)
+        args_x = ((p1[0], v1[0], a_start[0]), (p_end[0], v_end[0], None), fixed_x, {})
+        # the model's quadratic terms, linearised about a first solution
+        gain = bm.gain_x + bm.quad_xs * sx_pos
+        P, V = bl.zmp_spline(knots_x, Ts, *args_x, gain, bm.tau2_x, known_x, bm.offset_x)
+        x0 = bl.spline_values(knots_x, Ts, P, V, tx)
+        x_pieces, x_end = _zmp_pieces(knots_x, Ts, *args_x, gain + 2.0 * bm.quad_xx * x0,
+                                      bm.tau2_x, known_x - bm.quad_xx * x0 ** 2, bm.offset_x)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
         knots_y = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
         ty = bl.sample_fractions(knots_y)
-        known_y = bm.swing_y * np.array([pr.evaluate(ank_y, u) for u in ty])
+        wy = pr.TWO_PI * ty
+        dy = float(fr.l_loc[1] - fr.a_loc[1])
+        known_y = (bm.swing_y * (fr.a_loc[1] + dy * (ty - np.sin(wy) / pr.TWO_PI))
+                   + bm.swing_acc_y * dy * pr.TWO_PI * np.sin(wy) / Ts ** 2)
         d_m = 0.5 * (abs(mid1) + abs(mid2))
         args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
         P, _ = bl.zmp_spline(knots_y, Ts, *args, {}, {3: 0.0}, bm.gain_y, bm.tau2_y, known_y,
@@ -911,28 +924,34 @@ class WalkGenerator:
         self._cursor = fr.t2 + D
 
     def _build_start_balanced(self, first: Step, sigma_s: float) -> None:
-        """The start phase of the balanced mode: from rest, the second half of the sway a
-        swing of the other foot would have ended with (:func:`balance.steady_y`): a shift to
-        the steady sway ``Sy`` toward the first swing foot (arriving with the steady
-        acceleration at the peak), then, over half a swing, the steady half sway to the state
-        the first swing starts from (the ZMP already on the support foot, the acceleration
-        continuous into the swing). Two :func:`profiles.hermite6` pieces, the second half a
-        swing and half a double support long."""
+        """The start phase of the balanced mode: from rest, the end of the steady walk in
+        place of the other foot (:func:`balance.steady_y`): a shift (:func:`profiles.hermite6`)
+        to the steady sway ``Sy`` over the first swing foot, arriving with the acceleration
+        of what follows; the steady second half of that sway (eq. (4)'s cubic, the ZMP on
+        that foot); the steady double support (:func:`profiles.hermite6`) to the state the
+        first swing starts from. C2 throughout, from rest into the first swing."""
         cfg = self.config
         T = cfg.start_duration
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
         t0 = self._cursor
         origin = self._p.copy()
-        h = 0.5 * first.swing_time
-        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, first.dsp_time, cfg.balance)
-        a_m = bl.end_acceleration(sy.e, sy.v1, sy.sway, 0.0, h)
-        Tb = min(h + 0.5 * first.dsp_time, 0.6 * T)   # the half sway and half a double support
-        Ta = T - Tb
-        y_pieces = [pr.hermite6(0.0, 0.0, 0.0, -sigma_s * sy.sway, 0.0, -sigma_s * a_m, Ta),
-                    pr.hermite6(-sigma_s * sy.sway, 0.0, -sigma_s * a_m, sigma_s * sy.e,
-                                sigma_s * sy.v1, sigma_s * sy.a1, Tb)]
-        self._pelvis_pieces("start", t0, [Ta, Tb], pr.constant(0.0), y_pieces, heading, origin,
-                            pr.BLEND_OMEGA)
+        D = first.dsp_time
+        h = min(0.5 * first.swing_time, 0.5 * (T - D))
+        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance)
+        sg = -sigma_s                      # the side of the first swing foot
+        # the steady second half of a sway over the first swing foot (mirrored eq. (4))
+        half = pr.hermite(sg * sy.sway, sg * sy.e, 0.0, -sg * sy.v1, h)
+        a_peak = pr.end_state(half, h, u=0.0)[2]
+        a_end = pr.end_state(half, h, u=1.0)[2]
+        Ta = T - h - D
+        y_pieces = [pr.hermite6(0.0, 0.0, 0.0, sg * sy.sway, 0.0, a_peak, Ta), half]
+        durations = [Ta, h]
+        if D > 0.0:   # and the steady double support that takes it over the centre line
+            y_pieces.append(pr.hermite6(sg * sy.e, -sg * sy.v1, a_end, -sg * sy.e,
+                                        -sg * sy.v1, -sg * sy.a1, D))
+            durations.append(D)
+        self._pelvis_pieces("start", t0, durations, pr.constant(0.0), y_pieces, heading,
+                            origin, pr.BLEND_OMEGA)
         n = np.array([-math.sin(heading), math.cos(heading)])
         self._p = origin + sigma_s * sy.e * n
         self._v = sigma_s * sy.v1 * n
@@ -960,6 +979,12 @@ class WalkGenerator:
         half = 0.5 * float(np.hypot(*(np.array(rec.landing[:2]) - np.array(rec.support[:2]))))
         sy = bl.steady_y(half, last.swing_time, last.dsp_time, cfg.balance)
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
+        if self._handover == "jump":
+            # no double support before: the acceleration jumps at landing anyway, so the stop
+            # starts with the steady one (the ZMP moving onto the landing foot), not the end
+            # of a swing that expected another
+            a_loc = np.array([bl.steady_x(rec.f, last.swing_time, 0.0, cfg.balance).a1,
+                              toward * sy.a1])
         Tb = min(h, 0.6 * T)
         Ta = T - Tb
         if toward == 0.0:
