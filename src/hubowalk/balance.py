@@ -28,8 +28,8 @@ must jump from one sole to the other at lift-off, so the pelvis acceleration jum
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -158,9 +158,11 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
     h, Dt, d = 0.5 * swing_time, dsp_time, half_spacing
     g, t2 = bm.gain_y, bm.tau2_y
     target = d * (g + 2.0 * bm.swing_y)
-    A = np.array([[0.5 * g * Dt + t2 * (3.0 * Dt / h ** 2 + 4.0 / h), -6.0 * t2 / h ** 2],
-                  [-t2 * (3.0 * Dt / h ** 2 + 2.0 / h), g + 6.0 * t2 / h ** 2]])
-    v1, sway = np.linalg.solve(A, np.array([target, target]))
+    A = ((0.5 * g * Dt + t2 * (3.0 * Dt / h ** 2 + 4.0 / h), -6.0 * t2 / h ** 2),
+         (-t2 * (3.0 * Dt / h ** 2 + 2.0 / h), g + 6.0 * t2 / h ** 2))
+    det = A[0][0] * A[1][1] - A[0][1] * A[1][0]            # Cramer: a 2 x 2 system
+    v1 = target * (A[1][1] - A[0][1]) / det
+    sway = target * (A[0][0] - A[1][0]) / det
     e = 0.5 * v1 * Dt
     a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
     return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
@@ -271,6 +273,49 @@ ZMP_SAMPLES = 8
 ACCEL_WEIGHT = 1e-3
 
 
+@lru_cache(maxsize=512)
+def _chain_rows(knots: tuple[float, ...], Ts: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Linear maps from the knot values and speeds ``x = (P_0..P_n, V_0..V_n)`` of a cubic
+    chain to: its values (M, 2n+2) and accelerations (M, 2n+2) at the samples of
+    :func:`sample_fractions`, its C2 conditions at the interior knots (n-1, 2n+2), and its
+    accelerations at the first and the last knot (2n+2,) each. Cached: a walk of repeated
+    steps reuses them."""
+    n = len(knots) - 1
+    N = 2 * (n + 1)
+    d = np.diff(np.asarray(knots)) * Ts                                      # (n,)
+    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
+    k = np.repeat(np.arange(n), ZMP_SAMPLES)
+    uu = np.tile(u, n)
+    dk = d[k]
+    M = len(k)
+    val = np.zeros((M, N))
+    acc = np.zeros((M, N))
+    r = np.arange(M)
+    val[r, k] = 2 * uu ** 3 - 3 * uu ** 2 + 1
+    val[r, k + 1] = -2 * uu ** 3 + 3 * uu ** 2
+    val[r, n + 1 + k] = dk * (uu ** 3 - 2 * uu ** 2 + uu)
+    val[r, n + 2 + k] = dk * (uu ** 3 - uu ** 2)
+    acc[r, k] = (12 * uu - 6) / dk ** 2
+    acc[r, k + 1] = (6 - 12 * uu) / dk ** 2
+    acc[r, n + 1 + k] = (6 * uu - 4) / dk
+    acc[r, n + 2 + k] = (6 * uu - 2) / dk
+
+    def acc_at(piece: int, at: float) -> np.ndarray:
+        row = np.zeros(N)
+        dd = d[piece]
+        row[piece] = (12 * at - 6) / dd ** 2
+        row[piece + 1] = (6 - 12 * at) / dd ** 2
+        row[n + 1 + piece] = (6 * at - 4) / dd
+        row[n + 2 + piece] = (6 * at - 2) / dd
+        return row
+
+    c2 = np.array([acc_at(q - 1, 1.0) - acc_at(q, 0.0) for q in range(1, n)]).reshape(-1, N)
+    for a in (val, acc, c2):
+        a.flags.writeable = False
+    return val, acc, c2, acc_at(0, 0.0), acc_at(n - 1, 1.0)
+
+
 def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                end: tuple[float, float, float | None], positions: dict[int, float],
                velocities: dict[int, float], gain: "float | np.ndarray", tau2: float,
@@ -285,71 +330,32 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
     offset at the samples, in order; ``gain`` a number or one per sample, for a model
     linearised about a first solution). An equality-constrained least squares: one KKT
-    solve.
+    solve of 2n+2 unknowns.
     """
     n = len(knots) - 1
-    d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
     N = 2 * (n + 1)
-    C: list[np.ndarray] = []
-    rhs: list[float] = []
-
-    def row(coeffs: dict[int, float]) -> np.ndarray:
-        r = np.zeros(N)
-        for i, c in coeffs.items():
-            r[i] += c
-        return r
-
-    def acc(k: int, u: float) -> dict[int, float]:
-        dk = d[k]
-        return {k: (12.0 * u - 6.0) / dk ** 2, k + 1: (6.0 - 12.0 * u) / dk ** 2,
-                n + 1 + k: (6.0 * u - 4.0) / dk, n + 2 + k: (6.0 * u - 2.0) / dk}
-
-    def val(k: int, u: float) -> dict[int, float]:
-        dk = d[k]
-        return {k: 2 * u ** 3 - 3 * u ** 2 + 1, k + 1: -2 * u ** 3 + 3 * u ** 2,
-                n + 1 + k: dk * (u ** 3 - 2 * u ** 2 + u), n + 2 + k: dk * (u ** 3 - u ** 2)}
-
-    def add(coeffs: dict[int, float], value: float) -> None:
-        C.append(row(coeffs))
-        rhs.append(value)
-
-    add({0: 1.0}, start[0])
-    add({n + 1: 1.0}, start[1])
-    if start[2] is not None:
-        add(acc(0, 0.0), start[2])
-    add({n: 1.0}, end[0])
-    add({2 * n + 1: 1.0}, end[1])
-    if end[2] is not None:
-        add(acc(n - 1, 1.0), end[2])
-    for k in range(1, n):
-        r = row(acc(k - 1, 1.0)) - row(acc(k, 0.0))
-        C.append(r)
-        rhs.append(0.0)
-    for k, value in positions.items():
-        add({k: 1.0}, value)
-    for k, value in velocities.items():
-        add({n + 1 + k: 1.0}, value)
-    # objective rows
-    A: list[np.ndarray] = []
-    b: list[float] = []
-    j = 0
-    w = math.sqrt(ACCEL_WEIGHT)
-    gains = np.broadcast_to(np.asarray(gain, dtype=float), (n * ZMP_SAMPLES,))
-    for k in range(n):
-        for u in (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES:
-            a_row, v_row = row(acc(k, u)), row(val(k, u))
-            A.append(gains[j] * v_row - tau2 * a_row)
-            b.append(target - (known[j] if known is not None else 0.0))
-            A.append(w * a_row)
-            b.append(0.0)
-            j += 1
-    Am, bm, Cm = np.array(A), np.array(b), np.array(C)
-    m = len(C)
+    val, acc, c2, acc0, acc1 = _chain_rows(tuple(knots), Ts)
+    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0]), (2 * n + 1, end[1])]
+    fixed += list(positions.items()) + [(n + 1 + k, v) for k, v in velocities.items()]
+    extra = [(row, value) for row, value in ((acc0, start[2]), (acc1, end[2]))
+             if value is not None]
+    nc = len(c2)
+    m = nc + len(fixed) + len(extra)
     K = np.zeros((N + m, N + m))
-    K[:N, :N] = 2.0 * Am.T @ Am
-    K[:N, N:] = Cm.T
-    K[N:, :N] = Cm
-    sol = np.linalg.solve(K, np.concatenate([2.0 * Am.T @ bm, np.array(rhs)]))
+    f = np.zeros(N + m)
+    A = np.asarray(gain, dtype=float).reshape(-1, 1) * val - tau2 * acc
+    b = target - (known if known is not None else 0.0)
+    K[:N, :N] = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
+    f[:N] = 2.0 * A.T @ (b * np.ones(len(A)))
+    K[N:N + nc, :N] = c2
+    for i, (index, value) in enumerate(fixed):
+        K[N + nc + i, index] = 1.0
+        f[N + nc + i] = value
+    for i, (row, value) in enumerate(extra):
+        K[N + nc + len(fixed) + i, :N] = row
+        f[N + nc + len(fixed) + i] = value
+    K[:N, N:] = K[N:, :N].T
+    sol = np.linalg.solve(K, f)
     return sol[:n + 1], sol[n + 1:N]
 
 

@@ -385,20 +385,26 @@ def _spline_pieces(knots: list[float], Ts: float, start: tuple[float, float, flo
     return pieces, (float(P[-1]), float(V[-1]), a_end)
 
 
+#: the knots of the balanced sway (fractions of the swing): tm and two more in each half
+_SWAY_KNOTS = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
+
+
 def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                 end: tuple[float, float, float | None], positions: dict[int, float],
                 velocities: dict[int, float], gain: float | np.ndarray, tau2: float,
                 known: np.ndarray,
-                target: float) -> tuple[list[SubPiece], tuple[float, float, float]]:
+                target: float
+                ) -> tuple[list[SubPiece], tuple[float, float, float], np.ndarray]:
     """Sub-pieces ``(tau_a, tau_b, coef)`` of :func:`balance.zmp_spline` over the swing's
-    ``knots`` (fractions of ``Ts``), and the value, speed and acceleration at the last."""
+    ``knots`` (fractions of ``Ts``), the value, speed and acceleration at the last, and the
+    knot values (n+1,)."""
     d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
     P, V = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2, known,
                          target)
     pieces = [(knots[k], knots[k + 1], pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k]))
               for k in range(len(d))]
     a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
-    return pieces, (float(P[-1]), float(V[-1]), a_end)
+    return pieces, (float(P[-1]), float(V[-1]), a_end), P
 
 
 def swing_ankle(fr: StepFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -740,6 +746,9 @@ class WalkGenerator:
         ank_x, ank_y, ank_yaw = swing_ankle(fr)
         cos_s, sin_s = math.cos(fr.s_yaw), math.sin(fr.s_yaw)
         breaks = sorted({0.0, 1.0} | {a for a, _, _ in x_pieces} | {a for a, _, _ in y_pieces})
+        if not centre_line:   # balanced: no sliver of a piece between two knots a hair apart
+            breaks = [x for i, x in enumerate(breaks) if i == 0 or x - breaks[i - 1] > 1e-9]
+            breaks[-1] = 1.0
         sb = _BODY[fr.swing]
         s_xy, Ts = fr.s_xy, fr.Ts
 
@@ -837,7 +846,9 @@ class WalkGenerator:
             if abs(tau0 - 0.5) < 1e-9:   # the knot at tm, not a sliver of a piece beside it
                 tau0 = 0.5
             t0 = fr.t1 + tau0 * Ts
-        if tau0 is not None and min(tau0, 1.0 - tau0) >= bl.MIN_KNOT_FRACTION:
+        if tau0 == 0.5:
+            knots_x, fixed_x = _SWAY_KNOTS, {3: 0.0}
+        elif tau0 is not None and min(tau0, 1.0 - tau0) >= bl.MIN_KNOT_FRACTION:
             knots_x = [0.0, tau0 / 3.0, 2.0 * tau0 / 3.0, tau0, (1.0 + 2.0 * tau0) / 3.0,
                        (2.0 + tau0) / 3.0, 1.0]
             fixed_x = {3: 0.0}
@@ -865,11 +876,12 @@ class WalkGenerator:
         gain = bm.gain_x + bm.quad_xs * sx_pos
         P, V = bl.zmp_spline(knots_x, Ts, *args_x, gain, bm.tau2_x, known_x, bm.offset_x)
         x0 = bl.spline_values(knots_x, Ts, P, V, tx)
-        x_pieces, x_end = _zmp_pieces(knots_x, Ts, *args_x, gain + 2.0 * bm.quad_xx * x0,
-                                      bm.tau2_x, known_x - bm.quad_xx * x0 ** 2, bm.offset_x)
+        x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, gain + 2.0 * bm.quad_xx * x0,
+                                         bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
+                                         bm.offset_x)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
-        knots_y = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
+        knots_y = knots_x if tau0 == 0.5 else _SWAY_KNOTS   # the same pieces when they can
         ty = bl.sample_fractions(knots_y)
         wy = pr.TWO_PI * ty
         dy = float(fr.l_loc[1] - fr.a_loc[1])
@@ -877,13 +889,14 @@ class WalkGenerator:
                    + bm.swing_acc_y * dy * pr.TWO_PI * np.sin(wy) / Ts ** 2)
         d_m = 0.5 * (abs(mid1) + abs(mid2))
         args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
-        P, _ = bl.zmp_spline(knots_y, Ts, *args, {}, {3: 0.0}, bm.gain_y, bm.tau2_y, known_y,
-                             0.0)
+        y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, {}, {3: 0.0}, bm.gain_y,
+                                         bm.tau2_y, known_y, 0.0)
         lo, hi = bl.sway_limits(step.sway)
         sway = sigma * P[3] + d_m            # past the centre line, toward the support foot
-        fixed_y = {} if lo <= sway <= hi else {3: sigma * (min(max(sway, lo), hi) - d_m)}
-        y_pieces, y_end = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0}, bm.gain_y,
-                                      bm.tau2_y, known_y, 0.0)
+        if not lo <= sway <= hi:
+            y_pieces, y_end, _ = _zmp_pieces(
+                knots_y, Ts, *args, {3: sigma * (min(max(sway, lo), hi) - d_m)}, {3: 0.0},
+                bm.gain_y, bm.tau2_y, known_y, 0.0)
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
