@@ -37,6 +37,10 @@ import numpy as np
 #: within the range of the ``sway`` key; the step's own ``sway`` is not used
 SWAY_RANGE = (0.0, 0.15)
 
+#: a double support this long (s) or longer brings the pelvis to the next step's steady
+#: speeds; a shorter one the fraction D / ADAPT_TIME of the way
+ADAPT_TIME = 0.25
+
 #: the crossing knot t0 is kept only when both its pieces last this fraction of the swing;
 #: nearer the ends one cubic over the swing (a knot a few ms from t1 would need a huge speed)
 MIN_KNOT_FRACTION = 0.2
@@ -175,6 +179,26 @@ def sway_limits(step_sway: float) -> tuple[float, float]:
     return SWAY_RANGE
 
 
+def liftoff_acceleration(p_x: float, b: float, dist_y: float, half_spacing: float,
+                         lift: float, swing_time: float, bm: BalanceModel
+                         ) -> tuple[float, float]:
+    """The pelvis acceleration at lift-off that puts the modelled ZMP (:class:`BalanceModel`)
+    on the new support ankle, along (``p_x``: the pelvis ahead of the ankle, the swing ankle
+    at ``-b``, its lift accelerating at ``lift 2 pi^2 / Ts^2``) and across (the pelvis
+    ``dist_y`` from the ankle toward the swing foot, which is ``2 d`` away), solving
+    ``zmp = 0`` (along: ``zmp = offset``) for ``p''``; across, toward the support foot::
+
+        p''_x = (gain p - swing b + lift_acc z'' + quad_xx p^2 - quad_xs p b + quad_ss b^2)
+                / tau2
+        p''_y = -(gain dist_y + 2 swing d) / tau2
+    """
+    z_acc = lift * 0.5 * (2.0 * np.pi) ** 2 / swing_time ** 2
+    ax = (bm.gain_x * p_x - bm.swing_x * b + bm.lift_acc_x * z_acc + bm.quad_xx * p_x ** 2
+          - bm.quad_xs * p_x * b + bm.quad_ss * b * b) / bm.tau2_x
+    ay = -(bm.gain_y * dist_y + 2.0 * bm.swing_y * half_spacing) / bm.tau2_y
+    return float(ax), float(ay)
+
+
 def knot_speed_c2(p_a: float, v_a: float, a_a: float, p_b: float, d: float) -> float:
     """The end speed of the cubic from ``(p_a, v_a)`` to ``p_b`` over ``d`` whose start
     acceleration is ``a_a`` (so that it joins what came before C2)::
@@ -200,7 +224,7 @@ def sway_peak_c2(q_a: float, v_a: float, a_a: float, h: float) -> float:
 
 
 __all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
-           "knot_speed_c2", "end_acceleration", "sway_peak_c2", "MIN_KNOT_FRACTION"]
+           "knot_speed_c2", "liftoff_acceleration", "end_acceleration", "sway_peak_c2", "MIN_KNOT_FRACTION"]
 
 
 def c2_spline(durations: list[float], start: tuple[float, float, float],

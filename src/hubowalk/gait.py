@@ -442,6 +442,8 @@ class WalkGenerator:
         # how the state at the cursor was handed over: "balanced" (C2, by a balanced
         # double support or start), "jump" (no double support) or "paper"
         self._handover: Literal["balanced", "jump", "paper"] = "paper"
+        # the balanced mode builds a double support with the step that follows it
+        self._pending_dsp: tuple | None = None
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
         self._cursor = 0.0      # end of the pieces built so far
@@ -589,8 +591,13 @@ class WalkGenerator:
             self._build_start(self._queue[0])
             self._state = "walking"
         elif self._queue:
-            self._build_step(self._queue.popleft())
+            step = self._queue.popleft()
+            if self._pending_dsp is not None:
+                self._balanced_dsp(*self._pending_dsp, following=step)
+            self._build_step(step)
         else:
+            if self._pending_dsp is not None:
+                self._balanced_dsp(*self._pending_dsp, following=None)
             self._build_stop()
             self._state = "stopped"
 
@@ -719,7 +726,15 @@ class WalkGenerator:
         self._feet[fr.swing] = np.array([fr.l_xy[0], fr.l_xy[1], fr.l_yaw])
         if mode == "balanced":
             assert end is not None
-            self._balanced_dsp(fr, step, *end)
+            p2b, v2b, a2b = end
+            if fr.D > 0.0:   # shaped for the step that follows: built with it (_advance)
+                self._pending_dsp = (fr, step, p2b, v2b, a2b)
+                self._p, self._v, self._a = p2b, v2b, a2b
+                self._cursor = fr.t2
+            else:            # the next step starts from the swing's end, its acceleration
+                self._p, self._v, self._a = p2b, v2b, a2b     # jumps (the ZMP changes foot)
+                self._handover = "jump"
+                self._cursor = fr.t2
         else:
             self._paper_dsp(fr, step, p2, v2)
         self.records.append(StepRecord(
@@ -904,27 +919,47 @@ class WalkGenerator:
         return x_pieces, y_pieces, t0, (p2, v2, a2)
 
     def _balanced_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray,
-                      a2: np.ndarray) -> None:
-        """Double support of the balanced mode: one :func:`profiles.hermite6` piece per axis
-        from the swing's end ``(p2, v2, a2)`` to the start of this step repeated (the next
-        support the landing foot: :func:`balance.steady_x`, :func:`balance.steady_y` in the
-        frame of the pelvis heading at landing), C2 at both ends. With no double support the next step starts from the
-        swing's end, and its acceleration jumps there (the ZMP changes foot)."""
+                      a2: np.ndarray, following: Step | None) -> None:
+        """Double support of the balanced mode, built with the step that follows it (or the
+        stop): one :func:`profiles.hermite6` piece per axis, C2 at both ends, from the
+        swing's end ``(p2, v2, a2)`` to the state the next swing starts from, in the frame of
+        the pelvis heading at landing (the next support: the landing foot):
+
+        - the speeds: those at landing, moved toward the steady speeds of the next step
+          (:func:`balance.steady_x` for its mean stride ``(b + f)/2``, :func:`balance.steady_y`)
+          by the fraction ``D / ADAPT_TIME`` (at most all the way): a short double support
+          cannot change them much without throwing the ZMP off the feet;
+        - the position: where those speeds take it (the trapezoid rule), near the paper's
+          (midway between the ankles, on the centre line), past it by about ``v D/2``;
+        - the acceleration that puts the modelled ZMP (:class:`balance.BalanceModel`) on the
+          new support ankle at lift-off (:func:`balance.liftoff_acceleration`).
+
+        With no step following (the stop) or a paper-mode one, this step taken as the next."""
         D = fr.D
-        if D <= 0.0:
-            self._p, self._v, self._a = p2, v2, a2
-            self._handover = "jump"
-            self._cursor = fr.t2
-            return
         bm = self.config.balance
-        sx = bl.steady_x(fr.f, fr.Ts, D, bm)
-        sy = bl.steady_y(0.5 * abs(fr.l_loc[1]), fr.Ts, D, bm)
         R_l = _rot(fr.th_b)             # the pelvis heading at landing, as the swing's end
         toward = -fr.sigma_s            # the next support foot (the landing one)
         m = 0.5 * (fr.s_xy + fr.l_xy)
-        p3 = m + R_l @ np.array([0.5 * sx.v1 * D, toward * sy.e])
-        v3 = R_l @ np.array([sx.v1, toward * sy.v1])
-        a3 = R_l @ np.array([sx.a1, toward * sy.a1])
+        half = 0.5 * abs(fr.l_loc[1])
+        nxt = following if following is not None and \
+            (following.pelvis or self.config.pelvis) == "balanced" else step
+        Tn = nxt.swing_time
+        b_next = fr.f
+        sx = bl.steady_x(0.5 * (b_next + (nxt.stride if nxt is following else fr.f)), Tn, D,
+                         bm)
+        sy = bl.steady_y(half, Tn, D, bm)
+        # in the frame at the midpoint of the feet, along the heading and toward the new
+        # support: speeds moved toward the steady ones as far as the double support allows
+        q2 = R_l.T @ (p2 - m) * np.array([1.0, toward])
+        w2 = R_l.T @ v2 * np.array([1.0, toward])
+        lam = min(1.0, D / bl.ADAPT_TIME)
+        w3 = w2 + lam * (np.array([sx.v1, sy.v1]) - w2)
+        q3 = q2 + 0.5 * D * (w2 + w3)
+        ax, ay = bl.liftoff_acceleration(q3[0] - 0.5 * b_next, b_next, half - q3[1], half,
+                                         nxt.lift, Tn, bm)
+        p3 = m + R_l @ (q3 * np.array([1.0, toward]))
+        v3 = R_l @ (w3 * np.array([1.0, toward]))
+        a3 = R_l @ np.array([ax, toward * ay])
         coef = np.zeros((NCH, pr.NBASIS))
         self._feet_coef(coef)
         coef[PELVIS + X] = pr.hermite6(p2[0], v2[0], a2[0], p3[0], v3[0], a3[0], D)
@@ -935,6 +970,7 @@ class WalkGenerator:
         self._p, self._v, self._a = p3, v3, a3
         self._handover = "balanced"
         self._cursor = fr.t2 + D
+        self._pending_dsp = None
 
     def _build_start_balanced(self, first: Step, sigma_s: float) -> None:
         """The start phase of the balanced mode: from rest, the end of the steady walk in
