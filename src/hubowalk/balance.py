@@ -294,7 +294,7 @@ def c2_spline(durations: list[float], start: tuple[float, float, float],
 ZMP_SAMPLES = 8
 #: weight of the acceleration (s^2, relative to the ZMP's metres) that keeps
 #: :func:`zmp_spline` well posed where the ZMP alone does not decide
-ACCEL_WEIGHT = 1e-3
+ACCEL_WEIGHT = 1e-5
 
 
 @lru_cache(maxsize=512)

@@ -925,8 +925,9 @@ class WalkGenerator:
         swing's end ``(p2, v2, a2)`` to the state the next swing starts from, in the frame of
         the pelvis heading at landing (the next support: the landing foot):
 
-        - the speeds: those at landing, moved toward the steady speeds of the next step
-          (:func:`balance.steady_x` for its mean stride ``(b + f)/2``, :func:`balance.steady_y`)
+        - the speeds: those at landing, moved toward the steady speeds of the next step's
+          period (:func:`balance.steady_x` for the stride ``b`` just made, the speed that
+          carries the pelvis over the new support ankle; :func:`balance.steady_y`)
           by the fraction ``D / ADAPT_TIME`` (at most all the way): a short double support
           cannot change them much without throwing the ZMP off the feet;
         - the position: where those speeds take it (the trapezoid rule), near the paper's
@@ -945,8 +946,7 @@ class WalkGenerator:
             (following.pelvis or self.config.pelvis) == "balanced" else step
         Tn = nxt.swing_time
         b_next = fr.f
-        sx = bl.steady_x(0.5 * (b_next + (nxt.stride if nxt is following else fr.f)), Tn, D,
-                         bm)
+        sx = bl.steady_x(b_next, Tn, D, bm)   # what takes the pelvis over the new ankle
         sy = bl.steady_y(half, Tn, D, bm)
         # in the frame at the midpoint of the feet, along the heading and toward the new
         # support: speeds moved toward the steady ones as far as the double support allows
