@@ -2,6 +2,8 @@
 a still robot's ZMP is its centre of mass; a moving one's follows from Newton and Euler
 summed over MuJoCo's bodies."""
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -67,20 +69,54 @@ def newton_euler_zmp(qpos_m, qpos_0, qpos_p, h):
     return np.array([-tau_O[1] / F[2], tau_O[0] / F[2]])
 
 
+def one_sided_zmp(table, k, t, h, direction):
+    """Newton-Euler ZMP at ``t`` from the three configurations ``t, t + s h, t + 2 s h`` on
+    piece ``k`` (``s = direction``), centred at ``t + s h``: the limit from one side, to
+    first order in h."""
+    times = t + direction * h * np.arange(3)
+    pos, _ = table.evaluate_on(np.full(3, k), times)
+    qp = solve_joints(MODEL, times, pos).qpos()
+    return newton_euler_zmp(*(qp[::direction]), h)
+
+
 @pytest.mark.parametrize("name", ["forward_walk.yaml", "turning.yaml"])
-def test_zmp_of_a_moving_plan_agrees_with_newton_euler(name):
-    plan = load_plan(PLANS / name)
+@pytest.mark.parametrize("pelvis", ["paper", "balanced"])
+def test_zmp_of_a_moving_plan_agrees_with_newton_euler(name, pelvis):
+    """At every third sample, the first and the last included: each sample's ZMP is that of
+    the piece it lies in (its own closed form on both sides of it)."""
+    plan = dataclasses.replace(load_plan(PLANS / name), pelvis=pelvis)
     traj = generate(plan, rate=20, config=gait_config(plan, MODEL))
     zmp = plan_zmp(MODEL, traj)
     h = 1e-3
+    k_of = np.clip(np.searchsorted(traj.pieces.t_start, traj.t, side="right") - 1, 0, None)
     worst = 0.0
-    for k in range(5, len(traj.t) - 5, 3):
+    for k in [*range(0, len(traj.t), 3), len(traj.t) - 1]:
         t = traj.t[k]
-        pos, _ = traj.pieces.evaluate(np.array([t - h, t, t + h]), velocity=False)
-        qp = solve_joints(MODEL, np.array([t - h, t, t + h]), pos).qpos()
+        times = np.array([t - h, t, t + h])
+        pos, _ = traj.pieces.evaluate_on(np.full(3, k_of[k]), times)
+        qp = solve_joints(MODEL, times, pos).qpos()
         ref = newton_euler_zmp(qp[0], qp[1], qp[2], h)
         worst = max(worst, np.max(np.abs(ref - zmp[k])))
     assert worst < 3e-4      # 0.3 mm: central differences of 1 ms against 0.1 ms
+
+
+@pytest.mark.parametrize("name", ["forward_walk.yaml", "fig5_crossing.yaml"])
+def test_zmp_is_right_at_the_first_and_the_last_sample(name):
+    """The motion starts and ends at rest but not without acceleration (a rest-to-rest shift
+    starts accelerating): a difference clipped at the ends halves it. Against one-sided
+    Newton-Euler differences into the walk, extrapolated to the end (h and 2h)."""
+    plan = load_plan(PLANS / name)
+    traj = generate(plan, rate=50, config=gait_config(plan, MODEL))
+    zmp = plan_zmp(MODEL, traj)
+    table = traj.pieces
+    for k, t, side in ((0, traj.t[0], 1), (len(table.t_start) - 1, traj.t[-1], -1)):
+        # first-order one-sided estimates at h and 2h, extrapolated (Richardson) to h -> 0
+        r1 = one_sided_zmp(table, k, t, 1e-3, side)
+        r2 = one_sided_zmp(table, k, t, 2e-3, side)
+        ref = 2.0 * r1 - r2
+        got = zmp[0] if side == 1 else zmp[-1]
+        np.testing.assert_allclose(got, ref, atol=2e-4)
+    assert abs(zmp[0, 1]) > 0.005   # the start's first acceleration is not zero (KHR-3: 14 mm)
 
 
 def test_signed_distance_to_a_square():

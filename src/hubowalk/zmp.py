@@ -58,10 +58,28 @@ class PinocchioModel:
                 raise ValueError(f"Pinocchio has no joint {name}")
             self._perm[self.model.joints[jid].idx_q] = mj.jnt_qposadr[i]
         self.mass = float(sum(self.model.inertias[i].mass for i in range(self.model.njoints)))
+        # MuJoCo's free joint places the root body in the world; Pinocchio's free flyer moves
+        # it relative to the joint's placement, which some versions of its MJCF reader set to
+        # the body's pos (pin 3.8: z = 0.64 for KHR-3, pin 4: identity)
+        place = self.model.jointPlacements[1]
+        self._place_t = np.array(place.translation)
+        self._place_R = np.array(place.rotation)
+        self._place_identity = bool(np.allclose(self._place_R, np.eye(3))
+                                    and not np.any(self._place_t))
 
     def q(self, qpos: np.ndarray) -> np.ndarray:
-        """MuJoCo qpos (N, nq) -> Pinocchio q (N, nq)."""
-        return np.ascontiguousarray(qpos[:, self._perm])
+        """MuJoCo qpos (N, nq) -> Pinocchio q (N, nq): the root's world pose taken back
+        through the free flyer's placement (``M(q) = placement^-1 * pose``)."""
+        q = np.ascontiguousarray(qpos[:, self._perm])
+        if not self._place_identity:
+            Rt = self._place_R.T
+            q[:, :3] = (q[:, :3] - self._place_t) @ Rt.T
+            if not np.allclose(self._place_R, np.eye(3)):
+                for row in q:
+                    M = self.pin.XYZQUATToSE3(row[:7])
+                    M = self.pin.SE3(Rt @ M.rotation, M.translation)
+                    row[:7] = self.pin.SE3ToXYZQUAT(M)
+        return q
 
 
 def zmp_from_configurations(pm: PinocchioModel, q_minus: np.ndarray, q: np.ndarray,
