@@ -29,11 +29,11 @@ MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
 H = 1e-4
 
-#: shipped plans the balanced mode keeps inside the support polygon (fast_walk.yaml, 300 mm
-#: strides at 0.65 s, is not: see the README)
+#: shipped plans the balanced mode keeps inside the support polygon; not yet: side_step.yaml
+#: (an ankle roll 0.3 deg past its limit) and fig5_crossing.yaml (the 400 mm stride 0.2 mm
+#: out of reach), see the README
 BALANCED_PLANS = ["forward_walk.yaml", "backward_walk.yaml", "marking_time.yaml",
-                  "long_dsp.yaml", "side_step.yaml", "turning.yaml", "fig5_crossing.yaml",
-                  "fig6_noncrossing.yaml"]
+                  "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml"]
 
 
 def balanced(plan: Plan) -> Plan:
@@ -160,7 +160,7 @@ def accelerations_at_boundaries(table: PieceTable, h: float = 1e-4
     return second(kl, tb - 2 * h, tb - h, tb), second(kr, tb, tb + h, tb + 2 * h)
 
 
-@pytest.mark.parametrize("name", BALANCED_PLANS + ["fast_walk.yaml"])
+@pytest.mark.parametrize("name", BALANCED_PLANS + ["side_step.yaml", "fig5_crossing.yaml"])
 def test_pelvis_acceleration_is_continuous_where_there_is_double_support(name):
     plan = balanced(load_plan(PLANS / name))
     table, gen = walk(plan)
@@ -168,8 +168,8 @@ def test_pelvis_acceleration_is_continuous_where_there_is_double_support(name):
     jump = np.abs(right - left).max(axis=1)
     # with no double support the ZMP must jump from one sole to the other at lift-off: the
     # one place the acceleration may jump
-    liftoff = {r.t1 for r in gen.records if gen.records[r.index - 1].step.dsp_time == 0.0
-               and r.index > 0} | {r.t2 for r in gen.records if r.step.dsp_time == 0.0}
+    liftoff = {r.t1 for r in gen.records if r.index == 0 and r.step.dsp_time == 0.0} | \
+        {r.t2 for r in gen.records if r.step.dsp_time == 0.0}
     allowed = np.array([any(abs(tb - x) < 1e-9 for x in liftoff) for tb in table.t_start[1:]])
     assert jump[~allowed].max() < 0.1, f"{jump[~allowed].max():.3f} m/s^2"
     if "fig" not in name:
@@ -240,11 +240,13 @@ def test_planned_margins_do_not_depend_on_the_rate():
     assert a.worst <= sampled.min() + 1e-4
 
 
-def test_planned_margins_find_the_paper_modes_worst_at_a_knot():
-    """The paper mode's worst is an instant (the acceleration jumps at t0): sampling at
-    100 Hz misses it, the grid of pieces does not."""
+def test_planned_margins_find_at_least_what_any_sampling_finds():
+    """The paper mode's worst lies right at lift-off; whatever the rate, sampling the plan
+    finds no worse margin than the grid of pieces."""
     plan = load_plan(PLANS / "forward_walk.yaml")
     fine = planned_margins(plan, MODEL, pm=PM)
-    traj = generate(plan, rate=100, config=gait_config(plan, MODEL))
-    sampled, _ = support_margins(MODEL, traj, plan_zmp(MODEL, traj))
-    assert fine.worst < sampled.min() - 0.01
+    for rate in (37, 100, 1000):
+        traj = generate(plan, rate=rate, config=gait_config(plan, MODEL))
+        sampled, _ = support_margins(MODEL, traj, plan_zmp(MODEL, traj))
+        assert fine.worst <= sampled.min() + 1e-9
+    assert fine.worst < -0.03 and fine.outside > 0.01

@@ -1,8 +1,8 @@
 """Properties of the generator over random plans (hypothesis).
 
 C1 everywhere (exactly, at every piece boundary), batch equals online, feet still when not
-swinging, landings at the sum of the strides, forward walks never move the pelvis backward,
-and rest at both ends.
+swinging, landings at the sum of the strides, forward walks never move the pelvis backward
+(the paper mode's guards), and rest at both ends; in both pelvis modes.
 """
 
 import math
@@ -42,11 +42,12 @@ def steps(draw, forward=False, straight=False):
 
 
 @st.composite
-def plans(draw, forward=False, straight=False):
+def plans(draw, forward=False, straight=False, modes=("paper", "balanced")):
     return Plan(steps=tuple(draw(steps(forward, straight))),
                 first_swing=draw(st.sampled_from(["left", "right"])),
                 start_duration=draw(st.floats(0.2, 1.0)),
-                stop_duration=draw(st.floats(0.3, 1.5)))
+                stop_duration=draw(st.floats(0.3, 1.5)),
+                pelvis=draw(st.sampled_from(modes)))
 
 
 @SETTINGS
@@ -122,7 +123,7 @@ def test_straight_walk_lands_each_foot_at_the_sum_of_the_strides(plan):
 
 
 @SETTINGS
-@given(plans(forward=True, straight=True))
+@given(plans(forward=True, straight=True, modes=("paper",)))
 def test_forward_walk_pelvis_never_moves_backward(plan):
     traj = generate(plan, rate=50)
     assert traj.pieces.t_start.size
@@ -157,8 +158,17 @@ def test_a_step_pushed_while_walking_is_taken():
     assert gen.records[1].b == pytest.approx(0.1)
 
 
-def test_batch_generation_matches_build():
-    plan = Plan(steps=(Step(stride=0.1),) * 3)
+@pytest.mark.parametrize("pelvis", ["paper", "balanced"])
+def test_batch_generation_matches_build(pelvis):
+    """The vectorized batch path (PieceTable.evaluate) against the generator's own sampling
+    of the same pieces, one time at a time, positions and velocities."""
+    plan = Plan(steps=(Step(stride=0.1), Step(stride=0.2, dsp_ratio=0.2), Step(stride=0.1)),
+                pelvis=pelvis)
     gen = build(plan.steps, GaitConfig.from_plan(plan))
     assert gen.end_time == pytest.approx(plan.duration)
-    assert len(CHANNELS) == 12
+    traj = generate(plan, rate=250)
+    assert len(traj.t) == int(plan.duration * 250 + 1e-9) + 1
+    for k, t in enumerate(traj.t):
+        p, v = gen.sample_with_velocity(float(t))
+        np.testing.assert_allclose(traj.pos[k], p, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(traj.vel[k], v, rtol=0, atol=1e-12)

@@ -56,26 +56,34 @@ class BalanceModel:
                 + quad_xx p^2 + quad_xs p s + quad_ss s^2 + offset_x
         zmp_y = gain_y p - tau2_y p'' + swing_y s + swing_acc_y s''
 
+    ``lateral_reach`` bounds the sway (:func:`gait.WalkGenerator._balanced_pelvis`).
+
     The linear inverted pendulum is ``gain = 1``, ``tau2 = z_c / g`` and nothing else; the
     legs make the real robot differ (the support leg tilts and bends, the swing leg is
     carried and thrown forward). The defaults are a least-squares fit of the built-in KHR-3's
     whole-body ZMP (Pinocchio, single supports of five shipped plans in both modes, 150 to
-    300 mm strides, 0.65 to 1.6 s periods): rms error 6 mm along, 3 mm across.
+    300 mm strides, 0.65 to 1.6 s periods): rms error 2 mm along and across (11 and 9 mm at
+    worst). ``tau2`` comes out at 0.063 s^2, near the pendulum's ``z_c / g`` = 0.066 s^2.
     """
 
-    gain_x: float = 0.8226
-    tau2_x: float = 0.1165
-    swing_x: float = 0.0919
-    swing_acc_x: float = -0.0079
-    lift_acc_x: float = -0.0108
-    quad_xx: float = 10.587
-    quad_xs: float = -5.147
-    quad_ss: float = 0.2486
-    offset_x: float = 0.0135
-    gain_y: float = 0.8843
-    tau2_y: float = 0.1162
-    swing_y: float = 0.0745
-    swing_acc_y: float = -0.0043
+    gain_x: float = 0.8298
+    tau2_x: float = 0.0631
+    swing_x: float = 0.0906
+    swing_acc_x: float = -0.00176
+    lift_acc_x: float = -0.00403
+    quad_xx: float = 2.360
+    quad_xs: float = -0.8344
+    quad_ss: float = -0.1118
+    offset_x: float = 0.01236
+    gain_y: float = 0.8686
+    tau2_y: float = 0.0626
+    swing_y: float = 0.0775
+    swing_acc_y: float = 0.0
+    #: how far across (m) the pelvis point may be from the swing ankle at tm: KHR-3's hips
+    #: are 88.5 mm off the pelvis point and its ankle roll stops at 11 degrees over a 0.557 m
+    #: leg, 0.0885 + 0.557 tan(11 deg) = 0.197 m, less 12 mm (the knots bound it, not the
+    #: curve between them)
+    lateral_reach: float = 0.19
 
     @property
     def omega2(self) -> float:

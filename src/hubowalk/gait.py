@@ -904,14 +904,25 @@ class WalkGenerator:
                    + bm.swing_acc_y * dy * pr.TWO_PI * np.sin(wy) / Ts ** 2)
         d_m = 0.5 * (abs(mid1) + abs(mid2))
         args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
-        y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, {}, {3: 0.0}, bm.gain_y,
-                                         bm.tau2_y, known_y, 0.0)
         lo, hi = bl.sway_limits(step.sway)
-        sway = sigma * P[3] + d_m            # past the centre line, toward the support foot
-        if not lo <= sway <= hi:
-            y_pieces, y_end, _ = _zmp_pieces(
-                knots_y, Ts, *args, {3: sigma * (min(max(sway, lo), hi) - d_m)}, {3: 0.0},
-                bm.gain_y, bm.tau2_y, known_y, 0.0)
+        # the swing ankle across at the knots, and the nearest the pelvis may come to the
+        # support side at each: no further from the swing ankle than the legs allow
+        kn = np.asarray(knots_y)
+        ank = fr.a_loc[1] + dy * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI)
+        cap = sigma * ank + bm.lateral_reach            # toward the support foot
+        fixed_y: dict[int, float] = {}
+        for _ in range(4):
+            y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
+                                             bm.gain_y, bm.tau2_y, known_y, 0.0)
+            q = sigma * P                                # toward the support foot
+            over = [k for k in range(1, len(kn) - 1) if k not in fixed_y and q[k] > cap[k]]
+            sway = q[3] + d_m                   # past the centre line, toward the support foot
+            if 3 not in fixed_y and not lo <= sway <= hi:
+                fixed_y[3] = sigma * (min(max(sway, lo), hi) - d_m)
+            elif not over:
+                break
+            for k in over:
+                fixed_y[k] = sigma * cap[k]
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
@@ -1005,7 +1016,9 @@ class WalkGenerator:
         self._p = origin + sigma_s * sy.e * n
         self._v = sigma_s * sy.v1 * n
         self._a = sigma_s * sy.a1 * n
-        self._handover = "balanced"
+        # with no double support the ZMP changes foot at the first lift-off: there the
+        # acceleration jumps from the start's to the first swing's (the steady one)
+        self._handover = "balanced" if D > 0.0 else "jump"
         self._cursor = t0 + T
 
     def _build_stop_balanced(self) -> None:
