@@ -207,16 +207,6 @@ def liftoff_acceleration(p_x: float, b: float, dist_y: float, half_spacing: floa
     return float(ax), float(ay)
 
 
-def knot_speed_c2(p_a: float, v_a: float, a_a: float, p_b: float, d: float) -> float:
-    """The end speed of the cubic from ``(p_a, v_a)`` to ``p_b`` over ``d`` whose start
-    acceleration is ``a_a`` (so that it joins what came before C2)::
-
-        P''(0) = 6 (p_b - p_a)/d^2 - (4 v_a + 2 v_b)/d = a_a
-        =>  v_b = (6 (p_b - p_a)/d - 4 v_a - a_a d) / 2
-    """
-    return 0.5 * (6.0 * (p_b - p_a) / d - 4.0 * v_a - a_a * d)
-
-
 def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -> float:
     """``P''(d)`` of the cubic from ``(p_a, v_a)`` to ``(p_b, v_b)`` over ``d``::
 
@@ -225,77 +215,9 @@ def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -
     return -6.0 * (p_b - p_a) / d ** 2 + (2.0 * v_a + 4.0 * v_b) / d
 
 
-def sway_peak_c2(q_a: float, v_a: float, a_a: float, h: float) -> float:
-    """The peak ``Sy`` at tm (zero speed there) of the sway cubic from ``(q_a, v_a)`` whose
-    start acceleration is ``a_a``: ``6 (Sy - q_a)/h^2 - 4 v_a/h = a_a``."""
-    return q_a + h * h * (a_a + 4.0 * v_a / h) / 6.0
-
-
 __all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
-           "knot_speed_c2", "liftoff_acceleration", "end_acceleration", "sway_peak_c2", "MIN_KNOT_FRACTION"]
-
-
-def c2_spline(durations: list[float], start: tuple[float, float, float],
-              end: tuple[float, float, float | None], positions: dict[int, float],
-              velocities: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
-    """The C2 piecewise cubic (one cubic per duration) through the given conditions: knot
-    values ``P`` (n+1,) and speeds ``V`` (n+1,), each piece then ``hermite(P_k, P_k+1, V_k,
-    V_k+1, d_k)`` (eqs. (2) and (4)'s polynomial).
-
-    Conditions: ``(P, V, P'')`` at the first knot (``start``), at the last (``end``; its
-    acceleration may be None: free), ``P_k`` for the knots in ``positions`` and ``V_k`` for
-    those in ``velocities`` (the paper's knots: ``P(t0) = 0``; ``P'(tm) = 0``), and C2 at
-    every interior knot, with the accelerations of a cubic from ``(P_a, V_a)`` to
-    ``(P_b, V_b)`` over ``d``::
-
-        P''(start) = 6 (P_b - P_a)/d^2 - (4 V_a + 2 V_b)/d
-        P''(end)   = -6 (P_b - P_a)/d^2 + (2 V_a + 4 V_b)/d
-
-    The conditions must be as many as the unknowns, ``2 (n + 1)``.
-    """
-    n = len(durations)
-    N = 2 * (n + 1)
-    rows: list[np.ndarray] = []
-    rhs: list[float] = []
-
-    def eq(coeffs: dict[int, float], value: float) -> None:
-        r = np.zeros(N)
-        for i, c in coeffs.items():
-            r[i] += c
-        rows.append(r)
-        rhs.append(value)
-
-    P = lambda k: k            # noqa: E731 - index of P_k among the unknowns
-    V = lambda k: n + 1 + k    # noqa: E731
-
-    def acc_start(k: int) -> dict[int, float]:
-        d = durations[k]
-        return {P(k + 1): 6.0 / d ** 2, P(k): -6.0 / d ** 2, V(k): -4.0 / d,
-                V(k + 1): -2.0 / d}
-
-    def acc_end(k: int) -> dict[int, float]:
-        d = durations[k]
-        return {P(k + 1): -6.0 / d ** 2, P(k): 6.0 / d ** 2, V(k): 2.0 / d,
-                V(k + 1): 4.0 / d}
-
-    eq({P(0): 1.0}, start[0])
-    eq({V(0): 1.0}, start[1])
-    eq(acc_start(0), start[2])
-    eq({P(n): 1.0}, end[0])
-    eq({V(n): 1.0}, end[1])
-    if end[2] is not None:
-        eq(acc_end(n - 1), end[2])
-    for k in range(1, n):
-        r = acc_end(k - 1)
-        for i, c in acc_start(k).items():
-            r[i] = r.get(i, 0.0) - c
-        eq(r, 0.0)
-    for k, value in positions.items():
-        eq({P(k): 1.0}, value)
-    for k, value in velocities.items():
-        eq({V(k): 1.0}, value)
-    x = np.linalg.solve(np.array(rows), np.array(rhs))
-    return x[:n + 1], x[n + 1:]
+           "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
+           "spline_values", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
 
 
 #: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
@@ -355,8 +277,10 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
     ``Ts``) whose ZMP stays nearest ``target``: knot values ``P`` and speeds ``V`` (n+1,).
 
-    The constraints are those of :func:`c2_spline` (an acceleration given as None is free):
-    the state handed over at t1, the steady state at t2, the paper's knots, C2 inside. Of
+    The constraints (an acceleration given as None is free): the state handed over at t1
+    ``start = (P, P', P'')``, the steady state at t2 ``end``, the paper's knots
+    (``positions``: ``P_k``, e.g. ``P(t0) = 0``; ``velocities``: ``P'_k``, e.g. ``P'(tm) =
+    0``), C2 at every interior knot. Of
     the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
     of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
@@ -387,7 +311,10 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
         K[N + nc + len(fixed) + i, :N] = row
         f[N + nc + len(fixed) + i] = value
     K[:N, N:] = K[N:, :N].T
-    sol = np.linalg.solve(K, f)
+    try:
+        sol = np.linalg.solve(K, f)
+    except np.linalg.LinAlgError:   # conditions that leave nothing to choose, or clash
+        sol = np.linalg.lstsq(K, f, rcond=None)[0]
     return sol[:n + 1], sol[n + 1:N]
 
 

@@ -370,21 +370,6 @@ def sway_eq4(fr: StepFrame, step: Step, p1: float, v1: float, p2: float, v2: flo
             (0.5, 1.0, pr.hermite(peak, p2 - mid2, 0.0, v2, h))]
 
 
-def _spline_pieces(knots: list[float], Ts: float, start: tuple[float, float, float],
-                   end: tuple[float, float, float | None], positions: dict[int, float],
-                   velocities: dict[int, float], scale: float = 1.0
-                   ) -> tuple[list[SubPiece], tuple[float, float, float]]:
-    """Sub-pieces ``(tau_a, tau_b, coef)`` of the C2 chain :func:`balance.c2_spline` over
-    the swing's ``knots`` (fractions of ``Ts``), multiplied by ``scale``, and the unscaled
-    value, speed and acceleration at the last knot."""
-    d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
-    P, V = bl.c2_spline(d, start, end, positions, velocities)
-    pieces = [(knots[k], knots[k + 1],
-               scale * pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k])) for k in range(len(d))]
-    a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
-    return pieces, (float(P[-1]), float(V[-1]), a_end)
-
-
 #: the knots of the balanced sway (fractions of the swing): tm and two more in each half
 _SWAY_KNOTS = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
 
@@ -819,7 +804,7 @@ class WalkGenerator:
                                                   tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The pelvis of one swing in the balanced mode (:mod:`balance`), support frame.
 
-        Each axis is a C2 chain of cubics (:func:`balance.c2_spline`) from the state handed
+        Each axis is a C2 chain of cubics (:func:`balance.zmp_spline`) from the state handed
         over at t1 (position, speed, acceleration) to the state this step has at t2 in
         steady walking (:func:`balance.steady_x`, :func:`balance.steady_y`: the ZMP on the
         support ankle at the knots), keeping the paper's knots:
@@ -919,9 +904,10 @@ class WalkGenerator:
             sway = q[3] + d_m                   # past the centre line, toward the support foot
             if 3 not in fixed_y and not lo <= sway <= hi:
                 fixed_y[3] = sigma * (min(max(sway, lo), hi) - d_m)
-            elif not over:
+            elif not over or len(fixed_y) >= 2:  # the chain keeps free speeds
                 break
-            for k in over:
+            else:                               # the worst knot first
+                k = max(over, key=lambda j: q[j] - cap[j])
                 fixed_y[k] = sigma * cap[k]
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
