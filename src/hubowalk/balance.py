@@ -287,6 +287,9 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     offset at the samples, in order; ``gain`` a number or one per sample, for a model
     linearised about a first solution). An equality-constrained least squares: one KKT
     solve of 2n+2 unknowns.
+
+    Raises:
+        numpy.linalg.LinAlgError: the conditions clash (or leave the system singular).
     """
     n = len(knots) - 1
     N = 2 * (n + 1)
@@ -311,10 +314,9 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
         K[N + nc + len(fixed) + i, :N] = row
         f[N + nc + len(fixed) + i] = value
     K[:N, N:] = K[N:, :N].T
-    try:
-        sol = np.linalg.solve(K, f)
-    except np.linalg.LinAlgError:   # conditions that leave nothing to choose, or clash
-        sol = np.linalg.lstsq(K, f, rcond=None)[0]
+    sol = np.linalg.solve(K, f)
+    if np.abs(K[N:, :N] @ sol[:N] - f[N:]).max() > 1e-9:
+        raise np.linalg.LinAlgError("the chain's conditions clash")
     return sol[:n + 1], sol[n + 1:N]
 
 
@@ -331,5 +333,10 @@ def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
 
 def sample_fractions(knots: list[float]) -> np.ndarray:
     """The fractions of the swing (n * ZMP_SAMPLES,) at which :func:`zmp_spline` samples."""
+    return _sample_fractions(tuple(knots))
+
+
+@lru_cache(maxsize=512)
+def _sample_fractions(knots: tuple[float, ...]) -> np.ndarray:
     u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
     return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])])

@@ -872,10 +872,10 @@ class WalkGenerator:
         known_x = (bm.swing_x * sx_pos + bm.swing_acc_x * sx_acc + bm.lift_acc_x * lift_acc
                    + bm.quad_ss * sx_pos ** 2 + bm.offset_x)
         args_x = ((p1[0], v1[0], a_start[0]), (p_end[0], v_end[0], None), fixed_x, {})
-        # the model's quadratic terms, linearised about a first solution
+        # the model's quadratic terms, linearised about the cubic from the start to the end
         gain = bm.gain_x + bm.quad_xs * sx_pos
-        P, V = bl.zmp_spline(knots_x, Ts, *args_x, gain, bm.tau2_x, known_x, bm.offset_x)
-        x0 = bl.spline_values(knots_x, Ts, P, V, tx)
+        x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
+                              np.array([v1[0], v_end[0]]), tx)
         x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, gain + 2.0 * bm.quad_xx * x0,
                                          bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
                                          bm.offset_x)
@@ -897,14 +897,24 @@ class WalkGenerator:
         cap = sigma * ank + bm.lateral_reach            # toward the support foot
         fixed_y: dict[int, float] = {}
         for _ in range(4):
-            y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
-                                             bm.gain_y, bm.tau2_y, known_y, 0.0)
+            try:
+                y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
+                                                 bm.gain_y, bm.tau2_y, known_y, 0.0)
+            except np.linalg.LinAlgError:    # the last knot pinned clashes: unpin it
+                if not fixed_y:
+                    raise
+                fixed_y.pop(next(reversed(fixed_y)))
+                y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
+                                                 bm.gain_y, bm.tau2_y, known_y, 0.0)
+                break
             q = sigma * P                                # toward the support foot
             over = [k for k in range(1, len(kn) - 1) if k not in fixed_y and q[k] > cap[k]]
             sway = q[3] + d_m                   # past the centre line, toward the support foot
+            if len(fixed_y) >= 2:               # the chain keeps free speeds
+                break
             if 3 not in fixed_y and not lo <= sway <= hi:
                 fixed_y[3] = sigma * (min(max(sway, lo), hi) - d_m)
-            elif not over or len(fixed_y) >= 2:  # the chain keeps free speeds
+            elif not over:
                 break
             else:                               # the worst knot first
                 k = max(over, key=lambda j: q[j] - cap[j])

@@ -1,0 +1,148 @@
+"""The balanced pelvis mode against the paper mode, side by side, on the same footsteps.
+
+``python benchmarks/bench_balanced.py [--quick]`` prints, for KHR-3:
+
+- the planned whole-body ZMP margins (Pinocchio; every piece on a 0.5 ms grid with both its
+  ends, :func:`hubowalk.zmp.planned_margins`) of 20 steps of 150 mm at 0.8 s (the issue's
+  comparison with placo) and of the shipped plans, in both modes: the time outside the
+  support polygon, the worst margin, the 5th percentile in single support (steady steps
+  only for the 20-step walk);
+- the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
+- what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
+  online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
+- the same footsteps in placo when ``import placo`` works (benchmarks/placo_walk.py), else
+  placo 0.10.2's figures as the issue printed them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hubowalk.gait import PELVIS, X, Y, GaitConfig, PieceTable, WalkGenerator, build, generate
+from hubowalk.joints import UnreachableError, gait_config
+from hubowalk.model import RobotModel
+from hubowalk.plan import Plan, Step, load_plan
+from hubowalk.zmp import PinocchioModel, margins_on_grid
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: placo 0.10.2 on the same URDF and footsteps, as measured in the issue (not re-run here)
+PLACO_PRINTED = {"outside": 0.88, "worst": -18.0, "p05": 59.6, "jump": 0.37, "plan_ms": 269.0,
+                 "replan_ms": 8.8}
+
+
+def steady_walk(mode: str, n: int = 20) -> Plan:
+    return Plan(steps=(Step(stride=0.15, period=0.8),) * n + (Step(period=0.8),),
+                pelvis=mode, name="20 x 150 mm at 0.8 s")
+
+
+def margins(plan: Plan, model: RobotModel, pm: PinocchioModel, steady_only: bool,
+            resolution: float) -> dict[str, float]:
+    gen = build(plan.steps, gait_config(plan, model))
+    table = PieceTable.from_pieces(gen.pieces)
+    t, k, _, margin, single = margins_on_grid(model, table, tuple(gen.records), resolution, pm)
+    w = (table.t_end - table.t_start)[k] / np.bincount(k)[k]
+    sel = single.copy()
+    if steady_only:
+        steady = np.zeros(len(t), bool)
+        for r in gen.records[2:-2]:
+            steady |= (t >= r.t1) & (t <= r.t2)
+        sel &= steady
+    ss, ws = margin[sel], w[sel]
+    order = np.argsort(ss)
+    p05 = ss[order][np.searchsorted(np.cumsum(ws[order]), 0.05 * ws.sum())]
+    jumps = np.abs(table.acceleration_jumps()[:, [PELVIS + X, PELVIS + Y]]).max(axis=1)
+    return {"outside": 100.0 * w[margin < 0].sum() / w.sum(), "worst": 1000 * margin.min(),
+            "ss_worst": 1000 * ss.min(), "p05": 1000 * p05, "jump": float(jumps.max())}
+
+
+def per_step_cost(plan: Plan, repeats: int) -> tuple[float, float]:
+    """Median and 95th percentile (ms) of pushing one step and building it online."""
+    cfg = GaitConfig.from_plan(plan)
+    best = np.full(len(plan.steps) - 1, np.inf)
+    for _ in range(repeats):
+        gen = WalkGenerator(cfg)
+        gen.push(plan.steps[0])
+        gen.sample(0.0)
+        gen.sample(gen.end_time)                         # the start and the first step
+        for i, step in enumerate(plan.steps[1:]):
+            t0 = time.perf_counter()
+            gen.push(step)
+            gen.sample(gen.end_time)                     # builds exactly the next phase
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return 1000 * float(np.median(best)), 1000 * float(np.percentile(best, 95))
+
+
+def plan_cost(plan: Plan, repeats: int) -> float:
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        generate(plan, rate=100)
+        best = min(best, time.perf_counter() - t0)
+    return 1000 * best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, coarser grid")
+    args = ap.parse_args()
+    repeats = 3 if args.quick else 15
+    resolution = 2e-3 if args.quick else 5e-4
+    import pinocchio
+
+    print(f"machine: {platform.machine()}  python {platform.python_version()} "
+          f"numpy {np.__version__} pinocchio {pinocchio.__version__}")
+    model = RobotModel.load()
+    pm = PinocchioModel(model)
+
+    print("\n20 steps of 150 mm at 0.8 s (dsp 5 %), KHR-3, planned whole-body ZMP:")
+    print(f"{'':10s} {'outside':>8s} {'worst':>8s} {'ss p05':>8s} {'jump':>9s} "
+          f"{'plan':>8s} {'per step':>16s}")
+    rows = {}
+    for mode in ("paper", "balanced"):
+        plan = steady_walk(mode)
+        m = margins(plan, model, pm, steady_only=True, resolution=resolution)
+        med, p95 = per_step_cost(plan, repeats)
+        rows[mode] = (m, plan_cost(plan, repeats), med, p95)
+        print(f"{mode:10s} {m['outside']:7.2f}% {m['worst']:7.1f}mm {m['p05']:7.1f}mm "
+              f"{m['jump']:6.3f}m/s2 {rows[mode][1]:6.1f}ms {med:6.3f}/{p95:6.3f} ms")
+    pl = PLACO_PRINTED
+    try:
+        sys.path.insert(0, str(Path(__file__).parent))
+        from placo_walk import placo_steady_walk     # noqa: E402 - only where placo installs
+        pl = placo_steady_walk(model, pm)
+        label = "placo (run)"
+    except ImportError:
+        label = "placo*"
+    print(f"{label:10s} {pl['outside']:7.2f}% {pl['worst']:7.1f}mm {pl['p05']:7.1f}mm "
+          f"{pl['jump']:6.3f}m/s2 {pl['plan_ms']:6.1f}ms {pl['replan_ms']:6.1f} ms a replan")
+    if label == "placo*":
+        print("  * placo 0.10.2 as printed in the issue (placo is not importable here)")
+    b, p = rows["balanced"], rows["paper"]
+    print(f"balanced / paper per step: {b[2] / p[2]:.1f}x; balanced / placo replan: "
+          f"{b[2] / pl['replan_ms']:.3f}x")
+
+    print("\nshipped plans (worst anywhere; single support: worst and p05; time outside):")
+    for path in sorted((ROOT / "plans").glob("*.yaml")):
+        base = load_plan(path)
+        out = []
+        for mode in ("paper", "balanced"):
+            try:
+                m = margins(dataclasses.replace(base, pelvis=mode), model, pm, False, resolution)
+                out.append(f"{mode} {m['worst']:7.1f} {m['ss_worst']:7.1f} {m['p05']:6.1f} mm "
+                           f"{m['outside']:5.2f}% jump {m['jump']:5.2f}")
+            except UnreachableError as exc:
+                out.append(f"{mode} unreachable: {str(exc).split(': ', 1)[-1][:60]}")
+        print(f"{path.name:22s} " + " | ".join(out))
+
+
+if __name__ == "__main__":
+    main()
