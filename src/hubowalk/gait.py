@@ -992,20 +992,21 @@ class WalkGenerator:
         t0 = self._cursor
         origin = self._p.copy()
         D = first.dsp_time
-        h = min(0.5 * first.swing_time, 0.5 * (T - D))
+        Ds = min(D, T / 3.0)                 # a short start shortens its parts
+        h = min(0.5 * first.swing_time, 0.5 * (T - Ds))
         sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance)
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4))
         half = pr.hermite(sg * sy.sway, sg * sy.e, 0.0, -sg * sy.v1, h)
         a_peak = pr.end_state(half, h, u=0.0)[2]
         a_end = pr.end_state(half, h, u=1.0)[2]
-        Ta = T - h - D
+        Ta = T - h - Ds
         y_pieces = [pr.hermite6(0.0, 0.0, 0.0, sg * sy.sway, 0.0, a_peak, Ta), half]
         durations = [Ta, h]
         if D > 0.0:   # and the steady double support that takes it over the centre line
             y_pieces.append(pr.hermite6(sg * sy.e, -sg * sy.v1, a_end, -sg * sy.e,
-                                        -sg * sy.v1, -sg * sy.a1, D))
-            durations.append(D)
+                                        -sg * sy.v1, -sg * sy.a1, Ds))
+            durations.append(Ds)
         self._pelvis_pieces("start", t0, durations, pr.constant(0.0), y_pieces, heading,
                             origin, pr.BLEND_OMEGA)
         n = np.array([-math.sin(heading), math.cos(heading)])
