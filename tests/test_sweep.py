@@ -205,6 +205,12 @@ def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, he
     res = here("sweep", course, "-o", out)
     assert res.returncode == 0 and "skipping 8 of 8" in res.stderr
     assert len(read_rows(out)) == 8
+    # another sweep (other option columns) into the same directory is refused, not mixed in
+    other = write(course.parent / "other.yaml", SWEEP.replace("{settle: 0.3}",
+                                                              "{settle: 0.3, fall_tilt: 35}"))
+    res = here("sweep", other, "-o", out)
+    assert res.returncode == 2 and "other columns" in res.stderr
+    assert len(read_rows(out)) == 8
 
 
 def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(course, serial,
