@@ -388,3 +388,33 @@ def test_plot_of_a_sweep_directory_draws_rates_and_a_gain_grid(tmp_path, here):
         assert rate[0, j] == sum(r["fell"] == "0" for r in mine) / len(mine)
     res = here("plot", tmp_path, "-o", tmp_path / "fig2.png")
     assert res.returncode == 2 and "no summary.csv" in res.stderr
+
+
+def test_options_dotted_and_nested_make_the_simulators_options(tmp_path):
+    """A grid over dotted and nested gain names, in SI but for angles (degrees in the file):
+    the product of the axes, each run's SimOptions the defaults but for its grid values."""
+    from hubowalk.controllers import DampingGains, ZmpGains
+    from hubowalk.sweep import load_sweep
+
+    write(tmp_path / "walk.yaml", WALK)
+    sweep = load_sweep(write(tmp_path / "s.yaml", """plans: [walk.yaml]
+seeds: [4, 9]
+roughness: [0, 0.01]
+options:
+  fall_tilt: 35
+  damping_gains.gain_roll: [0.5, 1.5]
+  zmp_gains: {gain: [0.4, 0.8, 1.2]}
+"""))
+    runs = sweep.runs()
+    assert len(runs) == len(sweep) == 2 * 2 * 2 * 3
+    assert {r.seed for r in runs} == {4, 9}
+    flat = next(r for r in runs if r.roughness == 0.0)
+    assert flat.sim_options().seed is None          # no roughness: flat ground
+    r = next(r for r in runs if r.roughness == 0.01 and dict(r.options)["zmp_gains.gain"]
+             == 1.2 and dict(r.options)["damping_gains.gain_roll"] == 0.5)
+    o = r.sim_options()
+    assert o.fall_tilt == pytest.approx(math.radians(35.0))
+    assert o.seed == r.seed and o.roughness == 0.01
+    assert o.damping_gains == DampingGains(gain_roll=0.5)
+    assert o.zmp_gains == ZmpGains(gain=1.2)
+    assert o.landing_gains == SimOptions().landing_gains
