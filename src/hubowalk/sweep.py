@@ -82,7 +82,8 @@ def _option_paths() -> dict[str, tuple[str, ...]]:
     for f in fields(SimOptions):
         if f.name in _OWN_KEYS:
             continue
-        default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
+        default = f.default if f.default is not MISSING \
+            else f.default_factory()  # type: ignore[misc]
         if is_dataclass(default):
             for g in fields(default):
                 out[f"{f.name}.{g.name}"] = (f.name, g.name)
