@@ -51,32 +51,40 @@ def worker_start(method: str) -> float:
     return t1 - t0
 
 
-def run_cost(plan, model, log: str) -> tuple[float, float]:
-    """(wall s, simulated s) of one forward walk on the seeded course."""
+def run_cost(plan, model, log: str) -> tuple[float, float, float]:
+    """(wall s, CPU s, simulated s) of one forward walk on the seeded course."""
     sim = Simulator(plan, model, SimOptions(seed=SEED, roughness=ROUGHNESS))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = sim.run(log=log)
-    return time.perf_counter() - t0, res.sim_time
+    return time.perf_counter() - t0, time.process_time() - c0, res.sim_time
 
 
-def bare_cost(plan, model, sim_time: float) -> float:
-    """Bare mj_step on the run's own scene (terrain included) for ``sim_time``."""
+def bare_cost(plan, model, sim_time: float) -> tuple[float, float]:
+    """(wall s, CPU s) of bare mj_step on the run's own scene (terrain included) for
+    ``sim_time``."""
     sim = Simulator(plan, model, SimOptions(seed=SEED, roughness=ROUGHNESS))
     sim._initial_state()
     m, d = sim.mj, sim.data
     n = int(round(sim_time / m.opt.timestep))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     mujoco.mj_step(m, d, n)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def sweep_wall(n: int, workers: int, tmp: str) -> float:
+def _cpu() -> float:
+    """CPU seconds of this process and of its children that ended (the sweep's workers)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def sweep_wall(n: int, workers: int, tmp: str) -> tuple[float, float]:
+    """(wall s, CPU s of this process and its workers) of a sweep of ``n`` forward walks."""
     sweep = Sweep(plans=(("forward_walk", FORWARD),), seeds=tuple(range(n)),
                   roughness=(ROUGHNESS,))
     out = os.path.join(tmp, f"w{workers}")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     run_sweep(sweep, out, workers=workers)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _cpu() - c0
 
 
 def main() -> None:
@@ -94,18 +102,20 @@ def main() -> None:
     for _ in range(args.repeat):         # interleaved, so that a busy moment hits all three
         none.append(run_cost(plan, model, "none"))
         full.append(run_cost(plan, model, "full"))
-        bare.append(bare_cost(plan, model, none[0][1]))
-    sim_time = none[0][1]
-    # the least of the repeats: the machine is shared, and load only ever adds time
-    t_none = min(w for w, _ in none)
-    t_full = min(w for w, _ in full)
-    t_bare = min(bare)
+        bare.append(bare_cost(plan, model, none[0][2]))
+    sim_time = none[0][2]
+    # the least of the repeats: the machine is shared, and load only ever adds time; CPU
+    # time too, which a busy machine inflates less than wall time
+    w_none, c_none = min(x[0] for x in none), min(x[1] for x in none)
+    w_full, c_full = min(x[0] for x in full), min(x[1] for x in full)
+    w_bare, c_bare = min(x[0] for x in bare), min(x[1] for x in bare)
     print(f"1. one forward walk ({sim_time:.2f} s simulated, seed {SEED}, roughness "
-          f"{ROUGHNESS} m), least of {args.repeat}:")
-    print(f"   run(log='none') {t_none:.3f} s, run(log='full') {t_full:.3f} s, "
-          f"bare mj_step {t_bare:.3f} s")
-    print(f"   log none / bare = {t_none / t_bare:.2f}x (aim <= 1.2x); "
-          f"log full / bare = {t_full / t_bare:.2f}x")
+          f"{ROUGHNESS} m), least of {args.repeat}, wall (CPU):")
+    print(f"   run(log='none') {w_none:.3f} s ({c_none:.3f}), run(log='full') {w_full:.3f} s "
+          f"({c_full:.3f}), bare mj_step {w_bare:.3f} s ({c_bare:.3f})")
+    print(f"   log none / bare = {w_none / w_bare:.2f}x wall, {c_none / c_bare:.2f}x CPU "
+          f"(aim <= 1.2x); log full / bare = {w_full / w_bare:.2f}x wall, "
+          f"{c_full / c_bare:.2f}x CPU")
     # the task path of a sweep worker (plan checked once, then cached), for the record
     task = Task(run=Sweep(plans=(("forward_walk", FORWARD),), seeds=(SEED,),
                           roughness=(ROUGHNESS,)).runs()[0],
@@ -113,26 +123,30 @@ def main() -> None:
     execute(task)
     tasks = []
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         execute(task)
-        tasks.append(time.perf_counter() - t0)
-    t_task = min(tasks)
-    print(f"   a sweep worker's whole task (scene built, run, row): {t_task:.3f} s = "
-          f"{t_task / t_bare:.2f}x bare")
+        tasks.append((time.perf_counter() - t0, time.process_time() - c0))
+    w_task, c_task = min(x[0] for x in tasks), min(x[1] for x in tasks)
+    print(f"   a sweep worker's whole task (scene built, run, row): {w_task:.3f} s "
+          f"({c_task:.3f} CPU) = {c_task / c_bare:.2f}x bare CPU")
     for method in dict.fromkeys((START_METHOD, "spawn")):
         t_start = min(worker_start(method) for _ in range(args.repeat))
         used = " (what a sweep does here)" if method == START_METHOD else ""
-        print(f"2. worker start + model load, {method}{used}: {t_start:.3f} s (least of "
-              f"{args.repeat}) = {100 * t_start / t_task:.1f} % of one forward-walk run "
+        print(f"2. worker start + model load, {method}{used}: {t_start:.3f} s wall (least of "
+              f"{args.repeat}) = {100 * t_start / w_task:.1f} % of one forward-walk task "
               "(aim <= 5 %)")
-    w1, w2 = [], []
-    for i in range(max(1, args.repeat // 2)):
+    s1, s2 = [], []
+    for _ in range(max(1, args.repeat // 2)):
         with tempfile.TemporaryDirectory() as tmp:
-            w1.append(sweep_wall(args.runs, 1, tmp))
-            w2.append(sweep_wall(args.runs, 2, tmp))
-    print(f"3. a sweep of {args.runs} forward walks (least of {len(w1)}): 1 worker (in process) "
-          f"{min(w1):.2f} s, 2 worker processes {min(w2):.2f} s: throughput "
-          f"{min(w1) / min(w2):.2f}x (aim >= 1.8x)")
+            s1.append(sweep_wall(args.runs, 1, tmp))
+            s2.append(sweep_wall(args.runs, 2, tmp))
+    (w1, c1), (w2, c2) = min(s1), min(s2)
+    print(f"3. a sweep of {args.runs} forward walks (least of {len(s1)}): 1 worker (in "
+          f"process) {w1:.2f} s wall, {c1:.2f} s CPU; 2 worker processes {w2:.2f} s wall, "
+          f"{c2:.2f} s CPU")
+    print(f"   throughput 2 workers / 1: {w1 / w2:.2f}x measured (aim >= 1.8x); CPU per run "
+          f"1 worker / 2 workers: {c1 / c2:.2f} (1.0: no cost of its own to running in "
+          f"parallel, so 2 free cores give 2x)")
     print(f"   load average during the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     sys.stdout.flush()
 
