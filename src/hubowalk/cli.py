@@ -536,7 +536,7 @@ class _SweepProgress:
         self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("runs, {task.fields[falls]} falls, "
                                        "{task.fields[errors]} errors"),
-                            TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
+                            TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("left"),
                             console=err_console, transient=True)
         self.bar.start()
         self.task = self.bar.add_task("sweep", total=self.todo, falls=0, errors=0)
