@@ -222,16 +222,15 @@ def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(cour
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        if (out / "results.csv").exists() and len(read_rows(out)) >= 2:
+        if (out / "results.csv").exists() and len(read_rows(out)) >= 1:
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     kept = read_rows(out)
-    if len(kept) < 8:                # it was still running: it says so and keeps the rows
-        assert proc.returncode == 130, err
-        assert "interrupted" in err
-    assert 2 <= len(kept) <= 8
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and f"{len(kept)} runs finished and kept" in err
+    assert 1 <= len(kept) < 8
     # nothing of the killed sweep is left running in the directory: the lock is free
     fd = os.open(out / ".sweep.lock", os.O_RDWR)
     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -257,14 +256,14 @@ def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, seria
     workers: list[int] = []
     while time.monotonic() < deadline:
         workers = workers or _children(proc.pid)
-        if (out / "results.csv").exists() and len(read_rows(out)) >= 2:
+        if (out / "results.csv").exists() and len(read_rows(out)) >= 1:
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     assert workers
     proc.kill()
     proc.wait(timeout=30)
     kept = read_rows(out)
-    assert 2 <= len(kept) < 8
+    assert 1 <= len(kept) < 8
     deadline = time.monotonic() + 10          # the workers die with it
     while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") and
                                               "zombie" not in open(f"/proc/{w}/status").read()

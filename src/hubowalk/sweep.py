@@ -24,6 +24,7 @@ interrupted sweep keeps what finished, and running it again does only the runs s
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import fcntl
 import io
@@ -768,6 +769,45 @@ class Reporter:
         pass
 
 
+class _CtrlC:
+    """Ctrl-C (SIGINT) as ``KeyboardInterrupt``, held back while a finished run is recorded
+    (its MCAP, its row, the count) and raised after. Installed only over Python's default
+    handler, in the main thread."""
+
+    def __init__(self) -> None:
+        self.inside = self.pending = self.installed = False
+
+    def _handler(self, signum, frame) -> None:
+        if self.inside:
+            self.pending = True
+        else:
+            raise KeyboardInterrupt
+
+    def install(self) -> None:
+        import threading
+
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, self._handler)
+            self.installed = True
+
+    def uninstall(self) -> None:
+        if self.installed:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            self.installed = False
+
+    @contextlib.contextmanager
+    def held(self) -> Iterator[None]:
+        self.inside = True
+        try:
+            yield
+        finally:
+            self.inside = False
+            if self.pending:
+                self.pending = False
+                raise KeyboardInterrupt
+
+
 def _serial(tasks: list[Task], sink: Callable[[Task, tuple], None],
             ready: Callable[[], None]) -> None:
     ready()
@@ -947,21 +987,25 @@ def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int |
     reporter.start(len(runs), skipped, results.retried, len(tasks), where)
     ran = 0
 
+    ctrl_c = _CtrlC()
+
     def sink(task: Task, got: tuple) -> None:
         nonlocal ran
         row, blob = got
-        if blob is not None:
-            path = os.path.join(out_dir, "runs", task.run.file_name())
-            tmp = path + ".part"
-            with open(tmp, "wb") as fh:
-                fh.write(blob)
-            os.replace(tmp, path)
-        results.append(row)
-        ran += 1
+        with ctrl_c.held():         # a finished run is recorded whole, and counted
+            if blob is not None:
+                path = os.path.join(out_dir, "runs", task.run.file_name())
+                tmp = path + ".part"
+                with open(tmp, "wb") as fh:
+                    fh.write(blob)
+                os.replace(tmp, path)
+            results.append(row)
+            ran += 1
         reporter.done(row)
 
     interrupted = False
     try:
+        ctrl_c.install()
         if not tasks:
             pass
         elif ray is not None:
@@ -974,6 +1018,7 @@ def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int |
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        ctrl_c.uninstall()
         reporter.close()
         keys = {r.key() for r in runs}
         rows = [r for r in results.rows if row_key(r, sweep) in keys]
