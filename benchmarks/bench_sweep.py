@@ -87,6 +87,29 @@ def sweep_wall(n: int, workers: int, tmp: str) -> tuple[float, float]:
     return time.perf_counter() - t0, _cpu() - c0
 
 
+def _burn(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def machine_parallelism(n: int = 3_000_000, jobs: int = 4) -> float:
+    """What the machine gives two processes right now: the speed-up of pure Python work
+    (no hubowalk) on 2 forked processes against 1 (2.0 on 2 idle cores). The control for the
+    sweep's own speed-up, on a machine that others share."""
+    t0 = time.perf_counter()
+    for _ in range(jobs):
+        _burn(n)
+    one = time.perf_counter() - t0
+    with multiprocessing.get_context("fork" if START_METHOD == "fork" else "spawn").Pool(2) \
+            as pool:
+        t0 = time.perf_counter()
+        pool.map(_burn, [n] * jobs)
+        two = time.perf_counter() - t0
+    return one / two
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=8)
@@ -135,11 +158,13 @@ def main() -> None:
         print(f"2. worker start + model load, {method}{used}: {t_start:.3f} s wall (least of "
               f"{args.repeat}) = {100 * t_start / w_task:.1f} % of one forward-walk task "
               "(aim <= 5 %)")
-    s1, s2 = [], []
+    s1, s2, control = [], [], []
     for _ in range(max(1, args.repeat // 2)):
         with tempfile.TemporaryDirectory() as tmp:
+            control.append(machine_parallelism())
             s1.append(sweep_wall(args.runs, 1, tmp))
             s2.append(sweep_wall(args.runs, 2, tmp))
+            control.append(machine_parallelism())
     (w1, c1), (w2, c2) = min(s1), min(s2)
     print(f"3. a sweep of {args.runs} forward walks (least of {len(s1)}): 1 worker (in "
           f"process) {w1:.2f} s wall, {c1:.2f} s CPU; 2 worker processes {w2:.2f} s wall, "
@@ -147,6 +172,8 @@ def main() -> None:
     print(f"   throughput 2 workers / 1: {w1 / w2:.2f}x measured (aim >= 1.8x); CPU per run "
           f"1 worker / 2 workers: {c1 / c2:.2f} (1.0: no cost of its own to running in "
           f"parallel, so 2 free cores give 2x)")
+    print(f"   control, pure Python on 2 processes / 1, before and after each pair: "
+          f"{', '.join(f'{x:.2f}x' for x in control)} (2.0x: two free cores)")
     print(f"   load average during the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     sys.stdout.flush()
 
