@@ -187,6 +187,23 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(course, serial, tmp_path
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(course, serial, tmp_path):
+    """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
+    ray = pytest.importorskip("ray")
+    import logging
+
+    ray.init(address="local", num_cpus=2, include_dashboard=False,
+             logging_level=logging.ERROR, log_to_driver=False)
+    try:
+        address = ray.get_runtime_context().gcs_address
+        res = cli("sweep", course, "-o", tmp_path / "out", "--ray", address)
+    finally:
+        ray.shutdown()
+    assert res.returncode == 0, res.stderr
+    assert f"Ray ({address})" in res.stderr
+    assert comparable(read_rows(tmp_path / "out")) == comparable(serial[1])
+
+
 def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, here):
     """A sweep killed mid-line (its last row cut short) then run again: only the missing runs
     run, and the rows are those of an uninterrupted sweep."""
@@ -214,7 +231,7 @@ def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, he
 
 
 def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(course, serial,
-                                                                           tmp_path):
+                                                                           tmp_path, here):
     _, rows, _ = serial
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
@@ -235,7 +252,7 @@ def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(cour
     fd = os.open(out / ".sweep.lock", os.O_RDWR)
     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     os.close(fd)
-    res = cli("sweep", course, "-o", out, "--workers", "2")
+    res = here("sweep", course, "-o", out, "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert comparable(read_rows(out)) == comparable(rows)
 
@@ -246,7 +263,8 @@ def _children(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc: Linux")
-def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, serial, tmp_path):
+def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, serial, tmp_path,
+                                                                   here):
     _, rows, _ = serial
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
@@ -272,7 +290,7 @@ def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, seria
     alive = [w for w in workers if os.path.exists(f"/proc/{w}")
              and "zombie" not in open(f"/proc/{w}/status").read()]
     assert not alive
-    res = cli("sweep", course, "-o", out, "--workers", "2")
+    res = here("sweep", course, "-o", out, "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert f"skipping {len(kept)} of 8" in res.stderr
     assert comparable(read_rows(out)) == comparable(rows)
@@ -346,11 +364,11 @@ def test_runs_that_cannot_run_are_error_rows_and_the_sweep_goes_on(tmp_path, her
 
 
 def test_log_full_keeps_each_runs_mcap_named_by_its_row_and_log_none_writes_none(tmp_path,
-                                                                                 serial):
+                                                                                 serial, here):
     write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml", "plans: [walk.yaml]\nseeds: [1, 2]\nroughness: "
                                            "0.02\noptions: {settle: 0.3}\nlog: full\n")
-    res = cli("sweep", sweep, "-o", tmp_path / "out", "--workers", "2")
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "2")
     assert res.returncode == 0, res.stderr
     rows = read_rows(tmp_path / "out")
     assert len(rows) == 2
