@@ -134,9 +134,9 @@ class Run:
 
     def file_name(self) -> str:
         """The run's MCAP under DIR/runs/ (``log: full``): its key, readable."""
-        parts = [self.plan, f"seed{self.seed}", f"rough{self.roughness:g}",
+        parts = [self.plan, f"seed{self.seed}", f"rough{num(self.roughness)}",
                  f"off-{self.disabled_text}"]
-        parts += [f"{k}={v:g}" for k, v in self.options]
+        parts += [f"{k}={num(v)}" for k, v in self.options]   # exact: one file per run
         return "_".join(p.replace(os.sep, "-") for p in parts) + ".mcap"
 
     def sim_options(self) -> SimOptions:
