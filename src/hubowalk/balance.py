@@ -2,28 +2,26 @@
 
 The paper fixes the pelvis *positions* at the knots of each step (eq. (2): midway between the
 ankles at t1 and t2, over the support ankle at t0; eq. (4): on the centre line at t1 and t2,
-``Sy`` toward the support foot at ``tm``) and leaves the *speeds* to constants (alpha, beta,
-alpha_1). ``pelvis: balanced`` keeps the same closed forms (cubic pieces split at t0 and tm,
-cycloid ankles) and chooses those speeds, and the sway, so that the ZMP of the planned motion
-stays on the support foot. This module is the choice, in closed form, for one step repeated
-("steady walking"); :mod:`gait` chains it from step to step.
+``Sy`` toward the support foot at ``tm`` with zero speed) and leaves the *speeds* to constants
+(alpha, beta, alpha_1). ``pelvis: balanced`` keeps the same closed forms (cubic pieces with
+those knots, cycloid ankles) and chooses the speeds and the sway so that the whole-body ZMP of
+the planned motion stays on the support foot.
 
-**The model.** The whole-body ZMP is, to a millimetre across and a few along, linear in the
-pelvis position and acceleration and the swing ankle's position (:class:`BalanceModel`, a
-linear inverted pendulum corrected for the legs)::
+**The model** (:class:`BalanceModel`): KHR-3's whole-body ZMP is, to 2 mm rms, a linear
+inverted pendulum corrected for the legs: linear in the pelvis position and acceleration
+and the swing ankle's position and acceleration, with small quadratic terms along x.
 
-    zmp = gain p - tau2 p'' + swing s + offset
-
-A cubic has a linear acceleration, so the ZMP of a cubic piece is a cubic too; the speeds are
-chosen so that it sits *on the support ankle at the knots* (t1, t0, t2 in x; t1, tm, t2 in y)
-and the pieces join C2 (see :func:`steady_x`, :func:`steady_y`).
+**One swing** (:func:`zmp_spline`): each axis is a chain of cubics (the paper's knots and a
+few more), C2 at every knot, from the state handed over at t1 to the steady state at t2
+(:func:`steady_x`, :func:`steady_y`: one step repeated, the ZMP on the support ankle at the
+knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle.
 
 **Double support** (``D`` > 0) is where the ZMP goes from one foot to the other: the pelvis
 acceleration changes sign there. The paper has no formula for it; the balanced mode joins the
 end of one swing to the start of the next with one :func:`profiles.hermite6` piece (value,
-velocity and acceleration at both ends), so the pelvis is C2 across it. With ``D = 0`` the ZMP
-must jump from one sole to the other at lift-off, so the pelvis acceleration jumps there
-(by about the distance between the soles over ``tau2``): the one boundary that cannot be C2.
+velocity and acceleration at both ends), aimed at the next step (:mod:`gait`), so the
+pelvis is C2 across it. With ``D = 0`` the ZMP must jump from one sole to the other at
+lift-off, so the pelvis acceleration jumps there: the one boundary that cannot be C2.
 """
 
 from __future__ import annotations

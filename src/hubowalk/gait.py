@@ -54,6 +54,12 @@ The axes are generated independently ("decoupled"), then rotated into the world 
   line between the feet; along the walking direction it comes to rest ``v T/3`` further on
   with zero velocity and zero acceleration (:meth:`_build_stop`).
 
+**Pelvis modes.** All of the above is ``pelvis: paper`` (the default). ``pelvis: balanced``
+(plan-wide, in ``defaults`` or per step) keeps the ankles, the knots t0 and tm and the frames,
+and chooses the pelvis speeds, the sway and the double support for the ZMP instead
+(:mod:`balance`, :meth:`WalkGenerator._balanced_pelvis`, :meth:`WalkGenerator._balanced_dsp`):
+C2 everywhere but at lift-offs without double support.
+
 **Online.** :class:`WalkGenerator` takes each next step while walking, up to the moment that
 step starts, and is sampled tick by tick with no allocation; :func:`generate` is the batch path
 that ``hubowalk plan`` uses and gives the same samples (:class:`Trajectory`).
@@ -410,7 +416,9 @@ class WalkGenerator:
     >>> pos = gen.sample(0.5)          # (12,) positions at t = 0.5 s, see CHANNELS
 
     A step is taken when the schedule reaches the end of the previous one (the first one at
-    the end of the start phase); give it any time before that with :meth:`push`. When the
+    the end of the start phase; in the balanced mode the end of the previous swing, as the
+    double support between them is shaped for it); give it any time before that with
+    :meth:`push`. When the
     schedule reaches the end of a step and no step is queued, the generator stops: the stop
     phase brings the robot to rest and it stands still ever after.
     """
