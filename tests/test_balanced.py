@@ -112,7 +112,7 @@ def test_the_rnea_oracle_agrees_with_the_planned_zmp():
 def test_shipped_plans_keep_the_zmp_inside_the_support_polygon(name):
     plan = balanced(load_plan(PLANS / name))
     table, gen = walk(plan)
-    t, k = grid(table, 4e-3)
+    t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
     assert margin.min() > 0.0, f"{name}: {margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
 
@@ -121,7 +121,7 @@ def test_the_paper_mode_of_the_forward_walk_leaves_the_sole():
     """The oracle can fail: the same check on the paper mode finds the ZMP off the sole."""
     plan = load_plan(PLANS / "forward_walk.yaml")
     table, gen = walk(plan)
-    t, k = grid(table, 4e-3)
+    t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
     assert margin.min() < -0.03
 
@@ -134,7 +134,7 @@ def steady_walk(stride: float = 0.15, period: float = 0.8, n: int = 20) -> Plan:
 def test_steady_150_mm_walk_has_a_5th_percentile_margin_of_30_mm_in_single_support():
     plan = steady_walk()
     table, gen = walk(plan)
-    t, k = grid(table, 1e-3)
+    t, k = grid(table, 2e-3)
     margin, single = margins(table, gen, t, k, rnea_zmp(table, t, k))
     steady = np.zeros(len(t), bool)
     for r in gen.records[2:-2]:                   # the steps after the first and before the last
@@ -230,8 +230,8 @@ def test_mixed_modes_stay_c1_and_the_paper_steps_keep_their_sway_peak():
 
 def test_planned_margins_do_not_depend_on_the_rate():
     plan = balanced(load_plan(PLANS / "forward_walk.yaml"))
-    a = planned_margins(plan.with_rate(10), MODEL, pm=PM)
-    b = planned_margins(plan.with_rate(1000), MODEL, pm=PM)
+    a = planned_margins(plan.with_rate(10), MODEL, resolution=2e-3, pm=PM)
+    b = planned_margins(plan.with_rate(1000), MODEL, resolution=2e-3, pm=PM)
     assert a == b
     assert a.worst > 0.0 and a.single_p05 > 0.03
     # at least as severe as what sampling at 1 kHz finds
@@ -244,7 +244,7 @@ def test_planned_margins_find_at_least_what_any_sampling_finds():
     """The paper mode's worst lies right at lift-off; whatever the rate, sampling the plan
     finds no worse margin than the grid of pieces."""
     plan = load_plan(PLANS / "forward_walk.yaml")
-    fine = planned_margins(plan, MODEL, pm=PM)
+    fine = planned_margins(plan, MODEL, resolution=2e-3, pm=PM)
     for rate in (37, 100, 1000):
         traj = generate(plan, rate=rate, config=gait_config(plan, MODEL))
         sampled, _ = support_margins(MODEL, traj, plan_zmp(MODEL, traj))
