@@ -190,16 +190,15 @@ def liftoff_acceleration(p_x: float, b: float, dist_y: float, half_spacing: floa
                          ) -> tuple[float, float]:
     """The pelvis acceleration at lift-off that puts the modelled ZMP (:class:`BalanceModel`)
     on the new support ankle, along (``p_x``: the pelvis ahead of the ankle, the swing ankle
-    at ``-b``, its lift accelerating at ``lift 2 pi^2 / Ts^2``) and across (the pelvis
-    ``dist_y`` from the ankle toward the swing foot, which is ``2 d`` away), solving
-    ``zmp = 0`` (along: ``zmp = offset``) for ``p''``; across, toward the support foot::
+    at ``-b``; the lift's share, a few mm, left out so that a walk in place keeps the pelvis
+    still along; ``lift`` and ``swing_time`` unused) and across (the pelvis ``dist_y`` from
+    the ankle toward the swing foot, which is ``2 d`` away), solving ``zmp = 0`` (along:
+    ``zmp = offset``) for ``p''``; across, toward the support foot::
 
-        p''_x = (gain p - swing b + lift_acc z'' + quad_xx p^2 - quad_xs p b + quad_ss b^2)
-                / tau2
+        p''_x = (gain p - swing b + quad_xx p^2 - quad_xs p b + quad_ss b^2) / tau2
         p''_y = -(gain dist_y + 2 swing d) / tau2
     """
-    z_acc = lift * 0.5 * (2.0 * np.pi) ** 2 / swing_time ** 2
-    ax = (bm.gain_x * p_x - bm.swing_x * b + bm.lift_acc_x * z_acc + bm.quad_xx * p_x ** 2
+    ax = (bm.gain_x * p_x - bm.swing_x * b + bm.quad_xx * p_x ** 2
           - bm.quad_xs * p_x * b + bm.quad_ss * b * b) / bm.tau2_x
     ay = -(bm.gain_y * dist_y + 2.0 * bm.swing_y * half_spacing) / bm.tau2_y
     return float(ax), float(ay)

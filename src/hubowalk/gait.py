@@ -884,9 +884,16 @@ class WalkGenerator:
         gain = bm.gain_x + bm.quad_xs * sx_pos
         x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
                               np.array([v1[0], v_end[0]]), tx)
-        x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, gain + 2.0 * bm.quad_xx * x0,
-                                         bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
-                                         bm.offset_x)
+        if fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
+                and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0:
+            # in place and at rest along: the pelvis stays (the swing leg's lift moves the
+            # ZMP a few mm, not worth a pelvis that rocks back and forth)
+            x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
+            x_end = (float(p1[0]), 0.0, 0.0)
+        else:
+            x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x,
+                                             gain + 2.0 * bm.quad_xx * x0, bm.tau2_x,
+                                             known_x - bm.quad_xx * x0 ** 2, bm.offset_x)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
         knots_y = knots_x if tau0 == 0.5 else _SWAY_KNOTS   # the same pieces when they can
