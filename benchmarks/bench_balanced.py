@@ -10,6 +10,7 @@
 - the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
 - what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
   online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
+- random balanced plans (:func:`random_plans`): how many stay inside;
 - the same footsteps in placo when ``import placo`` works (benchmarks/placo_walk.py), else
   placo 0.10.2's figures as the issue printed them.
 """
@@ -90,6 +91,41 @@ def plan_cost(plan: Plan, repeats: int) -> float:
     return 1000 * best
 
 
+def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool, seed: int
+                 ) -> None:
+    """Balanced random plans: constant parameters (5 steps and a closing one) or every step
+    drawn anew; periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to 0.3 m, 30 % with side steps
+    to 50 mm (60 mm per step), 30 % with turns to 10 deg (15 per step)."""
+    from hubowalk.zmp import planned_margins
+
+    rng = np.random.default_rng(seed)
+
+    def draw(side_max: float, turn_max: float) -> Step:
+        return Step(period=rng.uniform(0.6, 1.2), dsp_ratio=rng.uniform(0.0, 0.3),
+                    stride=rng.uniform(-0.1, 0.3),
+                    side=rng.uniform(0, side_max) if rng.random() < 0.3 else 0.0,
+                    turn=math.radians(rng.uniform(-turn_max, turn_max))
+                    if rng.random() < 0.3 else 0.0)
+    inside, worst = 0, []
+    for _ in range(n):
+        if per_step:
+            steps = tuple(draw(0.06, 15.0) for _ in range(8)) + (Step(),)
+        else:
+            st = draw(0.05, 10.0)
+            steps = (st,) * 5 + (Step(period=st.period, dsp_ratio=st.dsp_ratio),)
+        try:
+            m = planned_margins(Plan(steps=steps, pelvis="balanced"), model, 2e-3, pm=pm)
+            worst.append(m.worst)
+            inside += m.worst > 0.0
+        except UnreachableError:
+            worst.append(math.nan)
+    w = np.array(worst)
+    kind = "every step drawn" if per_step else "constant parameters"
+    print(f"random plans, {kind}: {inside} of {n} inside the support polygon; "
+          f"{int(np.isnan(w).sum())} ask for joints out of reach or limits; worst margins of "
+          f"the others: {', '.join(f'{x * 1000:.0f}' for x in sorted(w[w <= 0]))} mm")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repeats, coarser grid")
@@ -142,6 +178,9 @@ def main() -> None:
             except UnreachableError as exc:
                 out.append(f"{mode} unreachable: {str(exc).split(': ', 1)[-1][:60]}")
         print(f"{path.name:22s} " + " | ".join(out))
+    print()
+    random_plans(model, pm, 10 if args.quick else 40, per_step=False, seed=5)
+    random_plans(model, pm, 5 if args.quick else 12, per_step=True, seed=0)
 
 
 if __name__ == "__main__":
