@@ -30,8 +30,8 @@ PM = PinocchioModel(MODEL)
 H = 1e-4
 
 #: shipped plans the balanced mode keeps inside the support polygon; not yet: side_step.yaml
-#: (an ankle roll 0.3 deg past its limit) and fig5_crossing.yaml (the 400 mm stride 0.2 mm
-#: out of reach), see the README
+#: (an ankle roll 0.4 deg past its limit) and fig5_crossing.yaml (43 mm off the sole at a
+#: lift-off), see the README
 BALANCED_PLANS = ["forward_walk.yaml", "backward_walk.yaml", "marking_time.yaml",
                   "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml"]
 

@@ -116,6 +116,8 @@ class GaitConfig:
     stop_duration: float = 0.8
     pelvis: PelvisMode = "paper"
     balance: bl.BalanceModel = field(default_factory=bl.BalanceModel)
+    #: the leg's reach, hip to ankle (m): the balanced mode keeps the pelvis within it
+    reach: float = 0.6
 
     @classmethod
     def from_plan(cls, plan: Plan, ankle_height: float = 0.083, hip_spacing: float = 0.177,
@@ -128,8 +130,7 @@ class GaitConfig:
         return cls(height=height, ankle_height=ankle_height, foot_spacing=spacing,
                    crossing=plan.crossing, first_swing=plan.first_swing,
                    start_duration=plan.start_duration, stop_duration=plan.stop_duration,
-                   pelvis=plan.pelvis,
-                   )
+                   pelvis=plan.pelvis, reach=reach)
 
 
 @dataclass(frozen=True)
@@ -891,9 +892,23 @@ class WalkGenerator:
             x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
             x_end = (float(p1[0]), 0.0, 0.0)
         else:
-            x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x,
-                                             gain + 2.0 * bm.quad_xx * x0, bm.tau2_x,
-                                             known_x - bm.quad_xx * x0 ** 2, bm.offset_x)
+            lin = (gain + 2.0 * bm.quad_xx * x0, bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
+                   bm.offset_x)
+            x_pieces, x_end, P = _zmp_pieces(knots_x, Ts, *args_x, *lin)
+            # the swing leg's reach: the pelvis no further behind (ahead of) the swing ankle
+            # than the leg reaches at that height with the hip a hip spacing across from it
+            kn = np.asarray(knots_x)
+            ank = (fr.b + fr.f) * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI) - fr.b
+            up = self.config.height - self.config.ankle_height \
+                - step.lift * 0.5 * (1.0 - np.cos(pr.TWO_PI * kn))
+            along = np.sqrt(np.maximum(0.0, (self.config.reach - 0.003) ** 2 - up ** 2
+                                       - (0.5 * self.config.foot_spacing) ** 2))
+            gap = np.abs(P - ank) - along
+            k = int(np.argmax(gap[1:-1])) + 1
+            if gap[k] > 0.0 and k not in fixed_x:
+                fixed_x = {**fixed_x, k: float(ank[k] + np.sign(P[k] - ank[k]) * along[k])}
+                args_x = (args_x[0], args_x[1], fixed_x, {})
+                x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, *lin)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
         knots_y = knots_x if tau0 == 0.5 else _SWAY_KNOTS   # the same pieces when they can
