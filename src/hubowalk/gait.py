@@ -813,27 +813,28 @@ class WalkGenerator:
                                                   tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The pelvis of one swing in the balanced mode (:mod:`balance`), support frame.
 
-        Each axis is a C2 chain of cubics (:func:`balance.zmp_spline`) from the state handed
-        over at t1 (position, speed, acceleration) to the state this step has at t2 in
-        steady walking (:func:`balance.steady_x`, :func:`balance.steady_y`: the ZMP on the
-        support ankle at the knots), keeping the paper's knots:
+        Each axis is a C2 chain of cubics from the state handed over at t1 (position, speed,
+        acceleration) to the position and speed this step has at t2 in steady walking
+        (:func:`balance.steady_x`, :func:`balance.steady_y`, in the frame of the pelvis
+        heading at landing), the end acceleration free; of all such chains, the one whose
+        modelled ZMP stays nearest the support ankle (:func:`balance.zmp_spline`). The
+        paper's knots are kept:
 
-        - x~ (eq. 2): ``P(t0) = 0`` where the swing ankle passes the support ankle; cubics
-          on ``[t1, t0]`` and ``[t0, t2]``, each split once more at its middle (the knots
-          whose speeds carry a change of stride or period: one free speed per knot);
-          without a crossing (or one within :data:`balance.MIN_KNOT_FRACTION` of an end)
-          three cubics over the swing;
-        - y~ (eq. 4): ``P(tm) = Sy`` past the centre line and ``P'(tm) = 0``, with the
-          steady walk's ``Sy`` for the spacing at tm (:func:`balance.steady_y`) held within
-          :func:`balance.sway_limits`; here the whole y~, the centre line's motion in a side
-          step included (so the pelvis does not overshoot the support foot); cubics on
-          ``[t1, tm]`` and ``[tm, t2]`` split once more at their middles; the end
-          acceleration is what the chain gives (the steady walk's when nothing changes), the
-          double support takes it from there.
+        - x~ (eq. 2): ``P(t0) = 0`` where the swing ankle passes the support ankle, with two
+          more knots on each side of it; without a crossing (or one within
+          :data:`balance.MIN_KNOT_FRACTION` of an end) five cubics over the swing. The
+          model's quadratic terms are linearised about the cubic from start to end. A walk in
+          place that is at rest along stays still along;
+        - y~ (eq. 4): ``P'(tm) = 0``, the whole y~ (the centre line's motion in a side step
+          included), two more knots in each half; the sway ``P(tm)`` is what the ZMP wants,
+          pinned into :func:`balance.sway_limits` when outside it.
 
-        When the state handed over has no acceleration to join (no double support before
-        this step: there the ZMP must jump from one sole to the other) the start
-        acceleration is the steady walk's.
+        The legs bound it at the knots: across, no further from the swing ankle than
+        :attr:`balance.BalanceModel.lateral_reach` (at most two knots pinned); along, no
+        further from it than the swing leg reaches (:attr:`GaitConfig.reach`, at that
+        instant's height, the hip a hip spacing across; one knot pinned). When the state
+        handed over has no acceleration to join (no double support before this step: there
+        the ZMP must jump from one sole to the other) the start acceleration is free.
 
         Returns the x~ and y~ sub-pieces, t0 (None when the ankle does not pass), and the
         state ``(p, v, a)`` at t2 (world).
