@@ -30,7 +30,7 @@ def test_equal_strides_cross_at_mid_swing():
 
 
 def test_eq3_reproduces_the_printed_formula_and_its_errors():
-    # PAPER-NOTES: at b/(b+f) = 0.2 eq. (3) gives 0.352 against the exact 0.336 ...
+    # docs/paper.md: at b/(b+f) = 0.2 eq. (3) gives 0.352 against the exact 0.336 ...
     assert crossing_phase_eq3(0.2, 0.8) == pytest.approx(0.3524, abs=1e-4)
     assert crossing_phase(0.2, 0.8) == pytest.approx(0.3363, abs=1e-4)
     # ... and for b > f takes the wrong branch: 0.352 where the crossing is at 0.664

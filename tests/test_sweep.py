@@ -26,7 +26,7 @@ from hubowalk.model import RobotModel
 from hubowalk.plan import load_plan
 from hubowalk.simulate import SimOptions, Simulator
 
-#: the columns INTERFACES.md fixes
+#: the columns docs/interfaces.md fixes
 INTERFACE_COLUMNS = ("plan", "seed", "roughness", "disabled", "fell", "fall_time", "distance",
                      "end_error", "max_tilt", "holds", "zmp_margin_p05", "sim_time", "wall_s",
                      "error")

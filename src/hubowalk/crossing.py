@@ -7,7 +7,7 @@ With the swing ankle on the cycloid of eq. (1), the crossing ``Ank(t0) = 0`` is:
 It exists when ``b * f > 0`` (then ``0 < q < 1``). With ``E = 2 pi tau0`` and ``M = 2 pi q``
 it is Kepler's equation ``E - sin E = M`` at eccentricity 1, which has no closed form: the
 paper's eq. (3) is an approximation that is off by up to 0.02 in tau and takes the wrong
-branch for ``b > f`` (PAPER-NOTES). :func:`crossing_phase` solves it to machine precision;
+branch for ``b > f`` (docs/paper.md). :func:`crossing_phase` solves it to machine precision;
 :func:`crossing_phase_eq3` reproduces the printed formula for those who ask for it.
 """
 

@@ -32,7 +32,7 @@ y~ across it. With ``tau = (t - t1)/(t2 - t1)``:
 
 The axes are generated independently ("decoupled"), then rotated into the world frame.
 
-**What the paper leaves open** (PAPER-NOTES), chosen here so that every channel is C1:
+**What the paper leaves open** (docs/paper.md), chosen here so that every channel is C1:
 
 - *State handed over.* A step's pelvis starts from the position and velocity the previous
   phase ended with; the paper's conditions fix its end. With constant parameters and no double
@@ -103,7 +103,7 @@ HEIGHT_FRACTION = 0.9283
 class GaitConfig:
     """Geometry the generator needs: where the ground is for the ankles and pelvis.
 
-    Defaults are the built-in KHR-3 (MODEL-FACTS.md): ankle point 0.083 m above the sole,
+    Defaults are the built-in KHR-3 (models/README.md): ankle point 0.083 m above the sole,
     ankles 0.177 m apart (under the hips), pelvis point 0.640 m high while walking.
     """
 

@@ -147,7 +147,7 @@ def cycloid(p0: float, p1: float) -> np.ndarray:
 
 def lift(height: float) -> np.ndarray:
     """Swing lift ``height * (1 - cos 2 pi tau) / 2``: zero value and zero velocity at both
-    ends, ``height`` at mid-swing (the paper leaves the z axis open; PAPER-NOTES)."""
+    ends, ``height`` at mid-swing (the paper leaves the z axis open; docs/paper.md)."""
     c = np.zeros(NBASIS)
     c[0] = 0.5 * height
     c[5] = -0.5 * height
