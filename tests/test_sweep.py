@@ -26,7 +26,7 @@ from hubowalk.model import RobotModel
 from hubowalk.plan import load_plan
 from hubowalk.simulate import SimOptions, Simulator
 
-#: the columns INTERFACES.md fixes
+#: the columns docs/interfaces.md fixes
 INTERFACE_COLUMNS = ("plan", "seed", "roughness", "disabled", "fell", "fall_time", "distance",
                      "end_error", "max_tilt", "holds", "zmp_margin_p05", "sim_time", "wall_s",
                      "error")
@@ -187,6 +187,23 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(course, serial, tmp_path
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(course, serial, tmp_path):
+    """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
+    ray = pytest.importorskip("ray")
+    import logging
+
+    ray.init(address="local", num_cpus=2, include_dashboard=False,
+             logging_level=logging.ERROR, log_to_driver=False)
+    try:
+        address = ray.get_runtime_context().gcs_address
+        res = cli("sweep", course, "-o", tmp_path / "out", "--ray", address)
+    finally:
+        ray.shutdown()
+    assert res.returncode == 0, res.stderr
+    assert f"Ray ({address})" in res.stderr
+    assert comparable(read_rows(tmp_path / "out")) == comparable(serial[1])
+
+
 def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, here):
     """A sweep killed mid-line (its last row cut short) then run again: only the missing runs
     run, and the rows are those of an uninterrupted sweep."""
@@ -205,10 +222,16 @@ def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, he
     res = here("sweep", course, "-o", out)
     assert res.returncode == 0 and "skipping 8 of 8" in res.stderr
     assert len(read_rows(out)) == 8
+    # another sweep (other option columns) into the same directory is refused, not mixed in
+    other = write(course.parent / "other.yaml", SWEEP.replace("{settle: 0.3}",
+                                                              "{settle: 0.3, fall_tilt: 35}"))
+    res = here("sweep", other, "-o", out)
+    assert res.returncode == 2 and "other columns" in res.stderr
+    assert len(read_rows(out)) == 8
 
 
 def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(course, serial,
-                                                                           tmp_path):
+                                                                           tmp_path, here):
     _, rows, _ = serial
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
@@ -216,21 +239,20 @@ def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(cour
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        if (out / "results.csv").exists() and len(read_rows(out)) >= 2:
+        if (out / "results.csv").exists() and len(read_rows(out)) >= 1:
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     kept = read_rows(out)
-    if len(kept) < 8:                # it was still running: it says so and keeps the rows
-        assert proc.returncode == 130, err
-        assert "interrupted" in err
-    assert 2 <= len(kept) <= 8
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and f"{len(kept)} runs finished and kept" in err
+    assert 1 <= len(kept) < 8
     # nothing of the killed sweep is left running in the directory: the lock is free
     fd = os.open(out / ".sweep.lock", os.O_RDWR)
     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     os.close(fd)
-    res = cli("sweep", course, "-o", out, "--workers", "2")
+    res = here("sweep", course, "-o", out, "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert comparable(read_rows(out)) == comparable(rows)
 
@@ -241,7 +263,8 @@ def _children(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc: Linux")
-def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, serial, tmp_path):
+def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, serial, tmp_path,
+                                                                   here):
     _, rows, _ = serial
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
@@ -251,14 +274,14 @@ def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, seria
     workers: list[int] = []
     while time.monotonic() < deadline:
         workers = workers or _children(proc.pid)
-        if (out / "results.csv").exists() and len(read_rows(out)) >= 2:
+        if (out / "results.csv").exists() and len(read_rows(out)) >= 1:
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     assert workers
     proc.kill()
     proc.wait(timeout=30)
     kept = read_rows(out)
-    assert 2 <= len(kept) < 8
+    assert 1 <= len(kept) < 8
     deadline = time.monotonic() + 10          # the workers die with it
     while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") and
                                               "zombie" not in open(f"/proc/{w}/status").read()
@@ -267,7 +290,7 @@ def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, seria
     alive = [w for w in workers if os.path.exists(f"/proc/{w}")
              and "zombie" not in open(f"/proc/{w}/status").read()]
     assert not alive
-    res = cli("sweep", course, "-o", out, "--workers", "2")
+    res = here("sweep", course, "-o", out, "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert f"skipping {len(kept)} of 8" in res.stderr
     assert comparable(read_rows(out)) == comparable(rows)
@@ -341,11 +364,11 @@ def test_runs_that_cannot_run_are_error_rows_and_the_sweep_goes_on(tmp_path, her
 
 
 def test_log_full_keeps_each_runs_mcap_named_by_its_row_and_log_none_writes_none(tmp_path,
-                                                                                 serial):
+                                                                                 serial, here):
     write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml", "plans: [walk.yaml]\nseeds: [1, 2]\nroughness: "
                                            "0.02\noptions: {settle: 0.3}\nlog: full\n")
-    res = cli("sweep", sweep, "-o", tmp_path / "out", "--workers", "2")
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "2")
     assert res.returncode == 0, res.stderr
     rows = read_rows(tmp_path / "out")
     assert len(rows) == 2
@@ -382,3 +405,33 @@ def test_plot_of_a_sweep_directory_draws_rates_and_a_gain_grid(tmp_path, here):
         assert rate[0, j] == sum(r["fell"] == "0" for r in mine) / len(mine)
     res = here("plot", tmp_path, "-o", tmp_path / "fig2.png")
     assert res.returncode == 2 and "no summary.csv" in res.stderr
+
+
+def test_options_dotted_and_nested_make_the_simulators_options(tmp_path):
+    """A grid over dotted and nested gain names, in SI but for angles (degrees in the file):
+    the product of the axes, each run's SimOptions the defaults but for its grid values."""
+    from hubowalk.controllers import DampingGains, ZmpGains
+    from hubowalk.sweep import load_sweep
+
+    write(tmp_path / "walk.yaml", WALK)
+    sweep = load_sweep(write(tmp_path / "s.yaml", """plans: [walk.yaml]
+seeds: [4, 9]
+roughness: [0, 0.01]
+options:
+  fall_tilt: 35
+  damping_gains.gain_roll: [0.5, 1.5]
+  zmp_gains: {gain: [0.4, 0.8, 1.2]}
+"""))
+    runs = sweep.runs()
+    assert len(runs) == len(sweep) == 2 * 2 * 2 * 3
+    assert {r.seed for r in runs} == {4, 9}
+    flat = next(r for r in runs if r.roughness == 0.0)
+    assert flat.sim_options().seed is None          # no roughness: flat ground
+    r = next(r for r in runs if r.roughness == 0.01 and dict(r.options)["zmp_gains.gain"]
+             == 1.2 and dict(r.options)["damping_gains.gain_roll"] == 0.5)
+    o = r.sim_options()
+    assert o.fall_tilt == pytest.approx(math.radians(35.0))
+    assert o.seed == r.seed and o.roughness == 0.01
+    assert o.damping_gains == DampingGains(gain_roll=0.5)
+    assert o.zmp_gains == ZmpGains(gain=1.2)
+    assert o.landing_gains == SimOptions().landing_gains
