@@ -112,8 +112,8 @@ def mutated_plan(draw) -> bytes:
     elif kind == "key":
         key = draw(st.sampled_from(["rate", "start_duration", "stop_duration", "height",
                                     "foot_spacing", "terrain", "crossing", "model", "defaults",
-                                    "first_swing", "name", "steps", "periods"]))
-        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["[{x: 0, height: 0.1}]",
+                                    "first_swing", "name", "steps", "periods", "pelvis"]))
+        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["balanced", "paper", "[{x: 0, height: 0.1}]",
                                                         "[{x: 0.84, height: 5e-324}]",
                                                         "/no/such.xml", "[[[]]]"]))
         text = f"{key}: {value}\n" + text
