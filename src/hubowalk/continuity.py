@@ -16,10 +16,16 @@ differences ``d_k = p_{k+1} - p_k``, for a signal whose acceleration is bounded 
   ``A dt^2`` on a C1 signal, not raised by a kink, and the full ``J`` where the position
   jumps by ``J`` between k and k+1.
 
-The tolerances follow the sample rate: ``tol_v = 6 A dt`` and ``tol_p = 3 A dt^2``, with ``A``
-the signal's own 99th-percentile acceleration (at least :data:`MIN_ACCEL`), so a finer rate
-resolves smaller jumps, and a planted jump or kink, which touches a sample or two, cannot hide
-in the percentile.
+The tolerances follow the sample rate and the signal's own acceleration *where it is
+judged*: ``tol_v = 6 A_k dt`` and ``tol_p = 3 A_k dt^2``, with ``A_k`` the largest acceleration
+``|d_{j+1} - d_j| / dt^2`` among the :data:`WINDOW` second differences on either side of the
+two that a discontinuity between samples k and k+1 would raise (at least :data:`MIN_ACCEL`).
+On a C1 signal ``|d_{k+1} - d_{k-1}| <= 2 a dt^2`` with ``a`` the largest acceleration over
+the four samples, and the neighbours see that acceleration too (a short phase of large
+acceleration lasts more than a sample or two), so the check is sound for short phases where a
+global percentile is not; a planted jump or kink raises only the two second differences left
+out, and cannot raise its own tolerance. A phase shorter than the sample period cannot be
+judged from samples: for a plan, :func:`check_pieces` is exact.
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ import numpy as np
 
 #: floor of the acceleration scale A (units/s^2), so that a still signal is not judged on noise
 MIN_ACCEL = 0.05
+#: second differences on each side that set the local acceleration scale
+WINDOW = 4
 #: analytic tolerance at piece boundaries (units and units/s): round-off only
 ANALYTIC_TOL = 1e-9
 
@@ -76,7 +84,7 @@ def check_samples(t: np.ndarray, signals: dict[str, np.ndarray],
             p = np.where(good, p, np.interp(t, t[good], p[good]) if good.any() else 0.0)
         d = np.diff(p)                                 # (N-1,)
         dd = np.abs(np.diff(d))                        # (N-2,) |a| dt^2
-        A = max(MIN_ACCEL, float(np.percentile(dd, 99)) / (dt * dt))
+        A = np.maximum(MIN_ACCEL, _neighbour_max(dd) / (dt * dt))   # (N-3,)
         span = np.abs(d[2:] - d[:-2])                  # (N-3,) |d_{k+1} - d_{k-1}|, k = 1..N-3
         vj = span / dt
         pj = np.abs(d[1:-1] - 0.5 * (d[:-2] + d[2:])) - 0.5 * span
@@ -88,11 +96,28 @@ def check_samples(t: np.ndarray, signals: dict[str, np.ndarray],
                 keep &= ~((mid >= a) & (mid <= b))
             vj = np.where(keep, vj, 0.0)
             pj = np.where(keep, pj, 0.0)
-        kv, kp = int(np.argmax(vj)), int(np.argmax(pj))
+        tol_p = np.maximum(1e-9, 3.0 * A * dt * dt)
+        tol_v = np.maximum(1e-6, 6.0 * A * dt)
+        # the worst sample is the one furthest past its own tolerance
+        kv, kp = int(np.argmax(vj / tol_v)), int(np.argmax(pj / tol_p))
         reports.append(SignalReport(
             name, float(pj[kp]), float(mid[kp]), float(vj[kv]), float(mid[kv]),
-            max(1e-9, 3.0 * A * dt * dt), max(1e-6, 6.0 * A * dt)))
+            float(tol_p[kp]), float(tol_v[kv])))
     return reports
+
+
+def _neighbour_max(dd: np.ndarray, w: int = WINDOW) -> np.ndarray:
+    """For each k = 1..N-3 (index i = k-1), the largest of ``dd[i-w:i]`` and
+    ``dd[i+2:i+2+w]``: the second differences around the pair ``dd[i], dd[i+1]`` that a
+    discontinuity between samples k and k+1 raises. ``dd`` (N-2,) -> (N-3,)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    n = len(dd) - 1
+    padded = np.concatenate([np.zeros(w), dd, np.zeros(w)])     # dd[j] at padded[j + w]
+    win = sliding_window_view(padded, w).max(axis=1)             # win[m] = max padded[m:m+w]
+    left = win[:n]                                               # padded[i:i+w] = dd[i-w:i]
+    right = win[w + 2:w + 2 + n]                                 # dd[i+2:i+2+w]
+    return np.maximum(left, right)
 
 
 def check_pieces(table, channels: tuple[str, ...]) -> list[SignalReport]:
@@ -108,4 +133,39 @@ def check_pieces(table, channels: tuple[str, ...]) -> list[SignalReport]:
         kp, kv = int(np.argmax(jp)), int(np.argmax(jv))
         reports.append(SignalReport(name, float(jp[kp]), float(tb[kp]), float(jv[kv]),
                                     float(tb[kv]), ANALYTIC_TOL, ANALYTIC_TOL))
+    return reports
+
+
+#: largest difference between a file's sample and its plan's closed form that is still the
+#: same number (units): the writers keep 17 significant digits, round-off of the evaluation
+#: and of the yaw read back from a quaternion stays below 1e-12
+FIDELITY_TOL = 1e-9
+
+
+def check_against(t: np.ndarray, signals: dict[str, np.ndarray], t_ref: np.ndarray,
+                  reference: dict[str, np.ndarray], angles: tuple[str, ...] = ()
+                  ) -> list[SignalReport]:
+    """Exact check of a file written from a plan: every sample (N,) of each signal against
+    the plan's closed form evaluated at the same times (``reference``, (N,) on ``t_ref``).
+    The plan's pieces are checked C1 by :func:`check_pieces`; a sample that differs from
+    them (a planted jump or kink, a damaged number) is a violation at its time, reported as
+    a position jump of that size. Signals named in ``angles`` compare modulo 2 pi."""
+    t = np.asarray(t, dtype=float)
+    t_ref = np.asarray(t_ref, dtype=float)
+    reports = []
+    same_grid = len(t) == len(t_ref) and (len(t) == 0 or np.allclose(t, t_ref, atol=1e-9))
+    for name, p in signals.items():
+        ref = reference.get(name)
+        if ref is None or not same_grid:
+            reports.append(SignalReport(name, np.inf, float(t[0]) if len(t) else 0.0, 0.0,
+                                        0.0, FIDELITY_TOL, np.inf))
+            continue
+        diff = np.asarray(p, dtype=float) - np.asarray(ref, dtype=float)
+        if name in angles:
+            diff = (diff + np.pi) % (2 * np.pi) - np.pi
+        diff = np.where(np.isfinite(diff), np.abs(diff), np.inf)
+        k = int(np.argmax(diff)) if len(diff) else 0
+        reports.append(SignalReport(name, float(diff[k]) if len(diff) else 0.0,
+                                    float(t[k]) if len(t) else 0.0, 0.0, 0.0,
+                                    FIDELITY_TOL, np.inf))
     return reports
