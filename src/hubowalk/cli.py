@@ -222,7 +222,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             zmp = plan_zmp(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
         with _stage(f"writing {output}"), LogWriter(output) as log:
-            log.metadata("hubowalk", plan_metadata(plan, rate))
+            log.metadata("hubowalk", plan_metadata(plan, rate, model.path))
             attach_plan_source(log, plan)
             write_robot(log, model)
             write_trajectory(log, traj)

@@ -71,17 +71,26 @@ def write_zmp(log: LogWriter, topic: str, t: np.ndarray, zmp: np.ndarray,
                "support polygon (negative: outside)")
 
 
-def plan_metadata(plan: Plan, rate: float) -> dict[str, str]:
+def plan_metadata(plan: Plan, rate: float, model_path: str | None = None) -> dict[str, str]:
+    """The ``hubowalk`` metadata record of a plan file; ``model_path``: the model the file was
+    made with (default: the plan's)."""
     return {"kind": "plan", "name": plan.name or "", "rate": repr(float(rate)),
-            "steps": str(len(plan.steps)), "model": model_name(plan.model),
+            "steps": str(len(plan.steps)), "model": model_name(model_path or plan.model),
             "source": os.path.basename(plan.source) if plan.source else ""}
 
 
 def model_name(spec: str | None) -> str:
     """The model as the metadata names it: ``khr3``, or the file's name (never a path of the
     machine that wrote the file)."""
+    from .model import builtin_path
+
     if not spec or spec == "khr3":
         return "khr3"
+    try:
+        if os.path.samefile(str(spec), builtin_path()):
+            return "khr3"
+    except OSError:
+        pass
     return os.path.basename(str(spec))
 
 

@@ -82,17 +82,11 @@ def write_terrain(log: LogWriter, result: SimResult) -> None:
 def simulation_metadata(result: SimResult) -> dict[str, str]:
     plan, o = result.plan, result.options
     return {"kind": "simulation", "name": plan.name or "",
-            "model": model_name(plan.model if result.model.path != _builtin() else "khr3"),
+            "model": model_name(result.model.path),
             "control_period": repr(o.control_period), "physics_step": repr(o.physics_step),
             "disabled": ",".join(sorted(o.disable)),
             "seed": "" if o.seed is None else str(o.seed),
             "source": os.path.basename(plan.source) if plan.source else ""}
-
-
-def _builtin() -> str:
-    from .model import builtin_path
-
-    return builtin_path()
 
 
 def write_start(log: LogWriter, result: SimResult) -> None:
