@@ -34,10 +34,12 @@ def files(tmp_path_factory):
     plan.write_text("name: short\nsteps:\n  - {stride: 0.05, repeat: 3}\n  - {}\n")
     runner = CliRunner()
     for args in (["plan", PLANS / "turning.yaml", "-o", d / "plan.mcap"],
+                 ["plan", PLANS / "turning.yaml", "-o", d / "plan1k.mcap", "--rate", "1000"],
                  ["simulate", plan, "-o", d / "sim.mcap", "--bump", "x=0.3,y=1.0,height=0.01"]):
         res = runner.invoke(main, [str(a) for a in args], catch_exceptions=False)
         assert res.exit_code == 0, res.output
-    return {"plan": d / "plan.mcap", "sim": d / "sim.mcap", "dir": d}
+    return {"plan": d / "plan.mcap", "plan1k": d / "plan1k.mcap", "sim": d / "sim.mcap",
+            "dir": d}
 
 
 def _summary(path):
@@ -357,3 +359,20 @@ def test_scene_draws_every_body_with_a_geom(files):
         e = drawn[mj.body(b).name]
         assert len(e["cubes"]) + len(e["cylinders"]) >= 1 or len(e["spheres"]) >= n
         assert e["frame_locked"]
+
+
+@pytest.mark.parametrize("kind", ["plan1k", "sim"])
+def test_chunks_follow_each_other_in_time_so_a_second_opens_few(files, kind):
+    with open(files[kind], "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        chunks = sorted(reader.get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+        times = [m.log_time for _, _, m in reader.iter_messages(log_time_order=False)]
+    assert times == sorted(times)              # the file's own order, across topics
+    assert all(b.message_start_time >= a.message_end_time for a, b in zip(chunks, chunks[1:]))
+    if kind == "plan1k":
+        assert len(chunks) > 4                 # a file of many chunks
+    end = chunks[-1].message_end_time
+    for start in range(0, end, 10**9):
+        opened = [c for c in chunks if c.message_start_time < start + 10**9
+                  and c.message_end_time >= start]
+        assert len(opened) <= 2
