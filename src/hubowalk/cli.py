@@ -785,7 +785,7 @@ def _exact_sections(path: str, data, topics):
     if found is None:
         return [], set()
     plan, rate, model_path = found
-    model = _load_model(model_path)
+    model = _load_model(model_path, path)   # a model file: as given, else beside the log
     _check_size("check", None, plan.duration * rate + 1)
     traj = generate(plan, rate=rate, config=gait_config(plan, model))
     sections = [(f"analytic (the file's plan): {len(traj.pieces.t_start) - 1} piece "

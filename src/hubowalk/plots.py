@@ -69,8 +69,18 @@ def _from_mcap(path: str) -> Walk:
     steps = data["/plan/steps"].messages if "/plan/steps" in data else []
     events = [dict(m, t=t) for t, m in zip(data["/sim/events"].t, data["/sim/events"].messages)] \
         if "/sim/events" in data else []
+    # the file names its model (khr3, or the model file's name: no path of the machine that
+    # wrote it); a model file is looked for as given, then beside the log
+    model = meta.get("model") or None
+    if model and model != "khr3":
+        from .model import ModelError, resolve_model
+
+        try:
+            model = resolve_model(model, os.path.dirname(os.path.abspath(path)))
+        except ModelError:
+            pass                      # said when a figure needs it
     return Walk(tables, steps, events, "/sim/pelvis" in data,
-                meta.get("name") or os.path.basename(path), meta.get("model"))
+                meta.get("name") or os.path.basename(path), model)
 
 
 def _from_plan(path: str) -> Walk:

@@ -75,7 +75,9 @@ def render_run(path: str, out: str, fps: float = 30.0, width: int = 640, height:
         raise RenderError(f"{path}: not a simulation run (no /sim/pelvis and /sim/joints); "
                           "render the output of hubowalk simulate")
     meta = read_metadata(path).get("hubowalk", {})
-    model = RobotModel.load(meta.get("model") or None)
+    # the model as the file names it (khr3, or a model file's name), looked for as given and
+    # then beside the log
+    model = RobotModel.load(meta.get("model") or None, os.path.dirname(os.path.abspath(path)))
     scene_file = builtin_scene() if model.path == builtin_path() else model.path
     scene = build_scene(scene_file, _terrain(data["/terrain"].messages)
                         if "/terrain" in data else ())
