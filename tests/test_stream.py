@@ -144,3 +144,34 @@ def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_p
     assert out.exists() and not os.path.exists(str(out) + ".partial")
     with LogWriter(out):                 # free again once the first is done
         pass
+
+
+def test_a_stream_fed_the_run_as_it_grows_writes_the_whole_run(result, tmp_path):
+    """What the simulator loop hands the stream every second: the log so far (a SimLog of the
+    rows recorded), the events so far, the generator's step records so far."""
+    import dataclasses
+
+    from hubowalk.mcaplog import LogWriter
+    from hubowalk.recording import SimLog
+    from hubowalk.simlog import SimStream, write_simulation
+
+    whole = tmp_path / "whole.mcap"
+    with LogWriter(whole) as log:
+        write_simulation(log, result)
+    t = result.t
+    stream = SimStream(tmp_path / "live.mcap")
+    start = 0
+    for end in list(np.searchsorted(t, np.arange(1.0, t[-1], 1.0))) + [len(t)]:
+        end = int(end)
+        so_far = dataclasses.replace(
+            result, log=SimLog(n=end, cap=result.log.cap, arrays=result.log.arrays),
+            events=[e for e in result.events if e.t <= t[end - 1]],
+            records=tuple(r for r in result.records if r.t1 <= result.log["sched"][end - 1, 0]))
+        stream.append(so_far, start, end)
+        start = end
+    stream.close(result)
+    a, b = _by_topic(whole), _by_topic(tmp_path / "live.mcap")
+    assert set(a) == set(b)
+    for topic in a:
+        assert sorted(a[topic], key=lambda x: (x[0], str(x[1]))) == \
+            sorted(b[topic], key=lambda x: (x[0], str(x[1]))), topic

@@ -100,7 +100,11 @@ def write_start(log: LogWriter, result: SimResult) -> None:
 
 def step_messages(result: SimResult) -> list[tuple[int, dict]]:
     """(log time ns, message) of ``/plan/steps``, the schedule's times moved to the
-    simulation clock (the first tick that reached them: landing holds included)."""
+    simulation clock (the first tick that reached them: landing holds included).
+
+    In a simulation a step's message is logged at its landing ``t2`` (a plan file logs it at
+    its lift-off ``t1``): only then are all its times on the simulation clock known, so that a
+    log written as the run goes holds the same message, in time order."""
     L = result.log
     t = L["t"][:, 0]
     if len(t) == 0:
@@ -113,8 +117,8 @@ def step_messages(result: SimResult) -> list[tuple[int, dict]]:
             if key in msg:
                 k = min(int(np.searchsorted(sched, msg[key] - 1e-9)), len(t) - 1)
                 msg[key] = float(t[k] + (msg[key] - sched[k]))
-        msg["timestamp"] = stamp(seconds_to_ns(msg["t1"]))
-        out.append((seconds_to_ns(msg["t1"]), msg))
+        msg["timestamp"] = stamp(seconds_to_ns(msg["t2"]))
+        out.append((seconds_to_ns(msg["t2"]), msg))
     return out
 
 
@@ -243,7 +247,19 @@ class SimStream:
     run has reached, in log-time order, ends the chunk and syncs the file: a kill -9 or a power
     cut loses at most what came after the last append. The partial file is
     ``OUT.mcap.partial`` (:func:`hubowalk.mcaplog.partial_path`); ``close`` renames it to
-    ``OUT.mcap``. Same messages as :func:`write_simulation`.
+    ``OUT.mcap``. Same messages as :func:`write_simulation`, given the same rows (a value the
+    log fills in only after the run, such as ``/sim/zmp``'s margin if computed at the end, is
+    missing from the rows appended before it).
+
+    From the simulator loop, every ~1 s of simulated time::
+
+        stream = SimStream(output)
+        ...
+        so_far = SimResult(..., log=recorder.log, events=events, records=tuple(gen.records))
+        stream.append(so_far, last_end, recorder.log.n)
+        last_end = recorder.log.n
+        ...
+        stream.close(result)            # or stream.close(keep=False) to throw it away
 
     Args:
         path: the output file.
@@ -259,6 +275,7 @@ class SimStream:
         self._steps = 0
         self._frames: BodyFrames | None = None
         self._pm = None
+        self._streaming_more = True      # False in close: the run is over
 
     @property
     def partial_path(self) -> str:
@@ -277,17 +294,19 @@ class SimStream:
             write_rows_range(self.log, result, self._row, end, frames=self._frames,
                              tf_rate=self.tf_rate, pm=self._pm)
             self._row = end
-        # the steps whose lift-off the schedule has reached, and the new events
+        # the steps whose landing the schedule has reached (their times are known), and
+        # the new events
         L = result.log
         sched_now = float(L["sched"][self._row - 1, 0]) if self._row else -1.0
-        reached = [r for r in result.records if r.t1 <= sched_now + 1e-9]
+        done = end == L.n and not self._streaming_more
+        reached = [r for r in result.records if r.t2 <= sched_now + 1e-9 or done]
         if len(reached) > self._steps:
             steps = step_messages(result)[self._steps:len(reached)]
             write_steps(self.log, steps)
             self._steps = len(reached)
         # the events up to the last row written (a later one waits for its rows)
         t_now = float(L["t"][self._row - 1, 0]) if self._row else -1.0
-        new = [e for e in result.events[self._events:] if e.t <= t_now + 1e-9 or end == L.n]
+        new = [e for e in result.events[self._events:] if e.t <= t_now + 1e-9 or done]
         if new:
             write_events(self.log, new)
             self._events += len(new)
@@ -311,6 +330,7 @@ class SimStream:
         if keep and result is not None and result.log.n:
             if not self._started:
                 self._start(result)
+            self._streaming_more = False
             self._write(result, result.log.n)
             self.log.metadata("hubowalk.result", {"fell": str(result.fell).lower(),
                                                   "interrupted": str(result.interrupted).lower()})
