@@ -467,7 +467,8 @@ class _Decoders:
             decode = self._pb.decoder_for(enc, schema)
             if decode is None:
                 raise LogError(f"channel {channel.topic}: protobuf without a protobuf schema")
-            fn = lambda data, d=decode: message_dict(d(data))      # noqa: E731
+            convert = _FAST.get(schema.name, message_dict) if schema else message_dict
+            fn = lambda data, d=decode, c=convert: c(d(data))      # noqa: E731
         else:
             raise LogError(f"channel {channel.topic}: message encoding {enc!r} is not one "
                            "hubowalk reads (json, protobuf)")
@@ -543,14 +544,58 @@ def message_dict(msg: Any) -> Any:
     return out
 
 
+def _stamp(ts: Any) -> dict[str, int]:
+    return {"sec": ts.seconds, "nsec": ts.nanos}
+
+
+def _pose_in_frame(m: Any) -> dict[str, Any]:
+    """``foxglove.PoseInFrame`` as :func:`message_dict` gives it, by attribute access (10x
+    faster than walking the descriptor: a 1 kHz file has hundreds of thousands)."""
+    p, o = m.pose.position, m.pose.orientation
+    return {"timestamp": _stamp(m.timestamp), "frame_id": m.frame_id,
+            "pose": {"position": {"x": p.x, "y": p.y, "z": p.z},
+                     "orientation": {"x": o.x, "y": o.y, "z": o.z, "w": o.w}}}
+
+
+def _joint_states(m: Any) -> dict[str, Any]:
+    """``foxglove.JointStates`` as :func:`message_dict` gives it (unset values None)."""
+    joints = []
+    for j in m.joints:
+        has = j.HasField
+        joints.append({"name": j.name,
+                       "position": j.position if has("position") else None,
+                       "velocity": j.velocity if has("velocity") else None,
+                       "acceleration": j.acceleration if has("acceleration") else None,
+                       "effort": j.effort if has("effort") else None})
+    return {"timestamp": _stamp(m.timestamp), "joints": joints}
+
+
+def _frame_transforms(m: Any) -> dict[str, Any]:
+    """``foxglove.FrameTransforms`` as :func:`message_dict` gives it."""
+    out = []
+    for tf in m.transforms:
+        tr, r = tf.translation, tf.rotation
+        out.append({"timestamp": _stamp(tf.timestamp), "parent_frame_id": tf.parent_frame_id,
+                    "child_frame_id": tf.child_frame_id,
+                    "translation": {"x": tr.x, "y": tr.y, "z": tr.z},
+                    "rotation": {"x": r.x, "y": r.y, "z": r.z, "w": r.w}})
+    return {"transforms": out}
+
+
+_FAST: dict[str, Callable[[Any], dict[str, Any]]] = {
+    "foxglove.PoseInFrame": _pose_in_frame, "foxglove.JointStates": _joint_states,
+    "foxglove.FrameTransforms": _frame_transforms}
+
+
 def _reader_errors(path: str, exc: Exception) -> LogError:
     return DamagedLogError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})")
 
 
-def iter_messages(path: str, topics: Iterable[str] | None = None
+def iter_messages(path: str, topics: Iterable[str] | None = None, ordered: bool = True
                   ) -> Iterator[tuple[str, str, int, Any]]:
     """(topic, schema name, log time ns, message as a dict) for every message, in log-time
-    order, after :func:`verify`; every chunk's CRC is checked as it is read."""
+    order (``ordered``; else in the file's order), after :func:`verify`; every chunk's CRC is
+    checked as it is read."""
     from mcap.reader import make_reader
 
     verify(path)
@@ -559,7 +604,8 @@ def iter_messages(path: str, topics: Iterable[str] | None = None
         try:
             reader = make_reader(fh, validate_crcs=True)
             for schema, channel, message in reader.iter_messages(
-                    topics=list(topics) if topics is not None else None):
+                    topics=list(topics) if topics is not None else None,
+                    log_time_order=ordered):
                 decode = decoders.get(channel, schema)
                 yield (channel.topic, schema.name if schema else "", message.log_time,
                        decode(message.data))
@@ -574,12 +620,19 @@ def read_topics(path: str, topics: Iterable[str] | None = None) -> dict[str, Top
     times: dict[str, list[int]] = {}
     msgs: dict[str, list[dict[str, Any]]] = {}
     schemas: dict[str, str] = {}
-    for topic, schema, t_ns, message in iter_messages(path, topics):
+    for topic, schema, t_ns, message in iter_messages(path, topics, ordered=False):
         times.setdefault(topic, []).append(t_ns)
         msgs.setdefault(topic, []).append(message)
         schemas[topic] = schema
-    return {topic: TopicData(topic, schemas[topic], np.array(times[topic], dtype=np.int64) / 1e9,
-                             msgs[topic]) for topic in times}
+    out = {}
+    for topic in times:
+        t = np.array(times[topic], dtype=np.int64)
+        m = msgs[topic]
+        if np.any(np.diff(t) < 0):          # another writer's order: by time, stably
+            order = np.argsort(t, kind="stable")
+            t, m = t[order], [m[i] for i in order.tolist()]
+        out[topic] = TopicData(topic, schemas[topic], t / 1e9, m)
+    return out
 
 
 def list_topics(path: str) -> dict[str, tuple[str, int]]:
