@@ -7,11 +7,15 @@ Runs, side by side in this run (CPU time of each process, user + system, best of
    default 100 Hz);
 2. a process that loads the same scene and calls ``mujoco.mj_step`` for the same simulated
    time at 1 ms (the bare physics of the walk, as in bench_simulate.py);
-and prints the ratio (the aim: at most 0.5x). Then, in this process, where `plan`'s time goes
-(library to numpy arrays, then the file), and 120,000 ``foxglove.PoseInFrame`` rows encoded by
-:mod:`hubowalk.protowire` against foxglove-sdk's message objects.
+3. with ``PLACO_PYTHON=V/bin/python`` (an environment with placo), placo's walk pattern
+   generator and its kinematics solver for the same steps and samples, the whole process
+   (placo_cpu.py);
+and prints the ratios (the aims: at most 0.5x the physics, at most 1x placo). Then, in this
+process, where `plan`'s time goes (library to numpy arrays, then the file), and 120,000
+``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against foxglove-sdk's
+message objects.
 
-Run: python benchmarks/bench_logs.py
+Run: [PLACO_PYTHON=V/bin/python] python benchmarks/bench_logs.py
 """
 
 from __future__ import annotations
@@ -58,6 +62,24 @@ def main() -> None:
         print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU (file {size / 1e6:.1f} MB)")
         print(f"bare mj_step, whole process:              {bare:6.2f} s CPU")
         print(f"ratio: {hw / bare:.2f}x (aim <= 0.5x)")
+        placo_python = os.environ.get("PLACO_PYTHON")
+        if placo_python:
+            from hubowalk.model import RobotModel
+            from hubowalk.robotviz import urdf
+
+            robot = os.path.join(tmp, "khr3_placo.urdf")
+            trunk = ('  <link name="trunk"/>\n  <joint name="trunk_fixed" type="fixed"><parent '
+                     'link="pelvis"/><child link="trunk"/><origin xyz="0 0 0"/></joint>\n')
+            with open(robot, "w") as fh:
+                fh.write(urdf(RobotModel.load()).replace("</robot>", trunk + "</robot>"))
+            script = os.path.join(os.path.dirname(__file__), "placo_cpu.py")
+            pl = min(cpu([placo_python, script, robot, "148", "0.07", "0.8", "1000"])
+                     for _ in range(3))
+            print(f"placo walk pattern generator + solver, 148 steps at 1 kHz, whole process: "
+                  f"{pl:6.2f} s CPU")
+            print(f"ratio hubowalk plan / placo: {hw / pl:.2f}x (aim <= 1x)")
+        else:
+            print("placo: not measured (set PLACO_PYTHON to an interpreter that has placo)")
 
         # where the time goes, in this process
         from hubowalk.gait import generate
