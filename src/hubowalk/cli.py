@@ -917,18 +917,13 @@ def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
             w = csv.writer(fh)
             names = list(columns)
             w.writerow(["time", *names])
-            cells = [columns[n] for n in names]
-            for k in range(len(time)):
-                row = [repr(float(time[k]))]
-                for col in cells:
-                    v = col[k]
-                    if v is None or (isinstance(v, float) and math.isnan(v)):
-                        row.append("")
-                    elif isinstance(v, float):
-                        row.append(repr(v))
-                    else:
-                        row.append(v)
-                w.writerow(row)
+            # column by column (a 1 kHz file has millions of cells): floats as their exact
+            # repr, a missing value (None, NaN) empty, anything else as it is
+            texts = [list(map(repr, np.asarray(time, dtype=float).tolist()))]
+            for n in names:
+                texts.append([("" if v != v else repr(v)) if type(v) is float
+                              else "" if v is None else v for v in columns[n]])
+            w.writerows(zip(*texts))
         publish(tmp, path)
     finally:
         if os.path.exists(tmp):
