@@ -1,7 +1,6 @@
 """Closed-loop simulation: the paper's experiments walk, and each controller proves its
 effect on against off, in short simulations (a second or so each)."""
 
-import json
 import math
 import os
 import signal
@@ -12,7 +11,6 @@ import time
 import mujoco
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
 from hubowalk.gait import generate
 from hubowalk.joints import gait_config

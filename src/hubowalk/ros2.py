@@ -37,7 +37,6 @@ import numpy as np
 
 from .errors import HubowalkError, LogError
 from .mcaplog import TopicData, publish, read_topics
-from .tables import table
 
 MAPPING: dict[str, str] = {
     "/plan/joints": "sensor_msgs/msg/JointState", "/sim/joints": "sensor_msgs/msg/JointState",

@@ -14,7 +14,7 @@ import os
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT
-from .mcaplog import (_TIME, LogWriter, json_schema, row_texts, seconds_to_ns, stamp, to_ns,
+from .mcaplog import (_TIME, LogWriter, json_schema, seconds_to_ns, stamp, to_ns,
                       write_joint_states, write_poses, write_rows)
 from .planlog import STEP_SCHEMA, attach_plan_source, model_name, step_message
 from .robotviz import BodyFrames, write_robot, write_tf
