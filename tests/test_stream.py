@@ -175,3 +175,24 @@ def test_a_stream_fed_the_run_as_it_grows_writes_the_whole_run(result, tmp_path)
     for topic in a:
         assert sorted(a[topic], key=lambda x: (x[0], str(x[1]))) == \
             sorted(b[topic], key=lambda x: (x[0], str(x[1]))), topic
+
+
+def test_a_killed_writers_partial_is_taken_over_unless_it_is_a_stream(tmp_path):
+    from hubowalk.mcaplog import LogWriter, OutputBusyError, write_poses
+
+    out = tmp_path / "o.mcap"
+    # a plan (or a sweep's run log) killed while writing: the next run does it again
+    dead = LogWriter(out)
+    write_poses(dead.__enter__(), "/p", np.array([0.0]), np.zeros((1, 3)), np.zeros(1))
+    dead.flush()
+    dead.abandon()
+    assert os.path.exists(str(out) + ".partial")
+    with LogWriter(out) as log:
+        write_poses(log, "/p", np.array([0.0, 0.1]), np.ones((2, 3)), np.zeros(2))
+    assert not os.path.exists(str(out) + ".partial")
+    assert len(read_raw(out)["/p"]) == 2
+    # a stream refuses any leftover partial, as a stream's leftover is refused to all
+    dead = LogWriter(out)
+    dead.abandon()
+    with pytest.raises(OutputBusyError, match="recover"):
+        LogWriter(out, stale="refuse")

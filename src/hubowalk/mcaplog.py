@@ -19,11 +19,12 @@ Atomicity. The file is written under the name :func:`partial_path` gives,
 ``OUT.mcap.partial`` beside the target, and renamed into place only when finished: a failed
 run never leaves a half-written file under the requested name and never destroys an existing
 one. While a run writes, it holds a lock on its partial file: a second run on the same output
-is refused (:class:`OutputBusyError`) rather than racing it. A streaming writer
-(:meth:`LogWriter.flush` every second of simulated time) leaves its partial file readable up
-to its last flush if the process is killed; ``hubowalk recover OUT.mcap.partial -o OUT.mcap``
-(:mod:`hubowalk.recover`) turns it into a complete file, and a new run on that output is
-refused until then, so that nothing recoverable is overwritten.
+is refused (:class:`OutputBusyError`) rather than racing it. The partial file of a killed run
+is taken over by the next run on that output, except that of a streaming writer
+(:class:`hubowalk.simlog.SimStream`, marked by :data:`STREAM_MARK`, flushed every second of
+simulated time), which is readable up to its last flush: ``hubowalk recover
+OUT.mcap.partial -o OUT.mcap`` (:mod:`hubowalk.recover`) turns it into a complete file, and a
+new run on that output is refused until then, so that nothing recoverable is overwritten.
 
 Reading. :func:`verify` checks the file's data-section and summary CRCs before anything is
 decoded, and the reader checks every chunk's CRC: a damaged file raises
@@ -137,7 +138,7 @@ class LogWriter:
     """
 
     def __init__(self, path: str | os.PathLike, profile: str = "",
-                 partial: str | None = None) -> None:
+                 partial: str | None = None, stale: str = "replace") -> None:
         import foxglove
         from foxglove.mcap import MCAPWriteOptions
 
@@ -150,7 +151,7 @@ class LogWriter:
         if os.path.isdir(self.path):
             raise LogError(f"{self.path}: is a directory")
         self._tmp = partial or partial_path(self.path)
-        self._lock_fd = _claim(self._tmp, self.path)
+        self._lock_fd = _claim(self._tmp, self.path, stale)
         self._ctx = foxglove.Context()
         try:
             self._writer = foxglove.open_mcap(
@@ -276,8 +277,27 @@ class LogWriter:
         self.close(keep=exc_type is None)
 
 
-def _claim(partial: str, path: str) -> int:
-    """Create ``partial`` (exclusively) and lock it; return the locked descriptor."""
+#: the metadata record that marks a log written as the run goes (its partial file is kept)
+STREAM_MARK = "hubowalk.stream"
+
+
+def _is_stream(partial: str) -> bool:
+    """Whether a partial file was written by a streaming writer (its first records hold the
+    :data:`STREAM_MARK` metadata record, uncompressed)."""
+    try:
+        with open(partial, "rb") as fh:
+            return STREAM_MARK.encode() in fh.read(1 << 16)
+    except OSError:
+        return False
+
+
+def _claim(partial: str, path: str, stale: str = "replace") -> int:
+    """Create ``partial`` (exclusively) and lock it; return the locked descriptor.
+
+    A partial file another process holds is refused. One that nobody holds (a killed run's)
+    is taken over (``stale="replace"``: its run is being done again), unless it is a
+    streamed log (:data:`STREAM_MARK`: what a killed simulation saved, for ``hubowalk
+    recover``) or ``stale="refuse"``."""
     import fcntl
 
     try:
@@ -298,6 +318,17 @@ def _claim(partial: str, path: str) -> int:
         if busy:
             raise OutputBusyError(f"{path}: another run is writing it now ({partial} is "
                                   "locked); choose another output") from None
+        if stale == "replace" and not _is_stream(partial):
+            try:
+                fd = os.open(partial, os.O_WRONLY | os.O_TRUNC)
+            except OSError as exc:
+                raise LogError(f"{path}: cannot write here: {exc.strerror}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                raise OutputBusyError(f"{path}: another run is writing it now") from None
+            return fd
         raise OutputBusyError(f"{path}: {partial} is left from a run that did not finish: "
                               f"recover it (hubowalk recover {partial} -o {path}) or delete it"
                               ) from None

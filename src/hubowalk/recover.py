@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import LogError
-from .mcaplog import ChannelSchema, LogWriter, partial_path
+from .mcaplog import STREAM_MARK, ChannelSchema, LogWriter, partial_path
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,8 @@ def recover(partial: str, out: str) -> Recovered:
     # the output's own partial file is the input: write beside it, then retire it
     with LogWriter(out, partial=out + ".recovering" if own else None) as log:
         for m in meta:
-            log.metadata(m.name, dict(m.metadata))
+            if m.name != STREAM_MARK:           # the file is no longer a stream's partial
+                log.metadata(m.name, dict(m.metadata))
         for a in attachments:
             log.attachment(a.name, a.media_type, a.data, a.log_time)
         for cid, ch in channels.items():

@@ -267,7 +267,7 @@ class SimStream:
     """
 
     def __init__(self, path: str | os.PathLike, tf_rate: float | None = None) -> None:
-        self.log = LogWriter(path)
+        self.log = LogWriter(path, stale="refuse")
         self.tf_rate = tf_rate
         self._started = False
         self._row = 0           # rows written: 0.._row
@@ -284,6 +284,11 @@ class SimStream:
     def _start(self, result: SimResult) -> None:
         from .zmp import PinocchioModel
 
+        from .mcaplog import STREAM_MARK
+
+        # first: what marks this partial file as one to keep for `hubowalk recover`
+        self.log.metadata(STREAM_MARK, {"partial": os.path.basename(self.log.partial_path),
+                                        "flush": "every append (about 1 s of simulation)"})
         write_start(self.log, result)
         self._frames = BodyFrames(result.model)
         self._pm = PinocchioModel(result.model)
