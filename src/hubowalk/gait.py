@@ -32,7 +32,7 @@ y~ across it. With ``tau = (t - t1)/(t2 - t1)``:
 
 The axes are generated independently ("decoupled"), then rotated into the world frame.
 
-**What the paper leaves open** (PAPER-NOTES), chosen here so that every channel is C1:
+**What the paper leaves open** (docs/paper.md), chosen here so that every channel is C1:
 
 - *State handed over.* A step's pelvis starts from the position and velocity the previous
   phase ended with; the paper's conditions fix its end. With constant parameters and no double
@@ -53,6 +53,12 @@ The axes are generated independently ("decoupled"), then rotated into the world 
 - *Stop*: when no step follows, the pelvis finishes its sway, then shifts back to the centre
   line between the feet; along the walking direction it comes to rest ``v T/3`` further on
   with zero velocity and zero acceleration (:meth:`_build_stop`).
+
+**Pelvis modes.** All of the above is ``pelvis: paper`` (the default). ``pelvis: balanced``
+(plan-wide, in ``defaults`` or per step) keeps the ankles, the knots t0 and tm and the frames,
+and chooses the pelvis speeds, the sway and the double support for the ZMP instead
+(:mod:`balance`, :meth:`WalkGenerator._balanced_pelvis`, :meth:`WalkGenerator._balanced_dsp`):
+C2 everywhere but at lift-offs without double support.
 
 **Online.** :class:`WalkGenerator` takes each next step while walking, up to the moment that
 step starts, and is sampled tick by tick with no allocation; :func:`generate` is the batch path
@@ -97,7 +103,7 @@ HEIGHT_FRACTION = 0.9283
 class GaitConfig:
     """Geometry the generator needs: where the ground is for the ankles and pelvis.
 
-    Defaults are the built-in KHR-3 (MODEL-FACTS.md): ankle point 0.083 m above the sole,
+    Defaults are the built-in KHR-3 (models/README.md): ankle point 0.083 m above the sole,
     ankles 0.177 m apart (under the hips), pelvis point 0.640 m high while walking.
     """
 
@@ -110,6 +116,8 @@ class GaitConfig:
     stop_duration: float = 0.8
     pelvis: PelvisMode = "paper"
     balance: bl.BalanceModel = field(default_factory=bl.BalanceModel)
+    #: the leg's reach, hip to ankle (m): the balanced mode keeps the pelvis within it
+    reach: float = 0.6
 
     @classmethod
     def from_plan(cls, plan: Plan, ankle_height: float = 0.083, hip_spacing: float = 0.177,
@@ -122,8 +130,7 @@ class GaitConfig:
         return cls(height=height, ankle_height=ankle_height, foot_spacing=spacing,
                    crossing=plan.crossing, first_swing=plan.first_swing,
                    start_duration=plan.start_duration, stop_duration=plan.stop_duration,
-                   pelvis=plan.pelvis,
-                   )
+                   pelvis=plan.pelvis, reach=reach)
 
 
 @dataclass(frozen=True)
@@ -410,7 +417,9 @@ class WalkGenerator:
     >>> pos = gen.sample(0.5)          # (12,) positions at t = 0.5 s, see CHANNELS
 
     A step is taken when the schedule reaches the end of the previous one (the first one at
-    the end of the start phase); give it any time before that with :meth:`push`. When the
+    the end of the start phase; in the balanced mode the end of the previous swing, as the
+    double support between them is shaped for it); give it any time before that with
+    :meth:`push`. When the
     schedule reaches the end of a step and no step is queued, the generator stops: the stop
     phase brings the robot to rest and it stands still ever after.
     """
@@ -804,27 +813,28 @@ class WalkGenerator:
                                                   tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The pelvis of one swing in the balanced mode (:mod:`balance`), support frame.
 
-        Each axis is a C2 chain of cubics (:func:`balance.zmp_spline`) from the state handed
-        over at t1 (position, speed, acceleration) to the state this step has at t2 in
-        steady walking (:func:`balance.steady_x`, :func:`balance.steady_y`: the ZMP on the
-        support ankle at the knots), keeping the paper's knots:
+        Each axis is a C2 chain of cubics from the state handed over at t1 (position, speed,
+        acceleration) to the position and speed this step has at t2 in steady walking
+        (:func:`balance.steady_x`, :func:`balance.steady_y`, in the frame of the pelvis
+        heading at landing), the end acceleration free; of all such chains, the one whose
+        modelled ZMP stays nearest the support ankle (:func:`balance.zmp_spline`). The
+        paper's knots are kept:
 
-        - x~ (eq. 2): ``P(t0) = 0`` where the swing ankle passes the support ankle; cubics
-          on ``[t1, t0]`` and ``[t0, t2]``, each split once more at its middle (the knots
-          whose speeds carry a change of stride or period: one free speed per knot);
-          without a crossing (or one within :data:`balance.MIN_KNOT_FRACTION` of an end)
-          three cubics over the swing;
-        - y~ (eq. 4): ``P(tm) = Sy`` past the centre line and ``P'(tm) = 0``, with the
-          steady walk's ``Sy`` for the spacing at tm (:func:`balance.steady_y`) held within
-          :func:`balance.sway_limits`; here the whole y~, the centre line's motion in a side
-          step included (so the pelvis does not overshoot the support foot); cubics on
-          ``[t1, tm]`` and ``[tm, t2]`` split once more at their middles; the end
-          acceleration is what the chain gives (the steady walk's when nothing changes), the
-          double support takes it from there.
+        - x~ (eq. 2): ``P(t0) = 0`` where the swing ankle passes the support ankle, with two
+          more knots on each side of it; without a crossing (or one within
+          :data:`balance.MIN_KNOT_FRACTION` of an end) five cubics over the swing. The
+          model's quadratic terms are linearised about the cubic from start to end. A walk in
+          place that is at rest along stays still along;
+        - y~ (eq. 4): ``P'(tm) = 0``, the whole y~ (the centre line's motion in a side step
+          included), two more knots in each half; the sway ``P(tm)`` is what the ZMP wants,
+          pinned into :func:`balance.sway_limits` when outside it.
 
-        When the state handed over has no acceleration to join (no double support before
-        this step: there the ZMP must jump from one sole to the other) the start
-        acceleration is the steady walk's.
+        The legs bound it at the knots: across, no further from the swing ankle than
+        :attr:`balance.BalanceModel.lateral_reach` (at most two knots pinned); along, no
+        further from it than the swing leg reaches (:attr:`GaitConfig.reach`, at that
+        instant's height, the hip a hip spacing across; one knot pinned). When the state
+        handed over has no acceleration to join (no double support before this step: there
+        the ZMP must jump from one sole to the other) the start acceleration is free.
 
         Returns the x~ and y~ sub-pieces, t0 (None when the ankle does not pass), and the
         state ``(p, v, a)`` at t2 (world).
@@ -876,9 +886,30 @@ class WalkGenerator:
         gain = bm.gain_x + bm.quad_xs * sx_pos
         x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
                               np.array([v1[0], v_end[0]]), tx)
-        x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, gain + 2.0 * bm.quad_xx * x0,
-                                         bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
-                                         bm.offset_x)
+        if fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
+                and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0:
+            # in place and at rest along: the pelvis stays (the swing leg's lift moves the
+            # ZMP a few mm, not worth a pelvis that rocks back and forth)
+            x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
+            x_end = (float(p1[0]), 0.0, 0.0)
+        else:
+            lin = (gain + 2.0 * bm.quad_xx * x0, bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
+                   bm.offset_x)
+            x_pieces, x_end, P = _zmp_pieces(knots_x, Ts, *args_x, *lin)
+            # the swing leg's reach: the pelvis no further behind (ahead of) the swing ankle
+            # than the leg reaches at that height with the hip a hip spacing across from it
+            kn = np.asarray(knots_x)
+            ank = (fr.b + fr.f) * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI) - fr.b
+            up = self.config.height - self.config.ankle_height \
+                - step.lift * 0.5 * (1.0 - np.cos(pr.TWO_PI * kn))
+            along = np.sqrt(np.maximum(0.0, (self.config.reach - 0.003) ** 2 - up ** 2
+                                       - (0.5 * self.config.foot_spacing) ** 2))
+            gap = np.abs(P - ank) - along
+            k = int(np.argmax(gap[1:-1])) + 1
+            if gap[k] > 0.0 and k not in fixed_x:
+                fixed_x = {**fixed_x, k: float(ank[k] + np.sign(P[k] - ank[k]) * along[k])}
+                args_x = (args_x[0], args_x[1], fixed_x, {})
+                x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, *lin)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
         knots_y = knots_x if tau0 == 0.5 else _SWAY_KNOTS   # the same pieces when they can
