@@ -144,3 +144,55 @@ def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_p
     assert out.exists() and not os.path.exists(str(out) + ".partial")
     with LogWriter(out):                 # free again once the first is done
         pass
+
+
+def test_a_stream_fed_the_run_as_it_grows_writes_the_whole_run(result, tmp_path):
+    """What the simulator loop hands the stream every second: the log so far (a SimLog of the
+    rows recorded), the events so far, the generator's step records so far."""
+    import dataclasses
+
+    from hubowalk.mcaplog import LogWriter
+    from hubowalk.recording import SimLog
+    from hubowalk.simlog import SimStream, write_simulation
+
+    whole = tmp_path / "whole.mcap"
+    with LogWriter(whole) as log:
+        write_simulation(log, result)
+    t = result.t
+    stream = SimStream(tmp_path / "live.mcap")
+    start = 0
+    for end in list(np.searchsorted(t, np.arange(1.0, t[-1], 1.0))) + [len(t)]:
+        end = int(end)
+        so_far = dataclasses.replace(
+            result, log=SimLog(n=end, cap=result.log.cap, arrays=result.log.arrays),
+            events=[e for e in result.events if e.t <= t[end - 1]],
+            records=tuple(r for r in result.records if r.t1 <= result.log["sched"][end - 1, 0]))
+        stream.append(so_far, start, end)
+        start = end
+    stream.close(result)
+    a, b = _by_topic(whole), _by_topic(tmp_path / "live.mcap")
+    assert set(a) == set(b)
+    for topic in a:
+        assert sorted(a[topic], key=lambda x: (x[0], str(x[1]))) == \
+            sorted(b[topic], key=lambda x: (x[0], str(x[1]))), topic
+
+
+def test_a_killed_writers_partial_is_taken_over_unless_it_is_a_stream(tmp_path):
+    from hubowalk.mcaplog import LogWriter, OutputBusyError, write_poses
+
+    out = tmp_path / "o.mcap"
+    # a plan (or a sweep's run log) killed while writing: the next run does it again
+    dead = LogWriter(out)
+    write_poses(dead.__enter__(), "/p", np.array([0.0]), np.zeros((1, 3)), np.zeros(1))
+    dead.flush()
+    dead.abandon()
+    assert os.path.exists(str(out) + ".partial")
+    with LogWriter(out) as log:
+        write_poses(log, "/p", np.array([0.0, 0.1]), np.ones((2, 3)), np.zeros(2))
+    assert not os.path.exists(str(out) + ".partial")
+    assert len(read_raw(out)["/p"]) == 2
+    # a stream refuses any leftover partial, as a stream's leftover is refused to all
+    dead = LogWriter(out)
+    dead.abandon()
+    with pytest.raises(OutputBusyError, match="recover"):
+        LogWriter(out, stale="refuse")

@@ -235,7 +235,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
         zmp = _zmp_with_progress(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
         with _stage(f"writing {output}"), LogWriter(output) as log:
-            log.metadata("hubowalk", plan_metadata(plan, rate))
+            log.metadata("hubowalk", plan_metadata(plan, rate, model.path))
             attach_plan_source(log, plan)
             write_robot(log, model)
             write_trajectory(log, traj)
@@ -858,7 +858,7 @@ def _exact_sections(path: str, data, topics):
     if found is None:
         return [], set()
     plan, rate, model_path = found
-    model = _load_model(model_path)
+    model = _load_model(model_path, path)   # a model file: as given, else beside the log
     _check_size("check", None, plan.duration * rate + 1)
     traj = generate(plan, rate=rate, config=gait_config(plan, model))
     sections = [(f"analytic (the file's plan): {len(traj.pieces.t_start) - 1} piece "
@@ -999,18 +999,13 @@ def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
             w = csv.writer(fh)
             names = list(columns)
             w.writerow(["time", *names])
-            cells = [columns[n] for n in names]
-            for k in range(len(time)):
-                row = [repr(float(time[k]))]
-                for col in cells:
-                    v = col[k]
-                    if v is None or (isinstance(v, float) and math.isnan(v)):
-                        row.append("")
-                    elif isinstance(v, float):
-                        row.append(repr(v))
-                    else:
-                        row.append(v)
-                w.writerow(row)
+            # column by column (a 1 kHz file has millions of cells): floats as their exact
+            # repr, a missing value (None, NaN) empty, anything else as it is
+            texts = [list(map(repr, np.asarray(time, dtype=float).tolist()))]
+            for n in names:
+                texts.append([("" if v != v else repr(v)) if type(v) is float
+                              else "" if v is None else v for v in columns[n]])
+            w.writerows(zip(*texts))
         publish(tmp, path)
     finally:
         if os.path.exists(tmp):
