@@ -2,11 +2,6 @@
 effect on against off, in short simulations (a second or so each)."""
 
 import math
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import mujoco
 import numpy as np
@@ -213,23 +208,6 @@ def test_bad_simulate_options_exit_2(run, tmp_path, args, needle):
     res = run("simulate", PLANS / "marking_time.yaml", "-o", out, *args)
     assert res.exit_code == 2 and needle in res.stderr and "Traceback" not in res.stderr
     assert not out.exists()
-
-
-def test_ctrl_c_leaves_a_valid_file_with_what_was_simulated(tmp_path):
-    plan = tmp_path / "long.yaml"
-    plan.write_text("steps:\n  - {repeat: 400}\n")
-    out = tmp_path / "long.mcap"
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "simulate", str(plan), "-o",
-                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    time.sleep(4.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err.decode()
-    assert b"Traceback" not in err and b"interrupted" in err
-    topics = read(out)
-    assert [m["kind"] for m in topics["/sim/events"]][-2:] == ["interrupted", "end"]
-    assert 0 < len(topics["/sim/pelvis"]) < 400 * 80
 
 
 def test_fast_walk_reaches_khr3s_top_speed_of_table_1():

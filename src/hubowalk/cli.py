@@ -371,9 +371,8 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
     """
     from .gait import generate
     from .joints import gait_config, plan_joints
-    from .mcaplog import LogWriter
     from .plan import load_plan
-    from .simlog import write_simulation
+    from .simlog import SimStream
     from .simulate import SimOptions, Simulator
     from .terrain import MIN_BUMP_SIZE, BumpError, parse_bump_spec
 
@@ -415,25 +414,25 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
             sim = Simulator(plan, model, options)
         except BumpError as exc:
             raise InputError(f"--seed {seed}: the random course: {exc}") from None
-        log = LogWriter(output)
+        stream = SimStream(output)
     except HubowalkError as exc:
         raise _blame(exc, plan_file, output) from None
 
     total = plan.duration + settle
     result = None
-    try:
-        result = _run_with_progress(sim, total)
-        write_simulation(log, result)
-        log.close(keep=True)
-    except KeyboardInterrupt:
-        # a second Ctrl-C, while writing: keep what is written (a valid, shorter file)
-        log.close(keep=result is not None)
-        err_console.print(f"interrupted while writing; {output} holds what was written"
-                          if result is not None else "interrupted; nothing written")
-        sys.exit(130)
-    except BaseException:
-        log.close(keep=result is not None)
-        raise
+    with _Interrupts() as interrupts:        # Ctrl-C and SIGTERM end the run, never a write
+        try:
+            result = _run_with_progress(
+                sim, total, on_chunk=lambda so_far, a, b: interrupts.shielded(
+                    stream.append, so_far, a, b))
+        except KeyboardInterrupt:            # before the loop began: nothing was simulated
+            stream.close(keep=False)
+            err_console.print("interrupted; nothing written")
+            sys.exit(130)
+        except BaseException:
+            stream.close(keep=False)
+            raise
+        interrupts.shielded(stream.close, result, reraise=False)
     _print_sim_summary(result, output)
     _warn_sway(plan)
     if result.interrupted:
@@ -470,9 +469,59 @@ def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) ->
                              "start on flat ground")
 
 
-def _run_with_progress(sim, total: float):
+class _Interrupts:
+    """Within the block, SIGINT and SIGTERM raise KeyboardInterrupt (the run ends with what
+    was simulated), except inside :meth:`shielded`, which finishes first: a signal never
+    leaves half a chunk in a file."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.pending = False
+
+    def _handler(self, signum, frame) -> None:
+        if self.depth:
+            self.pending = True
+        else:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> "_Interrupts":
+        import signal
+
+        self._old = {sig: signal.signal(sig, self._handler)
+                     for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def shielded(self, fn, *args, reraise: bool = True):
+        """``fn(*args)``, a signal meanwhile raised when it returns (``reraise``) or
+        dropped (the work it would have stopped is done)."""
+        self.depth += 1
+        try:
+            return fn(*args)
+        finally:
+            self.depth -= 1
+            if self.pending and not self.depth:
+                self.pending = False
+                if reraise:
+                    raise KeyboardInterrupt
+
+
+def _run_with_progress(sim, total: float, on_chunk=None):
     if not err_console.is_terminal:
-        return sim.run()
+        # no bar: one line when the loop runs (what a script or a test can wait for)
+        started = []
+
+        def first(sim_t: float, wall: float) -> None:
+            if not started:
+                started.append(True)
+                err_console.print(f"simulating {total:.2f} s", highlight=False)
+
+        return sim.run(progress=first, on_chunk=on_chunk)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("simulating"), BarColumn(),
@@ -485,7 +534,7 @@ def _run_with_progress(sim, total: float):
             bar.update(task, completed=min(sim_t, total), sim=sim_t,
                        speed=sim_t / wall if wall > 0 else 0.0)
 
-        return sim.run(progress=report)
+        return sim.run(progress=report, on_chunk=on_chunk)
 
 
 def _print_sim_summary(result, output: str) -> None:

@@ -132,56 +132,84 @@ class Recorder:
 
 def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: float,
                      left_yaw: int, right_yaw: int) -> None:
-    """Fill the measured ZMP's margin to the polygon of the soles that touch (the third
-    ``zmp`` column; m, positive inside the polygon, negative outside).
+    """Fill the measured ZMP's margin of every row (see :class:`MarginMeter`)."""
+    MarginMeter(soles, contact_force, left_yaw, right_yaw).update(log, 0, log.n)
+
+
+class MarginMeter:
+    """The measured ZMP's margin to the polygon of the soles that touch (the third ``zmp``
+    column; m, positive inside the polygon, negative outside), rows ``a:b`` at a time.
 
     The polygon is fixed over each stretch of rows with the same loaded feet at the same place
-    (to the millimetre), at the first row's pose. With one loaded foot the ZMP is brought into
-    that foot's frame, ``p_local = R(yaw)^T (p - (x, y))``, and measured against the sole's own
-    polygon, all such rows of a foot at once; with two, against the convex hull of both soles
+    (to the millimetre), at the first row's pose; a stretch may go on from one call to the
+    next. With one loaded foot the ZMP is brought into that foot's frame,
+    ``p_local = R(yaw)^T (p - (x, y))``, and measured against the sole's own polygon, all such
+    rows of a foot at once; with two, against the convex hull of both soles
     (:func:`polygon.hull_margin`), all such rows at once.
     """
-    from .zmp import _hull, signed_distance
 
-    n = log.n
-    if n == 0:
-        return
-    A = log.arrays
-    loaded = np.stack([A["ft_left"][:n, 2] > contact_force,
-                       A["ft_right"][:n, 2] > contact_force], 1)          # (n, 2)
-    feet = np.concatenate([A["ankle_left"][:n, :2], A["ref"][:n, left_yaw:left_yaw + 1],
-                           A["ankle_right"][:n, :2], A["ref"][:n, right_yaw:right_yaw + 1]], 1)
-    # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
-    mask = np.repeat(loaded, 3, axis=1)
-    key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
-    change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1
-    first = np.zeros(n, dtype=np.int64)                  # (n,) first row of each row's stretch
-    first[change] = change
-    first = np.maximum.accumulate(first)
-    zmp = A["zmp"][:n, :2]
-    ok = np.isfinite(zmp[:, 0])
-    out = A["zmp"][:, 2]
-    for j, side in enumerate(("left", "right")):
-        rows = np.flatnonzero(ok & loaded[:, j] & ~loaded[:, 1 - j])
-        if rows.size == 0:
-            continue
-        poly = _hull(soles[side])
-        if len(poly) < 3:
-            continue
-        pose = feet[first[rows], 3 * j:3 * j + 3]                          # (k, 3)
-        c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        dx, dy = zmp[rows, 0] - pose[:, 0], zmp[rows, 1] - pose[:, 1]
-        local = np.stack([c * dx + s_ * dy, -s_ * dx + c * dy], 1)          # (k, 2)
-        out[rows] = signed_distance(local, poly)
-    both = np.flatnonzero(ok & loaded[:, 0] & loaded[:, 1])
-    if both.size:
-        starts, which = np.unique(first[both], return_inverse=True)      # (S,), (k,)
-        clouds = []
+    def __init__(self, soles: dict[str, np.ndarray], contact_force: float, left_yaw: int,
+                 right_yaw: int) -> None:
+        from .zmp import _hull
+
+        self.soles = soles
+        self.hulls = {side: _hull(p) for side, p in soles.items()}
+        self.contact_force = contact_force
+        self.left_yaw, self.right_yaw = left_yaw, right_yaw
+        self._start = -1              # first row of the stretch the last row belongs to
+
+    def update(self, log: SimLog, a: int, b: int) -> None:
+        """Fill rows ``a:b`` (``a`` is where the last call ended)."""
+        from .zmp import signed_distance
+
+        if b <= a:
+            return
+        lo = a - 1 if a > 0 else 0                       # one row back: does a stretch go on?
+        A = log.arrays
+        ly, ry = self.left_yaw, self.right_yaw
+        loaded = np.stack([A["ft_left"][lo:b, 2] > self.contact_force,
+                           A["ft_right"][lo:b, 2] > self.contact_force], 1)   # (m, 2)
+        feet = np.concatenate([A["ankle_left"][lo:b, :2], A["ref"][lo:b, ly:ly + 1],
+                               A["ankle_right"][lo:b, :2], A["ref"][lo:b, ry:ry + 1]], 1)
+        # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
+        mask = np.repeat(loaded, 3, axis=1)
+        key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
+        change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1 + lo
+        first = np.full(b - a, a if a == 0 or self._start < 0 else self._start, dtype=np.int64)
+        first[change - a] = change                       # (b - a,) first row of each stretch
+        first = np.maximum.accumulate(first)
+        self._start = int(first[-1])
+        loaded = loaded[a - lo:]                         # (b - a, 2) the rows of this call
+        ankle = (A["ankle_left"], A["ankle_right"])
+        yaw = (ly, ry)
+
+        def pose_at(j: int, rows: np.ndarray) -> np.ndarray:
+            """(k, 3) foot j's x, y, yaw at the given rows."""
+            return np.concatenate([ankle[j][rows, :2], A["ref"][rows, yaw[j]:yaw[j] + 1]], 1)
+
+        zmp = A["zmp"][a:b, :2]
+        ok = np.isfinite(zmp[:, 0])
+        out = A["zmp"][a:b, 2]
         for j, side in enumerate(("left", "right")):
-            pose = feet[starts, 3 * j:3 * j + 3]                           # (S, 3)
+            rows = np.flatnonzero(ok & loaded[:, j] & ~loaded[:, 1 - j])
+            poly = self.hulls[side]
+            if rows.size == 0 or len(poly) < 3:
+                continue
+            pose = pose_at(j, first[rows])                                # (k, 3)
             c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-            sole = soles[side]                                              # (M, 2)
-            x = c[:, None] * sole[None, :, 0] - s_[:, None] * sole[None, :, 1] + pose[:, :1]
-            y = s_[:, None] * sole[None, :, 0] + c[:, None] * sole[None, :, 1] + pose[:, 1:2]
-            clouds.append(np.stack([x, y], axis=2))                         # (S, M, 2)
-        out[both] = hull_margin(zmp[both], np.concatenate(clouds, axis=1), which)
+            dx, dy = zmp[rows, 0] - pose[:, 0], zmp[rows, 1] - pose[:, 1]
+            local = np.stack([c * dx + s_ * dy, -s_ * dx + c * dy], 1)      # (k, 2)
+            out[rows] = signed_distance(local, poly)
+        both = np.flatnonzero(ok & loaded[:, 0] & loaded[:, 1])
+        if both.size:
+            starts, which = np.unique(first[both], return_inverse=True)  # (S,), (k,)
+            clouds = []
+            for j, side in enumerate(("left", "right")):
+                pose = pose_at(j, starts)                                  # (S, 3)
+                c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+                sole = self.soles[side]                                     # (M, 2)
+                x = c[:, None] * sole[None, :, 0] - s_[:, None] * sole[None, :, 1] + pose[:, :1]
+                y = s_[:, None] * sole[None, :, 0] + c[:, None] * sole[None, :, 1] \
+                    + pose[:, 1:2]
+                clouds.append(np.stack([x, y], axis=2))                     # (S, M, 2)
+            out[both] = hull_margin(zmp[both], np.concatenate(clouds, axis=1), which)

@@ -37,7 +37,7 @@ from .kinematics import leg_ik_tick
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .plan import Plan
-from .recording import LogLevel, Recorder, SimLog, measured_margins
+from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
 from .sides import SIDES
 from .simscene import build_scene, random_course
@@ -209,12 +209,17 @@ class Simulator:
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
-            should_stop: Callable[[], bool] | None = None, log: LogLevel = "full") -> SimResult:
+            should_stop: Callable[[], bool] | None = None, log: LogLevel = "full",
+            on_chunk: Callable[[SimResult, int, int], None] | None = None,
+            chunk_time: float = 1.0) -> SimResult:
         """Simulate to the end of the plan, a fall, or ``KeyboardInterrupt`` (which ends the
         run with what was simulated, ``interrupted=True``).
 
         ``log="none"`` keeps only what :meth:`SimResult.summary` needs (see
-        :mod:`recording`); the run itself is the same."""
+        :mod:`recording`); the run itself is the same. ``on_chunk(so_far, a, b)`` is called
+        every ``chunk_time`` seconds of simulated time with the run so far and the range of
+        its log rows that are new and complete (measured margins included): the hook of a
+        log written as the run goes (:class:`hubowalk.simlog.SimStream`)."""
         mujoco, m, d, opt = self.mujoco, self.mj, self.data, self.options
         self._initial_state()
         steps = list(self.plan.steps)
@@ -247,6 +252,19 @@ class Simulator:
         complete = steps_done = 0
         events.append(Event(0.0, "start", -1, f"{len(steps)} steps; controllers: " + (
             ", ".join(c for c in CONTROLLERS if opt.enabled(c)) or "none")))
+        margins = MarginMeter({s: self.model.sole_polygon(s) for s in SIDES},
+                              opt.timing_gains.contact_force, LEFT + 3, RIGHT + 3)
+        chunk_rows = max(1, int(round(chunk_time / dt)))
+        chunked = 0                                  # rows handed to on_chunk so far
+
+        def so_far(wall: float) -> SimResult:
+            return SimResult(plan=self.plan, model=self.model, options=opt,
+                             terrain=self.terrain, log=recorder.log, events=events, fell=fell,
+                             interrupted=interrupted, steps_done=steps_done, wall_time=wall,
+                             nominal_height=self.config.height, joint_names=self.joint_names,
+                             actuator_names=self.actuator_names, records=tuple(gen.records),
+                             hold_times=tuple(schedule.hold_times))
+
         t0_wall = last_report = wallclock.perf_counter()
         try:
             while True:
@@ -302,6 +320,10 @@ class Simulator:
                 if should_stop is not None and should_stop():
                     interrupted = True
                     break
+                if on_chunk is not None and complete - chunked >= chunk_rows:
+                    margins.update(recorder.log, chunked, complete)
+                    on_chunk(so_far(wallclock.perf_counter() - t0_wall), chunked, complete)
+                    chunked = complete
         except KeyboardInterrupt:
             interrupted = True
             recorder.log.n = complete     # drop a row the interrupt left half-written
@@ -310,12 +332,5 @@ class Simulator:
         outcome = "fell" if fell else ("interrupted" if interrupted else "finished")
         events.append(Event(d.time, "end", steps_done, f"{outcome} after {steps_done} of "
                                                       f"{len(steps)} steps"))
-        log_ = recorder.log
-        measured_margins(log_, {s: self.model.sole_polygon(s) for s in SIDES},
-                         opt.timing_gains.contact_force, LEFT + 3, RIGHT + 3)
-        return SimResult(plan=self.plan, model=self.model, options=opt, terrain=self.terrain,
-                         log=log_, events=events, fell=fell, interrupted=interrupted,
-                         steps_done=steps_done, wall_time=wall,
-                         nominal_height=self.config.height, joint_names=self.joint_names,
-                         actuator_names=self.actuator_names, records=tuple(gen.records),
-                         hold_times=tuple(schedule.hold_times))
+        margins.update(recorder.log, chunked, recorder.log.n)
+        return so_far(wall)
