@@ -1,5 +1,5 @@
 """The built-in KHR-3 model: both MuJoCo and Pinocchio load it, and its numbers are the
-documented ones (MODEL-FACTS.md)."""
+documented ones (models/README.md)."""
 
 import json
 import math

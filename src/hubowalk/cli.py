@@ -1072,7 +1072,7 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
 
     Writes DIR/<topic>.csv, the topic without its leading slash and with / replaced by .
     (/plan/ankle/left -> plan.ankle.left.csv). The first column is `time`, seconds from the
-    start; the others are the topic's fields (see INTERFACES.md), SI units.
+    start; the others are the topic's fields (see docs/interfaces.md), SI units.
     """
     from .mcaplog import LogError, list_topics, read_topics
     from .tables import csv_name, table as topic_table

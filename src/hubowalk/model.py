@@ -1,6 +1,6 @@
 """The robot model: the built-in KHR-3 MJCF, or a user's, and the leg geometry read from it.
 
-A model must have the structure INTERFACES.md fixes: a root body on a free joint (the pelvis
+A model must have the structure docs/interfaces.md fixes: a root body on a free joint (the pelvis
 point is its origin) and per leg the chain hip yaw (Z), hip roll (X), hip pitch (Y), knee (Y),
 ankle pitch (Y), ankle roll (X) with joints named ``RHY RHR RHP RKN RAP RAR`` and
 ``LHY ... LAR``; hip yaw, roll and pitch meeting at the hip centre, ankle pitch and roll at the

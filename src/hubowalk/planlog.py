@@ -1,4 +1,4 @@
-"""Writing a planned walk to MCAP: the ``/plan/*`` topics of INTERFACES.md."""
+"""Writing a planned walk to MCAP: the ``/plan/*`` topics of docs/interfaces.md."""
 
 from __future__ import annotations
 

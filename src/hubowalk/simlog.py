@@ -1,4 +1,4 @@
-"""Writing a simulation to MCAP: the ``/sim/*`` topics of INTERFACES.md, the executed
+"""Writing a simulation to MCAP: the ``/sim/*`` topics of docs/interfaces.md, the executed
 references under ``/plan/*``, and the robot and terrain for Foxglove.
 
 :func:`write_simulation` writes a finished run; :class:`SimStream` writes a run as it goes

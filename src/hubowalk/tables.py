@@ -1,6 +1,6 @@
 """Topics as tables: the columns ``hubowalk export csv`` writes, from decoded messages.
 
-One rule per kind of message, so that the CSV columns are the ones INTERFACES.md fixes:
+One rule per kind of message, so that the CSV columns are the ones docs/interfaces.md fixes:
 
 - ``foxglove.PoseInFrame``: ``x y z yaw`` (yaw from the quaternion, unwrapped over time so that
   a walk that turns past 180 degrees stays continuous);
@@ -135,5 +135,5 @@ def _rows_table(data: TopicData, rows: list[dict[str, Any]]) -> Table:
 
 
 def csv_name(topic: str) -> str:
-    """``/plan/ankle/left`` -> ``plan.ankle.left.csv`` (INTERFACES.md)."""
+    """``/plan/ankle/left`` -> ``plan.ankle.left.csv`` (docs/interfaces.md)."""
     return topic.lstrip("/").replace("/", ".") + ".csv"

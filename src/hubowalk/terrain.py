@@ -2,7 +2,7 @@
 
 A bump is an axis-aligned box standing on the floor (``height > 0``) or a pit sunk into it
 (``height < 0``), centred at ``(x, y)`` with extent ``length`` along X and ``width`` along Y,
-all in metres (INTERFACES.md).
+all in metres (docs/interfaces.md).
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ class Bump:
 
     @classmethod
     def from_mapping(cls, values: dict) -> "Bump":
-        """Build from a mapping of the INTERFACES keys, with their defaults."""
+        """Build from a mapping of the bump keys of docs/interfaces.md, with their defaults."""
         unknown = [k for k in values if k not in BUMP_KEYS]
         if unknown:
             raise BumpError(f"unknown key (known: {', '.join(BUMP_KEYS)})", unknown[0])
