@@ -11,7 +11,8 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from hubowalk.kinematics import leg_fk, leg_ik, leg_ik_tick, rot_z
+from hubowalk.kinematics import leg_fk, leg_ik, leg_ik_tick
+from hubowalk.rotations import rot_z
 from hubowalk.model import RobotModel
 
 

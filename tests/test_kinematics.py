@@ -5,7 +5,8 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from hubowalk.kinematics import leg_fk, leg_ik, rot_x, rot_y, rot_z
+from hubowalk.kinematics import leg_fk, leg_ik
+from hubowalk.rotations import rot_x, rot_y, rot_z
 from hubowalk.model import LEG_JOINTS, RobotModel, builtin_path
 
 MODEL = RobotModel.load()

@@ -16,9 +16,10 @@ import numpy as np
 
 from .errors import HubowalkError
 from .gait import LEFT, PELVIS, RIGHT, GaitConfig, StepRecord, Trajectory
-from .kinematics import leg_ik, limit_violation, rot_z
+from .kinematics import leg_ik, limit_violation
 from .model import LEG_JOINTS, RobotModel
 from .plan import Plan
+from .rotations import rot_z, yaw_quat_wxyz
 
 _BASE = {"left": LEFT, "right": RIGHT}
 
@@ -30,14 +31,6 @@ class UnreachableError(HubowalkError):
 def gait_config(plan: Plan, model: RobotModel) -> GaitConfig:
     """The plan's gait geometry on this robot (see :meth:`RobotModel.gait_config`)."""
     return model.gait_config(plan)
-
-
-def yaw_quat_wxyz(yaw: np.ndarray) -> np.ndarray:
-    """(N,) yaw -> (N, 4) quaternions (w, x, y, z) about Z."""
-    q = np.zeros((len(yaw), 4))
-    q[:, 0] = np.cos(0.5 * yaw)
-    q[:, 3] = np.sin(0.5 * yaw)
-    return q
 
 
 @dataclass(frozen=True)

@@ -29,39 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import LegGeometry
-
-
-def rot_x(a: np.ndarray) -> np.ndarray:
-    """Rotations about X: (N,) -> (N, 3, 3)."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
-    R[..., 0, 0] = 1.0
-    R[..., 1, 1], R[..., 1, 2] = c, -s
-    R[..., 2, 1], R[..., 2, 2] = s, c
-    return R
-
-
-def rot_y(a: np.ndarray) -> np.ndarray:
-    """Rotations about Y: (N,) -> (N, 3, 3)."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
-    R[..., 1, 1] = 1.0
-    R[..., 0, 0], R[..., 0, 2] = c, s
-    R[..., 2, 0], R[..., 2, 2] = -s, c
-    return R
-
-
-def rot_z(a: np.ndarray) -> np.ndarray:
-    """Rotations about Z: (N,) -> (N, 3, 3)."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
-    R[..., 2, 2] = 1.0
-    R[..., 0, 0], R[..., 0, 1] = c, -s
-    R[..., 1, 0], R[..., 1, 1] = s, c
-    return R
+from .rotations import rot_x, rot_y, rot_z
 
 
 @dataclass(frozen=True)

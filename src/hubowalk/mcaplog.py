@@ -46,6 +46,7 @@ import numpy as np
 from . import __version__
 from .errors import LogError
 from .protowire import RowEncoder, joint_states, pose_in_frame
+from .rotations import yaw_quaternion
 
 _TIME = {"type": "object", "title": "time",
          "properties": {"sec": {"type": "integer", "minimum": 0},
@@ -121,11 +122,6 @@ def seconds_to_ns(t: float) -> int:
 def to_ns(t: np.ndarray) -> np.ndarray:
     """Seconds (N,) -> nanoseconds (N,) int64."""
     return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
-
-
-def yaw_quaternion(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(z, w) of the quaternion of a rotation by ``yaw`` about Z."""
-    return np.sin(0.5 * yaw), np.cos(0.5 * yaw)
 
 
 class LogWriter:

@@ -12,7 +12,6 @@ Rows hold the state at the start of a control period and the commands sent in it
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 

@@ -16,20 +16,13 @@ from typing import Callable
 import numpy as np
 
 from .errors import HubowalkError
+from .rotations import rpy_quat_wxyz
 
 VIDEO_FORMATS = (".mp4", ".gif", ".png")
 
 
 class RenderError(HubowalkError):
     """The run cannot be rendered (no simulation in the file, no offscreen OpenGL, ...)."""
-
-
-def _quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy], axis=-1)
 
 
 def _terrain(messages: list[dict]):
@@ -86,7 +79,7 @@ def render_run(path: str, out: str, fps: float = 30.0, width: int = 640, height:
     joints = table(data["/sim/joints"]).numeric()
     qpos = np.zeros((len(t), scene.nq))
     qpos[:, :3] = np.column_stack([pel["x"], pel["y"], pel["z"]])
-    qpos[:, 3:7] = _quat(pel["roll"], pel["pitch"], pel["yaw"])
+    qpos[:, 3:7] = rpy_quat_wxyz(pel["roll"], pel["pitch"], pel["yaw"])
     for i in range(1, scene.njnt):
         name = scene.joint(i).name
         key = f"position.{name}"

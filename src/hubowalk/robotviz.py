@@ -20,18 +20,9 @@ import numpy as np
 from .mcaplog import LogWriter, foxglove_schema, json_schema, to_ns
 from .model import RobotModel
 from .protowire import RowEncoder, frame_transforms
+from .rotations import quat_mul, quat_rpy
 
 STRING_SCHEMA = {"data": {"type": "string"}}
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (..., 4) quaternions (w, x, y, z)."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
 
 class BodyFrames:
     """Each body's pose relative to its parent, vectorized over samples.
@@ -72,7 +63,7 @@ class BodyFrames:
                 q = np.zeros((n, 4))
                 q[:, 0] = np.cos(half)
                 q[:, 1:] = np.sin(half)[:, None] * axis
-                quat = _quat_mul(quat, q)
+                quat = quat_mul(quat, q)
             out.append((pos, quat))
         return out
 
@@ -276,10 +267,7 @@ def urdf(model: RobotModel) -> str:
 
 
 def _rpy(quat: np.ndarray) -> str:
-    w, x, y, z = quat
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    roll, pitch, yaw = quat_rpy(*(float(v) for v in quat))
     return f"{roll:.9g} {pitch:.9g} {yaw:.9g}"
 
 

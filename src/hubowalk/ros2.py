@@ -37,6 +37,7 @@ import numpy as np
 
 from .errors import HubowalkError, LogError
 from .mcaplog import TopicData, publish, read_topics
+from .rotations import rpy_quat_wxyz
 
 MAPPING: dict[str, str] = {
     "/plan/joints": "sensor_msgs/msg/JointState", "/sim/joints": "sensor_msgs/msg/JointState",
@@ -125,12 +126,9 @@ class _Bag:
 
 
 def _rpy_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+    """(x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll) (ROS's order)."""
+    w, x, y, z = (float(v) for v in rpy_quat_wxyz(roll, pitch, yaw))
+    return x, y, z, w
 
 
 def _fixed_children(urdf_text: str) -> set[str]:

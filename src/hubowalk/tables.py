@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .mcaplog import TopicData
+from .rotations import quat_rpy
 
 
 @dataclass(frozen=True)
@@ -55,8 +56,7 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
 
 
 def _yaw(q: dict[str, float]) -> float:
-    x, y, z, w = q.get("x", 0.0), q.get("y", 0.0), q.get("z", 0.0), q.get("w", 1.0)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return quat_rpy(q.get("w", 1.0), q.get("x", 0.0), q.get("y", 0.0), q.get("z", 0.0))[2]
 
 
 def table(data: TopicData) -> Table:
