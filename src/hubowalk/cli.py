@@ -12,7 +12,6 @@ import csv
 import math
 import os
 import sys
-import tempfile
 from typing import Sequence
 
 import click
@@ -700,13 +699,11 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
 
     Needs matplotlib: pip install 'hubowalk[plot]'.
     """
-    import tempfile
-
     try:
         import matplotlib  # noqa: F401  (only to tell the user what is missing)
     except ImportError:
         raise InputError("plot needs matplotlib: pip install 'hubowalk[plot]'") from None
-    from .mcaplog import publish
+    from .atomic import atomic_path
     from .plots import FORMATS, load_walk, plot
 
     _check_output(output)
@@ -729,21 +726,12 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
             walk = load_walk(input_file)
         kind = kind or ("zmp" if walk.is_run else "profile")
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
-                                       dir=directory)
+            with atomic_path(output, suffix=ext) as tmp, _reading(input_file), \
+                    _stage(f"drawing {output}"):
+                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
         except OSError as exc:
             raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") \
                 from None
-        os.close(fd)
-        try:
-            with _reading(input_file), _stage(f"drawing {output}"):
-                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
-            publish(tmp, output)
-        except OSError as exc:
-            raise InputError(f"{output}: cannot write: {exc.strerror}") from None
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
     except HubowalkError as exc:
         raise _input_error(exc) from None
     console.print(f"{output}: {kind} of {walk.title}")
@@ -1038,27 +1026,19 @@ def export_group() -> None:
 
 
 def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
-    from .mcaplog import publish
+    from .atomic import atomic_open
 
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial",
-                               dir=directory)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            names = list(columns)
-            w.writerow(["time", *names])
-            # column by column (a 1 kHz file has millions of cells): floats as their exact
-            # repr, a missing value (None, NaN) empty, anything else as it is
-            texts = [list(map(repr, np.asarray(time, dtype=float).tolist()))]
-            for n in names:
-                texts.append([("" if v != v else repr(v)) if type(v) is float
-                              else "" if v is None else v for v in columns[n]])
-            w.writerows(zip(*texts))
-        publish(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        names = list(columns)
+        w.writerow(["time", *names])
+        # column by column (a 1 kHz file has millions of cells): floats as their exact
+        # repr, a missing value (None, NaN) empty, anything else as it is
+        texts = [list(map(repr, np.asarray(time, dtype=float).tolist()))]
+        for n in names:
+            texts.append([("" if v != v else repr(v)) if type(v) is float
+                          else "" if v is None else v for v in columns[n]])
+        w.writerows(zip(*texts))
 
 
 @export_group.command("csv")

@@ -44,6 +44,7 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from . import __version__
+from .atomic import publish
 from .errors import LogError
 from .protowire import RowEncoder, joint_states, pose_in_frame
 from .rotations import yaw_quaternion
@@ -88,15 +89,6 @@ def hubowalk_schema(name: str, properties: dict[str, Any], description: str) -> 
     """The JSON Schema of one of hubowalk's own message types."""
     return {"title": name, "description": description, "type": "object",
             "properties": properties}
-
-
-def publish(tmp: str, path: str) -> None:
-    """Give a finished temporary file the ordinary permissions (umask) and move it into
-    place atomically."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
 
 
 PARTIAL_SUFFIX = ".partial"

@@ -105,54 +105,48 @@ def render_run(path: str, out: str, fps: float = 30.0, width: int = 640, height:
     cam.distance, cam.azimuth, cam.elevation = 2.6, 135.0, -15.0
     frames = []
     writer = None
-    import tempfile
+    from .atomic import atomic_path
 
-    from .mcaplog import publish
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(out)}.", suffix=ext, dir=directory)
-    os.close(fd)
     if ext == ".mp4":
         try:
             import imageio_ffmpeg
         except ImportError:
+            renderer.close()
             raise RenderError("writing .mp4 needs imageio-ffmpeg: pip install "
                               "'hubowalk[plot]' (or write a .gif)") from None
-        writer = imageio_ffmpeg.write_frames(tmp, (width, height), fps=fps, quality=7,
-                                             macro_block_size=1)
-        writer.send(None)
-    done = False
     try:
-        for f in range(n):
-            k = min(int(np.searchsorted(t, times[f])), len(t) - 1)
-            d.qpos[:] = qpos[k]
-            mujoco.mj_forward(scene, d)
-            cam.lookat[:] = (qpos[k, 0], qpos[k, 1], 0.55)
-            renderer.update_scene(d, cam)
-            img = renderer.render()
+        with atomic_path(out, suffix=ext) as tmp:
+            if ext == ".mp4":
+                writer = imageio_ffmpeg.write_frames(tmp, (width, height), fps=fps, quality=7,
+                                                     macro_block_size=1)
+                writer.send(None)
+            for f in range(n):
+                k = min(int(np.searchsorted(t, times[f])), len(t) - 1)
+                d.qpos[:] = qpos[k]
+                mujoco.mj_forward(scene, d)
+                cam.lookat[:] = (qpos[k, 0], qpos[k, 1], 0.55)
+                renderer.update_scene(d, cam)
+                img = renderer.render()
+                if writer is not None:
+                    writer.send(np.ascontiguousarray(img))
+                else:
+                    frames.append(img.copy())
+                if progress is not None:
+                    progress(f + 1, n)
             if writer is not None:
-                writer.send(np.ascontiguousarray(img))
-            else:
-                frames.append(img.copy())
-            if progress is not None:
-                progress(f + 1, n)
-        if writer is not None:
-            writer.close()
-            writer = None
-        if ext in (".gif", ".png"):
-            from PIL import Image
+                writer.close()
+                writer = None
+            if ext in (".gif", ".png"):
+                from PIL import Image
 
-            images = [Image.fromarray(img) for img in frames]
-        if ext == ".png":
-            images[0].save(tmp, format="PNG")
-        elif ext == ".gif":
-            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], loop=0,
-                           duration=int(round(1000 / fps)))
-        publish(tmp, out)
-        done = True
+                images = [Image.fromarray(img) for img in frames]
+            if ext == ".png":
+                images[0].save(tmp, format="PNG")
+            elif ext == ".gif":
+                images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                               loop=0, duration=int(round(1000 / fps)))
     finally:
         if writer is not None:
             writer.close()
         renderer.close()
-        if not done and os.path.exists(tmp):
-            os.unlink(tmp)
     return n

@@ -38,6 +38,7 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import yaml
 
+from .atomic import atomic_open
 from .controllers import CONTROLLERS
 from .errors import HubowalkError, PlanError
 from .plan import _Loader, _suggest
@@ -635,14 +636,10 @@ class ResultsFile:
         self.rows = kept
         if errors or self.dropped_partial:
             # keep only whole, successful rows (the others run again): a new file, renamed in
-            tmp = self.path + ".tmp"
-            with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            with atomic_open(self.path, "w", encoding="utf-8", newline="") as fh:
                 fh.write(self._line(self.columns))
                 for row in kept:
                     fh.write(self._line(row[c] for c in self.columns))
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path)
 
     def append(self, row: dict[str, str]) -> None:
         os.write(self.fd, self._line(row[c] for c in self.columns).encode("utf-8"))
@@ -727,15 +724,11 @@ def summarize(sweep: Sweep, rows: Iterable[dict[str, str]]) -> list[dict[str, st
 
 def write_summary(path: str, columns: Sequence[str], rows: list[dict[str, str]]) -> None:
     """Write summary.csv whole (a temporary file renamed into place)."""
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(columns)
         for row in rows:
             w.writerow([row[c] for c in columns])
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 # --------------------------------------------------------------------------- running
@@ -994,11 +987,9 @@ def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int |
         row, blob = got
         with ctrl_c.held():         # a finished run is recorded whole, and counted
             if blob is not None:
-                path = os.path.join(out_dir, "runs", task.run.file_name())
-                tmp = path + ".part"
-                with open(tmp, "wb") as fh:
+                with atomic_open(os.path.join(out_dir, "runs", task.run.file_name()),
+                                 "wb") as fh:
                     fh.write(blob)
-                os.replace(tmp, path)
             results.append(row)
             ran += 1
         reporter.done(row)

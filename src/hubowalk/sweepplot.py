@@ -98,14 +98,12 @@ def plot_sweep(directory: str, path: str, width: float = 10.0, height: float = 6
                dpi: int = 100) -> str:
     """Draw the sweep in ``directory`` into ``path`` (.png, .svg or .pdf, written whole);
     returns what was drawn, in words."""
-    import tempfile
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .mcaplog import publish
+    from .atomic import atomic_path
 
     table = read_summary(directory)
     if not table.rows:
@@ -154,14 +152,9 @@ def plot_sweep(directory: str, path: str, width: float = 10.0, height: float = 6
         what += f", and a heat map over {' x '.join(table.axes[:2])}"
     fig.tight_layout()
     ext = os.path.splitext(path)[1].lower()
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=ext,
-                               dir=os.path.dirname(os.path.abspath(path)))
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=dpi)
-        publish(tmp, path)
+        with atomic_path(path, suffix=ext) as tmp:
+            fig.savefig(tmp, dpi=dpi)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return what
