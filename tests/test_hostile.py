@@ -340,7 +340,7 @@ def test_a_flipped_byte_in_a_message_is_an_error_not_changed_numbers(logs, tmp_p
 
     src, csvs = logs["plan"]
     plain = tmp_path / "plain.mcap"
-    _rewrite(src, plain, lambda topic, i, m: m, compressed=False)
+    _rewrite(src, plain, compressed=False)
     with open(plain, "rb") as fh:
         first = next(m for _, c, m in reader_of(fh).iter_messages(topics=["/plan/pelvis"]))
     z = _through_protobuf_value(plain, first.data)
@@ -459,10 +459,12 @@ def _through_protobuf(schema, data: bytes, change) -> bytes:
     return json_format.ParseDict(change(msg), cls()).SerializeToString()
 
 
-def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
+def _rewrite(src: Path, dst: Path, change=None, compressed: bool = True,
+             topics: tuple[str, ...] = ()) -> None:
     """Copy an MCAP file with the mcap package alone (schemas, channels, messages,
     attachments, metadata), passing each message (JSON, or protobuf decoded with the file's
-    own descriptors) through ``change(topic, i, msg)``."""
+    own descriptors) of ``topics`` through ``change(topic, i, msg)``; the others are copied
+    as they are."""
     from mcap.writer import CompressionType, Writer
 
     with open(src, "rb") as fh, open(dst, "wb") as out:
@@ -478,7 +480,9 @@ def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
                                                           channel.message_encoding,
                                                           schemas[schema.id])
             i = counts[channel.topic] = counts.get(channel.topic, -1) + 1
-            if schema.encoding == "protobuf":
+            if change is None or channel.topic not in topics:
+                data = message.data
+            elif schema.encoding == "protobuf":
                 data = _through_protobuf(schema, message.data,
                                          lambda m: change(channel.topic, i, m))
             else:
@@ -502,7 +506,7 @@ def test_a_plan_file_is_judged_exactly_and_a_planted_jump_or_kink_is_caught(rate
     cli("plan", plan, "-o", out, "--rate", rate).clean(allowed=(0,))
     cli("check", "continuity", out).clean(allowed=(0,))
     same = tmp_path / "same.mcap"
-    _rewrite(out, same, lambda topic, i, m: m)
+    _rewrite(out, same)
     cli("check", "continuity", same).clean(allowed=(0,))
     k = 3 * int(rate) // 2
 
@@ -519,7 +523,7 @@ def test_a_plan_file_is_judged_exactly_and_a_planted_jump_or_kink_is_caught(rate
     for name, change, signal in (("jump", jump, "/plan/pelvis.x"),
                                  ("kink", kink, "/plan/ankle/left.z")):
         bad = tmp_path / f"{name}.mcap"
-        _rewrite(out, bad, change)
+        _rewrite(out, bad, change, topics=(signal.rsplit(".", 1)[0],))
         res = cli("check", "continuity", bad).clean(allowed=(1,))
         assert signal in res.out, res
 
