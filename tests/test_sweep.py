@@ -178,6 +178,7 @@ def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, 
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
+@pytest.mark.xdist_group("ray")       # one Ray at a time on this machine
 def test_a_local_ray_gives_the_rows_of_the_serial_sweep(course, serial, tmp_path):
     pytest.importorskip("ray")
     _, rows, _ = serial
@@ -187,6 +188,7 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(course, serial, tmp_path
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
+@pytest.mark.xdist_group("ray")
 def test_a_sweep_joins_a_running_ray_cluster_by_its_address(course, serial, tmp_path):
     """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
     ray = pytest.importorskip("ray")
