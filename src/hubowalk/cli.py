@@ -20,6 +20,7 @@ from rich.console import Console
 from rich.table import Table as RichTable
 
 from . import __version__
+from .controllers import CONTROLLERS
 from .errors import HubowalkError
 
 console = Console(highlight=False, width=max(100, Console().width))
@@ -332,7 +333,7 @@ def _print_margins(phases, limit: int = 40) -> None:
               help="A bump or pit: x=..,height=..[,y=..][,length=..][,width=..] in metres "
                    "(negative height: a pit). Repeatable; adds to the plan's terrain:.")
 @click.option("--disable", "disabled", multiple=True, metavar="CONTROLLER",
-              type=click.Choice(["damping", "landing_orientation", "landing_timing", "zmp"]),
+              type=click.Choice(list(CONTROLLERS)),
               help="Switch a controller off (repeatable).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
@@ -432,7 +433,13 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
             stream.close(keep=False)
             raise
         interrupts.shielded(stream.close, result, reraise=False)
-    _print_sim_summary(result, output)
+    from .zmp import planned_margins
+
+    try:      # the plan's own margins, on a 2 ms grid of its pieces, beside the measured
+        planned = planned_margins(plan, model, resolution=0.002)
+    except HubowalkError:
+        planned = None
+    _print_sim_summary(result, output, planned)
     _warn_sway(plan)
     if result.interrupted:
         err_console.print(f"interrupted at t = {result.sim_time:.2f} s; {output} holds the run "
@@ -536,7 +543,7 @@ def _run_with_progress(sim, total: float, on_chunk=None):
         return sim.run(progress=report, on_chunk=on_chunk)
 
 
-def _print_sim_summary(result, output: str) -> None:
+def _print_sim_summary(result, output: str, planned=None) -> None:
     s = result.summary()
     table = RichTable(title=f"{result.plan.name or 'simulation'} -> {output}", show_header=False,
                       box=None, title_justify="left")
@@ -548,10 +555,12 @@ def _print_sim_summary(result, output: str) -> None:
     table.add_row("largest tilt", f"{math.degrees(s['max_tilt']):.1f} deg")
     table.add_row("ZMP margin", f"{s['zmp_margin'] * 1000:+.1f} mm at worst, "
                                 f"{s['zmp_margin_p05'] * 1000:+.1f} mm 5th percentile "
-                                "(single support)")
+                                "(single support, measured)")
+    if planned is not None:
+        table.add_row("", f"{planned.single_worst * 1000:+.1f} mm at worst, "
+                          f"{planned.single_p05 * 1000:+.1f} mm 5th percentile (planned)")
     table.add_row("terrain", f"{len(result.terrain)} bumps and pits")
-    table.add_row("controllers", ", ".join(c for c in ("damping", "landing_orientation",
-                                                       "landing_timing", "zmp")
+    table.add_row("controllers", ", ".join(c for c in CONTROLLERS
                                            if c not in result.options.disable) or "none")
     table.add_row("fell", "[bold red]yes[/]" if result.fell else "no")
     console.print(table)
