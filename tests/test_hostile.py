@@ -112,8 +112,8 @@ def mutated_plan(draw) -> bytes:
     elif kind == "key":
         key = draw(st.sampled_from(["rate", "start_duration", "stop_duration", "height",
                                     "foot_spacing", "terrain", "crossing", "model", "defaults",
-                                    "first_swing", "name", "steps", "periods"]))
-        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["[{x: 0, height: 0.1}]",
+                                    "first_swing", "name", "steps", "periods", "pelvis"]))
+        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["balanced", "paper", "[{x: 0, height: 0.1}]",
                                                         "[{x: 0.84, height: 5e-324}]",
                                                         "/no/such.xml", "[[[]]]"]))
         text = f"{key}: {value}\n" + text
@@ -323,7 +323,7 @@ def test_a_damaged_mcap_is_an_error_naming_it_never_changed_data(data, which, co
     bad.write_bytes(_damage(original, kind, flips, cut))
     if command == "export":
         res = cli("export", "csv", bad, "-o", d / "csv").clean(bad, allowed=(0, 2))
-        if res.code == 0 and kind != "flip":  # flips: see the CRC test below
+        if res.code == 0:  # a byte the reader never uses, or none: the data unchanged
             got = {p.name: p.read_bytes() for p in (d / "csv").iterdir()}
             assert got == csvs, f"{kind} {cut}: exit 0 with changed data"
     else:
@@ -340,7 +340,7 @@ def test_a_flipped_byte_in_a_message_is_an_error_not_changed_numbers(logs, tmp_p
 
     src, csvs = logs["plan"]
     plain = tmp_path / "plain.mcap"
-    _rewrite(src, plain, lambda topic, i, m: m, compressed=False)
+    _rewrite(src, plain, compressed=False)
     with open(plain, "rb") as fh:
         first = next(m for _, c, m in reader_of(fh).iter_messages(topics=["/plan/pelvis"]))
     z = _through_protobuf_value(plain, first.data)
@@ -379,8 +379,20 @@ def test_output_paths_that_cannot_be_written_are_refused_before_the_work(logs, t
     cli("export", "csv", src, "-o", "").clean("-o", allowed=(2,))
     cli("plan", plan, "-o", tmp_path).clean(tmp_path, allowed=(2,))
     cli("plan", plan, "-o", tmp_path / "no" / "dir" / "x.mcap").clean("x.mcap", allowed=(2,))
+    # a directory no one may write in, even root: /sys (where there is one)
+    unwritable = Path("/sys")
+    try:
+        (unwritable / "hubowalk-probe").open("w").close()
+        writable = True
+    except OSError:
+        writable = False
+    if unwritable.is_dir() and not writable:
+        for args in (("plan", plan), ("simulate", plan), ("plot", src), ("render", src),
+                     ("export", "csv", src)):
+            out = unwritable / ("x.png" if args[0] in ("plot", "render") else "x.mcap")
+            cli(*args, "-o", out).clean(out, allowed=(2,))
     if os.geteuid() == 0:
-        return  # root writes anywhere: the read-only cases cannot be staged
+        return  # root writes in any directory: the permission cases cannot be staged
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
@@ -447,10 +459,12 @@ def _through_protobuf(schema, data: bytes, change) -> bytes:
     return json_format.ParseDict(change(msg), cls()).SerializeToString()
 
 
-def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
+def _rewrite(src: Path, dst: Path, change=None, compressed: bool = True,
+             topics: tuple[str, ...] = ()) -> None:
     """Copy an MCAP file with the mcap package alone (schemas, channels, messages,
     attachments, metadata), passing each message (JSON, or protobuf decoded with the file's
-    own descriptors) through ``change(topic, i, msg)``."""
+    own descriptors) of ``topics`` through ``change(topic, i, msg)``; the others are copied
+    as they are."""
     from mcap.writer import CompressionType, Writer
 
     with open(src, "rb") as fh, open(dst, "wb") as out:
@@ -466,7 +480,9 @@ def _rewrite(src: Path, dst: Path, change, compressed: bool = True) -> None:
                                                           channel.message_encoding,
                                                           schemas[schema.id])
             i = counts[channel.topic] = counts.get(channel.topic, -1) + 1
-            if schema.encoding == "protobuf":
+            if change is None or channel.topic not in topics:
+                data = message.data
+            elif schema.encoding == "protobuf":
                 data = _through_protobuf(schema, message.data,
                                          lambda m: change(channel.topic, i, m))
             else:
@@ -490,7 +506,7 @@ def test_a_plan_file_is_judged_exactly_and_a_planted_jump_or_kink_is_caught(rate
     cli("plan", plan, "-o", out, "--rate", rate).clean(allowed=(0,))
     cli("check", "continuity", out).clean(allowed=(0,))
     same = tmp_path / "same.mcap"
-    _rewrite(out, same, lambda topic, i, m: m)
+    _rewrite(out, same)
     cli("check", "continuity", same).clean(allowed=(0,))
     k = 3 * int(rate) // 2
 
@@ -507,7 +523,7 @@ def test_a_plan_file_is_judged_exactly_and_a_planted_jump_or_kink_is_caught(rate
     for name, change, signal in (("jump", jump, "/plan/pelvis.x"),
                                  ("kink", kink, "/plan/ankle/left.z")):
         bad = tmp_path / f"{name}.mcap"
-        _rewrite(out, bad, change)
+        _rewrite(out, bad, change, topics=(signal.rsplit(".", 1)[0],))
         res = cli("check", "continuity", bad).clean(allowed=(1,))
         assert signal in res.out, res
 
@@ -537,3 +553,151 @@ def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_p
         assert not out.exists()
     cli("plan", PLANS / "fig5_crossing.yaml", "-o", out).clean(allowed=(0,))  # then free
     assert mcap_ok(out) and sorted(os.listdir(tmp_path)) == ["walk.mcap"]
+
+
+@st.composite
+def random_plan(draw):
+    """Plans with short phases: periods from 0.2 s, double support up to 90 %, start and stop
+    from 0.1 s, sampled from 20 Hz (a phase may last less than a sample)."""
+    from hubowalk.plan import Plan, Step
+
+    steps = []
+    for _ in range(draw(st.integers(1, 4))):
+        period = draw(st.floats(0.2, 3.0))
+        dsp = draw(st.floats(0.0, 0.9))
+        if period * (1 - dsp) < 0.1 or dsp < 1e-6:
+            dsp = 0.0
+        steps.append(Step(period=period, dsp_ratio=dsp, stride=draw(st.floats(-0.3, 0.5)),
+                          side=draw(st.floats(0.0, 0.2)), turn=draw(st.floats(-0.7, 0.7)),
+                          lift=draw(st.floats(0.0, 0.1))))
+    return Plan(steps=tuple(steps), rate=draw(st.sampled_from([20.0, 50.0, 100.0, 200.0])),
+                start_duration=draw(st.floats(0.1, 2.0)),
+                stop_duration=draw(st.floats(0.1, 2.0)))
+
+
+@settings(max_examples=EXAMPLES or 60, suppress_health_check=[HealthCheck.too_slow])
+@given(plan=random_plan(), where=st.floats(0.05, 0.95))
+def test_the_sampled_check_passes_what_the_exact_check_proves_and_catches_a_plant(plan, where):
+    """The sampled check never flags a plan the exact check proves C1 (phases too short to
+    judge from samples are left to the exact check, and said so), and it catches a 1 mm jump
+    or a 0.05 m/s kink planted in the pelvis height, which the paper holds constant."""
+    import numpy as np
+
+    from hubowalk.continuity import check_pieces, check_samples, short_phases
+    from hubowalk.gait import CHANNELS, generate
+
+    traj = generate(plan)
+    assert all(r.ok for r in check_pieces(traj.pieces, CHANNELS))
+    short = short_phases(traj.pieces.t_start.tolist() + [traj.pieces.end], 1.0 / plan.rate)
+    signals = {c: traj.pos[:, i] for i, c in enumerate(CHANNELS)}
+    bad = [r for r in check_samples(traj.t, signals, short) if not r.ok]
+    assert not bad, bad
+    z = traj.pos[:, CHANNELS.index("pelvis.z")]
+    assert np.ptp(z) < 1e-12                       # the premise: a flat pelvis height
+    k = int(where * (len(traj.t) - 8)) + 4
+    t_mid = 0.5 * (traj.t[k - 1] + traj.t[k])
+    if any(a <= t_mid <= b for a, b in short):
+        return
+    jump = z + np.where(np.arange(len(z)) >= k, 0.001, 0.0)
+    kink = z + np.maximum(traj.t - traj.t[k - 1], 0.0) * 0.05
+    for planted in (jump, kink):
+        (r,) = check_samples(traj.t, {"z": planted}, short)
+        assert not r.ok, r
+
+
+# ---------------------------------------------------------------------- sweep files
+
+SWEEPS = sorted((ROOT / "sweeps").glob("*.yaml"))
+
+
+@st.composite
+def mutated_sweep(draw) -> bytes:
+    """A shipped sweep file with one hostile edit, as for plans."""
+    text = Path(draw(st.sampled_from(SWEEPS))).read_text(encoding="utf-8")
+    kind = draw(st.sampled_from(["number", "char", "byte", "cut", "nest", "key"]))
+    if kind == "number" and list(NUMBER.finditer(text)):
+        spots = list(NUMBER.finditer(text))
+        m = spots[draw(st.integers(0, len(spots) - 1))]
+        text = text[:m.start()] + draw(st.sampled_from(HOSTILE_NUMBERS)) + text[m.end():]
+    elif kind == "char":
+        at = draw(st.integers(0, len(text)))
+        text = text[:at] + draw(st.sampled_from(HOSTILE_TEXT)) + text[at:]
+    elif kind == "cut":
+        text = text[:draw(st.integers(0, len(text)))]
+    elif kind == "nest":
+        text += "\nx: " + "[" * draw(st.sampled_from([50, 1000, 3000])) + "\n"
+    elif kind == "key":
+        key = draw(st.sampled_from(["plans", "seeds", "roughness", "disable", "options", "log",
+                                    "name", "workers"]))
+        text = f"{key}: {draw(st.sampled_from(HOSTILE_NUMBERS + ['[nowhere.yaml]']))}\n" + text
+    data = text.encode("utf-8", "surrogatepass")
+    if kind == "byte":
+        at = draw(st.integers(0, len(data) - 1))
+        data = data[:at] + bytes([data[at] ^ (1 << draw(st.integers(0, 7)))]) + data[at + 1:]
+    return data
+
+
+@settings(max_examples=EXAMPLES or 30, suppress_health_check=[HealthCheck.too_slow,
+                                                             HealthCheck.function_scoped_fixture])
+@given(data=mutated_sweep())
+def test_a_mutated_sweep_file_is_read_or_refused_with_its_file(data, tmp_path_factory):
+    """The sweep file is read (not run here: a hostile one may ask for 10^30 runs) or
+    refused, by the reader and by `hubowalk sweep`, with exit 2 naming it."""
+    from hubowalk.errors import HubowalkError
+    from hubowalk.sweep import parse_sweep
+
+    d = tmp_path_factory.mktemp("sweep")
+    shutil.copytree(PLANS, d / "plans")          # the shipped sweeps name ../plans/...
+    (d / "sweeps").mkdir()
+    sweep = d / "sweeps" / "hostile.yaml"
+    sweep.write_bytes(data)
+    try:
+        parse_sweep(data.decode("utf-8"), os.fspath(sweep))
+    except (UnicodeDecodeError, HubowalkError):
+        cli("sweep", sweep, "-o", d / "out").clean(sweep, allowed=(2,))
+
+
+def test_the_plan_zmp_in_slices_with_a_bar_is_the_zmp_in_one_go(monkeypatch):
+    """`plan` on a terminal computes the ZMP in slices to show progress: the same numbers."""
+    import numpy as np
+
+    from hubowalk import cli as cli_module
+    from hubowalk.gait import generate
+    from hubowalk.joints import gait_config, plan_joints
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.zmp import plan_zmp
+
+    plan, model = load_plan(PLANS / "turning.yaml"), RobotModel.load()
+    traj = generate(plan, config=gait_config(plan, model))
+    joints = plan_joints(model, traj)
+    monkeypatch.setattr(type(cli_module.err_console), "is_terminal", property(lambda s: True))
+    sliced = cli_module._zmp_with_progress(model, traj, joints, chunk=333)
+    assert len(traj.t) > 3 * 333
+    assert np.array_equal(sliced, plan_zmp(model, traj, joints))
+
+
+def test_inputs_that_never_end_are_refused_not_read(tmp_path):
+    """/dev/zero and a named pipe: read, they would never end (or never start)."""
+    fifo = tmp_path / "pipe.mcap"
+    os.mkfifo(fifo)
+    plan = tmp_path / "pipe.yaml"
+    os.mkfifo(plan)
+    ends = [p for p in (Path("/dev/zero"),) if p.exists()]
+    for bad in ends + [fifo, plan]:
+        for args in (("check", "continuity", bad), ("export", "csv", bad, "-o", tmp_path / "c"),
+                     ("plot", bad, "-o", tmp_path / "x.png"),
+                     ("render", bad, "-o", tmp_path / "x.png"),
+                     ("plan", bad, "-o", tmp_path / "x.mcap"),
+                     ("simulate", bad, "-o", tmp_path / "x.mcap")):
+            res = cli(*args).clean(bad, allowed=(2,))
+            assert "regular file" in res.out, res
+
+
+def test_a_plan_with_too_many_bumps_is_refused(tmp_path):
+    plan = tmp_path / "bumpy.yaml"
+    plan.write_text("terrain:\n" + "".join(f"  - {{x: {1 + 0.01 * i:.2f}, height: -0.01, "
+                                           "length: 0.005, width: 0.005}\n" for i in range(201))
+                    + "steps:\n  - {stride: 0.1}\n")
+    res = cli("simulate", plan, "-o", tmp_path / "x.mcap").clean(plan, allowed=(2,))
+    assert "at most 200" in res.out and "terrain" in res.out

@@ -1,5 +1,5 @@
 """The built-in KHR-3 model: both MuJoCo and Pinocchio load it, and its numbers are the
-documented ones (MODEL-FACTS.md)."""
+documented ones (models/README.md)."""
 
 import json
 import math
@@ -153,3 +153,59 @@ def test_a_model_missing_what_the_simulation_needs_is_refused_naming_it(run, tmp
     res = run("simulate", plan, "-o", tmp_path / "run.mcap", "--model", robot)
     assert res.exit_code == 2 and named in res.output and "robot.xml" in res.output, res.output
     assert not (tmp_path / "run.mcap").exists()
+
+
+CUBE_OBJ = "".join(f"v {x} {y} {z}\n" for z in (-0.05, 0.05) for x, y in
+                   ((-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05))) + \
+    "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\n" \
+    "f 3 8 7\nf 4 1 5\nf 4 5 8\n"
+
+
+def test_a_mesh_relative_to_the_model_gives_pinocchio_mujocos_masses(tmp_path, monkeypatch):
+    """A 2 kg box of mesh, whose inertia MuJoCo computes from the mesh file next to the
+    model: run from another folder, Pinocchio's robot has MuJoCo's mass and centre of mass."""
+    from hubowalk.zmp import PinocchioModel
+
+    (tmp_path / "robot" / "meshes").mkdir(parents=True)
+    (tmp_path / "robot" / "meshes" / "cube.obj").write_text(CUBE_OBJ)
+    text = open(builtin_path(), encoding="utf-8").read()
+    text = text.replace("<worldbody>", '<asset><mesh name="cube" file="meshes/cube.obj"/>'
+                        "</asset><worldbody>", 1)
+    text = text.replace('<site name="imu" pos="0 0 0.15"/>', '<site name="imu" pos="0 0 0.15"/>'
+                        '<body name="pack" pos="-0.2 0 0.2"><geom type="mesh" mesh="cube" '
+                        'mass="2"/></body>', 1)
+    (tmp_path / "robot" / "robot.xml").write_text(text)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    model = RobotModel.load(str(tmp_path / "robot" / "robot.xml"))
+    assert model.mass == pytest.approx(57.0)
+    pm = PinocchioModel(model)
+    assert pm.mass == pytest.approx(model.mass, abs=1e-9)
+    d = mujoco.MjData(model.mj)
+    mujoco.mj_forward(model.mj, d)
+    com = pin.centerOfMass(pm.model, pm.model.createData(), pm.q(d.qpos[None])[0])
+    np.testing.assert_allclose(com, d.subtree_com[1], atol=1e-9)
+
+
+def test_a_model_with_a_frame_gives_pinocchio_the_whole_robot(tmp_path):
+    """<frame> (MuJoCo 3) around the torso: Pinocchio's MJCF parser, read directly, leaves
+    the frame's bodies out (29.5 of 55 kg); given MuJoCo's compiled model it has them all,
+    and the centre of mass MuJoCo computes at a bent pose."""
+    from hubowalk.zmp import PinocchioModel
+
+    text = open(builtin_path(), encoding="utf-8").read()
+    text = text.replace('<body name="torso" pos="0 0 0.09">',
+                        '<frame pos="0 0 0.01"><body name="torso" pos="0 0 0.08">', 1)
+    at = text.index('<body name="RHY_link"')
+    robot = tmp_path / "framed.xml"
+    robot.write_text(text[:at] + "</frame>\n" + text[at:])
+    model = RobotModel.load(str(robot))
+    pm = PinocchioModel(model)
+    assert model.mass == pytest.approx(55.0) and pm.mass == pytest.approx(55.0, abs=1e-9)
+    d = mujoco.MjData(model.mj)
+    d.qpos[:] = model.mj.qpos0
+    d.qpos[7:] = np.random.default_rng(0).uniform(-0.3, 0.3, model.mj.nq - 7)
+    mujoco.mj_forward(model.mj, d)
+    com = pin.centerOfMass(pm.model, pm.model.createData(), pm.q(d.qpos[None])[0])
+    np.testing.assert_allclose(com, d.subtree_com[1], atol=1e-12)

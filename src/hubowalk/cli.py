@@ -12,7 +12,6 @@ import csv
 import math
 import os
 import sys
-import tempfile
 from typing import Sequence
 
 import click
@@ -21,6 +20,7 @@ from rich.console import Console
 from rich.table import Table as RichTable
 
 from . import __version__
+from .controllers import CONTROLLERS
 from .errors import HubowalkError
 
 console = Console(highlight=False, width=max(100, Console().width))
@@ -77,11 +77,25 @@ def _check_size(job: str, output: str | None, samples: float) -> None:
 @contextlib.contextmanager
 def _reading(path: str):
     """Turn any failure of a reader on a damaged file into exit 2 naming the file. The
-    library's own errors (HubowalkError) and click's pass through unchanged."""
+    library's own errors (HubowalkError) and click's pass through unchanged. A path that is
+    not a regular file (/dev/zero, a pipe: a read that may never end) is refused first."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        mode = None  # missing or unreadable: the reader says which
+    if mode is not None and not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+        raise InputError(f"{path}: not a regular file")
     try:
         yield
     except (HubowalkError, click.ClickException):
         raise
+    except OSError as exc:
+        if exc.filename is not None and os.path.abspath(os.fsdecode(exc.filename)) != \
+                os.path.abspath(path):
+            raise  # writing an output, not reading the input: the caller names it
+        raise InputError(f"{path}: cannot read it: {exc.strerror or exc}") from None
     except Exception as exc:  # the mcap reader, zstd, lz4, json on a damaged file
         text = str(exc).strip().splitlines()
         raise InputError(f"{path}: not a readable hubowalk file ({type(exc).__name__}"
@@ -201,7 +215,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .planlog import (attach_plan_source, pelvis_reversal, plan_metadata, summary,
                           write_joints, write_trajectory, write_zmp)
     from .robotviz import write_robot, write_tf
-    from .zmp import plan_zmp, support_margins
+    from .zmp import support_margins
 
     _check_output(output)
     click.get_current_context().with_resource(_exclusive(output))
@@ -218,11 +232,10 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
                 joints = plan_joints(model, traj)
         except HubowalkError as exc:
             raise InputError(f"{plan_file}: {exc}") from None
-        with _stage(f"computing the ZMP of {len(traj.t):,} samples (Pinocchio)"):
-            zmp = plan_zmp(model, traj, joints)
+        zmp = _zmp_with_progress(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
         with _stage(f"writing {output}"), LogWriter(output) as log:
-            log.metadata("hubowalk", plan_metadata(plan, rate))
+            log.metadata("hubowalk", plan_metadata(plan, rate, model.path))
             attach_plan_source(log, plan)
             write_robot(log, model)
             write_trajectory(log, traj)
@@ -257,6 +270,37 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             "make up for it")
 
 
+def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
+    """The planned ZMP (N, 2), with a bar on a terminal: computed in slices of ``chunk``
+    samples, which gives the same numbers as in one go (each sample's ZMP is its own)."""
+    import dataclasses
+
+    from .zmp import PinocchioModel, plan_zmp
+
+    n = len(traj.t)
+    if not err_console.is_terminal or n <= chunk:
+        return plan_zmp(model, traj, joints)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
+        TimeRemainingColumn
+
+    pm = PinocchioModel(model)
+    parts = []
+    with Progress(TextColumn("ZMP (Pinocchio)"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("samples"), TimeRemainingColumn(), console=err_console,
+                  transient=True) as bar:
+        task = bar.add_task("zmp", total=n)
+        for a in range(0, n, chunk):
+            b = min(n, a + chunk)
+            part = dataclasses.replace(traj, t=traj.t[a:b], pos=traj.pos[a:b],
+                                       vel=traj.vel[a:b])
+            jpart = dataclasses.replace(joints, t=joints.t[a:b], q=joints.q[a:b],
+                                        root_pos=joints.root_pos[a:b],
+                                        root_quat=joints.root_quat[a:b])
+            parts.append(plan_zmp(model, part, jpart, pm))
+            bar.update(task, completed=b)
+    return np.concatenate(parts)
+
+
 def _warn_sway(plan) -> None:
     from .plan import sway_warnings
 
@@ -289,7 +333,7 @@ def _print_margins(phases, limit: int = 40) -> None:
               help="A bump or pit: x=..,height=..[,y=..][,length=..][,width=..] in metres "
                    "(negative height: a pit). Repeatable; adds to the plan's terrain:.")
 @click.option("--disable", "disabled", multiple=True, metavar="CONTROLLER",
-              type=click.Choice(["damping", "landing_orientation", "landing_timing", "zmp"]),
+              type=click.Choice(list(CONTROLLERS)),
               help="Switch a controller off (repeatable).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
@@ -327,9 +371,8 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
     """
     from .gait import generate
     from .joints import gait_config, plan_joints
-    from .mcaplog import LogWriter
     from .plan import load_plan
-    from .simlog import write_simulation
+    from .simlog import SimStream
     from .simulate import SimOptions, Simulator
     from .terrain import MIN_BUMP_SIZE, BumpError, parse_bump_spec
 
@@ -341,6 +384,11 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                          "for flat ground)")
     try:
         plan = load_plan(plan_file)
+        from .plan import MAX_TERRAIN
+
+        if len(bumps) + len(plan.terrain) > MAX_TERRAIN:
+            raise InputError(f"--bump: {len(bumps)} bumps and pits (and {len(plan.terrain)} in "
+                             f"the plan); at most {MAX_TERRAIN} in all")
         parsed = []
         for spec in bumps:
             try:
@@ -366,26 +414,32 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
             sim = Simulator(plan, model, options)
         except BumpError as exc:
             raise InputError(f"--seed {seed}: the random course: {exc}") from None
-        log = LogWriter(output)
+        stream = SimStream(output)
     except HubowalkError as exc:
         raise _blame(exc, plan_file, output) from None
 
     total = plan.duration + settle
     result = None
-    try:
-        result = _run_with_progress(sim, total)
-        write_simulation(log, result)
-        log.close(keep=True)
-    except KeyboardInterrupt:
-        # a second Ctrl-C, while writing: keep what is written (a valid, shorter file)
-        log.close(keep=result is not None)
-        err_console.print(f"interrupted while writing; {output} holds what was written"
-                          if result is not None else "interrupted; nothing written")
-        sys.exit(130)
-    except BaseException:
-        log.close(keep=result is not None)
-        raise
-    _print_sim_summary(result, output)
+    with _Interrupts() as interrupts:        # Ctrl-C and SIGTERM end the run, never a write
+        try:
+            result = _run_with_progress(
+                sim, total, on_chunk=lambda so_far, a, b: interrupts.shielded(
+                    stream.append, so_far, a, b))
+        except KeyboardInterrupt:            # before the loop began: nothing was simulated
+            stream.close(keep=False)
+            err_console.print("interrupted; nothing written")
+            sys.exit(130)
+        except BaseException:
+            stream.close(keep=False)
+            raise
+        interrupts.shielded(stream.close, result, reraise=False)
+    from .zmp import planned_margins
+
+    try:      # the plan's own margins, on a 2 ms grid of its pieces, beside the measured
+        planned = planned_margins(plan, model, resolution=0.002)
+    except HubowalkError:
+        planned = None
+    _print_sim_summary(result, output, planned)
     _warn_sway(plan)
     if result.interrupted:
         err_console.print(f"interrupted at t = {result.sim_time:.2f} s; {output} holds the run "
@@ -421,9 +475,59 @@ def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) ->
                              "start on flat ground")
 
 
-def _run_with_progress(sim, total: float):
+class _Interrupts:
+    """Within the block, SIGINT and SIGTERM raise KeyboardInterrupt (the run ends with what
+    was simulated), except inside :meth:`shielded`, which finishes first: a signal never
+    leaves half a chunk in a file."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.pending = False
+
+    def _handler(self, signum, frame) -> None:
+        if self.depth:
+            self.pending = True
+        else:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> "_Interrupts":
+        import signal
+
+        self._old = {sig: signal.signal(sig, self._handler)
+                     for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def shielded(self, fn, *args, reraise: bool = True):
+        """``fn(*args)``, a signal meanwhile raised when it returns (``reraise``) or
+        dropped (the work it would have stopped is done)."""
+        self.depth += 1
+        try:
+            return fn(*args)
+        finally:
+            self.depth -= 1
+            if self.pending and not self.depth:
+                self.pending = False
+                if reraise:
+                    raise KeyboardInterrupt
+
+
+def _run_with_progress(sim, total: float, on_chunk=None):
     if not err_console.is_terminal:
-        return sim.run()
+        # no bar: one line when the loop runs (what a script or a test can wait for)
+        started = []
+
+        def first(sim_t: float, wall: float) -> None:
+            if not started:
+                started.append(True)
+                err_console.print(f"simulating {total:.2f} s", highlight=False)
+
+        return sim.run(progress=first, on_chunk=on_chunk)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("simulating"), BarColumn(),
@@ -436,10 +540,10 @@ def _run_with_progress(sim, total: float):
             bar.update(task, completed=min(sim_t, total), sim=sim_t,
                        speed=sim_t / wall if wall > 0 else 0.0)
 
-        return sim.run(progress=report)
+        return sim.run(progress=report, on_chunk=on_chunk)
 
 
-def _print_sim_summary(result, output: str) -> None:
+def _print_sim_summary(result, output: str, planned=None) -> None:
     s = result.summary()
     table = RichTable(title=f"{result.plan.name or 'simulation'} -> {output}", show_header=False,
                       box=None, title_justify="left")
@@ -451,10 +555,12 @@ def _print_sim_summary(result, output: str) -> None:
     table.add_row("largest tilt", f"{math.degrees(s['max_tilt']):.1f} deg")
     table.add_row("ZMP margin", f"{s['zmp_margin'] * 1000:+.1f} mm at worst, "
                                 f"{s['zmp_margin_p05'] * 1000:+.1f} mm 5th percentile "
-                                "(single support)")
+                                "(single support, measured)")
+    if planned is not None:
+        table.add_row("", f"{planned.single_worst * 1000:+.1f} mm at worst, "
+                          f"{planned.single_p05 * 1000:+.1f} mm 5th percentile (planned)")
     table.add_row("terrain", f"{len(result.terrain)} bumps and pits")
-    table.add_row("controllers", ", ".join(c for c in ("damping", "landing_orientation",
-                                                       "landing_timing", "zmp")
+    table.add_row("controllers", ", ".join(c for c in CONTROLLERS
                                            if c not in result.options.disable) or "none")
     table.add_row("fell", "[bold red]yes[/]" if result.fell else "no")
     console.print(table)
@@ -536,7 +642,7 @@ class _SweepProgress:
         self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("runs, {task.fields[falls]} falls, "
                                        "{task.fields[errors]} errors"),
-                            TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
+                            TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("left"),
                             console=err_console, transient=True)
         self.bar.start()
         self.task = self.bar.add_task("sweep", total=self.todo, falls=0, errors=0)
@@ -602,16 +708,15 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
 
     Needs matplotlib: pip install 'hubowalk[plot]'.
     """
-    import tempfile
-
     try:
         import matplotlib  # noqa: F401  (only to tell the user what is missing)
     except ImportError:
         raise InputError("plot needs matplotlib: pip install 'hubowalk[plot]'") from None
-    from .mcaplog import publish
+    from .atomic import atomic_path
     from .plots import FORMATS, load_walk, plot
 
     _check_output(output)
+    click.get_current_context().with_resource(_exclusive(output))
     ext = os.path.splitext(output)[1].lower()
     if ext not in FORMATS:
         raise InputError(f"{output}: the figure must be .png, .svg or .pdf")
@@ -630,21 +735,12 @@ def plot_cmd(input_file: str, output: str, kind: str | None, size, dpi: int) -> 
             walk = load_walk(input_file)
         kind = kind or ("zmp" if walk.is_run else "profile")
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(output)}.", suffix=ext,
-                                       dir=directory)
+            with atomic_path(output, suffix=ext) as tmp, _reading(input_file), \
+                    _stage(f"drawing {output}"):
+                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
         except OSError as exc:
             raise InputError(f"{output}: cannot write in {directory}: {exc.strerror}") \
                 from None
-        os.close(fd)
-        try:
-            with _reading(input_file), _stage(f"drawing {output}"):
-                plot(walk, kind, tmp, width=size[0], height=size[1], dpi=dpi)
-            publish(tmp, output)
-        except OSError as exc:
-            raise InputError(f"{output}: cannot write: {exc.strerror}") from None
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
     except HubowalkError as exc:
         raise _input_error(exc) from None
     console.print(f"{output}: {kind} of {walk.title}")
@@ -672,6 +768,8 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     """
     _check_output(output)
     ext = os.path.splitext(output)[1].lower()
+    if ext in (".png", ".gif", ".mp4"):
+        click.get_current_context().with_resource(_exclusive(output))
     needs = {".png": ("PIL", "Pillow"), ".gif": ("PIL", "Pillow"),
              ".mp4": ("imageio_ffmpeg", "imageio-ffmpeg")}.get(ext)
     if needs is not None:
@@ -731,6 +829,8 @@ CONTROLLER_EVENTS = ("landing_hold_start", "landing_hold_end", "early_touch_down
 def _is_mcap(path: str) -> bool:
     from .mcaplog import is_mcap
 
+    with _reading(path):  # refuses a pipe or a device before is_mcap opens it
+        pass
     return is_mcap(path)
 
 
@@ -749,6 +849,25 @@ def _report_table(title: str, reports) -> RichTable:
                       f"{r.vel_jump:.2g}", f"{r.vel_time:.3f}", f"{r.vel_tol:.1g}",
                       "ok" if r.ok else "[bold red]BROKEN[/]")
     return table
+
+
+def _short_phases_of_file(data) -> list[tuple[float, float]]:
+    """The phases of the file's /plan/steps (start, swings split at t0, double supports,
+    stop) too short for the sampled check at the file's sample period."""
+    from .continuity import short_phases
+
+    if "/plan/steps" not in data or "/plan/pelvis" not in data:
+        return []
+    t = data["/plan/pelvis"].t
+    if len(t) < 2:
+        return []
+    bounds = [float(t[0]), float(t[-1])]
+    for m in data["/plan/steps"].messages:
+        for key in ("t1", "t0", "t2"):
+            v = m.get(key)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                bounds.append(float(v))
+    return short_phases(bounds, float(np.median(np.diff(t))))
 
 
 def _plan_of_file(path: str):
@@ -785,7 +904,7 @@ def _exact_sections(path: str, data, topics):
     if found is None:
         return [], set()
     plan, rate, model_path = found
-    model = _load_model(model_path)
+    model = _load_model(model_path, path)   # a model file: as given, else beside the log
     _check_size("check", None, plan.duration * rate + 1)
     traj = generate(plan, rate=rate, config=gait_config(plan, model))
     sections = [(f"analytic (the file's plan): {len(traj.pieces.t_start) - 1} piece "
@@ -831,7 +950,7 @@ def check_continuity(input_file: str) -> None:
     Prints a table (signal, largest jump, where) and exits 1, naming the worst offenders,
     when any signal is broken.
     """
-    from .continuity import check_pieces, check_samples
+    from .continuity import MIN_PHASE_SAMPLES, check_pieces, check_samples, short_phases
 
     sections = []
     try:
@@ -858,6 +977,11 @@ def check_continuity(input_file: str) -> None:
                 raise InputError(f"{input_file}: no trajectory topics to check (looked for "
                                  f"{', '.join(CHECKED_TOPICS)})")
             exact = _exact_sections(input_file, data, topics)
+            short = _short_phases_of_file(data)
+            if short:
+                exclude += short
+                console.print(f"{len(short)} phases shorter than {MIN_PHASE_SAMPLES} samples "
+                              "are not judged from the samples (see hubowalk.continuity)")
             sections += exact[0]
             for topic in topics:
                 if topic in exact[1]:
@@ -879,9 +1003,13 @@ def check_continuity(input_file: str) -> None:
             traj = generate(plan)
             sections.append((f"analytic: {len(traj.pieces.t_start) - 1} piece boundaries",
                              check_pieces(traj.pieces, CHANNELS)))
-            sections.append((f"sampled at {plan.rate:g} Hz: {len(traj.t)} samples",
+            short = short_phases(traj.pieces.t_start.tolist() + [traj.pieces.end],
+                                 1.0 / plan.rate)
+            note = (f"; {len(short)} phases shorter than {MIN_PHASE_SAMPLES} samples not "
+                    "judged (the analytic check above is exact)") if short else ""
+            sections.append((f"sampled at {plan.rate:g} Hz: {len(traj.t)} samples{note}",
                              check_samples(traj.t, {c: traj.pos[:, i]
-                                                    for i, c in enumerate(CHANNELS)})))
+                                                    for i, c in enumerate(CHANNELS)}, short)))
     except HubowalkError as exc:
         raise _blame(exc, input_file) from None
     broken = []
@@ -907,32 +1035,19 @@ def export_group() -> None:
 
 
 def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
-    from .mcaplog import publish
+    from .atomic import atomic_open
 
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".partial",
-                               dir=directory)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            names = list(columns)
-            w.writerow(["time", *names])
-            cells = [columns[n] for n in names]
-            for k in range(len(time)):
-                row = [repr(float(time[k]))]
-                for col in cells:
-                    v = col[k]
-                    if v is None or (isinstance(v, float) and math.isnan(v)):
-                        row.append("")
-                    elif isinstance(v, float):
-                        row.append(repr(v))
-                    else:
-                        row.append(v)
-                w.writerow(row)
-        publish(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        names = list(columns)
+        w.writerow(["time", *names])
+        # column by column (a 1 kHz file has millions of cells): floats as their exact
+        # repr, a missing value (None, NaN) empty, anything else as it is
+        texts = [list(map(repr, np.asarray(time, dtype=float).tolist()))]
+        for n in names:
+            texts.append([("" if v != v else repr(v)) if type(v) is float
+                          else "" if v is None else v for v in columns[n]])
+        w.writerows(zip(*texts))
 
 
 @export_group.command("csv")
@@ -946,7 +1061,7 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
 
     Writes DIR/<topic>.csv, the topic without its leading slash and with / replaced by .
     (/plan/ankle/left -> plan.ankle.left.csv). The first column is `time`, seconds from the
-    start; the others are the topic's fields (see INTERFACES.md), SI units.
+    start; the others are the topic's fields (see docs/interfaces.md), SI units.
     """
     from .mcaplog import LogError, list_topics, read_topics
     from .tables import csv_name, table as topic_table

@@ -19,11 +19,12 @@ Atomicity. The file is written under the name :func:`partial_path` gives,
 ``OUT.mcap.partial`` beside the target, and renamed into place only when finished: a failed
 run never leaves a half-written file under the requested name and never destroys an existing
 one. While a run writes, it holds a lock on its partial file: a second run on the same output
-is refused (:class:`OutputBusyError`) rather than racing it. A streaming writer
-(:meth:`LogWriter.flush` every second of simulated time) leaves its partial file readable up
-to its last flush if the process is killed; ``hubowalk recover OUT.mcap.partial -o OUT.mcap``
-(:mod:`hubowalk.recover`) turns it into a complete file, and a new run on that output is
-refused until then, so that nothing recoverable is overwritten.
+is refused (:class:`OutputBusyError`) rather than racing it. The partial file of a killed run
+is taken over by the next run on that output, except that of a streaming writer
+(:class:`hubowalk.simlog.SimStream`, marked by :data:`STREAM_MARK`, flushed every second of
+simulated time), which is readable up to its last flush: ``hubowalk recover
+OUT.mcap.partial -o OUT.mcap`` (:mod:`hubowalk.recover`) turns it into a complete file, and a
+new run on that output is refused until then, so that nothing recoverable is overwritten.
 
 Reading. :func:`verify` checks the file's data-section and summary CRCs before anything is
 decoded, and the reader checks every chunk's CRC: a damaged file raises
@@ -43,8 +44,10 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from . import __version__
+from .atomic import publish
 from .errors import LogError
 from .protowire import RowEncoder, joint_states, pose_in_frame
+from .rotations import yaw_quaternion
 
 _TIME = {"type": "object", "title": "time",
          "properties": {"sec": {"type": "integer", "minimum": 0},
@@ -88,15 +91,6 @@ def hubowalk_schema(name: str, properties: dict[str, Any], description: str) -> 
             "properties": properties}
 
 
-def publish(tmp: str, path: str) -> None:
-    """Give a finished temporary file the ordinary permissions (umask) and move it into
-    place atomically."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-
-
 PARTIAL_SUFFIX = ".partial"
 
 
@@ -122,11 +116,6 @@ def to_ns(t: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
 
 
-def yaw_quaternion(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(z, w) of the quaternion of a rotation by ``yaw`` about Z."""
-    return np.sin(0.5 * yaw), np.cos(0.5 * yaw)
-
-
 class LogWriter:
     """An MCAP file being written; published under ``path`` only when closed with keep.
 
@@ -137,7 +126,7 @@ class LogWriter:
     """
 
     def __init__(self, path: str | os.PathLike, profile: str = "",
-                 partial: str | None = None) -> None:
+                 partial: str | None = None, stale: str = "replace") -> None:
         import foxglove
         from foxglove.mcap import MCAPWriteOptions
 
@@ -150,7 +139,7 @@ class LogWriter:
         if os.path.isdir(self.path):
             raise LogError(f"{self.path}: is a directory")
         self._tmp = partial or partial_path(self.path)
-        self._lock_fd = _claim(self._tmp, self.path)
+        self._lock_fd = _claim(self._tmp, self.path, stale)
         self._ctx = foxglove.Context()
         try:
             self._writer = foxglove.open_mcap(
@@ -276,8 +265,27 @@ class LogWriter:
         self.close(keep=exc_type is None)
 
 
-def _claim(partial: str, path: str) -> int:
-    """Create ``partial`` (exclusively) and lock it; return the locked descriptor."""
+#: the metadata record that marks a log written as the run goes (its partial file is kept)
+STREAM_MARK = "hubowalk.stream"
+
+
+def _is_stream(partial: str) -> bool:
+    """Whether a partial file was written by a streaming writer (its first records hold the
+    :data:`STREAM_MARK` metadata record, uncompressed)."""
+    try:
+        with open(partial, "rb") as fh:
+            return STREAM_MARK.encode() in fh.read(1 << 16)
+    except OSError:
+        return False
+
+
+def _claim(partial: str, path: str, stale: str = "replace") -> int:
+    """Create ``partial`` (exclusively) and lock it; return the locked descriptor.
+
+    A partial file another process holds is refused. One that nobody holds (a killed run's)
+    is taken over (``stale="replace"``: its run is being done again), unless it is a
+    streamed log (:data:`STREAM_MARK`: what a killed simulation saved, for ``hubowalk
+    recover``) or ``stale="refuse"``."""
     import fcntl
 
     try:
@@ -298,6 +306,17 @@ def _claim(partial: str, path: str) -> int:
         if busy:
             raise OutputBusyError(f"{path}: another run is writing it now ({partial} is "
                                   "locked); choose another output") from None
+        if stale == "replace" and not _is_stream(partial):
+            try:
+                fd = os.open(partial, os.O_WRONLY | os.O_TRUNC)
+            except OSError as exc:
+                raise LogError(f"{path}: cannot write here: {exc.strerror}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                raise OutputBusyError(f"{path}: another run is writing it now") from None
+            return fd
         raise OutputBusyError(f"{path}: {partial} is left from a run that did not finish: "
                               f"recover it (hubowalk recover {partial} -o {path}) or delete it"
                               ) from None
@@ -467,7 +486,8 @@ class _Decoders:
             decode = self._pb.decoder_for(enc, schema)
             if decode is None:
                 raise LogError(f"channel {channel.topic}: protobuf without a protobuf schema")
-            fn = lambda data, d=decode: message_dict(d(data))      # noqa: E731
+            convert = _FAST.get(schema.name, message_dict) if schema else message_dict
+            fn = lambda data, d=decode, c=convert: c(d(data))      # noqa: E731
         else:
             raise LogError(f"channel {channel.topic}: message encoding {enc!r} is not one "
                            "hubowalk reads (json, protobuf)")
@@ -543,14 +563,58 @@ def message_dict(msg: Any) -> Any:
     return out
 
 
+def _stamp(ts: Any) -> dict[str, int]:
+    return {"sec": ts.seconds, "nsec": ts.nanos}
+
+
+def _pose_in_frame(m: Any) -> dict[str, Any]:
+    """``foxglove.PoseInFrame`` as :func:`message_dict` gives it, by attribute access (10x
+    faster than walking the descriptor: a 1 kHz file has hundreds of thousands)."""
+    p, o = m.pose.position, m.pose.orientation
+    return {"timestamp": _stamp(m.timestamp), "frame_id": m.frame_id,
+            "pose": {"position": {"x": p.x, "y": p.y, "z": p.z},
+                     "orientation": {"x": o.x, "y": o.y, "z": o.z, "w": o.w}}}
+
+
+def _joint_states(m: Any) -> dict[str, Any]:
+    """``foxglove.JointStates`` as :func:`message_dict` gives it (unset values None)."""
+    joints = []
+    for j in m.joints:
+        has = j.HasField
+        joints.append({"name": j.name,
+                       "position": j.position if has("position") else None,
+                       "velocity": j.velocity if has("velocity") else None,
+                       "acceleration": j.acceleration if has("acceleration") else None,
+                       "effort": j.effort if has("effort") else None})
+    return {"timestamp": _stamp(m.timestamp), "joints": joints}
+
+
+def _frame_transforms(m: Any) -> dict[str, Any]:
+    """``foxglove.FrameTransforms`` as :func:`message_dict` gives it."""
+    out = []
+    for tf in m.transforms:
+        tr, r = tf.translation, tf.rotation
+        out.append({"timestamp": _stamp(tf.timestamp), "parent_frame_id": tf.parent_frame_id,
+                    "child_frame_id": tf.child_frame_id,
+                    "translation": {"x": tr.x, "y": tr.y, "z": tr.z},
+                    "rotation": {"x": r.x, "y": r.y, "z": r.z, "w": r.w}})
+    return {"transforms": out}
+
+
+_FAST: dict[str, Callable[[Any], dict[str, Any]]] = {
+    "foxglove.PoseInFrame": _pose_in_frame, "foxglove.JointStates": _joint_states,
+    "foxglove.FrameTransforms": _frame_transforms}
+
+
 def _reader_errors(path: str, exc: Exception) -> LogError:
     return DamagedLogError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})")
 
 
-def iter_messages(path: str, topics: Iterable[str] | None = None
+def iter_messages(path: str, topics: Iterable[str] | None = None, ordered: bool = True
                   ) -> Iterator[tuple[str, str, int, Any]]:
     """(topic, schema name, log time ns, message as a dict) for every message, in log-time
-    order, after :func:`verify`; every chunk's CRC is checked as it is read."""
+    order (``ordered``; else in the file's order), after :func:`verify`; every chunk's CRC is
+    checked as it is read."""
     from mcap.reader import make_reader
 
     verify(path)
@@ -559,7 +623,8 @@ def iter_messages(path: str, topics: Iterable[str] | None = None
         try:
             reader = make_reader(fh, validate_crcs=True)
             for schema, channel, message in reader.iter_messages(
-                    topics=list(topics) if topics is not None else None):
+                    topics=list(topics) if topics is not None else None,
+                    log_time_order=ordered):
                 decode = decoders.get(channel, schema)
                 yield (channel.topic, schema.name if schema else "", message.log_time,
                        decode(message.data))
@@ -574,12 +639,19 @@ def read_topics(path: str, topics: Iterable[str] | None = None) -> dict[str, Top
     times: dict[str, list[int]] = {}
     msgs: dict[str, list[dict[str, Any]]] = {}
     schemas: dict[str, str] = {}
-    for topic, schema, t_ns, message in iter_messages(path, topics):
+    for topic, schema, t_ns, message in iter_messages(path, topics, ordered=False):
         times.setdefault(topic, []).append(t_ns)
         msgs.setdefault(topic, []).append(message)
         schemas[topic] = schema
-    return {topic: TopicData(topic, schemas[topic], np.array(times[topic], dtype=np.int64) / 1e9,
-                             msgs[topic]) for topic in times}
+    out = {}
+    for topic in times:
+        t = np.array(times[topic], dtype=np.int64)
+        m = msgs[topic]
+        if np.any(np.diff(t) < 0):          # another writer's order: by time, stably
+            order = np.argsort(t, kind="stable")
+            t, m = t[order], [m[i] for i in order.tolist()]
+        out[topic] = TopicData(topic, schemas[topic], t / 1e9, m)
+    return out
 
 
 def list_topics(path: str) -> dict[str, tuple[str, int]]:

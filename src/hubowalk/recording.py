@@ -3,20 +3,21 @@
 Two levels (``Simulator.run(log=...)``):
 
 - ``"full"``: everything the ``/sim/*`` topics carry (:data:`FULL`);
-- ``"none"``: only what :meth:`SimResult.summary` needs (:data:`SUMMARY`): time, pelvis,
-  tilt, feet, F/T, ZMP and support; the fast path of sweeps, which write no log.
+- ``"none"``: only what :meth:`SimResult.summary` needs (:data:`SUMMARY`): time, pelvis
+  position (its roll, pitch and yaw columns stay NaN), tilt, feet, F/T, ZMP and support; the
+  fast path of sweeps, which write no log.
 
 Rows hold the state at the start of a control period and the commands sent in it.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
+from .polygon import hull_margin
 from .rotations import quat_rpy, quat_tilt
 
 LogLevel = Literal["full", "none"]
@@ -89,10 +90,7 @@ class Recorder:
         A = log.arrays
         A["t"][r, 0] = d.time
         A["sched"][r, 0] = schedule.t_sched
-        qp = d.qpos
-        w_, x_, y_, z_ = qp[3], qp[4], qp[5], qp[6]
-        roll, pitch, yaw = quat_rpy(w_, x_, y_, z_)
-        A["pelvis"][r] = (qp[0], qp[1], qp[2], roll, pitch, yaw)
+        x, y, z, w_, x_, y_, z_ = d.qpos[:7].tolist()
         self.tilt = tilt = quat_tilt(x_, y_)
         A["tilt"][r, 0] = tilt
         A["ankle_left"][r] = d.xpos[self.ankle_body["left"]]
@@ -103,80 +101,114 @@ class Recorder:
         A["ref"][r] = ref          # the ZMP controller's offset is in "zmpoff"
         swing = schedule.swing
         A["support"][r, 0] = 0 if swing is None else (1 if swing == "right" else 2)
-        if self.full:
-            sim = self.sim
-            A["qpos"][r] = qp
-            jpos = A["jpos"][r]
-            jpos[:] = qp[sim.qadr]
-            A["jvel"][r] = d.qvel[sim.vadr]
-            # passive joints: the spring's torque; actuated ones: the servo's force
-            eff = A["jeff"][r]
-            np.multiply(sim.passive_stiff, jpos, out=eff)
-            eff *= -1.0
-            eff[sim.act_joint_index] = d.actuator_force
-            A["cmd"][r] = d.ctrl
-            A["imu"][r, :3] = d.sensordata[self.gyro:self.gyro + 3]
-            A["imu"][r, 3:] = d.sensordata[self.accel:self.accel + 3]
-            dl, dr, ll, lr = (self.damping["left"], self.damping["right"],
-                              self.landing["left"], self.landing["right"])
-            A["ctrl"][r] = (dl.roll, dl.pitch, dr.roll, dr.pitch, ll.roll, ll.pitch,
-                            lr.roll, lr.pitch, 1.0 if schedule.holding else 0.0,
-                            1.0 if self.zmp.active else 0.0)
-            A["zmpoff"][r, 0], A["zmpoff"][r, 1] = self.zmp.dx, self.zmp.dy
+        if not self.full:
+            A["pelvis"][r, :3] = (x, y, z)     # the summary needs no attitude but the tilt
+            return tilt
+        roll, pitch, yaw = quat_rpy(w_, x_, y_, z_)
+        A["pelvis"][r] = (x, y, z, roll, pitch, yaw)
+        sim = self.sim
+        qp = d.qpos
+        A["qpos"][r] = qp
+        jpos = A["jpos"][r]
+        jpos[:] = qp[sim.qadr]
+        A["jvel"][r] = d.qvel[sim.vadr]
+        # passive joints: the spring's torque; actuated ones: the servo's force
+        eff = A["jeff"][r]
+        np.multiply(sim.passive_stiff, jpos, out=eff)
+        eff *= -1.0
+        eff[sim.act_joint_index] = d.actuator_force
+        A["cmd"][r] = d.ctrl
+        A["imu"][r, :3] = d.sensordata[self.gyro:self.gyro + 3]
+        A["imu"][r, 3:] = d.sensordata[self.accel:self.accel + 3]
+        dl, dr, ll, lr = (self.damping["left"], self.damping["right"],
+                          self.landing["left"], self.landing["right"])
+        A["ctrl"][r] = (dl.roll, dl.pitch, dr.roll, dr.pitch, ll.roll, ll.pitch,
+                        lr.roll, lr.pitch, 1.0 if schedule.holding else 0.0,
+                        1.0 if self.zmp.active else 0.0)
+        A["zmpoff"][r, 0], A["zmpoff"][r, 1] = self.zmp.dx, self.zmp.dy
         return tilt
 
 
 def measured_margins(log: SimLog, soles: dict[str, np.ndarray], contact_force: float,
                      left_yaw: int, right_yaw: int) -> None:
-    """Fill the measured ZMP's margin to the polygon of the soles that touch (the third
-    ``zmp`` column; m, positive inside the polygon, negative outside).
+    """Fill the measured ZMP's margin of every row (see :class:`MarginMeter`)."""
+    MarginMeter(soles, contact_force, left_yaw, right_yaw).update(log, 0, log.n)
+
+
+class MarginMeter:
+    """The measured ZMP's margin to the polygon of the soles that touch (the third ``zmp``
+    column; m, positive inside the polygon, negative outside), rows ``a:b`` at a time.
 
     The polygon is fixed over each stretch of rows with the same loaded feet at the same place
-    (to the millimetre), at the first row's pose. With one loaded foot the ZMP is brought into
-    that foot's frame, ``p_local = R(yaw)^T (p - (x, y))``, and measured against the sole's own
-    polygon, all such rows of a foot at once; with two, the convex hull of both soles is built
-    per stretch.
+    (to the millimetre), at the first row's pose; a stretch may go on from one call to the
+    next. With one loaded foot the ZMP is brought into that foot's frame,
+    ``p_local = R(yaw)^T (p - (x, y))``, and measured against the sole's own polygon, all such
+    rows of a foot at once; with two, against the convex hull of both soles
+    (:func:`polygon.hull_margin`), all such rows at once.
     """
-    from .zmp import _hull, signed_distance
 
-    n = log.n
-    if n == 0:
-        return
-    A = log.arrays
-    loaded = np.stack([A["ft_left"][:n, 2] > contact_force,
-                       A["ft_right"][:n, 2] > contact_force], 1)          # (n, 2)
-    feet = np.concatenate([A["ankle_left"][:n, :2], A["ref"][:n, left_yaw:left_yaw + 1],
-                           A["ankle_right"][:n, :2], A["ref"][:n, right_yaw:right_yaw + 1]], 1)
-    # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
-    mask = np.repeat(loaded, 3, axis=1)
-    key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
-    change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1
-    first = np.zeros(n, dtype=np.int64)                  # (n,) first row of each row's stretch
-    first[change] = change
-    first = np.maximum.accumulate(first)
-    zmp = A["zmp"][:n, :2]
-    ok = np.isfinite(zmp[:, 0])
-    out = A["zmp"][:, 2]
-    for j, side in enumerate(("left", "right")):
-        rows = np.flatnonzero(ok & loaded[:, j] & ~loaded[:, 1 - j])
-        if rows.size == 0:
-            continue
-        poly = _hull(soles[side])
-        if len(poly) < 3:
-            continue
-        pose = feet[first[rows], 3 * j:3 * j + 3]                          # (k, 3)
-        c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        dx, dy = zmp[rows, 0] - pose[:, 0], zmp[rows, 1] - pose[:, 1]
-        local = np.stack([c * dx + s_ * dy, -s_ * dx + c * dy], 1)          # (k, 2)
-        out[rows] = signed_distance(local, poly)
-    both = ok & loaded[:, 0] & loaded[:, 1]
-    for r in np.unique(first[both]):
-        seg = np.flatnonzero(both & (first == r))
-        pts = []
+    def __init__(self, soles: dict[str, np.ndarray], contact_force: float, left_yaw: int,
+                 right_yaw: int) -> None:
+        from .zmp import _hull
+
+        self.soles = soles
+        self.hulls = {side: _hull(p) for side, p in soles.items()}
+        self.contact_force = contact_force
+        self.left_yaw, self.right_yaw = left_yaw, right_yaw
+        self._start = -1              # first row of the stretch the last row belongs to
+
+    def update(self, log: SimLog, a: int, b: int) -> None:
+        """Fill rows ``a:b`` (``a`` is where the last call ended)."""
+        from .zmp import signed_distance
+
+        if b <= a:
+            return
+        lo = a - 1 if a > 0 else 0                       # one row back: does a stretch go on?
+        A = log.arrays
+        ly, ry = self.left_yaw, self.right_yaw
+        loaded = np.stack([A["ft_left"][lo:b, 2] > self.contact_force,
+                           A["ft_right"][lo:b, 2] > self.contact_force], 1)   # (m, 2)
+        feet = np.concatenate([A["ankle_left"][lo:b, :2], A["ref"][lo:b, ly:ly + 1],
+                               A["ankle_right"][lo:b, :2], A["ref"][lo:b, ry:ry + 1]], 1)
+        # only the loaded feet shape the polygon: a swinging foot's motion starts no stretch
+        mask = np.repeat(loaded, 3, axis=1)
+        key = np.concatenate([loaded, np.where(mask, np.round(feet * 1000.0), 0.0)], 1)
+        change = np.flatnonzero(np.any(np.diff(key, axis=0) != 0, axis=1)) + 1 + lo
+        first = np.full(b - a, a if a == 0 or self._start < 0 else self._start, dtype=np.int64)
+        first[change - a] = change                       # (b - a,) first row of each stretch
+        first = np.maximum.accumulate(first)
+        self._start = int(first[-1])
+        loaded = loaded[a - lo:]                         # (b - a, 2) the rows of this call
+        ankle = (A["ankle_left"], A["ankle_right"])
+        yaw = (ly, ry)
+
+        def pose_at(j: int, rows: np.ndarray) -> np.ndarray:
+            """(k, 3) foot j's x, y, yaw at the given rows."""
+            return np.concatenate([ankle[j][rows, :2], A["ref"][rows, yaw[j]:yaw[j] + 1]], 1)
+
+        zmp = A["zmp"][a:b, :2]
+        ok = np.isfinite(zmp[:, 0])
+        out = A["zmp"][a:b, 2]
         for j, side in enumerate(("left", "right")):
-            x, y, yaw = feet[r, 3 * j], feet[r, 3 * j + 1], feet[r, 3 * j + 2]
-            c, s_ = math.cos(yaw), math.sin(yaw)
-            pts.append(soles[side] @ np.array([[c, s_], [-s_, c]]) + (x, y))
-        poly = _hull(np.concatenate(pts))
-        if len(poly) >= 3:
-            out[seg] = signed_distance(zmp[seg], poly)
+            rows = np.flatnonzero(ok & loaded[:, j] & ~loaded[:, 1 - j])
+            poly = self.hulls[side]
+            if rows.size == 0 or len(poly) < 3:
+                continue
+            pose = pose_at(j, first[rows])                                # (k, 3)
+            c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+            dx, dy = zmp[rows, 0] - pose[:, 0], zmp[rows, 1] - pose[:, 1]
+            local = np.stack([c * dx + s_ * dy, -s_ * dx + c * dy], 1)      # (k, 2)
+            out[rows] = signed_distance(local, poly)
+        both = np.flatnonzero(ok & loaded[:, 0] & loaded[:, 1])
+        if both.size:
+            starts, which = np.unique(first[both], return_inverse=True)  # (S,), (k,)
+            clouds = []
+            for j, side in enumerate(("left", "right")):
+                pose = pose_at(j, starts)                                  # (S, 3)
+                c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+                sole = self.soles[side]                                     # (M, 2)
+                x = c[:, None] * sole[None, :, 0] - s_[:, None] * sole[None, :, 1] + pose[:, :1]
+                y = s_[:, None] * sole[None, :, 0] + c[:, None] * sole[None, :, 1] \
+                    + pose[:, 1:2]
+                clouds.append(np.stack([x, y], axis=2))                     # (S, M, 2)
+            out[both] = hull_margin(zmp[both], np.concatenate(clouds, axis=1), which)

@@ -16,20 +16,13 @@ from typing import Callable
 import numpy as np
 
 from .errors import HubowalkError
+from .rotations import rpy_quat_wxyz
 
 VIDEO_FORMATS = (".mp4", ".gif", ".png")
 
 
 class RenderError(HubowalkError):
     """The run cannot be rendered (no simulation in the file, no offscreen OpenGL, ...)."""
-
-
-def _quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy], axis=-1)
 
 
 def _terrain(messages: list[dict]):
@@ -75,7 +68,9 @@ def render_run(path: str, out: str, fps: float = 30.0, width: int = 640, height:
         raise RenderError(f"{path}: not a simulation run (no /sim/pelvis and /sim/joints); "
                           "render the output of hubowalk simulate")
     meta = read_metadata(path).get("hubowalk", {})
-    model = RobotModel.load(meta.get("model") or None)
+    # the model as the file names it (khr3, or a model file's name), looked for as given and
+    # then beside the log
+    model = RobotModel.load(meta.get("model") or None, os.path.dirname(os.path.abspath(path)))
     scene_file = builtin_scene() if model.path == builtin_path() else model.path
     scene = build_scene(scene_file, _terrain(data["/terrain"].messages)
                         if "/terrain" in data else ())
@@ -84,7 +79,7 @@ def render_run(path: str, out: str, fps: float = 30.0, width: int = 640, height:
     joints = table(data["/sim/joints"]).numeric()
     qpos = np.zeros((len(t), scene.nq))
     qpos[:, :3] = np.column_stack([pel["x"], pel["y"], pel["z"]])
-    qpos[:, 3:7] = _quat(pel["roll"], pel["pitch"], pel["yaw"])
+    qpos[:, 3:7] = rpy_quat_wxyz(pel["roll"], pel["pitch"], pel["yaw"])
     for i in range(1, scene.njnt):
         name = scene.joint(i).name
         key = f"position.{name}"
@@ -110,54 +105,48 @@ def render_run(path: str, out: str, fps: float = 30.0, width: int = 640, height:
     cam.distance, cam.azimuth, cam.elevation = 2.6, 135.0, -15.0
     frames = []
     writer = None
-    import tempfile
+    from .atomic import atomic_path
 
-    from .mcaplog import publish
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(out)}.", suffix=ext, dir=directory)
-    os.close(fd)
     if ext == ".mp4":
         try:
             import imageio_ffmpeg
         except ImportError:
+            renderer.close()
             raise RenderError("writing .mp4 needs imageio-ffmpeg: pip install "
                               "'hubowalk[plot]' (or write a .gif)") from None
-        writer = imageio_ffmpeg.write_frames(tmp, (width, height), fps=fps, quality=7,
-                                             macro_block_size=1)
-        writer.send(None)
-    done = False
     try:
-        for f in range(n):
-            k = min(int(np.searchsorted(t, times[f])), len(t) - 1)
-            d.qpos[:] = qpos[k]
-            mujoco.mj_forward(scene, d)
-            cam.lookat[:] = (qpos[k, 0], qpos[k, 1], 0.55)
-            renderer.update_scene(d, cam)
-            img = renderer.render()
+        with atomic_path(out, suffix=ext) as tmp:
+            if ext == ".mp4":
+                writer = imageio_ffmpeg.write_frames(tmp, (width, height), fps=fps, quality=7,
+                                                     macro_block_size=1)
+                writer.send(None)
+            for f in range(n):
+                k = min(int(np.searchsorted(t, times[f])), len(t) - 1)
+                d.qpos[:] = qpos[k]
+                mujoco.mj_forward(scene, d)
+                cam.lookat[:] = (qpos[k, 0], qpos[k, 1], 0.55)
+                renderer.update_scene(d, cam)
+                img = renderer.render()
+                if writer is not None:
+                    writer.send(np.ascontiguousarray(img))
+                else:
+                    frames.append(img.copy())
+                if progress is not None:
+                    progress(f + 1, n)
             if writer is not None:
-                writer.send(np.ascontiguousarray(img))
-            else:
-                frames.append(img.copy())
-            if progress is not None:
-                progress(f + 1, n)
-        if writer is not None:
-            writer.close()
-            writer = None
-        if ext in (".gif", ".png"):
-            from PIL import Image
+                writer.close()
+                writer = None
+            if ext in (".gif", ".png"):
+                from PIL import Image
 
-            images = [Image.fromarray(img) for img in frames]
-        if ext == ".png":
-            images[0].save(tmp, format="PNG")
-        elif ext == ".gif":
-            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], loop=0,
-                           duration=int(round(1000 / fps)))
-        publish(tmp, out)
-        done = True
+                images = [Image.fromarray(img) for img in frames]
+            if ext == ".png":
+                images[0].save(tmp, format="PNG")
+            elif ext == ".gif":
+                images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                               loop=0, duration=int(round(1000 / fps)))
     finally:
         if writer is not None:
             writer.close()
         renderer.close()
-        if not done and os.path.exists(tmp):
-            os.unlink(tmp)
     return n

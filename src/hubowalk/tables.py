@@ -1,6 +1,6 @@
 """Topics as tables: the columns ``hubowalk export csv`` writes, from decoded messages.
 
-One rule per kind of message, so that the CSV columns are the ones INTERFACES.md fixes:
+One rule per kind of message, so that the CSV columns are the ones docs/interfaces.md fixes:
 
 - ``foxglove.PoseInFrame``: ``x y z yaw`` (yaw from the quaternion, unwrapped over time so that
   a walk that turns past 180 degrees stays continuous);
@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .mcaplog import TopicData
+from .rotations import quat_rpy
 
 
 @dataclass(frozen=True)
@@ -55,8 +56,7 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
 
 
 def _yaw(q: dict[str, float]) -> float:
-    x, y, z, w = q.get("x", 0.0), q.get("y", 0.0), q.get("z", 0.0), q.get("w", 1.0)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return quat_rpy(q.get("w", 1.0), q.get("x", 0.0), q.get("y", 0.0), q.get("z", 0.0))[2]
 
 
 def table(data: TopicData) -> Table:
@@ -135,5 +135,5 @@ def _rows_table(data: TopicData, rows: list[dict[str, Any]]) -> Table:
 
 
 def csv_name(topic: str) -> str:
-    """``/plan/ankle/left`` -> ``plan.ankle.left.csv`` (INTERFACES.md)."""
+    """``/plan/ankle/left`` -> ``plan.ankle.left.csv`` (docs/interfaces.md)."""
     return topic.lstrip("/").replace("/", ".") + ".csv"

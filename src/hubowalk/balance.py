@@ -1,0 +1,339 @@
+"""The balanced pelvis mode: the speeds the paper leaves free, chosen for the ZMP.
+
+The paper fixes the pelvis *positions* at the knots of each step (eq. (2): midway between the
+ankles at t1 and t2, over the support ankle at t0; eq. (4): on the centre line at t1 and t2,
+``Sy`` toward the support foot at ``tm`` with zero speed) and leaves the *speeds* to constants
+(alpha, beta, alpha_1). ``pelvis: balanced`` keeps the same closed forms (cubic pieces with
+those knots, cycloid ankles) and chooses the speeds and the sway so that the whole-body ZMP of
+the planned motion stays on the support foot.
+
+**The model** (:class:`BalanceModel`): KHR-3's whole-body ZMP is, to 2 mm rms, a linear
+inverted pendulum corrected for the legs: linear in the pelvis position and acceleration
+and the swing ankle's position and acceleration, with small quadratic terms along x.
+
+**One swing** (:func:`zmp_spline`): each axis is a chain of cubics (the paper's knots and a
+few more), C2 at every knot, from the state handed over at t1 to the steady state at t2
+(:func:`steady_x`, :func:`steady_y`: one step repeated, the ZMP on the support ankle at the
+knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle.
+
+**Double support** (``D`` > 0) is where the ZMP goes from one foot to the other: the pelvis
+acceleration changes sign there. The paper has no formula for it; the balanced mode joins the
+end of one swing to the start of the next with one :func:`profiles.hermite6` piece (value,
+velocity and acceleration at both ends), aimed at the next step (:mod:`gait`), so the
+pelvis is C2 across it. With ``D = 0`` the ZMP must jump from one sole to the other at
+lift-off, so the pelvis acceleration jumps there: the one boundary that cannot be C2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+#: the balanced sway is what puts the ZMP on the support ankle (:func:`steady_y`), held
+#: within the range of the ``sway`` key; the step's own ``sway`` is not used
+SWAY_RANGE = (0.0, 0.15)
+
+#: a double support this long (s) or longer brings the pelvis to the next step's steady
+#: speeds; a shorter one the fraction D / ADAPT_TIME of the way
+ADAPT_TIME = 0.25
+
+#: the crossing knot t0 is kept only when both its pieces last this fraction of the swing;
+#: nearer the ends one cubic over the swing (a knot a few ms from t1 would need a huge speed)
+MIN_KNOT_FRACTION = 0.2
+
+
+@dataclass(frozen=True)
+class BalanceModel:
+    """What the balanced mode knows of the robot: a model of its whole-body ZMP in the
+    support frame (support ankle at the origin), for the pelvis point ``p`` (its acceleration
+    ``p''``) and the swing ankle ``s`` (``s''``; ``z''`` its vertical acceleration)::
+
+        zmp_x = gain_x p - tau2_x p'' + swing_x s + swing_acc_x s'' + lift_acc_x z''
+                + quad_xx p^2 + quad_xs p s + quad_ss s^2 + offset_x
+        zmp_y = gain_y p - tau2_y p'' + swing_y s + swing_acc_y s''
+
+    ``lateral_reach`` bounds the sway (:func:`gait.WalkGenerator._balanced_pelvis`).
+
+    The linear inverted pendulum is ``gain = 1``, ``tau2 = z_c / g`` and nothing else; the
+    legs make the real robot differ (the support leg tilts and bends, the swing leg is
+    carried and thrown forward). The defaults are a least-squares fit of the built-in KHR-3's
+    whole-body ZMP (Pinocchio, single supports of five shipped plans in both modes, 150 to
+    300 mm strides, 0.65 to 1.6 s periods): rms error 2 mm along and across (11 and 9 mm at
+    worst). ``tau2`` comes out at 0.063 s^2, near the pendulum's ``z_c / g`` = 0.066 s^2.
+    """
+
+    gain_x: float = 0.8298
+    tau2_x: float = 0.0631
+    swing_x: float = 0.0906
+    swing_acc_x: float = -0.00176
+    lift_acc_x: float = -0.00403
+    quad_xx: float = 2.360
+    quad_xs: float = -0.8344
+    quad_ss: float = -0.1118
+    offset_x: float = 0.01236
+    gain_y: float = 0.8686
+    tau2_y: float = 0.0626
+    swing_y: float = 0.0775
+    swing_acc_y: float = 0.0
+    #: how far across (m) the pelvis point may be from the swing ankle at tm: KHR-3's hips
+    #: are 88.5 mm off the pelvis point and its ankle roll stops at 11 degrees over a 0.557 m
+    #: leg, 0.0885 + 0.557 tan(11 deg) = 0.197 m, less 12 mm (the knots bound it, not the
+    #: curve between them)
+    lateral_reach: float = 0.19
+
+    @property
+    def omega2(self) -> float:
+        """The pendulum's ``w^2 = 1 / tau2`` across the walking direction (1/s^2)."""
+        return 1.0 / self.tau2_y
+
+
+@dataclass(frozen=True)
+class SteadyX:
+    """Steady walking along x~ with stride ``s`` (support frame, support ankle at 0).
+
+    ``p1, v1, a1``: pelvis at t1 (``-s/2 + c``, ``c`` the double support's share);
+    ``v0``: the knot speed at t0; at t2 the pelvis is at ``-p1`` with ``v1`` and ``-a1``.
+    """
+
+    p1: float
+    v1: float
+    a1: float
+    v0: float
+
+
+@dataclass(frozen=True)
+class SteadyY:
+    """Steady swaying across y~, toward the support foot positive, from the centre line.
+
+    ``e, v1, a1``: pelvis at t1 (``e`` past the centre line, ``v1`` toward the support foot,
+    ``a1`` its acceleration); ``sway``: the peak at tm (zero speed); at t2 the pelvis is back
+    at ``e`` with ``-v1`` and ``a1`` (the motion is symmetric about tm).
+    """
+
+    e: float
+    v1: float
+    a1: float
+    sway: float
+
+
+def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel) -> SteadyX:
+    """The pelvis x~ of one step repeated, balanced.
+
+    Two cubics split at t0 = (t1 + t2)/2 (b = f = s: the crossing is mid-swing), with the
+    paper's positions ``P(t1) = -b/2 + c``, ``P(t0) = 0``, ``P(t2) = f/2 - c`` (``c = v1 D/2``:
+    the double support's share). The free speeds ``v1 = alpha f`` and ``v0`` (the knot speed,
+    beta |f - b| in the paper, where it is 0) are chosen so that, with ``h = Ts/2`` and
+    ``E = s/2 - c``:
+
+    - C2 at t0: the motion is odd about t0, so ``P''(t0) = 0``, i.e. ``2 v0 + v1 = 3 E/h``
+      (the ZMP at t0 is then ``offset``, just ahead of the support ankle);
+    - the ZMP (:class:`BalanceModel`, swing ankle at ``-s``) at t1 at the same point::
+
+          -gain E - tau2 P''(t1) - swing s = 0,   P''(t1) = 3 E/h^2 - 3 v1/h
+
+      (and by symmetry at t2), which is linear in ``v1``.
+
+    The double support then turns ``-a1`` at t2 into ``a1`` (:func:`profiles.hermite6`).
+    """
+    s, h, Dt = stride, 0.5 * swing_time, dsp_time
+    g, t2, mu = bm.gain_x, bm.tau2_x, bm.swing_x
+    k = g + 3.0 * t2 / h ** 2
+    # -g E - t2 (3E/h^2 - 3 v1/h) = mu s  with  E = s/2 - v1 Dt/2
+    v1 = (mu * s + 0.5 * s * k) / (3.0 * t2 / h + 0.5 * Dt * k)
+    c = 0.5 * v1 * Dt
+    delta = 0.5 * s - c
+    v0 = 0.5 * (3.0 * delta / h - v1)
+    a1 = 3.0 * delta / h ** 2 - 3.0 * v1 / h
+    return SteadyX(p1=-delta, v1=v1, a1=a1, v0=v0)
+
+
+def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: BalanceModel
+             ) -> SteadyY:
+    """The sway of eq. (4) of one step repeated, balanced.
+
+    Two cubics split at tm = (t1 + t2)/2, ``h = Ts/2``: from ``(e, v1)`` at t1 to
+    ``(Sy, 0)`` at tm (the paper's conditions, with ``e = v1 D/2`` the double support's
+    share of the centre line), mirrored to t2. The free ``v1`` (alpha_1) and ``Sy`` put the
+    ZMP (:class:`BalanceModel`; ``d`` half the spacing of the ankles, the swing ankle at
+    ``2 d`` from the support one) on the support ankle at t1 and at tm::
+
+        gain e - tau2 P''(t1) = d (gain + 2 swing),   P''(t1) = 6 (Sy - e)/h^2 - 4 v1/h
+        gain Sy - tau2 P''(tm) = d (gain + 2 swing),  P''(tm) = -6 (Sy - e)/h^2 + 2 v1/h
+
+    two linear equations in ``(v1, Sy)``. By symmetry the pieces meet C2 at tm; the double
+    support turns the swing's end acceleration into the next one's start.
+    """
+    h, Dt, d = 0.5 * swing_time, dsp_time, half_spacing
+    g, t2 = bm.gain_y, bm.tau2_y
+    target = d * (g + 2.0 * bm.swing_y)
+    A = ((0.5 * g * Dt + t2 * (3.0 * Dt / h ** 2 + 4.0 / h), -6.0 * t2 / h ** 2),
+         (-t2 * (3.0 * Dt / h ** 2 + 2.0 / h), g + 6.0 * t2 / h ** 2))
+    det = A[0][0] * A[1][1] - A[0][1] * A[1][0]            # Cramer: a 2 x 2 system
+    v1 = target * (A[1][1] - A[0][1]) / det
+    sway = target * (A[0][0] - A[1][0]) / det
+    e = 0.5 * v1 * Dt
+    a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
+    return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
+
+
+def sway_limits(step_sway: float) -> tuple[float, float]:
+    """The sway the balanced mode may choose (m): :data:`SWAY_RANGE`, whatever the step's
+    ``sway`` (``step_sway``, kept for the paper mode) says: the balanced sway is the one
+    that puts the ZMP on the support ankle at tm for the step's period and spacing."""
+    return SWAY_RANGE
+
+
+def liftoff_acceleration(p_x: float, b: float, dist_y: float, half_spacing: float,
+                         lift: float, swing_time: float, bm: BalanceModel
+                         ) -> tuple[float, float]:
+    """The pelvis acceleration at lift-off that puts the modelled ZMP (:class:`BalanceModel`)
+    on the new support ankle, along (``p_x``: the pelvis ahead of the ankle, the swing ankle
+    at ``-b``; the lift's share, a few mm, left out so that a walk in place keeps the pelvis
+    still along; ``lift`` and ``swing_time`` unused) and across (the pelvis ``dist_y`` from
+    the ankle toward the swing foot, which is ``2 d`` away), solving ``zmp = 0`` (along:
+    ``zmp = offset``) for ``p''``; across, toward the support foot::
+
+        p''_x = (gain p - swing b + quad_xx p^2 - quad_xs p b + quad_ss b^2) / tau2
+        p''_y = -(gain dist_y + 2 swing d) / tau2
+    """
+    ax = (bm.gain_x * p_x - bm.swing_x * b + bm.quad_xx * p_x ** 2
+          - bm.quad_xs * p_x * b + bm.quad_ss * b * b) / bm.tau2_x
+    ay = -(bm.gain_y * dist_y + 2.0 * bm.swing_y * half_spacing) / bm.tau2_y
+    return float(ax), float(ay)
+
+
+def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -> float:
+    """``P''(d)`` of the cubic from ``(p_a, v_a)`` to ``(p_b, v_b)`` over ``d``::
+
+        P''(d) = -6 (p_b - p_a)/d^2 + (2 v_a + 4 v_b)/d
+    """
+    return -6.0 * (p_b - p_a) / d ** 2 + (2.0 * v_a + 4.0 * v_b) / d
+
+
+__all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
+           "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
+           "spline_values", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
+
+
+#: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
+ZMP_SAMPLES = 8
+#: weight of the acceleration (s^2, relative to the ZMP's metres) that keeps
+#: :func:`zmp_spline` well posed where the ZMP alone does not decide
+ACCEL_WEIGHT = 1e-5
+
+
+@lru_cache(maxsize=512)
+def _chain_rows(knots: tuple[float, ...], Ts: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Linear maps from the knot values and speeds ``x = (P_0..P_n, V_0..V_n)`` of a cubic
+    chain to: its values (M, 2n+2) and accelerations (M, 2n+2) at the samples of
+    :func:`sample_fractions`, its C2 conditions at the interior knots (n-1, 2n+2), and its
+    accelerations at the first and the last knot (2n+2,) each. Cached: a walk of repeated
+    steps reuses them."""
+    n = len(knots) - 1
+    N = 2 * (n + 1)
+    d = np.diff(np.asarray(knots)) * Ts                                      # (n,)
+    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
+    k = np.repeat(np.arange(n), ZMP_SAMPLES)
+    uu = np.tile(u, n)
+    dk = d[k]
+    M = len(k)
+    val = np.zeros((M, N))
+    acc = np.zeros((M, N))
+    r = np.arange(M)
+    val[r, k] = 2 * uu ** 3 - 3 * uu ** 2 + 1
+    val[r, k + 1] = -2 * uu ** 3 + 3 * uu ** 2
+    val[r, n + 1 + k] = dk * (uu ** 3 - 2 * uu ** 2 + uu)
+    val[r, n + 2 + k] = dk * (uu ** 3 - uu ** 2)
+    acc[r, k] = (12 * uu - 6) / dk ** 2
+    acc[r, k + 1] = (6 - 12 * uu) / dk ** 2
+    acc[r, n + 1 + k] = (6 * uu - 4) / dk
+    acc[r, n + 2 + k] = (6 * uu - 2) / dk
+
+    def acc_at(piece: int, at: float) -> np.ndarray:
+        row = np.zeros(N)
+        dd = d[piece]
+        row[piece] = (12 * at - 6) / dd ** 2
+        row[piece + 1] = (6 - 12 * at) / dd ** 2
+        row[n + 1 + piece] = (6 * at - 4) / dd
+        row[n + 2 + piece] = (6 * at - 2) / dd
+        return row
+
+    c2 = np.array([acc_at(q - 1, 1.0) - acc_at(q, 0.0) for q in range(1, n)]).reshape(-1, N)
+    for a in (val, acc, c2):
+        a.flags.writeable = False
+    return val, acc, c2, acc_at(0, 0.0), acc_at(n - 1, 1.0)
+
+
+def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
+               end: tuple[float, float, float | None], positions: dict[int, float],
+               velocities: dict[int, float], gain: "float | np.ndarray", tau2: float,
+               known: "np.ndarray | None", target: float) -> tuple[np.ndarray, np.ndarray]:
+    """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
+    ``Ts``) whose ZMP stays nearest ``target``: knot values ``P`` and speeds ``V`` (n+1,).
+
+    The constraints (an acceleration given as None is free): the state handed over at t1
+    ``start = (P, P', P'')``, the steady state at t2 ``end``, the paper's knots
+    (``positions``: ``P_k``, e.g. ``P(t0) = 0``; ``velocities``: ``P'_k``, e.g. ``P'(tm) =
+    0``), C2 at every interior knot. Of
+    the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
+    ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
+    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
+    offset at the samples, in order; ``gain`` a number or one per sample, for a model
+    linearised about a first solution). An equality-constrained least squares: one KKT
+    solve of 2n+2 unknowns.
+
+    Raises:
+        numpy.linalg.LinAlgError: the conditions clash (or leave the system singular).
+    """
+    n = len(knots) - 1
+    N = 2 * (n + 1)
+    val, acc, c2, acc0, acc1 = _chain_rows(tuple(knots), Ts)
+    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0]), (2 * n + 1, end[1])]
+    fixed += list(positions.items()) + [(n + 1 + k, v) for k, v in velocities.items()]
+    extra = [(row, value) for row, value in ((acc0, start[2]), (acc1, end[2]))
+             if value is not None]
+    nc = len(c2)
+    m = nc + len(fixed) + len(extra)
+    K = np.zeros((N + m, N + m))
+    f = np.zeros(N + m)
+    A = np.asarray(gain, dtype=float).reshape(-1, 1) * val - tau2 * acc
+    b = target - (known if known is not None else 0.0)
+    K[:N, :N] = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
+    f[:N] = 2.0 * A.T @ (b * np.ones(len(A)))
+    K[N:N + nc, :N] = c2
+    for i, (index, value) in enumerate(fixed):
+        K[N + nc + i, index] = 1.0
+        f[N + nc + i] = value
+    for i, (row, value) in enumerate(extra):
+        K[N + nc + len(fixed) + i, :N] = row
+        f[N + nc + len(fixed) + i] = value
+    K[:N, N:] = K[N:, :N].T
+    sol = np.linalg.solve(K, f)
+    if np.abs(K[N:, :N] @ sol[:N] - f[N:]).max() > 1e-9:
+        raise np.linalg.LinAlgError("the chain's conditions clash")
+    return sol[:n + 1], sol[n + 1:N]
+
+
+def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
+                  fractions: np.ndarray) -> np.ndarray:
+    """Values (M,) of the cubic chain ``(P, V)`` over ``knots`` at swing ``fractions`` (M,)."""
+    k = np.clip(np.searchsorted(knots, fractions, side="right") - 1, 0, len(knots) - 2)
+    a, b = np.asarray(knots)[k], np.asarray(knots)[k + 1]
+    u = (fractions - a) / (b - a)
+    d = (b - a) * Ts
+    return ((2 * u ** 3 - 3 * u ** 2 + 1) * P[k] + (-2 * u ** 3 + 3 * u ** 2) * P[k + 1]
+            + d * (u ** 3 - 2 * u ** 2 + u) * V[k] + d * (u ** 3 - u ** 2) * V[k + 1])
+
+
+def sample_fractions(knots: list[float]) -> np.ndarray:
+    """The fractions of the swing (n * ZMP_SAMPLES,) at which :func:`zmp_spline` samples."""
+    return _sample_fractions(tuple(knots))
+
+
+@lru_cache(maxsize=512)
+def _sample_fractions(knots: tuple[float, ...]) -> np.ndarray:
+    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
+    return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])])
