@@ -166,18 +166,15 @@ class TorsoAttitudeControl:
             a.reset()
 
     def update(self, tick: Tick) -> None:
-        d = tick.d
-        w, x, y, z = d.qpos[3], d.qpos[4], d.qpos[5], d.qpos[6]
-        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-        gx, gy = float(d.sensordata[self.gyro]), float(d.sensordata[self.gyro + 1])
+        r = tick.reading
+        roll, pitch = r.roll, r.pitch
+        gx, gy, _ = r.gyro
         holding = tick.schedule.holding       # the foot searches the ground: let the body go
-        w = tick.reading.wrench
+        w = r.wrench
         total = max(w["left"][2], 0.0) + max(w["right"][2], 0.0)
         for s in SIDES:
             a = self.ankles[s]
             share = max(w[s][2], 0.0) / total if total > 0.0 else 0.0
-            a.update(roll, pitch, tick.reading.touching[s] and not holding, tick.dt, gx, gy,
-                     share)
+            a.update(roll, pitch, r.touching[s] and not holding, tick.dt, gx, gy, share)
             tick.ankle_roll[s] += a.roll
             tick.ankle_pitch[s] += a.pitch

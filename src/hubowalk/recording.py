@@ -18,7 +18,6 @@ from typing import Literal
 import numpy as np
 
 from .polygon import hull_margin
-from .rotations import quat_rpy, quat_tilt
 
 LogLevel = Literal["full", "none"]
 #: the arrays every log has (enough for the summary and the measured ZMP margins)
@@ -90,8 +89,8 @@ class Recorder:
         A = log.arrays
         A["t"][r, 0] = d.time
         A["sched"][r, 0] = schedule.t_sched
-        x, y, z, w_, x_, y_, z_ = d.qpos[:7].tolist()
-        self.tilt = tilt = quat_tilt(x_, y_)
+        x, y, z = reading.pelvis
+        self.tilt = tilt = reading.tilt
         A["tilt"][r, 0] = tilt
         A["ankle_left"][r] = d.xpos[self.ankle_body["left"]]
         A["ankle_right"][r] = d.xpos[self.ankle_body["right"]]
@@ -104,8 +103,7 @@ class Recorder:
         if not self.full:
             A["pelvis"][r, :3] = (x, y, z)     # the summary needs no attitude but the tilt
             return tilt
-        roll, pitch, yaw = quat_rpy(w_, x_, y_, z_)
-        A["pelvis"][r] = (x, y, z, roll, pitch, yaw)
+        A["pelvis"][r] = (x, y, z, reading.roll, reading.pitch, reading.yaw)
         sim = self.sim
         qp = d.qpos
         A["qpos"][r] = qp

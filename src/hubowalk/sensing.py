@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from .model import LEG_JOINTS, RobotModel, descends
+from .rotations import quat_rpy, quat_tilt
 from .sides import SIDES
 
 #: a foot touches the ground above this normal force (N): well above the servo and sensor
@@ -39,9 +40,12 @@ class Reading:
     ``wrench[side]``: the ground's wrench on the foot at the F/T sensor, sensor frame,
     ``(fx, fy, fz, tx, ty, tz)`` in N and N m; ``touching[side]``: its normal force is over
     the contact threshold; ``zmp_x``, ``zmp_y``: the measured ZMP (world, m; NaN when no foot
-    carries load)."""
+    carries load). The torso (the root body): ``roll``, ``pitch``, ``yaw`` and ``tilt`` (rad,
+    the inclination sensor), ``gyro`` (rad/s, body frame), and its position ``pelvis``
+    (x, y, z in m)."""
 
-    __slots__ = ("wrench", "touching", "zmp_x", "zmp_y")
+    __slots__ = ("wrench", "touching", "zmp_x", "zmp_y", "roll", "pitch", "yaw", "tilt",
+                 "gyro", "pelvis")
 
     def __init__(self) -> None:
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -49,6 +53,9 @@ class Reading:
             s: zero for s in SIDES}
         self.touching: dict[str, bool] = {s: True for s in SIDES}
         self.zmp_x = self.zmp_y = math.nan
+        self.roll = self.pitch = self.yaw = self.tilt = 0.0
+        self.gyro: list[float] = [0.0, 0.0, 0.0]
+        self.pelvis: list[float] = [0.0, 0.0, 0.0]
 
 
 class Sensors:
@@ -120,6 +127,11 @@ class Sensors:
             r.zmp_y = zy / fz_total
         else:
             r.zmp_x = r.zmp_y = math.nan
+        q = d.qpos[:7].tolist()
+        r.pelvis = q[:3]
+        r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
+        r.tilt = quat_tilt(q[4], q[5])
+        r.gyro = sd[self.gyro:self.gyro + 3].tolist()
         return r
 
     def ground_height(self, d, side: str, ankle_height: float) -> float:
