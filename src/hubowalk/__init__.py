@@ -13,8 +13,8 @@ The library, layer by layer (lower layers never import higher ones):
 
 __version__ = "0.1.0"
 
-from .errors import HubowalkError, LateStepError, LogError, PlanError  # noqa: E402
-from .plan import Plan, Step, load_plan, parse_plan  # noqa: E402
+from .errors import HubowalkError, LateStepError, LogError, PlanError
+from .plan import Plan, Step, load_plan, parse_plan
 
 __all__ = ["HubowalkError", "LateStepError", "LogError", "PlanError", "Plan", "Step",
            "load_plan", "parse_plan", "__version__"]

@@ -12,7 +12,7 @@ import csv
 import math
 import os
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 import click
 import numpy as np
@@ -212,8 +212,15 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .joints import gait_config, plan_joints
     from .mcaplog import LogWriter
     from .plan import load_plan
-    from .planlog import (attach_plan_source, pelvis_reversal, plan_metadata, summary,
-                          write_joints, write_trajectory, write_zmp)
+    from .planlog import (
+        attach_plan_source,
+        pelvis_reversal,
+        plan_metadata,
+        summary,
+        write_joints,
+        write_trajectory,
+        write_zmp,
+    )
     from .robotviz import write_robot, write_tf
     from .zmp import support_margins
 
@@ -280,8 +287,13 @@ def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
     n = len(traj.t)
     if not err_console.is_terminal or n <= chunk:
         return plan_zmp(model, traj, joints)
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
-        TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
     pm = PinocchioModel(model)
     parts = []
@@ -636,8 +648,14 @@ class _SweepProgress:
     def begin(self) -> None:
         if not self.todo or not err_console.is_terminal:
             return
-        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
 
         self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("runs, {task.fields[falls]} falls, "
@@ -798,8 +816,13 @@ def _render_progress():
     if not err_console.is_terminal:
         yield None
         return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
-        TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
     with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("frames"), TimeRemainingColumn(), console=err_console,
@@ -1064,7 +1087,8 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     start; the others are the topic's fields (see docs/interfaces.md), SI units.
     """
     from .mcaplog import LogError, list_topics, read_topics
-    from .tables import csv_name, table as topic_table
+    from .tables import csv_name
+    from .tables import table as topic_table
 
     if not out_dir or not out_dir.strip():
         raise InputError(f"-o {out_dir!r}: the output directory is empty")

@@ -14,10 +14,9 @@ import os
 from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
+from typing import TYPE_CHECKING
 
 import numpy as np
-
-from typing import TYPE_CHECKING
 
 from .errors import HubowalkError
 
@@ -101,8 +100,9 @@ def compiled_mjcf(m) -> str:
     in its parent, its joints and its inertia, exactly as compiled (``repr`` of every double),
     in radians; no geometry, no assets. What Pinocchio needs for the dynamics, and nothing
     its MJCF parser could miss."""
-    import mujoco
     from xml.sax.saxutils import quoteattr
+
+    import mujoco
 
     kinds = {mujoco.mjtJoint.mjJNT_HINGE: "hinge", mujoco.mjtJoint.mjJNT_SLIDE: "slide",
              mujoco.mjtJoint.mjJNT_BALL: "ball"}

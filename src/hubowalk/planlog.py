@@ -9,8 +9,16 @@ from typing import Any
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT, StepRecord, Trajectory
-from .mcaplog import (_TIME, LogWriter, json_schema, seconds_to_ns, stamp, write_joint_states,
-                      write_poses, write_rows)
+from .mcaplog import (
+    _TIME,
+    LogWriter,
+    json_schema,
+    seconds_to_ns,
+    stamp,
+    write_joint_states,
+    write_poses,
+    write_rows,
+)
 from .plan import Plan
 
 STEP_SCHEMA = json_schema("hubowalk.Step", {

@@ -21,7 +21,8 @@ A message shape is a list of fields:
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 

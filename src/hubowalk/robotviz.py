@@ -143,9 +143,19 @@ def geom_bodies(model: RobotModel) -> list[int]:
 def scene_update(model: RobotModel):
     """A ``foxglove.SceneUpdate`` (foxglove-sdk message) with every geom of the model, each
     entity locked to its body's frame."""
-    from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, Duration, Pose,
-                                   Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
-                                   Timestamp, Vector3)
+    from foxglove.messages import (
+        Color,
+        CubePrimitive,
+        CylinderPrimitive,
+        Duration,
+        Pose,
+        Quaternion,
+        SceneEntity,
+        SceneUpdate,
+        SpherePrimitive,
+        Timestamp,
+        Vector3,
+    )
 
     entities = []
     for b in range(1, model.mj.nbody):

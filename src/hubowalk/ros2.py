@@ -82,8 +82,14 @@ class _Bag:
         self.rows: list[tuple[int, int, str, bytes]] = []   # time, order, topic, data
 
     def connect(self, topic: str, msgtype: str, latched: bool = False) -> None:
-        from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                        QosReliability, QosTime)
+        from rosbags.interfaces import (
+            Qos,
+            QosDurability,
+            QosHistory,
+            QosLiveliness,
+            QosReliability,
+            QosTime,
+        )
 
         qos = []
         if latched:

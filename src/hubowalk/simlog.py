@@ -14,8 +14,17 @@ import os
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT
-from .mcaplog import (_TIME, LogWriter, json_schema, seconds_to_ns, stamp, to_ns,
-                      write_joint_states, write_poses, write_rows)
+from .mcaplog import (
+    _TIME,
+    LogWriter,
+    json_schema,
+    seconds_to_ns,
+    stamp,
+    to_ns,
+    write_joint_states,
+    write_poses,
+    write_rows,
+)
 from .planlog import STEP_SCHEMA, attach_plan_source, model_name, step_message
 from .robotviz import BodyFrames, write_robot, write_tf
 from .simulate import SimResult
@@ -58,8 +67,17 @@ def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> l
 
 def write_terrain(log: LogWriter, result: SimResult) -> None:
     """The bumps and pits as boxes in the world frame (``/terrain``, ``foxglove.SceneUpdate``)."""
-    from foxglove.messages import (Color, CubePrimitive, Duration, Pose, Quaternion,
-                                   SceneEntity, SceneUpdate, Timestamp, Vector3)
+    from foxglove.messages import (
+        Color,
+        CubePrimitive,
+        Duration,
+        Pose,
+        Quaternion,
+        SceneEntity,
+        SceneUpdate,
+        Timestamp,
+        Vector3,
+    )
 
     from .mcaplog import foxglove_schema
 
@@ -282,9 +300,8 @@ class SimStream:
         return self.log.partial_path
 
     def _start(self, result: SimResult) -> None:
-        from .zmp import PinocchioModel
-
         from .mcaplog import STREAM_MARK
+        from .zmp import PinocchioModel
 
         # first: what marks this partial file as one to keep for `hubowalk recover`
         self.log.metadata(STREAM_MARK, {"partial": os.path.basename(self.log.partial_path),

@@ -33,8 +33,9 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any
 
 import yaml
 
@@ -536,7 +537,7 @@ def execute(task: Task) -> tuple[dict[str, str], bytes | None]:
     except HubowalkError as exc:
         row = _empty_row(run)
         row["error"] = _one_line(str(exc))
-    except Exception as exc:  # noqa: BLE001  a bug in one run must not stop the sweep
+    except Exception as exc:
         row = _empty_row(run)
         row["error"] = _one_line(f"{type(exc).__name__}: {exc}")
     row["wall_s"] = num(round(time.perf_counter() - t0, 4))
@@ -885,7 +886,7 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
                 ray.init(address="local", num_cpus=workers or os.cpu_count(), **kw)
             else:
                 ray.init(address=address, **kw)
-        except Exception as exc:  # noqa: BLE001  Ray raises ConnectionError, RuntimeError...
+        except Exception as exc:
             raise SweepError(f"--ray {address}: cannot start or join Ray: "
                              f"{_one_line(str(exc))}") from None
     remote = ray.remote(num_cpus=1, max_retries=3)(execute)
@@ -908,7 +909,7 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
                 task = pending.pop(ref)
                 try:
                     got = ray.get(ref)
-                except Exception as exc:  # noqa: BLE001  a node lost beyond Ray's retries
+                except Exception as exc:
                     row = _empty_row(task.run)
                     row["error"] = _one_line(f"Ray: {type(exc).__name__}: {exc}")[:500]
                     got = (row, None)
@@ -918,7 +919,7 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
         for ref in pending:
             try:
                 ray.cancel(ref, force=True)
-            except Exception:  # noqa: BLE001  already finished or gone
+            except Exception:
                 pass
         if started:
             ray.shutdown()
