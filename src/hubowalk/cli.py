@@ -200,9 +200,9 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
     whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
     /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
-    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration, distance, mean speed,
-    and the ZMP margin to the support polygon of every step (negative: outside), with a
-    warning when the plan is dynamically infeasible.
+    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration,
+    distance, mean speed, and the ZMP margin to the support polygon of every step (negative:
+    outside), with a warning when the plan is dynamically infeasible.
 
     A pose out of a leg's reach or past a joint limit is refused (exit 2), naming the step,
     the time and by how much. OUT.mcap is written completely or not at all: an existing file
@@ -989,7 +989,7 @@ def check_continuity(input_file: str) -> None:
                 events = [(t, m) for t, m in zip(data["/sim/events"].t,
                                                  data["/sim/events"].messages)
                           if m.get("kind") in CONTROLLER_EVENTS]
-                for t_ev, m in events:
+                for t_ev, _ in events:
                     # the reference may change at the event and when the foot settles
                     exclude.append((t_ev - 0.025, t_ev + 0.025))
                 if events:
@@ -1076,7 +1076,8 @@ def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
 @export_group.command("csv")
 @click.argument("input_file", metavar="INPUT.mcap", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "out_dir", required=True, metavar="DIR",
-              type=click.Path(file_okay=False), help="Directory for the CSV files (made if missing).")
+              type=click.Path(file_okay=False),
+              help="Directory for the CSV files (made if missing).")
 @click.option("--topic", "topics", multiple=True, metavar="TOPIC",
               help="Export only this topic (repeatable; default: every topic).")
 def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:

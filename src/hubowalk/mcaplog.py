@@ -388,7 +388,7 @@ def row_texts(t: np.ndarray, columns: dict[str, np.ndarray], digits: int | None 
         if ok:
             texts.append(fmt % tuple(r))
         else:
-            msg = '{"timestamp":{"sec":%d,"nsec":%d}' % (r[0], r[1])
+            msg = f'{{"timestamp":{{"sec":{int(r[0])},"nsec":{int(r[1])}}}'
             msg += "".join(f',"{n}":{f}' % x for n, x in zip(names, r[2:]) if math.isfinite(x))
             texts.append(msg + "}")
     return texts

@@ -236,7 +236,7 @@ class RobotModel:
         m = self.mj
         if m.njnt == 0 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_bodyid[0] != 1:
             raise ModelError(f"{self.path}: the root body must be the pelvis on a free joint")
-        for side, names in LEG_JOINTS.items():
+        for names in LEG_JOINTS.values():
             parent = None
             for name, axis in zip(names, LEG_AXES):
                 jid = self._joint(name)

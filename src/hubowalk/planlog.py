@@ -22,7 +22,8 @@ from .mcaplog import (
 from .plan import Plan
 
 STEP_SCHEMA = json_schema("hubowalk.Step", {
-    "timestamp": _TIME, "index": {"type": "integer"}, "swing": {"type": "string", "enum": ["left", "right"]},
+    "timestamp": _TIME, "index": {"type": "integer"},
+    "swing": {"type": "string", "enum": ["left", "right"]},
     "t1": {"type": "number", "description": "lift-off (s)"},
     "t2": {"type": "number", "description": "landing (s)"},
     "t0": {"type": "number", "description": "swing ankle passes the support ankle (s); "

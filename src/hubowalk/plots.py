@@ -214,7 +214,7 @@ def _marking(fig, walk: Walk) -> None:
         pad = max(0.15 * (hi - lo), 1.0)
         ax.set_ylim(lo - pad, hi + pad)
     changes = step_changes(walk.steps)
-    for letter, tc, what in changes:
+    for letter, tc, _ in changes:
         for ax in (ax1, ax2, ax3):
             ax.axvline(tc, color="tab:red", lw=0.8, ls="--")
         ax1.annotate(letter, (tc, 0.97), xycoords=ax1.get_xaxis_transform(), color="tab:red",

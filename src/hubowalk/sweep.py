@@ -965,7 +965,7 @@ def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int |
     todo = [r for r in runs if r.key() not in done]
     skipped = len(runs) - len(todo)
     texts: dict[str, tuple[str | None, str | None]] = {}
-    for name, path in sweep.plans:
+    for _, path in sweep.plans:
         try:
             with open(path, encoding="utf-8") as fh:
                 texts[path] = (fh.read(), None)

@@ -53,10 +53,10 @@ class Bump:
                 raise BumpError(f"must be a number, got {value!r}", key)
             if not math.isfinite(value):
                 raise BumpError(f"must be finite, got {value!r}", key)
-        for key, lo, hi in (("length", GROUND_X, None), ("width", GROUND_Y, None)):
+        for key, (ground_lo, ground_hi) in (("length", GROUND_X), ("width", GROUND_Y)):
             value = getattr(self, key)
-            if not MIN_BUMP_SIZE <= value <= lo[1] - lo[0]:
-                raise BumpError(f"must be from {MIN_BUMP_SIZE} to {lo[1] - lo[0]:g} m, got "
+            if not MIN_BUMP_SIZE <= value <= ground_hi - ground_lo:
+                raise BumpError(f"must be from {MIN_BUMP_SIZE} to {ground_hi - ground_lo:g} m, got "
                                 f"{value!r}", key)
         if not MIN_BUMP_SIZE <= abs(self.height) <= MAX_BUMP_HEIGHT:
             raise BumpError(f"must be from {MIN_BUMP_SIZE} to {MAX_BUMP_HEIGHT} m, or as "
