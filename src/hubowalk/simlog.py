@@ -10,6 +10,7 @@ Both write the same messages.
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +30,9 @@ from .planlog import STEP_SCHEMA, attach_plan_source, model_name, step_message
 from .robotviz import BodyFrames, write_robot, write_tf
 from .simulate import SimResult
 
+if TYPE_CHECKING:
+    from .zmp import PinocchioModel
+
 EVENT_SCHEMA = json_schema("hubowalk.Event", {
     "timestamp": _TIME, "kind": {"type": "string"}, "step": {"type": "integer"},
     "detail": {"type": "string"}},
@@ -45,8 +49,10 @@ WRENCH_SCHEMA = json_schema("hubowalk.Wrench", {
 #: and 3x faster to write than the exact repr)
 DIGITS = 10
 
-def _rows(*args, **kw) -> None:
-    write_rows(*args, digits=DIGITS, **kw)
+def _rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
+          columns: dict[str, np.ndarray], description: str) -> None:
+    """``write_rows`` at the simulation's ``DIGITS``."""
+    write_rows(log, topic, schema_name, t, columns, description, digits=DIGITS)
 
 
 def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> list[str]:
@@ -165,7 +171,7 @@ def reference_zmp(model, t: np.ndarray, ref: np.ndarray, pm=None,
 
 def write_rows_range(log: LogWriter, result: SimResult, a: int, b: int,
                      frames: BodyFrames | None = None, tf_rate: float | None = None,
-                     pm=None) -> None:
+                     pm: PinocchioModel | None = None) -> None:
     """The per-tick topics for log rows ``a:b``."""
     L = result.log
     t = L["t"][a:b, 0]
@@ -292,7 +298,7 @@ class SimStream:
         self._events = 0
         self._steps = 0
         self._frames: BodyFrames | None = None
-        self._pm = None
+        self._pm: PinocchioModel | None = None
         self._streaming_more = True      # False in close: the run is over
 
     @property
