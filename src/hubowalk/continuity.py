@@ -30,6 +30,7 @@ judged from samples: for a plan, :func:`check_pieces` is exact.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,7 +66,7 @@ class SignalReport:
 
 
 def check_samples(t: np.ndarray, signals: dict[str, np.ndarray],
-                  exclude: list[tuple[float, float]] = ()) -> list[SignalReport]:
+                  exclude: Sequence[tuple[float, float]] = ()) -> list[SignalReport]:
     """Sampled check of each signal (N,) on the time grid ``t`` (N,), see the module doc.
 
     ``exclude``: time windows not judged (where a simulation's controllers moved the

@@ -140,7 +140,7 @@ class LogWriter:
         if os.path.isdir(self.path):
             raise LogError(f"{self.path}: is a directory")
         self._tmp = partial or partial_path(self.path)
-        self._lock_fd = _claim(self._tmp, self.path, stale)
+        self._lock_fd: int | None = _claim(self._tmp, self.path, stale)   # None once released
         self._ctx = foxglove.Context()
         try:
             self._writer = foxglove.open_mcap(
@@ -220,6 +220,8 @@ class LogWriter:
     def sync(self) -> None:
         """:meth:`flush`, then make the disk hold it (a power cut loses nothing written)."""
         self.flush()
+        if self._lock_fd is None:           # abandoned: nothing of ours left to sync
+            return
         try:
             os.fsync(self._lock_fd)
         except OSError:
@@ -361,7 +363,9 @@ def write_joint_states(log: LogWriter, topic: str, t: np.ndarray, names: list[st
     """``foxglove.JointStates``: per joint its position (N, J) rad and, when given, velocity
     (rad/s) and effort (N m)."""
     cid = log.channel(topic, foxglove_schema("JointStates"))
-    parts = [position] + ([velocity, effort] if velocity is not None else [])
+    if (velocity is None) != (effort is None):
+        raise ValueError(f"{topic}: velocity and effort are given together or not at all")
+    parts = [position] if velocity is None or effort is None else [position, velocity, effort]
     enc = RowEncoder(joint_states(list(names), len(parts)))
     ns = to_ns(t)
     log.add(cid, ns, enc.encode(ns, np.concatenate(parts, axis=1)))
@@ -377,7 +381,7 @@ def row_texts(t: np.ndarray, columns: dict[str, np.ndarray], digits: int | None 
     ns = to_ns(t)
     f = number_format(digits)
     fmt = '{"timestamp":{"sec":%d,"nsec":%d}' + "".join(f',"{n}":{f}' for n in names) + "}"
-    finite = np.isfinite(data).all(axis=1)
+    finite = np.asarray(np.isfinite(data).all(axis=1))      # (N,) bool
     # one list of rows [sec, nsec, values...]: %d formats the whole-number floats exactly
     # (seconds and nanoseconds stay far below 2**53)
     rows = np.column_stack([ns // 1_000_000_000, ns % 1_000_000_000, data]).tolist()
@@ -482,13 +486,13 @@ class _Decoders:
             fn: Callable[[bytes], Any] = json.loads
             numbers = _number_paths(schema)
             if numbers:
-                fn = lambda data, n=numbers: _as_numbers(json.loads(data), n)   # noqa: E731
+                fn = lambda data: _as_numbers(json.loads(data), numbers)   # noqa: E731
         elif enc == "protobuf":
             decode = self._pb.decoder_for(enc, schema)
             if decode is None:
                 raise LogError(f"channel {channel.topic}: protobuf without a protobuf schema")
             convert = _FAST.get(schema.name, message_dict) if schema else message_dict
-            fn = lambda data, d=decode, c=convert: c(d(data))      # noqa: E731
+            fn = lambda data: convert(decode(data))      # noqa: E731
         else:
             raise LogError(f"channel {channel.topic}: message encoding {enc!r} is not one "
                            "hubowalk reads (json, protobuf)")
