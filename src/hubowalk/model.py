@@ -45,13 +45,21 @@ def descends(mj, body: int, ancestor: int) -> bool:
     return False
 
 
+def _package_file(name: str) -> str:
+    """Path of a file of the package ``hubowalk.models`` (installed as files, not zipped)."""
+    path = resources.files("hubowalk.models") / name
+    if not isinstance(path, os.PathLike):
+        raise ModelError(f"hubowalk.models/{name}: the package is not installed as files")
+    return os.fspath(path)
+
+
 def builtin_path(name: str = BUILTIN) -> str:
     """Path of a built-in model file (``khr3`` -> .../models/khr3.xml)."""
-    return os.fspath(resources.files("hubowalk.models") / f"{name}.xml")
+    return _package_file(f"{name}.xml")
 
 
 def builtin_scene() -> str:
-    return os.fspath(resources.files("hubowalk.models") / "scene.xml")
+    return _package_file("scene.xml")
 
 
 def resolve_model(spec: str | None, base_dir: str | None = None) -> str:
@@ -277,7 +285,8 @@ class RobotModel:
             lo, hi = (m.jnt_range[j] if m.jnt_limited[j] else (-np.pi, np.pi))
             lower.append(float(lo))
             upper.append(float(hi))
-        return LegGeometry(side=side, hip=tuple(float(v) for v in m.body_pos[hy]),
+        hip = m.body_pos[hy]                    # (3,) m, pelvis frame
+        return LegGeometry(side=side, hip=(float(hip[0]), float(hip[1]), float(hip[2])),
                            thigh=float(-knee[2]), shank=float(-ankle[2]), sole=sole,
                            lower=tuple(lower), upper=tuple(upper))
 

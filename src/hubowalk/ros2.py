@@ -142,8 +142,9 @@ def _fixed_children(urdf_text: str) -> set[str]:
         root = ET.fromstring(urdf_text)
     except ET.ParseError:
         return set()
-    return {j.find("child").get("link") for j in root.iter("joint")
-            if j.get("type") == "fixed" and j.find("child") is not None}
+    children = [j.find("child") for j in root.iter("joint") if j.get("type") == "fixed"]
+    links = [c.get("link") for c in children if c is not None]
+    return {link for link in links if link is not None}
 
 
 def _ns(data: TopicData) -> list[int]:
@@ -182,12 +183,12 @@ def _export_topic(bag: _Bag, topic: str, data: TopicData, static: set[str]) -> N
         for t, m in zip(times, data.messages):
             if "pose" in m:
                 p, o = m["pose"]["position"], m["pose"]["orientation"]
-                pos, q = (p["x"], p["y"], p["z"]), (o["x"], o["y"], o["z"], o["w"])
+                xyz, q = (p["x"], p["y"], p["z"]), (o["x"], o["y"], o["z"], o["w"])
             else:                   # measured pelvis: x y z roll pitch yaw
-                pos = (_f(m.get("x")), _f(m.get("y")), _f(m.get("z")))
+                xyz = (_f(m.get("x")), _f(m.get("y")), _f(m.get("z")))
                 q = _rpy_quat(_f(m.get("roll")), _f(m.get("pitch")), _f(m.get("yaw")))
             bag.add(topic, t, T[kind](header=bag.header(t, "world"), pose=T[
-                "geometry_msgs/msg/Pose"](position=bag.point(*pos), orientation=bag.quat(*q))))
+                "geometry_msgs/msg/Pose"](position=bag.point(*xyz), orientation=bag.quat(*q))))
     elif kind == "geometry_msgs/msg/PointStamped":
         for t, m in zip(times, data.messages):
             z = _f(m.get("z")) if "z" in m else 0.0
@@ -215,7 +216,8 @@ def _export_topic(bag: _Bag, topic: str, data: TopicData, static: set[str]) -> N
     elif kind == "tf2_msgs/msg/TFMessage":
         first = True
         for t, m in zip(times, data.messages):
-            moving, fixed = [], []
+            moving: list[Any] = []      # geometry_msgs/msg/TransformStamped (rosbags types)
+            fixed: list[Any] = []
             for tf in m["transforms"]:
                 tr, r = tf["translation"], tf["rotation"]
                 msg = T["geometry_msgs/msg/TransformStamped"](

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from .model import LEG_JOINTS, RobotModel, descends
-from .sides import SIDES
+from .sides import SIDES, Side
 
 #: a foot touches the ground above this normal force (N): well above the servo and sensor
 #: noise of a swinging foot, a ninth of KHR-3's weight
@@ -87,7 +87,7 @@ class Sensors:
         self._feet = tuple((s, self.ft_force[s], self.ft_torque[s], self.ft_site[s],
                             self.ft_depth[s]) for s in SIDES)
 
-    def wrench(self, d, side: str) -> tuple[float, float, float, float, float, float]:
+    def wrench(self, d, side: Side) -> tuple[float, float, float, float, float, float]:
         """The ground's wrench on the foot at the F/T sensor, in the sensor frame
         (MuJoCo reports the leg's wrench on the foot: the opposite sign)."""
         sd = d.sensordata
@@ -122,7 +122,7 @@ class Sensors:
             r.zmp_x = r.zmp_y = math.nan
         return r
 
-    def ground_height(self, d, side: str, ankle_height: float) -> float:
+    def ground_height(self, d, side: Side, ankle_height: float) -> float:
         """The height of the ground a foot touches (m): the mean height of the sole's contact
         points (so a tilted foot does not read as a bump); the ankle point's height less the
         ankle's height above the sole when there is no contact."""
