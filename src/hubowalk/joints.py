@@ -88,7 +88,8 @@ def solve_joints(model: RobotModel, t: np.ndarray, pos: np.ndarray,
                 f"{sol.excess[k] * 1000:.1f} mm beyond the leg's {leg.reach:.3f} m reach "
                 "(lower the pelvis height, shorten the stride or the side step)")
         over = limit_violation(leg, sol.q)
-        k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+        kj = np.unravel_index(int(np.argmax(over)), over.shape)
+        k, j = int(kj[0]), int(kj[1])
         if strict and over[k, j] > 1e-9:
             name = LEG_JOINTS[side][j]
             lo, hi = leg.lower[j], leg.upper[j]

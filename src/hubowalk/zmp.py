@@ -161,7 +161,8 @@ def _hull(points: np.ndarray) -> np.ndarray:
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower, upper = [], []
+    lower: list[tuple[float, ...]] = []
+    upper: list[tuple[float, ...]] = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
             lower.pop()
@@ -281,12 +282,12 @@ def margins_on_grid(model: RobotModel, table: PieceTable, steps: tuple[StepRecor
     every piece's two ends and at least one point every ``resolution`` seconds inside it
     (each point evaluated on its own piece: :func:`zmp_on_pieces`)."""
     ts, ks = [], []
-    for k in range(len(table.t_start)):
-        a, b = float(table.t_start[k]), float(table.t_end[k])
+    for i in range(len(table.t_start)):
+        a, b = float(table.t_start[i]), float(table.t_end[i])
         n = max(2, int(math.ceil((b - a) / resolution)) + 1)
         tk = np.linspace(a, b, n)
         ts.append(tk)
-        ks.append(np.full(n, k))
+        ks.append(np.full(n, i))
     t, k = np.concatenate(ts), np.concatenate(ks)
     zmp = zmp_on_pieces(model, table, t, k, pm=pm)
     margin = np.empty(len(t))
