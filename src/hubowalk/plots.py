@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -173,7 +174,7 @@ def _profile(fig, walk: Walk) -> None:
 def step_changes(steps: list[dict]) -> list[tuple[str, float, str]]:
     """Where the period or the sway changes from one step to the next, lettered as the
     paper's Fig. 16 does: (letter, time of the step's lift-off, what changed)."""
-    out = []
+    out: list[tuple[str, float, str]] = []
     for prev, s in zip(steps, steps[1:]):
         what = []
         if abs(s["period"] - prev["period"]) > 1e-9:
@@ -302,8 +303,8 @@ def _planned_zmp(walk: Walk) -> tuple[np.ndarray, np.ndarray]:
     """The planned ZMP: /plan/zmp when the file has it, else from the references it holds
     (joints by the kinematics, ZMP by Pinocchio over the sampled motion)."""
     if "/plan/zmp" in walk.tables:
-        z = walk.tables["/plan/zmp"]
-        return z["time"], np.column_stack([z["x"], z["y"]])
+        planned = walk.tables["/plan/zmp"]
+        return planned["time"], np.column_stack([planned["x"], planned["y"]])
     from .joints import solve_joints
     from .model import RobotModel
     from .zmp import PinocchioModel, zmp_from_configurations
@@ -358,7 +359,7 @@ def _ft(fig, walk: Walk) -> None:
     if not walk.is_run:
         raise PlotError("the ft figure is for a simulation run (hubowalk simulate)")
     ctrl = walk.table("/sim/controllers")
-    axes = []
+    axes: list[Any] = []                # matplotlib Axes
     for i, side in enumerate(("left", "right")):
         ft = walk.table(f"/sim/ft/{side}")
         ax = fig.add_subplot(3, 1, i + 1, sharex=axes[0] if axes else None)
