@@ -34,7 +34,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
+from dataclasses import MISSING, Field, dataclass, fields, is_dataclass, replace
 from typing import Any
 
 import yaml
@@ -78,6 +78,15 @@ class SweepAborted(HubowalkError):
     """The sweep could not go on (a worker process died); what finished is kept."""
 
 
+def _field_default(f: Field) -> Any:
+    """The default of a dataclass field (a new one from its factory for a mutable value)."""
+    if f.default is not MISSING:
+        return f.default
+    if callable(f.default_factory):
+        return f.default_factory()
+    raise TypeError(f"field {f.name} has no default")
+
+
 def _option_paths() -> dict[str, tuple[str, ...]]:
     """Dotted option name -> its path in :class:`SimOptions` (``damping_gains.gain_roll`` ->
     ``("damping_gains", "gain_roll")``), for every numeric field a sweep may set."""
@@ -85,8 +94,7 @@ def _option_paths() -> dict[str, tuple[str, ...]]:
     for f in fields(SimOptions):
         if f.name in _OWN_KEYS:
             continue
-        default = f.default if f.default is not MISSING \
-            else f.default_factory()  # type: ignore[misc]
+        default = _field_default(f)
         if is_dataclass(default):
             for g in fields(default):
                 out[f"{f.name}.{g.name}"] = (f.name, g.name)
@@ -157,7 +165,7 @@ class Run:
             else:
                 nested.setdefault(path[0], {})[path[1]] = v
         for group, values in nested.items():
-            top[group] = replace(SimOptions.__dataclass_fields__[group].default_factory(),
+            top[group] = replace(_field_default(SimOptions.__dataclass_fields__[group]),
                                  **values)
         seeded = self.roughness > 0.0
         return SimOptions(disable=frozenset(self.disabled), seed=self.seed if seeded else None,
@@ -904,8 +912,8 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
 
         fill()
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
+            finished, _ = ray.wait(list(pending), num_returns=1)
+            for ref in finished:
                 task = pending.pop(ref)
                 try:
                     got = ray.get(ref)
