@@ -13,6 +13,7 @@ import math
 import os
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
@@ -22,6 +23,10 @@ from rich.table import Table as RichTable
 from . import __version__
 from .controllers import CONTROLLERS
 from .errors import HubowalkError
+from .sweep import Reporter
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 console = Console(highlight=False, width=max(100, Console().width))
 err_console = Console(stderr=True, highlight=False)
@@ -478,11 +483,11 @@ def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) ->
     named = [(f"{plan_file}: terrain[{i}]", b) for i, b in enumerate(plan.terrain)]
     named += [(f"--bump {spec!r}", b) for spec, b in zip(specs, parsed)]
     for where, bump in named:
-        side = under_the_feet(bump, feet)
-        if side is not None:
+        under = under_the_feet(bump, feet)
+        if under is not None:
             kind = "bump" if bump.height > 0 else "pit"
-            x0, x1 = feet[side][:, 0].min(), feet[side][:, 0].max()
-            raise InputError(f"{where}: the {kind} lies under the {side} foot at the start "
+            x0, x1 = feet[under][:, 0].min(), feet[under][:, 0].max()
+            raise InputError(f"{where}: the {kind} lies under the {under} foot at the start "
                              f"(the sole spans x {x0:+.3f} to {x1:+.3f} m); the robot must "
                              "start on flat ground")
 
@@ -532,7 +537,7 @@ class _Interrupts:
 def _run_with_progress(sim, total: float, on_chunk=None):
     if not err_console.is_terminal:
         # no bar: one line when the loop runs (what a script or a test can wait for)
-        started = []
+        started: list[bool] = []
 
         def first(sim_t: float, wall: float) -> None:
             if not started:
@@ -630,11 +635,11 @@ def sweep_cmd(sweep_file: str, out_dir: str, workers: int | None,
                       f" {first['error']}")
 
 
-class _SweepProgress:
+class _SweepProgress(Reporter):
     """The sweep's progress bar on stderr: runs done, falls so far, errors, time left."""
 
     def __init__(self) -> None:
-        self.bar = None
+        self.bar: Progress | None = None
         self.falls = self.errors = self.todo = 0
 
     def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
@@ -941,7 +946,7 @@ def _exact_sections(path: str, data, topics):
         if topic in bases:
             b = bases[topic]
             ref = {f"{topic}.{k}": traj.pos[:, b + i] for i, k in enumerate("x y z yaw".split())}
-            angles = (f"{topic}.yaw",)
+            angles: tuple[str, ...] = (f"{topic}.yaw",)
         elif topic == "/plan/joints":
             joints = plan_joints(model, traj)
             ref = {f"{topic}.{n}": joints.q[:, i] for i, n in enumerate(joints.names)}
