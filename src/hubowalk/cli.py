@@ -12,7 +12,8 @@ import csv
 import math
 import os
 import sys
-from typing import Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
@@ -22,6 +23,10 @@ from rich.table import Table as RichTable
 from . import __version__
 from .controllers import CONTROLLERS
 from .errors import HubowalkError
+from .sweep import Reporter
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 console = Console(highlight=False, width=max(100, Console().width))
 err_console = Console(stderr=True, highlight=False)
@@ -200,9 +205,9 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
     whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
     /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
-    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration, distance, mean speed,
-    and the ZMP margin to the support polygon of every step (negative: outside), with a
-    warning when the plan is dynamically infeasible.
+    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration,
+    distance, mean speed, and the ZMP margin to the support polygon of every step (negative:
+    outside), with a warning when the plan is dynamically infeasible.
 
     A pose out of a leg's reach or past a joint limit is refused (exit 2), naming the step,
     the time and by how much. OUT.mcap is written completely or not at all: an existing file
@@ -212,8 +217,15 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .joints import gait_config, plan_joints
     from .mcaplog import LogWriter
     from .plan import load_plan
-    from .planlog import (attach_plan_source, pelvis_reversal, plan_metadata, summary,
-                          write_joints, write_trajectory, write_zmp)
+    from .planlog import (
+        attach_plan_source,
+        pelvis_reversal,
+        plan_metadata,
+        summary,
+        write_joints,
+        write_trajectory,
+        write_zmp,
+    )
     from .robotviz import write_robot, write_tf
     from .zmp import support_margins
 
@@ -280,8 +292,13 @@ def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
     n = len(traj.t)
     if not err_console.is_terminal or n <= chunk:
         return plan_zmp(model, traj, joints)
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
-        TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
     pm = PinocchioModel(model)
     parts = []
@@ -466,11 +483,11 @@ def _refuse_bumps_under_the_feet(plan_file, plan, specs, parsed, model, traj) ->
     named = [(f"{plan_file}: terrain[{i}]", b) for i, b in enumerate(plan.terrain)]
     named += [(f"--bump {spec!r}", b) for spec, b in zip(specs, parsed)]
     for where, bump in named:
-        side = under_the_feet(bump, feet)
-        if side is not None:
+        under = under_the_feet(bump, feet)
+        if under is not None:
             kind = "bump" if bump.height > 0 else "pit"
-            x0, x1 = feet[side][:, 0].min(), feet[side][:, 0].max()
-            raise InputError(f"{where}: the {kind} lies under the {side} foot at the start "
+            x0, x1 = feet[under][:, 0].min(), feet[under][:, 0].max()
+            raise InputError(f"{where}: the {kind} lies under the {under} foot at the start "
                              f"(the sole spans x {x0:+.3f} to {x1:+.3f} m); the robot must "
                              "start on flat ground")
 
@@ -520,7 +537,7 @@ class _Interrupts:
 def _run_with_progress(sim, total: float, on_chunk=None):
     if not err_console.is_terminal:
         # no bar: one line when the loop runs (what a script or a test can wait for)
-        started = []
+        started: list[bool] = []
 
         def first(sim_t: float, wall: float) -> None:
             if not started:
@@ -618,11 +635,11 @@ def sweep_cmd(sweep_file: str, out_dir: str, workers: int | None,
                       f" {first['error']}")
 
 
-class _SweepProgress:
+class _SweepProgress(Reporter):
     """The sweep's progress bar on stderr: runs done, falls so far, errors, time left."""
 
     def __init__(self) -> None:
-        self.bar = None
+        self.bar: Progress | None = None
         self.falls = self.errors = self.todo = 0
 
     def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
@@ -636,8 +653,14 @@ class _SweepProgress:
     def begin(self) -> None:
         if not self.todo or not err_console.is_terminal:
             return
-        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
 
         self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("runs, {task.fields[falls]} falls, "
@@ -798,8 +821,13 @@ def _render_progress():
     if not err_console.is_terminal:
         yield None
         return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
-        TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
     with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("frames"), TimeRemainingColumn(), console=err_console,
@@ -918,7 +946,7 @@ def _exact_sections(path: str, data, topics):
         if topic in bases:
             b = bases[topic]
             ref = {f"{topic}.{k}": traj.pos[:, b + i] for i, k in enumerate("x y z yaw".split())}
-            angles = (f"{topic}.yaw",)
+            angles: tuple[str, ...] = (f"{topic}.yaw",)
         elif topic == "/plan/joints":
             joints = plan_joints(model, traj)
             ref = {f"{topic}.{n}": joints.q[:, i] for i, n in enumerate(joints.names)}
@@ -966,7 +994,7 @@ def check_continuity(input_file: str) -> None:
                 events = [(t, m) for t, m in zip(data["/sim/events"].t,
                                                  data["/sim/events"].messages)
                           if m.get("kind") in CONTROLLER_EVENTS]
-                for t_ev, m in events:
+                for t_ev, _ in events:
                     # the reference may change at the event and when the foot settles
                     exclude.append((t_ev - 0.025, t_ev + 0.025))
                 if events:
@@ -1053,7 +1081,8 @@ def _write_csv(path: str, time: np.ndarray, columns: dict) -> None:
 @export_group.command("csv")
 @click.argument("input_file", metavar="INPUT.mcap", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "out_dir", required=True, metavar="DIR",
-              type=click.Path(file_okay=False), help="Directory for the CSV files (made if missing).")
+              type=click.Path(file_okay=False),
+              help="Directory for the CSV files (made if missing).")
 @click.option("--topic", "topics", multiple=True, metavar="TOPIC",
               help="Export only this topic (repeatable; default: every topic).")
 def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
@@ -1064,7 +1093,8 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     start; the others are the topic's fields (see docs/interfaces.md), SI units.
     """
     from .mcaplog import LogError, list_topics, read_topics
-    from .tables import csv_name, table as topic_table
+    from .tables import csv_name
+    from .tables import table as topic_table
 
     if not out_dir or not out_dir.strip():
         raise InputError(f"-o {out_dir!r}: the output directory is empty")

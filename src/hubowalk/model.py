@@ -14,10 +14,9 @@ import os
 from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
+from typing import TYPE_CHECKING
 
 import numpy as np
-
-from typing import TYPE_CHECKING
 
 from .errors import HubowalkError
 
@@ -46,13 +45,21 @@ def descends(mj, body: int, ancestor: int) -> bool:
     return False
 
 
+def _package_file(name: str) -> str:
+    """Path of a file of the package ``hubowalk.models`` (installed as files, not zipped)."""
+    path = resources.files("hubowalk.models") / name
+    if not isinstance(path, os.PathLike):
+        raise ModelError(f"hubowalk.models/{name}: the package is not installed as files")
+    return os.fspath(path)
+
+
 def builtin_path(name: str = BUILTIN) -> str:
     """Path of a built-in model file (``khr3`` -> .../models/khr3.xml)."""
-    return os.fspath(resources.files("hubowalk.models") / f"{name}.xml")
+    return _package_file(f"{name}.xml")
 
 
 def builtin_scene() -> str:
-    return os.fspath(resources.files("hubowalk.models") / "scene.xml")
+    return _package_file("scene.xml")
 
 
 def resolve_model(spec: str | None, base_dir: str | None = None) -> str:
@@ -101,8 +108,9 @@ def compiled_mjcf(m) -> str:
     in its parent, its joints and its inertia, exactly as compiled (``repr`` of every double),
     in radians; no geometry, no assets. What Pinocchio needs for the dynamics, and nothing
     its MJCF parser could miss."""
-    import mujoco
     from xml.sax.saxutils import quoteattr
+
+    import mujoco
 
     kinds = {mujoco.mjtJoint.mjJNT_HINGE: "hinge", mujoco.mjtJoint.mjJNT_SLIDE: "slide",
              mujoco.mjtJoint.mjJNT_BALL: "ball"}
@@ -236,7 +244,7 @@ class RobotModel:
         m = self.mj
         if m.njnt == 0 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_bodyid[0] != 1:
             raise ModelError(f"{self.path}: the root body must be the pelvis on a free joint")
-        for side, names in LEG_JOINTS.items():
+        for names in LEG_JOINTS.values():
             parent = None
             for name, axis in zip(names, LEG_AXES):
                 jid = self._joint(name)
@@ -277,7 +285,8 @@ class RobotModel:
             lo, hi = (m.jnt_range[j] if m.jnt_limited[j] else (-np.pi, np.pi))
             lower.append(float(lo))
             upper.append(float(hi))
-        return LegGeometry(side=side, hip=tuple(float(v) for v in m.body_pos[hy]),
+        hip = m.body_pos[hy]                    # (3,) m, pelvis frame
+        return LegGeometry(side=side, hip=(float(hip[0]), float(hip[1]), float(hip[2])),
                            thigh=float(-knee[2]), shank=float(-ankle[2]), sole=sole,
                            lower=tuple(lower), upper=tuple(upper))
 

@@ -9,12 +9,21 @@ from typing import Any
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT, StepRecord, Trajectory
-from .mcaplog import (_TIME, LogWriter, json_schema, seconds_to_ns, stamp, write_joint_states,
-                      write_poses, write_rows)
+from .mcaplog import (
+    _TIME,
+    LogWriter,
+    json_schema,
+    seconds_to_ns,
+    stamp,
+    write_joint_states,
+    write_poses,
+    write_rows,
+)
 from .plan import Plan
 
 STEP_SCHEMA = json_schema("hubowalk.Step", {
-    "timestamp": _TIME, "index": {"type": "integer"}, "swing": {"type": "string", "enum": ["left", "right"]},
+    "timestamp": _TIME, "index": {"type": "integer"},
+    "swing": {"type": "string", "enum": ["left", "right"]},
     "t1": {"type": "number", "description": "lift-off (s)"},
     "t2": {"type": "number", "description": "landing (s)"},
     "t0": {"type": "number", "description": "swing ankle passes the support ankle (s); "

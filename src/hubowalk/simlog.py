@@ -10,15 +10,28 @@ Both write the same messages.
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT
-from .mcaplog import (_TIME, LogWriter, json_schema, seconds_to_ns, stamp, to_ns,
-                      write_joint_states, write_poses, write_rows)
+from .mcaplog import (
+    _TIME,
+    LogWriter,
+    json_schema,
+    seconds_to_ns,
+    stamp,
+    to_ns,
+    write_joint_states,
+    write_poses,
+    write_rows,
+)
 from .planlog import STEP_SCHEMA, attach_plan_source, model_name, step_message
 from .robotviz import BodyFrames, write_robot, write_tf
 from .simulate import SimResult
+
+if TYPE_CHECKING:
+    from .zmp import PinocchioModel
 
 EVENT_SCHEMA = json_schema("hubowalk.Event", {
     "timestamp": _TIME, "kind": {"type": "string"}, "step": {"type": "integer"},
@@ -36,8 +49,10 @@ WRENCH_SCHEMA = json_schema("hubowalk.Wrench", {
 #: and 3x faster to write than the exact repr)
 DIGITS = 10
 
-def _rows(*args, **kw) -> None:
-    write_rows(*args, digits=DIGITS, **kw)
+def _rows(log: LogWriter, topic: str, schema_name: str, t: np.ndarray,
+          columns: dict[str, np.ndarray], description: str) -> None:
+    """``write_rows`` at the simulation's ``DIGITS``."""
+    write_rows(log, topic, schema_name, t, columns, description, digits=DIGITS)
 
 
 def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> list[str]:
@@ -58,8 +73,17 @@ def _nested(t: np.ndarray, groups: dict[str, tuple[list[str], np.ndarray]]) -> l
 
 def write_terrain(log: LogWriter, result: SimResult) -> None:
     """The bumps and pits as boxes in the world frame (``/terrain``, ``foxglove.SceneUpdate``)."""
-    from foxglove.messages import (Color, CubePrimitive, Duration, Pose, Quaternion,
-                                   SceneEntity, SceneUpdate, Timestamp, Vector3)
+    from foxglove.messages import (
+        Color,
+        CubePrimitive,
+        Duration,
+        Pose,
+        Quaternion,
+        SceneEntity,
+        SceneUpdate,
+        Timestamp,
+        Vector3,
+    )
 
     from .mcaplog import foxglove_schema
 
@@ -147,7 +171,7 @@ def reference_zmp(model, t: np.ndarray, ref: np.ndarray, pm=None,
 
 def write_rows_range(log: LogWriter, result: SimResult, a: int, b: int,
                      frames: BodyFrames | None = None, tf_rate: float | None = None,
-                     pm=None) -> None:
+                     pm: PinocchioModel | None = None) -> None:
     """The per-tick topics for log rows ``a:b``."""
     L = result.log
     t = L["t"][a:b, 0]
@@ -274,7 +298,7 @@ class SimStream:
         self._events = 0
         self._steps = 0
         self._frames: BodyFrames | None = None
-        self._pm = None
+        self._pm: PinocchioModel | None = None
         self._streaming_more = True      # False in close: the run is over
 
     @property
@@ -282,9 +306,8 @@ class SimStream:
         return self.log.partial_path
 
     def _start(self, result: SimResult) -> None:
-        from .zmp import PinocchioModel
-
         from .mcaplog import STREAM_MARK
+        from .zmp import PinocchioModel
 
         # first: what marks this partial file as one to keep for `hubowalk recover`
         self.log.metadata(STREAM_MARK, {"partial": os.path.basename(self.log.partial_path),

@@ -33,8 +33,9 @@ import os
 import signal
 import sys
 import time
-from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import MISSING, Field, dataclass, fields, is_dataclass, replace
+from typing import Any
 
 import yaml
 
@@ -77,6 +78,15 @@ class SweepAborted(HubowalkError):
     """The sweep could not go on (a worker process died); what finished is kept."""
 
 
+def _field_default(f: Field) -> Any:
+    """The default of a dataclass field (a new one from its factory for a mutable value)."""
+    if f.default is not MISSING:
+        return f.default
+    if callable(f.default_factory):
+        return f.default_factory()
+    raise TypeError(f"field {f.name} has no default")
+
+
 def _option_paths() -> dict[str, tuple[str, ...]]:
     """Dotted option name -> its path in :class:`SimOptions` (``damping_gains.gain_roll`` ->
     ``("damping_gains", "gain_roll")``), for every numeric field a sweep may set."""
@@ -84,8 +94,7 @@ def _option_paths() -> dict[str, tuple[str, ...]]:
     for f in fields(SimOptions):
         if f.name in _OWN_KEYS:
             continue
-        default = f.default if f.default is not MISSING \
-            else f.default_factory()  # type: ignore[misc]
+        default = _field_default(f)
         if is_dataclass(default):
             for g in fields(default):
                 out[f"{f.name}.{g.name}"] = (f.name, g.name)
@@ -156,7 +165,7 @@ class Run:
             else:
                 nested.setdefault(path[0], {})[path[1]] = v
         for group, values in nested.items():
-            top[group] = replace(SimOptions.__dataclass_fields__[group].default_factory(),
+            top[group] = replace(_field_default(SimOptions.__dataclass_fields__[group]),
                                  **values)
         seeded = self.roughness > 0.0
         return SimOptions(disable=frozenset(self.disabled), seed=self.seed if seeded else None,
@@ -536,7 +545,7 @@ def execute(task: Task) -> tuple[dict[str, str], bytes | None]:
     except HubowalkError as exc:
         row = _empty_row(run)
         row["error"] = _one_line(str(exc))
-    except Exception as exc:  # noqa: BLE001  a bug in one run must not stop the sweep
+    except Exception as exc:
         row = _empty_row(run)
         row["error"] = _one_line(f"{type(exc).__name__}: {exc}")
     row["wall_s"] = num(round(time.perf_counter() - t0, 4))
@@ -885,7 +894,7 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
                 ray.init(address="local", num_cpus=workers or os.cpu_count(), **kw)
             else:
                 ray.init(address=address, **kw)
-        except Exception as exc:  # noqa: BLE001  Ray raises ConnectionError, RuntimeError...
+        except Exception as exc:
             raise SweepError(f"--ray {address}: cannot start or join Ray: "
                              f"{_one_line(str(exc))}") from None
     remote = ray.remote(num_cpus=1, max_retries=3)(execute)
@@ -903,12 +912,12 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
 
         fill()
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
+            finished, _ = ray.wait(list(pending), num_returns=1)
+            for ref in finished:
                 task = pending.pop(ref)
                 try:
                     got = ray.get(ref)
-                except Exception as exc:  # noqa: BLE001  a node lost beyond Ray's retries
+                except Exception as exc:
                     row = _empty_row(task.run)
                     row["error"] = _one_line(f"Ray: {type(exc).__name__}: {exc}")[:500]
                     got = (row, None)
@@ -918,7 +927,7 @@ def _ray(tasks: list[Task], sink: Callable[[Task, tuple], None], address: str,
         for ref in pending:
             try:
                 ray.cancel(ref, force=True)
-            except Exception:  # noqa: BLE001  already finished or gone
+            except Exception:
                 pass
         if started:
             ray.shutdown()
@@ -964,7 +973,7 @@ def _run_locked(sweep: Sweep, out_dir: str, results: ResultsFile, workers: int |
     todo = [r for r in runs if r.key() not in done]
     skipped = len(runs) - len(todo)
     texts: dict[str, tuple[str | None, str | None]] = {}
-    for name, path in sweep.plans:
+    for _, path in sweep.plans:
         try:
             with open(path, encoding="utf-8") as fh:
                 texts[path] = (fh.read(), None)
