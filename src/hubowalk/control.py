@@ -19,11 +19,19 @@ from __future__ import annotations
 import math
 from typing import ClassVar, Literal, Protocol
 
-from .controllers import (AttitudeGains, Damping, DampingGains, LandingGains,
-                          LandingOrientation, TorsoAttitude, ZmpControl, ZmpGains)
+from .controllers import (
+    AttitudeGains,
+    Damping,
+    DampingGains,
+    LandingGains,
+    LandingOrientation,
+    TorsoAttitude,
+    ZmpControl,
+    ZmpGains,
+)
 from .landing import LandingScheduler
 from .sensing import Reading
-from .sides import SIDES
+from .sides import SIDES, Side
 
 Stage = Literal["pelvis", "ankle"]
 
@@ -122,7 +130,7 @@ class ZmpPelvisControl:
     name: ClassVar[str] = "zmp"
     stage: ClassVar[Stage] = "pelvis"
 
-    def __init__(self, gains: ZmpGains, ankle_body: dict[str, int],
+    def __init__(self, gains: ZmpGains, ankle_body: dict[Side, int],
                  sole_center: dict[str, float], left_yaw: int, right_yaw: int) -> None:
         self.zmp = ZmpControl(gains)
         self.ankle_body = ankle_body

@@ -20,8 +20,9 @@ swing foot hit a bump at step 7, then rolled right".
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable, Protocol
+from typing import Protocol
 
 from .events import Event
 
@@ -41,10 +42,19 @@ _RANK = ("swing_contact", "early_touch_down", "landing_hold_timeout", "landing_h
 
 
 class EventLike(Protocol):
-    t: float
-    kind: str
-    step: int
-    detail: str
+    """What fall_cause reads of an event (read-only, as :class:`Event` has it)."""
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def step(self) -> int: ...
+
+    @property
+    def detail(self) -> str: ...
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ from .events import Event
 from .gait import LEFT, RIGHT, WalkGenerator
 from .plan import Step
 from .sensing import Reading, Sensors
-from .sides import SIDES
+from .sides import SIDES, Side
 
 #: a landed foot's height is taken as the ground's only beyond this (m): below it, servo lag
 #: and the ankle's compliance, not terrain
@@ -107,7 +107,7 @@ class LandingScheduler:
     def holding(self) -> bool:
         return self.timing.holding
 
-    def _ground(self, d, side: str) -> float:
+    def _ground(self, d, side: Side) -> float:
         """The ground under a foot relative to the plan's ground, within the reach limits."""
         z = self.sensors.ground_height(d, side, self.ankle_height)
         return min(max(z, -self.timing.g.max_reach), 0.1)

@@ -93,10 +93,12 @@ def _feature(rng: np.random.Generator, f: Foothold, front: float, back: float, w
         return (float(sx0 - m[0]), float(sx1 + m[1]), float(ys[0]), float(ys[1])), h
     # halfway along the swing, under the middle of the sole's path: a bump (trip hazard)
     c, s_ = math.cos(f.yaw), math.sin(f.yaw)
-    mx = 0.5 * (f.from_x + f.x) + c * 0.5 * (front - back)
-    my = 0.5 * (f.from_y + f.y) + s_ * 0.5 * (front - back)
+    x0 = f.x if f.from_x is None else f.from_x          # where the swing began
+    y0 = f.y if f.from_y is None else f.from_y
+    mx = 0.5 * (x0 + f.x) + c * 0.5 * (front - back)
+    my = 0.5 * (y0 + f.y) + s_ * 0.5 * (front - back)
     along, across = float(rng.uniform(0.04, 0.12)), float(rng.uniform(0.1, 0.25))
-    if abs(f.y - f.from_y) > abs(f.x - f.from_x):     # a side step: it lies across y
+    if abs(f.y - y0) > abs(f.x - x0):     # a side step: it lies across y
         along, across = across, along
     return (float(mx - 0.5 * along), float(mx + 0.5 * along), float(my - 0.5 * across),
             float(my + 0.5 * across)), abs(h)
@@ -190,9 +192,9 @@ def _ground_tiles(pits: list[Bump]) -> list[tuple[float, float, float, float]]:
                  *[p.y + p.width / 2 for p in pits]})
     xs = [x for x in xs if GROUND_X[0] <= x <= GROUND_X[1]]
     ys = [y for y in ys if GROUND_Y[0] <= y <= GROUND_Y[1]]
-    tiles = []
+    tiles: list[tuple[float, float, float, float]] = []
     for x0, x1 in zip(xs[:-1], xs[1:]):
-        row = []
+        row: list[float] = []          # the y range of the tile being grown
         for y0, y1 in zip(ys[:-1], ys[1:]):
             cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
             in_pit = any(abs(cx - p.x) < p.length / 2 and abs(cy - p.y) < p.width / 2

@@ -20,16 +20,27 @@ from __future__ import annotations
 
 import math
 import time as wallclock
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
-from .control import (Controller, DampingControl, LandingOrientationControl, Tick,
-                      TorsoAttitudeControl,
-                      ZmpPelvisControl)
-from .controllers import (CONTROLLERS, AttitudeGains, DampingGains, LandingGains, TimingGains,
-                          ZmpGains)
+from .control import (
+    Controller,
+    DampingControl,
+    LandingOrientationControl,
+    Tick,
+    TorsoAttitudeControl,
+    ZmpPelvisControl,
+)
+from .controllers import (
+    CONTROLLERS,
+    AttitudeGains,
+    DampingGains,
+    LandingGains,
+    TimingGains,
+    ZmpGains,
+)
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
@@ -41,7 +52,7 @@ from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
-from .sides import SIDES
+from .sides import SIDES, Side
 from .simscene import build_scene, footholds, ground_under, random_course
 from .terrain import Bump
 
@@ -139,6 +150,10 @@ class SimResult:
 
 
 
+#: each leg and the first of its ankle's channels in the generator's 12
+_LEG_CHANNELS: tuple[tuple[Side, int], ...] = (("left", LEFT), ("right", RIGHT))
+
+
 def _scene_for(model: RobotModel) -> str:
     return builtin_scene() if model.path == builtin_path() else model.path
 
@@ -204,7 +219,7 @@ class Simulator:
         d = self.data
         mujoco.mj_resetData(self.mj, d)
         d.qpos[:7] = q0[:7]
-        for i, n in enumerate(self.joint_names):
+        for i in range(len(self.joint_names)):
             d.qpos[self.qadr[i]] = q0[7 + i]
         for i, (side, k) in enumerate(self.act_map):
             d.ctrl[i] = q0[7 + self.joint_names.index(LEG_JOINTS[side][k])]
@@ -295,7 +310,7 @@ class Simulator:
                 p_pel[0] = r[PELVIS] + tick.pelvis_dx
                 p_pel[1] = r[PELVIS + 1] + tick.pelvis_dy
                 p_pel[2] = r[PELVIS + 2]
-                for s, base in (("left", LEFT), ("right", RIGHT)):
+                for s, base in _LEG_CHANNELS:
                     ya = r[base + 3]
                     ca, sa = math.cos(ya), math.sin(ya)
                     Ra[0][0], Ra[0][1], Ra[1][0], Ra[1][1] = ca, -sa, sa, ca
@@ -317,10 +332,7 @@ class Simulator:
                 fall = falls.check(d.time, tilt, d.qpos[2], schedule.step)
                 if fall is not None:
                     fell = True
-                    q = d.qpos
-                    roll_ = math.atan2(2 * (q[3] * q[4] + q[5] * q[6]), 1 - 2 * (q[4] ** 2 + q[5] ** 2))
-                    pitch_ = math.asin(max(-1.0, min(1.0, 2 * (q[3] * q[5] - q[6] * q[4]))))
-                    cause = fall_cause(events, d.time, roll_, pitch_)
+                    cause = fall_cause(events, d.time, reading.roll, reading.pitch)
                     events.append(Event(fall.t, "fall", fall.step,
                                         f"{cause.key}: {cause.text}; {fall.detail}"))
                     break
