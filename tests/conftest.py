@@ -34,3 +34,14 @@ def run():
         return runner.invoke(main, [os.fspath(a) for a in args], catch_exceptions=False)
 
     return _run
+
+
+@pytest.fixture(scope="session")
+def fig5_mcap(tmp_path_factory) -> Path:
+    """`hubowalk plan plans/fig5_crossing.yaml`, planned once for the tests that only read it
+    (do not change the file)."""
+    out = tmp_path_factory.mktemp("fig5") / "fig5.mcap"
+    res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / "fig5_crossing.yaml"), "-o",
+                                    os.fspath(out)], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    return out

@@ -102,9 +102,8 @@ def test_export_csv_writes_the_interface_columns(run, tmp_path):
                            "dsp_ratio", "sway"]
 
 
-def test_export_csv_topic_filter_and_unknown_topic(run, tmp_path):
-    out = tmp_path / "w.mcap"
-    run("plan", PLANS / "fig5_crossing.yaml", "-o", out)
+def test_export_csv_topic_filter_and_unknown_topic(run, tmp_path, fig5_mcap):
+    out = fig5_mcap
     res = run("export", "csv", out, "-o", tmp_path / "c", "--topic", "/plan/steps")
     assert res.exit_code == 0
     assert [p.name for p in (tmp_path / "c").iterdir()] == ["plan.steps.csv"]
@@ -203,11 +202,10 @@ def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(run, tmp_
     assert worst < 1e-9
 
 
-def test_plan_carries_the_robot_for_foxglove(run, tmp_path):
+def test_plan_carries_the_robot_for_foxglove(run, tmp_path, fig5_mcap):
     import xml.etree.ElementTree as ET
 
-    out = tmp_path / "t.mcap"
-    run("plan", PLANS / "fig5_crossing.yaml", "-o", out)
+    out = fig5_mcap
     raw = read_raw(out)
     tf = raw["/tf"]
     assert len(tf) == len(raw["/plan/pelvis"])

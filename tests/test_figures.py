@@ -94,9 +94,8 @@ def test_video_has_the_expected_frames(run, tmp_path, run_file):
     assert sum(1 for _ in reader) == expected
 
 
-def test_render_refuses_what_it_cannot_show(run, tmp_path):
-    plan_file = tmp_path / "p.mcap"
-    run("plan", PLANS / "fig5_crossing.yaml", "-o", plan_file)
+def test_render_refuses_what_it_cannot_show(run, tmp_path, fig5_mcap):
+    plan_file = fig5_mcap
     res = run("render", plan_file, "-o", tmp_path / "v.mp4")
     assert res.exit_code == 2 and "not a simulation run" in res.stderr
     res = run("render", plan_file, "-o", tmp_path / "v.avi")
@@ -116,12 +115,11 @@ def _resolve(msg, path):
     return msg
 
 
-def test_the_foxglove_layout_shows_fields_the_files_have(run, tmp_path, run_file):
+def test_the_foxglove_layout_shows_fields_the_files_have(run, tmp_path, run_file, fig5_mcap):
     from readers import read_raw
 
     layout = json.loads((ROOT / "layouts" / "hubowalk.json").read_text())
-    plan_file = tmp_path / "p.mcap"
-    run("plan", PLANS / "fig5_crossing.yaml", "-o", plan_file)
+    plan_file = fig5_mcap
     raw = read_raw(plan_file) | read_raw(run_file)       # the run's topics where both have one
     topics = set(raw)
     cfgs = layout["configById"]

@@ -1,0 +1,15 @@
+# The part of the robustness table that 100 seeds per cell were run for: all controllers,
+# and without the torso attitude feedback (the controller beyond the paper's four).
+# 5 plans x 3 levels x 2 controller sets x 100 seeds = 3000 runs (about 30 CPU-minutes).
+#   hubowalk sweep sweeps/robustness_core.yaml -o robustness_core/
+name: robustness on rough ground (all controllers, and without torso attitude)
+plans:
+  - ../plans/forward_walk.yaml
+  - ../plans/marking_time.yaml
+  - ../plans/side_step.yaml
+  - ../plans/turning.yaml
+  - ../plans/fast_walk.yaml
+seeds: 100
+roughness: [0.005, 0.01, 0.015]
+disable: [[], [torso_attitude]]
+log: none
