@@ -164,14 +164,19 @@ def sway_warnings(plan: "Plan", low: float = 0.7, high: float = 1.5) -> list[str
     """Steps whose sway is far from the default for their period (outside ``low``..``high``
     times it): too little and slow steps cannot carry the weight over the foot, too much and
     fast ones throw it past. One line per run of such steps."""
-    out, run = [], None
+    out: list[str] = []
+    run: int | None = None
     for i, step in enumerate(plan.steps + (None,)):
-        bad = step is not None and not (low <= step.sway / _derived("sway", step.period, 0.0,
-                                                                     step.dsp_ratio) <= high)
+        bad = False
+        if step is not None:
+            assert step.sway is not None  # a built Step's sway is set (Step.__post_init__)
+            bad = not (low <= step.sway / _derived("sway", step.period, 0.0,
+                                                   step.dsp_ratio) <= high)
         if bad and run is None:
             run = i
         if not bad and run is not None:
             s0 = plan.steps[run]
+            assert s0.sway is not None  # derived in Step.__post_init__
             want = _derived("sway", s0.period, 0.0, s0.dsp_ratio)
             steps = f"step {run}" if i - 1 == run else f"steps {run}-{i - 1}"
             out.append(f"{steps}: sway {s0.sway * 1000:.0f} mm is far from the "
@@ -181,12 +186,15 @@ def sway_warnings(plan: "Plan", low: float = 0.7, high: float = 1.5) -> list[str
     return out
 
 
-def _derived(name: str, period: float, sway: float, dsp_ratio: float) -> float:
+def _derived(name: str, period: float, sway: float | None, dsp_ratio: float) -> float:
+    """The default of a Step key left as None; ``sway`` (None while the sway itself is being
+    derived) is only read for ``sway_velocity``."""
     if name == "sway":
         return max(MIN_SWAY, lipm_sway(period))
     if name in ("alpha", "beta"):
         return 1.0 / period
     if name == "sway_velocity":
+        assert sway is not None  # Step.__post_init__ derives the sway before sway_velocity
         # at most 3 Sy/h, which keeps each half sway monotone (Fritsch-Carlson), and
         # Sy/dsp_time, which keeps a long double support's glide within one sway
         glide = sway / (period * dsp_ratio) if dsp_ratio > 0.0 else math.inf
@@ -322,6 +330,8 @@ class Plan:
     @property
     def duration(self) -> float:
         """Start phase, every step's period, and the stop phase: seconds."""
+        # both set in __post_init__ (from the first and last step's period when None)
+        assert self.start_duration is not None and self.stop_duration is not None
         return self.start_duration + sum(s.period for s in self.steps) + self.stop_duration
 
     def with_rate(self, rate: float) -> "Plan":
@@ -476,7 +486,7 @@ def _step_values(ld: _Loader, node: yaml.Node, where: str, allow_repeat: bool
 
 def _make_step(ld: _Loader, values: dict[str, tuple[Any, yaml.Node]], node: yaml.Node,
                where: str) -> Step:
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for key, (value, _) in values.items():
         kwargs[key] = math.radians(value) if key in STEP_KEYS and STEP_KEYS[key].degrees \
             else value
@@ -564,15 +574,15 @@ def parse_plan(text: str, path: str | None = None) -> Plan:
                            "terrain")
         for i, entry in enumerate(tnode.value):
             where = f"terrain[{i}]"
-            values = {}
+            bump: dict[str, float | None] = {}
             for key, knode, vnode in ld.mapping(entry, where):
-                values[key] = (ld.number(vnode, f"{where}.{key}")
-                               if key in ("x", "y", "length", "width", "height") else None)
-                if values[key] is None:
+                bump[key] = (ld.number(vnode, f"{where}.{key}")
+                             if key in ("x", "y", "length", "width", "height") else None)
+                if bump[key] is None:
                     raise ld.error(_suggest(key, ("x", "y", "length", "width", "height")),
                                    knode, f"{where}.{key}")
             try:
-                bumps.append(Bump.from_mapping(values))
+                bumps.append(Bump.from_mapping(bump))
             except BumpError as exc:
                 raise ld.error(exc.reason, entry, f"{where}.{exc.key}" if exc.key else where) \
                     from None
