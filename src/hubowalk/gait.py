@@ -70,8 +70,9 @@ from __future__ import annotations
 import bisect
 import math
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -131,6 +132,8 @@ class GaitConfig:
         height = plan.height if plan.height is not None \
             else ankle_height + HEIGHT_FRACTION * reach
         spacing = plan.foot_spacing if plan.foot_spacing is not None else hip_spacing
+        # a built Plan has both durations (Plan.__post_init__ derives them when left out)
+        assert plan.start_duration is not None and plan.stop_duration is not None
         return cls(height=height, ankle_height=ankle_height, foot_spacing=spacing,
                    crossing=plan.crossing, first_swing=plan.first_swing,
                    start_duration=plan.start_duration, stop_duration=plan.stop_duration,
@@ -315,6 +318,8 @@ def paper_end_state(fr: StepFrame, step: Step) -> tuple[np.ndarray, np.ndarray]:
     e_b = np.array([math.cos(fr.th_b), math.sin(fr.th_b)])
     n_b = np.array([-math.sin(fr.th_b), math.cos(fr.th_b)])
     d = float((fr.l_xy - fr.s_xy) @ e_b)
+    # a built Step has every derived key (Step.__post_init__)
+    assert step.alpha is not None and step.sway_velocity is not None
     v2 = step.alpha * d * e_b - fr.sigma_s * step.sway_velocity * n_b
     p2 = 0.5 * (fr.s_xy + fr.l_xy) - 0.5 * fr.D * v2
     return p2, v2
@@ -353,6 +358,7 @@ def pelvis_x_eq2(fr: StepFrame, step: Step, p1: float, v1: float, p2: float, v2:
         t0 = fr.t1 + tau0 * Ts
         d1, d2 = tau0 * Ts, (1.0 - tau0) * Ts
         if _monotone_slope(p1, v1, 0.0, d1, direction) <= 3.0:
+            assert step.beta is not None  # a built Step has every derived key
             v0 = _monotone_knot_speed(math.copysign(step.beta * abs(f - b), f),
                                       p1, v1, d1, p2, v2, d2)
             p2x = _monotone_end(0.0, v0, p2, v2, d2, direction)
@@ -375,6 +381,7 @@ def sway_eq4(fr: StepFrame, step: Step, p1: float, v1: float, p2: float, v2: flo
     ``P(t2) = p2 - mid2``, ``P'(t2) = v2`` (alpha_1 away from it, :func:`paper_end_state`).
     """
     mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
+    assert step.sway is not None  # a built Step has every derived key
     peak = fr.sigma_s * step.sway
     h = 0.5 * fr.Ts
     return [(0.0, 0.5, pr.hermite(p1 - mid1, peak, v1, 0.0, h)),
@@ -440,8 +447,10 @@ class WalkGenerator:
         # how the state at the cursor was handed over: "balanced" (C2, by a balanced
         # double support or start), "jump" (no double support) or "paper"
         self._handover: Literal["balanced", "jump", "paper"] = "paper"
-        # the balanced mode builds a double support with the step that follows it
-        self._pending_dsp: tuple | None = None
+        # the balanced mode builds a double support with the step that follows it: the
+        # swing's (frame, step, p2, v2, a2) wait here for it
+        self._pending_dsp: tuple[StepFrame, Step, np.ndarray, np.ndarray, np.ndarray] | None \
+            = None
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
         self._cursor = 0.0      # end of the pieces built so far
@@ -668,6 +677,8 @@ class WalkGenerator:
         if (first.pelvis or cfg.pelvis) == "balanced":
             self._build_start_balanced(first, sigma_s)
             return
+        # a built Step has every derived key (Step.__post_init__)
+        assert first.sway_velocity is not None and first.sway is not None
         speed = first.sway_velocity
         e = 0.5 * speed * first.dsp_time
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
@@ -885,7 +896,9 @@ class WalkGenerator:
         lift_acc = step.lift * 0.5 * pr.TWO_PI ** 2 * np.cos(w) / Ts ** 2
         known_x = (bm.swing_x * sx_pos + bm.swing_acc_x * sx_acc + bm.lift_acc_x * lift_acc
                    + bm.quad_ss * sx_pos ** 2 + bm.offset_x)
-        args_x = ((p1[0], v1[0], a_start[0]), (p_end[0], v_end[0], None), fixed_x, {})
+        args_x: tuple[tuple[float, float, float | None], tuple[float, float, float | None],
+                      dict[int, float], dict[int, float]] \
+            = ((p1[0], v1[0], a_start[0]), (p_end[0], v_end[0], None), fixed_x, {})
         # the model's quadratic terms, linearised about the cubic from the start to the end
         gain = bm.gain_x + bm.quad_xs * sx_pos
         x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
@@ -924,6 +937,7 @@ class WalkGenerator:
                    + bm.swing_acc_y * dy * pr.TWO_PI * np.sin(wy) / Ts ** 2)
         d_m = 0.5 * (abs(mid1) + abs(mid2))
         args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
+        assert step.sway is not None  # a built Step has every derived key
         lo, hi = bl.sway_limits(step.sway)
         # the swing ankle across at the knots, and the nearest the pelvis may come to the
         # support side at each: no further from the swing ankle than the legs allow
@@ -1124,6 +1138,7 @@ class WalkGenerator:
         p_loc, v_loc = R.T @ (self._p - m), R.T @ self._v
         x_coef = pr.hermite(p_loc[0], p_loc[0] + v_loc[0] * T / 3.0, v_loc[0], 0.0, T)
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
+        assert last.sway is not None  # a built Step has every derived key
         reach = max(STOP_SWAY * last.sway, abs(p_loc[1]))
         if reach > abs(p_loc[1]) + 1e-9:      # a parabola stops the sway: not too hard
             reach = max(reach, abs(p_loc[1]) + v_loc[1] ** 2 / (2.0 * STOP_DECEL))
@@ -1305,5 +1320,6 @@ def generate(plan: Plan, rate: float | None = None, config: GaitConfig | None = 
     table = PieceTable.from_pieces(gen.pieces)
     t = time_grid(table.end, rate or plan.rate)
     pos, vel = table.evaluate(t)
+    assert vel is not None  # evaluate's velocity=True (the default) fills it
     return Trajectory(t=t, pos=pos, vel=vel, steps=tuple(gen.records), pieces=table,
                       config=config)
