@@ -40,6 +40,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .sensing import CONTACT_FORCE
+
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude")
 
 
@@ -155,7 +157,7 @@ class TimingGains:
     """Landing timing: contact threshold (N), how fast the foot keeps reaching down (m/s),
     how far (m) and how long (s) at most."""
 
-    contact_force: float = 60.0
+    contact_force: float = CONTACT_FORCE
     reach_speed: float = 0.1
     max_reach: float = 0.08
     max_wait: float = 1.0

@@ -25,6 +25,7 @@ import numpy as np
 
 from .errors import HubowalkError
 from .model import LEG_JOINTS
+from .sensing import CONTACT_FORCE
 
 KINDS = ("profile", "marking", "forward", "zmp", "ft", "joints")
 RUN_KINDS = ("zmp", "ft")
@@ -277,7 +278,7 @@ def _footprints(walk: Walk) -> list[np.ndarray]:
     if walk.is_run:
         for side in ("left", "right"):
             ank, ft = walk.table(f"/sim/ankle/{side}"), walk.table(f"/sim/ft/{side}")
-            loaded = ft["force.z"] > 60.0
+            loaded = ft["force.z"] > CONTACT_FORCE
             edges = np.flatnonzero(np.diff(loaded.astype(int)) == 1) + 1
             for k in edges:
                 yaw = np.interp(ank["time"][k], walk.table(f"/plan/ankle/{side}")["time"],
