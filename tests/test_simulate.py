@@ -292,3 +292,16 @@ def test_an_early_touch_down_levels_the_reference_off_without_a_kink():
     assert np.max(np.abs(np.diff(slope))) < 0.01
     assert slope[0] < 0.01 and slope[-1] > 0.99
     assert np.all(y >= np.maximum(a, 0.0))
+
+
+@pytest.mark.parametrize("plan,seed", [("side_step.yaml", 4), ("marking_time.yaml", 1)])
+def test_what_simulate_writes_on_a_seeded_course_passes_check_continuity(run, tmp_path, plan,
+                                                                        seed):
+    """Landings on bumps and across pit edges (these courses had a sole settle 8 mm lower at
+    its landing, and an early touch-down's reference not yet on the bump's top): the reference
+    goes to the ground it found over the soft landing, so the tool agrees with itself."""
+    out = tmp_path / "s.mcap"
+    res = run("simulate", PLANS / plan, "-o", out, "--seed", str(seed), "--roughness", "0.012")
+    assert res.exit_code in (0, 1), res.output       # a fall is a verdict, the file is whole
+    res = run("check", "continuity", out)
+    assert res.exit_code == 0, res.output

@@ -91,6 +91,7 @@ class LandingScheduler:
         self.offset_from = {"left": 0.0, "right": 0.0}   # ... when its swing began
         self.early: dict[str, float | None] = {"left": None, "right": None}
         self.soft: dict[str, list[float] | None] = {"left": None, "right": None}
+        self._last_z = {"left": math.nan, "right": math.nan}   # each ankle's last reference
         self.lifted = {"left": -1, "right": -1}   # the step whose swing left the ground
         self.landed = {"left": -1, "right": -1}   # ... and touched it again (a landing)
         self.tripped = {"left": -1, "right": -1}
@@ -131,12 +132,21 @@ class LandingScheduler:
             self.last_checked = self.checked
             self.checked += 1
             early = self.early[rec.swing]
-            if early is not None:
-                self.offset[rec.swing] = self.offset_from[rec.swing] = early
-                self.early[rec.swing] = None
-            elif self.use_timing and touching[rec.swing]:
-                # landed: the foot now stands where it is (a bump, a shallow dip)
-                self._settle(rec.swing, self._ground(d, rec.swing))
+            if early is not None or (self.use_timing and touching[rec.swing]):
+                if early is not None:
+                    self.offset[rec.swing] = self.offset_from[rec.swing] = early
+                    self.early[rec.swing] = None
+                else:
+                    # landed: the foot now stands where it is (a bump, a shallow dip)
+                    self._settle(rec.swing, self._ground(d, rec.swing))
+                # where the reference was and where the ground is: what is left to go (the
+                # soft maximum of an early touch-down had not quite reached the bump's top; a
+                # sole over a pit's edge stands lower) goes over the soft landing, never in
+                # one jump
+                gap = self._last_z[rec.swing] - (ref[ANKLE_CHANNEL[rec.swing] + 2]
+                                                 + self.offset[rec.swing])
+                if math.isfinite(gap) and gap != 0.0:
+                    self.soft[rec.swing] = [gap, 0.0]
             elif self.use_timing:
                 timing.start()
                 self.events.append(Event(d.time, "landing_hold_start", rec.index,
@@ -206,6 +216,8 @@ class LandingScheduler:
                     self.soft[s] = None
         if timing.holding:
             ref[ANKLE_CHANNEL[records[self.last_checked].swing] + 2] -= timing.reach
+        for s, z in _ANKLE_Z:
+            self._last_z[s] = ref[z]
         self.at_rest = gen.stopped and t >= gen.end_time - 1e-9
 
     def support(self, side: str) -> bool:
