@@ -376,3 +376,16 @@ def test_chunks_follow_each_other_in_time_so_a_second_opens_few(files, kind):
         opened = [c for c in chunks if c.message_start_time < start + 10**9
                   and c.message_end_time >= start]
         assert len(opened) <= 2
+
+
+def test_reading_a_long_file_reports_its_progress(fig5_mcap, monkeypatch):
+    """export csv shows a bar from this: the reader tells how many messages it has read."""
+    from hubowalk import mcaplog
+    from hubowalk.mcaplog import list_topics, read_topics
+
+    monkeypatch.setattr(mcaplog, "PROGRESS_EVERY", 100)
+    seen: list[int] = []
+    data = read_topics(str(fig5_mcap), None, progress=seen.append)
+    total = sum(n for _, n in list_topics(str(fig5_mcap)).values())
+    assert sum(len(d.t) for d in data.values()) == total
+    assert seen == list(range(100, total + 1, 100)) and seen

@@ -155,6 +155,27 @@ def _stage(text: str):
     return err_console.status(text)
 
 
+@contextlib.contextmanager
+def _count_bar(text: str, total: int):
+    """A progress bar over ``total`` things on a terminal; yields the function to tell it
+    how many are done (a no-op elsewhere)."""
+    if not err_console.is_terminal or total <= 0:
+        yield lambda n: None
+        return
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    with Progress(TextColumn(text), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=err_console, transient=True) as bar:
+        task = bar.add_task(text, total=total)
+        yield lambda n: bar.update(task, completed=n)
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="hubowalk")
 def main() -> None:
@@ -1099,15 +1120,18 @@ def export_csv(input_file: str, out_dir: str, topics: Sequence[str]) -> None:
     if not out_dir or not out_dir.strip():
         raise InputError(f"-o {out_dir!r}: the output directory is empty")
     try:
-        with _reading(input_file), _stage(f"reading {input_file}"):
+        with _reading(input_file):
             available = list_topics(input_file)
             wanted = list(dict.fromkeys(topics)) or list(available)
             missing = [t for t in wanted if t not in available]
             if missing:
                 raise InputError(f"{input_file}: no topic {missing[0]!r} (topics: "
                                  f"{', '.join(sorted(available))})")
-            data = read_topics(input_file, wanted)
-            tables = {topic: topic_table(data[topic]) for topic in wanted if topic in data}
+            with _count_bar(f"reading {input_file}",
+                            sum(available[t][1] for t in wanted)) as tell:
+                data = read_topics(input_file, wanted, progress=tell)
+            with _stage(f"tabulating {len(wanted)} topics"):
+                tables = {topic: topic_table(data[topic]) for topic in wanted if topic in data}
     except (HubowalkError, LogError) as exc:
         raise _input_error(exc) from None
     try:

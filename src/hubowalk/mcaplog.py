@@ -639,15 +639,25 @@ def iter_messages(path: str, topics: Iterable[str] | None = None, ordered: bool 
             raise _reader_errors(path, exc) from None
 
 
-def read_topics(path: str, topics: Iterable[str] | None = None) -> dict[str, TopicData]:
-    """All messages of the given topics (default: every topic), grouped by topic."""
+#: how often (messages) a reader tells its progress
+PROGRESS_EVERY = 10000
+
+
+def read_topics(path: str, topics: Iterable[str] | None = None,
+                progress: Callable[[int], None] | None = None) -> dict[str, TopicData]:
+    """All messages of the given topics (default: every topic), grouped by topic;
+    ``progress(n)`` is told the number of messages read every :data:`PROGRESS_EVERY`."""
     times: dict[str, list[int]] = {}
     msgs: dict[str, list[dict[str, Any]]] = {}
     schemas: dict[str, str] = {}
+    n = 0
     for topic, schema, t_ns, message in iter_messages(path, topics, ordered=False):
         times.setdefault(topic, []).append(t_ns)
         msgs.setdefault(topic, []).append(message)
         schemas[topic] = schema
+        n += 1
+        if progress is not None and n % PROGRESS_EVERY == 0:
+            progress(n)
     out = {}
     for topic in times:
         t = np.array(times[topic], dtype=np.int64)
