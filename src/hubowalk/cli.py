@@ -156,11 +156,11 @@ def _stage(text: str):
 
 
 @contextlib.contextmanager
-def _count_bar(text: str, total: int):
-    """A progress bar over ``total`` things on a terminal; yields the function to tell it
-    how many are done (a no-op elsewhere)."""
-    if not err_console.is_terminal or total <= 0:
-        yield lambda n: None
+def _count_bar(text: str, total: int | None):
+    """A progress bar over ``total`` things (None: told later) on a terminal; yields
+    ``tell(done, total=None)`` (a no-op elsewhere)."""
+    if not err_console.is_terminal or (total is not None and total <= 0):
+        yield lambda done, total=None: None
         return
     from rich.progress import (
         BarColumn,
@@ -173,7 +173,14 @@ def _count_bar(text: str, total: int):
     with Progress(TextColumn(text), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err_console, transient=True) as bar:
         task = bar.add_task(text, total=total)
-        yield lambda n: bar.update(task, completed=n)
+
+        def tell(done: int, total: int | None = None) -> None:
+            if total is None:
+                bar.update(task, completed=done)
+            else:
+                bar.update(task, completed=done, total=total)
+
+        yield tell
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -826,7 +833,7 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     from .render import render_run
 
     try:
-        with _reading(input_file), _render_progress() as report:
+        with _reading(input_file), _count_bar("rendering frames", None) as report:
             n = render_run(input_file, output, fps=fps, width=size[0], height=size[1],
                            speed=speed, at=at, progress=report)
     except HubowalkError as exc:
@@ -834,31 +841,6 @@ def render_cmd(input_file: str, output: str, fps: float, size, speed: float,
     except OSError as exc:
         raise InputError(f"{output}: cannot write: {exc.strerror}") from None
     console.print(f"{output}: {n} frames at {fps:g} fps, {size[0]}x{size[1]}")
-
-
-@contextlib.contextmanager
-def _render_progress():
-    """A frame counter on a terminal; the callback render_run calls per frame."""
-    if not err_console.is_terminal:
-        yield None
-        return
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("frames"), TimeRemainingColumn(), console=err_console,
-                  transient=True) as bar:
-        task = bar.add_task("render", total=None)
-
-        def report(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
-
-        yield report
 
 
 # ---------------------------------------------------------------------- check
