@@ -88,6 +88,15 @@ def mcap_ok(path: Path) -> bool:
 
 # ---------------------------------------------------------------------- plans
 
+def _encoded(draw, text: str, flip: bool) -> bytes:
+    """The text as bytes (lone surrogates kept), one bit of one byte flipped if ``flip``."""
+    data = text.encode("utf-8", "surrogatepass")
+    if flip:
+        at = draw(st.integers(0, len(data) - 1))
+        data = data[:at] + bytes([data[at] ^ (1 << draw(st.integers(0, 7)))]) + data[at + 1:]
+    return data
+
+
 @st.composite
 def mutated_plan(draw) -> bytes:
     """A shipped plan with one hostile edit: a number replaced, a character inserted, a byte
@@ -117,11 +126,7 @@ def mutated_plan(draw) -> bytes:
                                                         "[{x: 0.84, height: 5e-324}]",
                                                         "/no/such.xml", "[[[]]]"]))
         text = f"{key}: {value}\n" + text
-    data = text.encode("utf-8", "surrogatepass")
-    if kind == "byte":
-        at = draw(st.integers(0, len(data) - 1))
-        data = data[:at] + bytes([data[at] ^ (1 << draw(st.integers(0, 7)))]) + data[at + 1:]
-    return data
+    return _encoded(draw, text, flip=kind == "byte")
 
 
 @settings(max_examples=EXAMPLES or 80, suppress_health_check=[HealthCheck.too_slow,
@@ -630,11 +635,7 @@ def mutated_sweep(draw) -> bytes:
         key = draw(st.sampled_from(["plans", "seeds", "roughness", "disable", "options", "log",
                                     "name", "workers"]))
         text = f"{key}: {draw(st.sampled_from(HOSTILE_NUMBERS + ['[nowhere.yaml]']))}\n" + text
-    data = text.encode("utf-8", "surrogatepass")
-    if kind == "byte":
-        at = draw(st.integers(0, len(data) - 1))
-        data = data[:at] + bytes([data[at] ^ (1 << draw(st.integers(0, 7)))]) + data[at + 1:]
-    return data
+    return _encoded(draw, text, flip=kind == "byte")
 
 
 @settings(max_examples=EXAMPLES or 30, suppress_health_check=[HealthCheck.too_slow,

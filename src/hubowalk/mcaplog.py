@@ -314,17 +314,20 @@ def _claim(partial: str, path: str, stale: str = "replace") -> int:
                 fd = os.open(partial, os.O_WRONLY | os.O_TRUNC)
             except OSError as exc:
                 raise LogError(f"{path}: cannot write here: {exc.strerror}") from None
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                os.close(fd)
-                raise OutputBusyError(f"{path}: another run is writing it now") from None
-            return fd
+            return _lock(fd, path)
         raise OutputBusyError(f"{path}: {partial} is left from a run that did not finish: "
                               f"recover it (hubowalk recover {partial} -o {path}) or delete it"
                               ) from None
     except OSError as exc:
         raise LogError(f"{path}: cannot write here: {exc.strerror}") from None
+    return _lock(fd, path)
+
+
+def _lock(fd: int, path: str) -> int:
+    """Lock ``fd`` (the partial file of ``path``) for this run alone; closed and refused when
+    another run holds it."""
+    import fcntl
+
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
