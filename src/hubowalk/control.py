@@ -165,9 +165,8 @@ class TorsoAttitudeControl:
     name: ClassVar[str] = "torso_attitude"
     stage: ClassVar[Stage] = "ankle"
 
-    def __init__(self, gains: AttitudeGains, gyro: int) -> None:
+    def __init__(self, gains: AttitudeGains) -> None:
         self.ankles = {s: TorsoAttitude(gains) for s in SIDES}
-        self.gyro = gyro
 
     def reset(self) -> None:
         for a in self.ankles.values():

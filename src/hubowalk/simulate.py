@@ -233,7 +233,7 @@ class Simulator:
                                         self.model.sole_center, LEFT + 3, RIGHT + 3),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
-                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains, self.sensors.gyro)}
+                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
