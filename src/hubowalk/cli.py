@@ -315,7 +315,7 @@ def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
     samples, which gives the same numbers as in one go (each sample's ZMP is its own)."""
     import dataclasses
 
-    from .zmp import PinocchioModel, plan_zmp
+    from .zmp import plan_zmp
 
     n = len(traj.t)
     if not err_console.is_terminal or n <= chunk:
@@ -328,9 +328,8 @@ def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
         TimeRemainingColumn,
     )
 
-    pm = PinocchioModel(model)
     parts = []
-    with Progress(TextColumn("ZMP (Pinocchio)"), BarColumn(), MofNCompleteColumn(),
+    with Progress(TextColumn("ZMP"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("samples"), TimeRemainingColumn(), console=err_console,
                   transient=True) as bar:
         task = bar.add_task("zmp", total=n)
@@ -341,7 +340,7 @@ def _zmp_with_progress(model, traj, joints, chunk: int = 2000):
             jpart = dataclasses.replace(joints, t=joints.t[a:b], q=joints.q[a:b],
                                         root_pos=joints.root_pos[a:b],
                                         root_quat=joints.root_quat[a:b])
-            parts.append(plan_zmp(model, part, jpart, pm))
+            parts.append(plan_zmp(model, part, jpart))
             bar.update(task, completed=b)
     return np.concatenate(parts)
 

@@ -1,5 +1,5 @@
-"""The ZMP of a planned whole-body motion, from multibody dynamics (Pinocchio), and its margin
-to the support polygon.
+"""The ZMP of a planned whole-body motion, from multibody dynamics, and its margin to the
+support polygon.
 
 With the centroidal momentum rate ``dh_G = (dp, dL_G)`` of the whole robot (Pinocchio's
 ``computeCentroidalMomentumTimeVariation``: every link's mass and inertia, not the cart-table
@@ -8,6 +8,12 @@ approximation), the contact force and its moment about the centre of mass ``c`` 
 which the contact moment has no horizontal part::
 
     p_x = c_x - (tau_y + c_z F_x) / F_z,      p_y = c_y + (tau_x - c_z F_y) / F_z
+
+Two implementations of the same quantity: :func:`zmp_from_configurations` calls Pinocchio
+once per sample (the reference), :class:`hubowalk.centroidal.CentroidalDynamics` computes
+all samples at once in numpy (4x faster; the tests hold the two to 1e-9 m). The planner takes
+the second unless it is given a :class:`PinocchioModel` or the model has joints the batched
+form does not handle.
 
 Velocities and accelerations come from the closed-form trajectory by central differences of
 the configuration over ``h = 1e-4 s`` (on the Lie group, ``pinocchio.difference``). The three
@@ -23,13 +29,15 @@ fine enough that the worst margin does not depend on any output rate.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from .centroidal import CentroidalDynamics, UnsupportedModelError
 from .gait import LEFT, RIGHT, GaitConfig, PieceTable, StepRecord, Trajectory, build
 from .joints import JointTrajectory, solve_joints
-from .model import ModelError, RobotModel
+from .model import LEG_JOINTS, ModelError, RobotModel
 from .plan import Plan
 
 #: time step of the central differences (s)
@@ -138,16 +146,42 @@ def zmp_on_pieces(model: RobotModel, table: PieceTable, t: np.ndarray, k: np.nda
                   q0: np.ndarray | None = None) -> np.ndarray:
     """ZMP (N, 2) at times ``t`` (N,), each on piece ``k`` (N,): the configurations at
     ``t - h``, ``t``, ``t + h`` all from that piece's closed form (``q0``: MuJoCo qpos at
-    ``t`` when already solved)."""
-    pm = pm or PinocchioModel(model)
+    ``t`` when already solved). With ``pm`` Pinocchio computes it (once per sample), else
+    the batched dynamics (:func:`batched_dynamics`) do."""
     pos_m, _ = table.evaluate_on(k, t - h)
     pos_p, _ = table.evaluate_on(k, t + h)
     if q0 is None:
         pos0, _ = table.evaluate_on(k, t)
         q0 = solve_joints(model, t, pos0).qpos()
-    q_m = pm.q(solve_joints(model, t - h, pos_m).qpos())
-    q_p = pm.q(solve_joints(model, t + h, pos_p).qpos())
-    return zmp_from_configurations(pm, q_m, pm.q(q0), q_p, h)
+    q_m = solve_joints(model, t - h, pos_m).qpos()
+    q_p = solve_joints(model, t + h, pos_p).qpos()
+    if pm is None:
+        dynamics = batched_dynamics(model)
+        if dynamics is not None:
+            try:
+                return dynamics.zmp(q_m, q0, q_p, h)
+            except UnsupportedModelError:
+                pass
+        pm = PinocchioModel(model)
+    return zmp_from_configurations(pm, pm.q(q_m), pm.q(q0), pm.q(q_p), h)
+
+
+_DYNAMICS: "weakref.WeakKeyDictionary[RobotModel, CentroidalDynamics | None]" = \
+    weakref.WeakKeyDictionary()
+
+
+def batched_dynamics(model: RobotModel) -> CentroidalDynamics | None:
+    """The batched centroidal dynamics of ``model`` (made once per model), or None when the
+    model has joints they do not handle (then Pinocchio computes the ZMP). The joints a plan
+    holds at 0 (all but the legs') are declared still."""
+    if model not in _DYNAMICS:
+        legs = {name for names in LEG_JOINTS.values() for name in names}
+        still = tuple(name for name in model.joint_names if name not in legs)
+        try:
+            _DYNAMICS[model] = CentroidalDynamics(model, still)
+        except UnsupportedModelError:
+            _DYNAMICS[model] = None
+    return _DYNAMICS[model]
 
 
 # ---------------------------------------------------------------------- support polygon
