@@ -300,7 +300,7 @@ def log6(R: list[np.ndarray], p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
         w = theta / (2 sin theta) (R32 - R23, R13 - R31, R21 - R12),   theta = |w|
         v = alpha p - w x p / 2 + beta (w . p) w,
-        alpha = theta sin theta / (2 (1 - cos theta)),
+        alpha = theta sin theta / (2 (1 - cos theta)) = (theta / 2) cot(theta / 2),
         beta = 1/theta^2 - sin theta / (2 theta (1 - cos theta))
 
     (series in theta below 1e-3: alpha = 1 - theta^2/12 - theta^4/720, beta = 1/12 +
@@ -316,12 +316,16 @@ def log6(R: list[np.ndarray], p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         alpha = 1.0 - t2 / 12.0 - t2 * t2 / 720.0
         beta = 1.0 / 12.0 + t2 / 720.0
     else:
+        # 1 - cos theta = 2 sin^2(theta / 2), not 1 - c: c carries the trace's rounding,
+        # which 1 - c would amplify by 1 / theta^2
+        half = 0.5 * theta
+        sh = np.sin(half)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(small, 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0, theta / s)
             alpha = np.where(small, 1.0 - t2 / 12.0 - t2 * t2 / 720.0,
-                             theta * s / (2.0 * (1.0 - c)))
+                             half * np.cos(half) / sh)
             beta = np.where(small, 1.0 / 12.0 + t2 / 720.0,
-                            1.0 / t2 - s / (2.0 * theta * (1.0 - c)))
+                            1.0 / t2 - s / (4.0 * theta * sh * sh))
     w = (0.5 * ratio) * vee
     v = alpha * p - 0.5 * _cross(w, p) + (beta * (w[0] * p[0] + w[1] * p[1] + w[2] * p[2])) * w
     return v, w
