@@ -15,11 +15,20 @@ hubowalk topic                                   ROS 2 type
 /tf (moving joints), /tf_static (fixed ones)     tf2_msgs/msg/TFMessage
 /robot_description                               std_msgs/msg/String (transient local)
 /log                                             rcl_interfaces/msg/Log
+/scene, /terrain                                 visualization_msgs/msg/MarkerArray (latched)
 /plan/steps, /sim/events, /sim/controllers       std_msgs/msg/String holding JSON
 ==============================================  =========================================
 
-/scene and /terrain (Foxglove scene entities) are left out: in ROS the robot is drawn from
-/robot_description and /tf. The ZMP's margin is left out of its PointStamped (it is in the
+A ``foxglove.SceneUpdate`` (/scene: the robot's geoms locked to their bodies' frames;
+/terrain: the bumps and pits in the world) becomes one ``visualization_msgs/msg/MarkerArray``:
+every primitive of an entity a ``Marker`` (``ns`` the entity's id, ``id`` the primitive's
+number in it, ``header.frame_id`` the entity's frame, its ``frame_locked`` and lifetime):
+cubes as ``CUBE``, spheres as ``SPHERE``, cylinders as ``CYLINDER`` (the same sizes: full
+extents, diameters and height), lines as ``LINE_STRIP`` / ``LINE_LIST`` (a loop closed by
+repeating its first point), triangles as ``TRIANGLE_LIST``, texts as ``TEXT_VIEW_FACING``;
+a deletion as ``DELETE`` of each marker of the entity it names (or ``DELETEALL``). Arrows,
+models and cones (a cylinder whose ends differ in size), which hubowalk never writes, have no
+exact marker and are left out. The ZMP's margin is left out of its PointStamped (it is in the
 hubowalk file and its CSV).
 """
 
@@ -57,8 +66,11 @@ MAPPING: dict[str, str] = {
     "/log": "rcl_interfaces/msg/Log",
     "/plan/steps": "std_msgs/msg/String", "/sim/events": "std_msgs/msg/String",
     "/sim/controllers": "std_msgs/msg/String",
+    "/scene": "visualization_msgs/msg/MarkerArray",
+    "/terrain": "visualization_msgs/msg/MarkerArray",
 }
-SKIPPED = ("/scene", "/terrain")
+#: topics written once that a late subscriber must still get (transient local durability)
+LATCHED = ("/robot_description", "/scene", "/terrain")
 
 
 class Ros2ExportError(HubowalkError):
@@ -239,12 +251,116 @@ def _export_topic(bag: _Bag, topic: str, data: TopicData, static: set[str]) -> N
                 level=levels.get(int(m.get("level", 2)), 20), name=m.get("name", ""),
                 msg=m.get("message", ""), file=m.get("file", ""), function="",
                 line=int(m.get("line", 0))))
+    elif kind == "visualization_msgs/msg/MarkerArray":
+        for t, m in zip(times, data.messages):
+            bag.add(topic, t, T[kind](markers=scene_markers(bag, m)))
     elif topic == "/robot_description":
         for t, m in zip(times, data.messages):
             bag.add(topic, t, bag.string(m["data"]))
     else:                           # std_msgs/String holding the JSON message
         for t, m in zip(times, data.messages):
             bag.add(topic, t, bag.string(json.dumps(m, separators=(",", ":"))))
+
+
+def _marker(bag: _Bag, entity: dict[str, Any], number: int, kind: int, prim: dict[str, Any],
+            scale: tuple[float, float, float], action: int = 0, **fields: Any) -> Any:
+    """One ``visualization_msgs/msg/Marker`` of a primitive of a scene entity (``action``
+    ADD, or DELETE / DELETEALL)."""
+    T = bag.T
+    stamp, life = entity.get("timestamp") or {}, entity.get("lifetime") or {}
+    pose = prim.get("pose") or {}
+    p, o = pose.get("position") or {}, pose.get("orientation") or {}
+    color = prim.get("color") or {}
+    return T["visualization_msgs/msg/Marker"](
+        header=T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=int(stamp.get("sec", 0)),
+                                                   nanosec=int(stamp.get("nsec", 0))),
+            frame_id=entity.get("frame_id", "")),
+        ns=entity.get("id", ""), id=number, type=kind, action=action,
+        pose=T["geometry_msgs/msg/Pose"](
+            position=bag.point(p.get("x", 0.0), p.get("y", 0.0), p.get("z", 0.0)),
+            orientation=bag.quat(o.get("x", 0.0), o.get("y", 0.0), o.get("z", 0.0),
+                                 o.get("w", 1.0))),
+        scale=bag.vec(*scale), color=_rgba(bag, color),
+        lifetime=T["builtin_interfaces/msg/Duration"](sec=int(life.get("sec", 0)),
+                                                      nanosec=int(life.get("nsec", 0))),
+        frame_locked=bool(entity.get("frame_locked", False)),
+        points=fields.get("points", []), colors=fields.get("colors", []),
+        texture_resource="", texture=T["sensor_msgs/msg/CompressedImage"](
+            header=bag.header(0, ""), format="", data=np.zeros(0, dtype=np.uint8)),
+        uv_coordinates=[], text=fields.get("text", ""), mesh_resource="",
+        mesh_file=T["visualization_msgs/msg/MeshFile"](filename="",
+                                                       data=np.zeros(0, dtype=np.uint8)),
+        mesh_use_embedded_materials=False)
+
+
+def _rgba(bag: _Bag, c: dict[str, Any]) -> Any:
+    return bag.T["std_msgs/msg/ColorRGBA"](r=float(c.get("r", 0.0)), g=float(c.get("g", 0.0)),
+                                           b=float(c.get("b", 0.0)), a=float(c.get("a", 0.0)))
+
+
+def _size(prim: dict[str, Any]) -> tuple[float, float, float]:
+    s = prim.get("size") or {}
+    return float(s.get("x", 0.0)), float(s.get("y", 0.0)), float(s.get("z", 0.0))
+
+
+#: visualization_msgs/msg/Marker types
+_CUBE, _SPHERE, _CYLINDER, _LINE_STRIP, _LINE_LIST, _TEXT, _TRIANGLES = 1, 2, 3, 4, 5, 9, 11
+_DELETE, _DELETEALL = 2, 3
+
+
+def scene_markers(bag: _Bag, update: dict[str, Any]) -> list[Any]:
+    """The ``Marker`` list of one ``foxglove.SceneUpdate`` (as decoded: a dict), see the
+    module docstring."""
+    T = bag.T
+    markers: list[Any] = []
+    for d in update.get("deletions") or []:
+        every = int(d.get("type", 0)) == 1            # foxglove: 0 MATCHING_ID, 1 ALL
+        entity = {"timestamp": d.get("timestamp"), "id": "" if every else d.get("id", "")}
+        markers.append(_marker(bag, entity, 0, 0, {}, (0.0, 0.0, 0.0),
+                               action=_DELETEALL if every else _DELETE))
+    for e in update.get("entities") or []:
+        number = 0
+
+        def add(kind: int, prim: dict[str, Any], scale, **fields: Any) -> None:
+            nonlocal number
+            markers.append(_marker(bag, e, number, kind, prim, scale, **fields))
+            number += 1
+
+        for prim in e.get("cubes") or []:
+            add(_CUBE, prim, _size(prim))
+        for prim in e.get("spheres") or []:
+            add(_SPHERE, prim, _size(prim))
+        for prim in e.get("cylinders") or []:
+            if float(prim.get("bottom_scale", 1.0)) == float(prim.get("top_scale", 1.0)) == 1.0:
+                add(_CYLINDER, prim, _size(prim))
+        for prim in e.get("lines") or []:
+            pts = [bag.point(p.get("x", 0.0), p.get("y", 0.0), p.get("z", 0.0))
+                   for p in prim.get("points") or []]
+            cols = [_rgba(bag, c) for c in prim.get("colors") or []]
+            index = prim.get("indices") or []
+            if index:
+                pts = [pts[i] for i in index]
+                cols = [cols[i] for i in index] if cols else cols
+            kind = int(prim.get("type", 0))           # 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST
+            if kind == 1 and pts:
+                pts, cols = pts + pts[:1], cols + cols[:1] if cols else cols
+            width = float(prim.get("thickness", 0.0))
+            add(_LINE_LIST if kind == 2 else _LINE_STRIP, prim, (width, 0.0, 0.0),
+                points=pts, colors=cols)
+        for prim in e.get("triangles") or []:
+            pts = [bag.point(p.get("x", 0.0), p.get("y", 0.0), p.get("z", 0.0))
+                   for p in prim.get("points") or []]
+            cols = [_rgba(bag, c) for c in prim.get("colors") or []]
+            index = prim.get("indices") or []
+            if index:
+                pts = [pts[i] for i in index]
+                cols = [cols[i] for i in index] if cols else cols
+            add(_TRIANGLES, prim, (1.0, 1.0, 1.0), points=pts, colors=cols)
+        for prim in e.get("texts") or []:
+            add(_TEXT, prim, (0.0, 0.0, float(prim.get("font_size", 0.0))),
+                text=prim.get("text", ""))
+    return markers
 
 
 def export_ros2(src: str, out: str) -> dict[str, int]:
@@ -281,7 +397,7 @@ def export_ros2(src: str, out: str) -> dict[str, int]:
             if topic not in MAPPING:
                 continue
             kind = MAPPING[topic]
-            latched = topic == "/robot_description"
+            latched = topic in LATCHED
             bag.connect(topic, kind, latched=latched)
             if topic == "/tf" and static:
                 bag.connect("/tf_static", kind, latched=True)
