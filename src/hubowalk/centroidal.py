@@ -9,29 +9,36 @@ accelerations are the central differences Pinocchio's path takes on the Lie grou
     d- = q(t) (-) q(t - h),   d+ = q(t + h) (-) q(t),   v = (d- + d+) / 2h,   a = (d+ - d-) / h^2
 
 (``(-)``: ``q1 - q0`` for a hinge; for the free root ``log6(M0^-1 M1)``, the twist in the
-root's own frame, Pinocchio's ``difference``). Then, exactly for these ``(q, v, a)``, a
-forward pass down the tree (every body's world frame ``F``, angular velocity ``w`` and
-acceleration ``w'``, the classical acceleration ``p''`` of its origin)::
+root's own frame, Pinocchio's ``difference``). Then, exactly for these ``(q, v, a)``,
+recursive Newton-Euler in every body's own joint frame (its Z the hinge axis; ``R = C
+Rz(q)`` the rotation from a body's frame to its parent's, ``C`` and the offset ``o``
+constant). Down the tree, the angular velocity ``w``, angular acceleration ``w'`` and the
+classical acceleration ``a`` of the origin *minus gravity* (the root's: ``R0^T (p'' - g)``,
+so that gravity needs no term of its own)::
 
-    F_b  = F_p C_b Rz(q_b)                       (joint frame: its Z is the hinge axis)
-    w_b  = w_p + z_b qd_b,        w'_b = w'_p + z_b qdd_b + (w_p x z_b) qd_b
-    p''_b = p''_p + w'_p x r + w_p x (w_p x r),   r = F_p o_b (the body's offset)
+    w_c  = R^T w_p + e_z qd
+    w'_c = R^T w'_p + e_z qdd + w_c x e_z qd
+    a_c  = R^T (a_p + w'_p x o + w_p x (w_p x o))
 
-and each body's centre of mass ``c_i = p_i + F_i d_i`` with ``c''_i = p''_i + w'_i x e +
-w_i x (w_i x e)`` (``e = F_i d_i``). The rate of the centroidal momentum::
+each body's wrench about its origin (mass ``m``, centre ``d``, inertia ``I`` about the
+centre, all in its frame)::
 
-    dp    = sum_i m_i c''_i = m c''
-    dL_G  = sum_i [ m_i (c_i - c) x c''_i + F_i (I_i w_i' + w_i x I_i w_i) ]   (I_i, w_i in F_i)
+    f = m (a + w' x d + w x (w x d)),      n = I w' + w x I w + d x f
 
-The contact wrench is ``F = dp - m g``, ``tau = dL_G`` about the centre of mass ``c``, and
-the ZMP (ground z = 0) the point where its moment has no horizontal part::
+and up the tree, children to parents: ``f_p += R f_c``, ``n_p += R n_c + o x R f_c``. At the
+root this is the wrench the floor must give, about the root's origin ``o`` (world axes: ``F =
+R0 f``, ``tau = R0 n``; ``F = dp - m g`` and ``tau`` the rate of the momentum's moment about
+``o`` less gravity's, what Pinocchio's centroidal momentum rate gives moved from the centre
+of mass to ``o``). The ZMP (ground z = 0) is the point where the wrench's moment has no
+horizontal part::
 
-    p_x = c_x - (tau_y + c_z F_x) / F_z,      p_y = c_y + (tau_x - c_z F_y) / F_z
+    p_x = o_x - (tau_y + o_z F_x) / F_z,      p_y = o_y + (tau_x - o_z F_y) / F_z
 
 Bodies without a joint (the torso and arms) and bodies whose joints are declared ``still``
 (held at 0, such as a plan's ankle compliance) are merged into their moving parent as one
 rigid body (mass, centre, inertia by the parallel-axis theorem), which changes nothing but
-the work; a batch in which a still joint is not at 0 is computed with every joint moving. Models this module does not handle (a moving joint that is not a hinge at its body's
+the work; a batch in which a still joint is not at 0 is computed with every joint moving.
+Models this module does not handle (a moving joint that is not a hinge at its body's
 origin, two moving hinges on one body, mass fixed to the world) raise
 :class:`UnsupportedModelError`; :mod:`hubowalk.zmp` then takes Pinocchio's path.
 
@@ -156,10 +163,10 @@ class CentroidalDynamics:
         still_adr = {int(mj.jnt_qposadr[mj.joint(name).id]) for name in still}
         self._still = frozenset(b for b, (adr, _) in self._hinges.items() if adr in still_adr)
         self._mj = mj
-        self._trees: dict[frozenset[int], tuple[_Body, ...]] = {}
+        self._trees: dict[frozenset[int], tuple[_Step, ...]] = {}
         self.mass = float(sum(mj.body_mass[b] for b in range(1, mj.nbody) if root_of[b] == 1))
 
-    def _tree(self, moving: frozenset[int]) -> tuple[_Body, ...]:
+    def _tree(self, moving: frozenset[int]) -> tuple["_Step", ...]:
         """The merged tree when the bodies ``moving`` have a moving hinge (cached)."""
         if moving in self._trees:
             return self._trees[moving]
@@ -206,7 +213,7 @@ class CentroidalDynamics:
         for (parent, C, o, qadr), inertia in zip(specs, inertias):
             m, d, I = inertia.about_centre()
             bodies.append(_Body(parent, C, o, qadr, m, d, I))
-        self._trees[moving] = tuple(bodies)
+        self._trees[moving] = _steps(tuple(bodies))
         return self._trees[moving]
 
     def zmp(self, qpos_m: np.ndarray, qpos: np.ndarray, qpos_p: np.ndarray, h: float
@@ -222,19 +229,20 @@ class CentroidalDynamics:
             if any(np.any(q[:, adr]) for adr in adrs for q in (qpos_m, qpos, qpos_p)):
                 raise UnsupportedModelError(f"body {self._mj.body(b).name}: more than one "
                                             "moving hinge")
-        tree = self._tree(moving)
+        steps = self._tree(moving)
         n = len(qpos)
         out = np.empty((n, 2))
         for s in range(0, n, BLOCK):
             e = min(n, s + BLOCK)
-            out[s:e] = _zmp_block(tree, self.mass, qpos_m[s:e], qpos[s:e], qpos_p[s:e], h)
+            out[s:e] = _zmp_block(steps, self.mass, qpos_m[s:e], qpos[s:e], qpos_p[s:e], h)
         return out
 
 
 # ---------------------------------------------------------------------- arithmetic
-# vectors (3, n): one contiguous row per component; a rotation is the list of its three
-# columns, each a vector (3, n). Everything is elementwise; products with constant matrices
-# skip their zeros and ones (the offsets and axes of a robot are mostly axis-aligned).
+# A vector of n samples is a tuple of three (n,) arrays (the root's, in log6, a (3, n) array);
+# a rotation of n samples the list of its three columns, each (3, n). Products with the
+# constant matrices of the tree skip their zeros and ones (a robot's offsets and axes are
+# mostly axis-aligned: a signed permutation costs at most its negations).
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty_like(a)
@@ -242,27 +250,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out[1] = a[2] * b[0] - a[0] * b[2]
     out[2] = a[0] * b[1] - a[1] * b[0]
     return out
-
-
-def _combine(terms: list[tuple[float, np.ndarray]], like: np.ndarray) -> np.ndarray:
-    """sum of coefficient * array, skipping zero coefficients and multiplications by 1."""
-    out = None
-    for coef, x in terms:
-        if coef == 0.0:
-            continue
-        term = x if coef == 1.0 else -x if coef == -1.0 else coef * x
-        out = term if out is None else out + term
-    return np.zeros_like(like) if out is None else out
-
-
-def _mat_const(F: list[np.ndarray], C: np.ndarray) -> list[np.ndarray]:
-    """F C for a constant C (3, 3): column j is sum_k C[k, j] F_k."""
-    return [_combine([(float(C[k, j]), F[k]) for k in range(3)], F[0]) for j in range(3)]
-
-
-def _apply_const(F: list[np.ndarray], v: np.ndarray) -> np.ndarray:
-    """F v for a constant v (3,)."""
-    return _combine([(float(v[k]), F[k]) for k in range(3)], F[0])
 
 
 def _apply(F: list[np.ndarray], v: np.ndarray) -> np.ndarray:
@@ -275,14 +262,6 @@ def _apply_t(F: list[np.ndarray], v: np.ndarray) -> np.ndarray:
     out = np.empty_like(v)
     for k in range(3):
         out[k] = F[k][0] * v[0] + F[k][1] * v[1] + F[k][2] * v[2]
-    return out
-
-
-def _const_apply(M: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """M v for a constant M (3, 3), v (3, n)."""
-    out = np.empty_like(v)
-    for i in range(3):
-        out[i] = _combine([(float(M[i, k]), v[k]) for k in range(3)], v[0])
     return out
 
 
@@ -338,63 +317,140 @@ def _root_difference(p0: np.ndarray, R0: list[np.ndarray], p1: np.ndarray,
     return log6(R, _apply_t(R0, p1 - p0))
 
 
-def _zmp_block(tree: tuple[_Body, ...], mass: float, qm: np.ndarray, q0: np.ndarray,
-               qp: np.ndarray, h: float) -> np.ndarray:
-    """ZMP (n, 2) of one block of samples (see the module docstring); configurations
-    (n, nq)."""
+def _sparse(M: np.ndarray) -> tuple[tuple[tuple[float, int], ...], ...]:
+    """For each row i of a constant M (3, 3): its nonzero (coefficient, column) pairs."""
+    return tuple(tuple((float(M[i, k]), k) for k in range(3) if M[i, k] != 0.0)
+                 for i in range(3))
+
+
+def _lin(terms: tuple[tuple[float, int], ...], v: tuple, zero: np.ndarray) -> np.ndarray:
+    out = None
+    for coef, k in terms:
+        x = v[k]
+        term = x if coef == 1.0 else -x if coef == -1.0 else coef * x
+        out = term if out is None else out + term
+    return zero if out is None else out
+
+
+def _mv(S, v: tuple, zero: np.ndarray) -> tuple:
+    """M v for a constant M given by :func:`_sparse`, v a tuple of three (n,) arrays."""
+    return (_lin(S[0], v, zero), _lin(S[1], v, zero), _lin(S[2], v, zero))
+
+
+def _cr(a: tuple, b: tuple) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _add(a: tuple, b: tuple) -> tuple:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _skew(o: np.ndarray) -> np.ndarray:
+    """[o]x (3, 3): [o]x f = o x f."""
+    return np.array([[0.0, -o[2], o[1]], [o[2], 0.0, -o[0]], [-o[1], o[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One body of the merged tree as the arithmetic uses it: sparse constant matrices."""
+
+    parent: int
+    qadr: int
+    to_child: tuple          # C^T
+    to_parent: tuple         # C
+    cross_o: tuple | None    # w -> w x o  (-[o]x), None when o = 0
+    o_cross: tuple | None    # f -> o x f  ([o]x)
+    mass: float
+    cross_d: tuple | None    # w -> w x d
+    d_cross: tuple | None    # f -> d x f
+    inertia: tuple
+
+
+def _steps(tree: tuple[_Body, ...]) -> tuple[_Step, ...]:
+    out = []
+    for b in tree:
+        has_o, has_d = bool(np.any(b.o)), bool(np.any(b.d))
+        out.append(_Step(b.parent, b.qadr, _sparse(b.C.T), _sparse(b.C),
+                         _sparse(-_skew(b.o)) if has_o else None,
+                         _sparse(_skew(b.o)) if has_o else None, b.mass,
+                         _sparse(-_skew(b.d)) if has_d else None,
+                         _sparse(_skew(b.d)) if has_d else None, _sparse(b.inertia)))
+    return tuple(out)
+
+
+def _zmp_block(steps: tuple[_Step, ...], mass: float, qm: np.ndarray, q0: np.ndarray,
+                      qp: np.ndarray, h: float) -> np.ndarray:
+    """ZMP (n, 2) of one block of samples, by recursive Newton-Euler in the bodies' own
+    frames; configurations (n, nq); vectors as tuples of three (n,) arrays."""
     qm, q0, qp = (np.ascontiguousarray(q.T) for q in (qm, q0, qp))       # (nq, n)
+    zero = np.zeros(q0.shape[1])
     Rm, R0, Rp = (quat_to_mat(q[3:7]) for q in (qm, q0, qp))
     vm, wm = _root_difference(qm[:3], Rm, q0[:3], R0)
     vp, wp = _root_difference(q0[:3], R0, qp[:3], Rp)
     v_lin, v_ang = (vm + vp) / (2.0 * h), (wm + wp) / (2.0 * h)       # root twist (local)
     a_lin, a_ang = (vp - vm) / (h * h), (wp - wm) / (h * h)
-    F = [R0]
-    pos = [q0[:3]]
-    omega = [_apply(R0, v_ang)]
-    alpha = [_apply(R0, a_ang)]
-    acc = [_apply(R0, a_lin + _cross(v_ang, v_lin))]
-    lin = np.zeros_like(pos[0])         # sum m_i c''_i
-    first = np.zeros_like(pos[0])       # sum m_i c_i
-    ang = np.zeros_like(pos[0])         # sum m_i c_i x c''_i + F_i (I w' + w x I w)
-    for k, b in enumerate(tree):
-        if k:
-            p = b.parent
-            Fp, wp_, ap = F[p], omega[p], alpha[p]
-            d_minus = q0[b.qadr] - qm[b.qadr]
-            d_plus = qp[b.qadr] - q0[b.qadr]
-            qd = (d_minus + d_plus) / (2.0 * h)
-            qdd = (d_plus - d_minus) / (h * h)
-            G = _mat_const(Fp, b.C)
-            c, s = np.cos(q0[b.qadr]), np.sin(q0[b.qadr])
-            F.append([G[0] * c + G[1] * s, G[1] * c - G[0] * s, G[2]])
-            z = G[2]
-            omega.append(wp_ + z * qd)
-            alpha.append(ap + z * qdd + _cross(wp_, z) * qd)
-            if np.any(b.o):
-                r = _apply_const(Fp, b.o)
-                pos.append(pos[p] + r)
-                acc.append(acc[p] + _cross(ap, r) + _cross(wp_, _cross(wp_, r)))
-            else:
-                pos.append(pos[p])
-                acc.append(acc[p])
-        if b.mass <= 0.0:
-            continue
-        Fb, w, wd = F[k], omega[k], alpha[k]
-        if np.any(b.d):
-            e = _apply_const(Fb, b.d)
-            cb = pos[k] + e
-            cdd = acc[k] + _cross(wd, e) + _cross(w, _cross(w, e))
+    up = np.stack([R0[0][2], R0[1][2], R0[2][2]])                     # R0^T e_z
+    a0 = a_lin + _cross(v_ang, v_lin) + GRAVITY * up                  # R0^T (p'' - g)
+    omega = [tuple(v_ang)]
+    alpha = [tuple(a_ang)]
+    acc = [tuple(a0)]
+    rot: list[tuple[np.ndarray, np.ndarray]] = [(zero, zero)]
+    two_h, hh = 2.0 * h, h * h
+    for b in steps[1:]:
+        p = b.parent
+        wpar, apar = omega[p], alpha[p]
+        qa = q0[b.qadr]
+        d_minus = qa - qm[b.qadr]
+        d_plus = qp[b.qadr] - qa
+        qd = (d_minus + d_plus) / two_h
+        qdd = (d_plus - d_minus) / hh
+        c, s = np.cos(qa), np.sin(qa)
+        rot.append((c, s))
+        x, y, z = _mv(b.to_child, wpar, zero)
+        w = (c * x + s * y, c * y - s * x, z + qd)
+        x, y, z = _mv(b.to_child, apar, zero)
+        alpha.append((c * x + s * y + w[1] * qd, c * y - s * x - w[0] * qd, z + qdd))
+        omega.append(w)
+        if b.cross_o is not None:
+            ao = _add(_add(acc[p], _mv(b.cross_o, apar, zero)),
+                      _cr(wpar, _mv(b.cross_o, wpar, zero)))
         else:
-            cb, cdd = pos[k], acc[k]
-        wl, wdl = _apply_t(Fb, w), _apply_t(Fb, wd)
-        tau = _const_apply(b.inertia, wdl) + _cross(wl, _const_apply(b.inertia, wl))
-        lin += b.mass * cdd
-        first += b.mass * cb
-        ang += b.mass * _cross(cb, cdd) + _apply(Fb, tau)
-    com = first / mass
-    tau = ang - _cross(com, lin)        # dL about the centre of mass
-    fx, fy, fz = lin[0], lin[1], lin[2] + mass * GRAVITY     # F = dp - m g, g = (0, 0, -9.81)
-    out = np.empty((len(fx), 2))
-    out[:, 0] = com[0] - (tau[1] + com[2] * fx) / fz
-    out[:, 1] = com[1] + (tau[0] - com[2] * fy) / fz
+            ao = acc[p]
+        x, y, z = _mv(b.to_child, ao, zero)
+        acc.append((c * x + s * y, c * y - s * x, z))
+    force: list[tuple] = []
+    moment: list[tuple] = []
+    for k, b in enumerate(steps):
+        w, al, a = omega[k], alpha[k], acc[k]
+        if b.mass <= 0.0:
+            force.append((zero, zero, zero))
+            moment.append((zero, zero, zero))
+            continue
+        if b.cross_d is not None:
+            cdd = _add(_add(a, _mv(b.cross_d, al, zero)), _cr(w, _mv(b.cross_d, w, zero)))
+        else:
+            cdd = a
+        m = b.mass
+        f = (m * cdd[0], m * cdd[1], m * cdd[2])
+        n = _add(_mv(b.inertia, al, zero), _cr(w, _mv(b.inertia, w, zero)))
+        if b.d_cross is not None:
+            n = _add(n, _mv(b.d_cross, f, zero))
+        force.append(f)
+        moment.append(n)
+    for k in range(len(steps) - 1, 0, -1):          # children to parents
+        b = steps[k]
+        c, s = rot[k]
+        fx, fy, fz = force[k]
+        f = _mv(b.to_parent, (c * fx - s * fy, s * fx + c * fy, fz), zero)
+        nx, ny, nz = moment[k]
+        n = _mv(b.to_parent, (c * nx - s * ny, s * nx + c * ny, nz), zero)
+        if b.o_cross is not None:
+            n = _add(n, _mv(b.o_cross, f, zero))
+        force[b.parent] = _add(force[b.parent], f)
+        moment[b.parent] = _add(moment[b.parent], n)
+    F, tau = _apply(R0, np.stack(force[0])), _apply(R0, np.stack(moment[0]))
+    o = q0[:3]
+    out = np.empty((len(o[0]), 2))
+    out[:, 0] = o[0] - (tau[1] + o[2] * F[0]) / F[2]
+    out[:, 1] = o[1] + (tau[0] - o[2] * F[1]) / F[2]
     return out

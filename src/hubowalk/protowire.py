@@ -147,6 +147,8 @@ class RowEncoder:
                 for o in offsets:
                     buf[:, o:o + length] = digits
             raw = buf.tobytes()
+            if len(rows) == n:              # one group (the usual case): rows in order
+                return [raw[k:k + width] for k in range(0, n * width, width)]
             for j, i in enumerate(rows.tolist()):
                 out[i] = raw[j * width:(j + 1) * width]
         return out

@@ -243,8 +243,13 @@ def support_margins(model: RobotModel, traj: Trajectory, zmp: np.ndarray
     margin = np.empty(len(t))
     table = traj.pieces
     k = np.clip(np.searchsorted(table.t_start, t, side="right") - 1, 0, len(table.t_start) - 1)
+    ordered = bool(np.all(np.diff(t) >= 0))    # then each piece's samples are one slice
     for piece in np.unique(k):
-        sel = np.flatnonzero(k == piece)
+        if ordered:
+            sel = np.arange(np.searchsorted(k, piece, side="left"),
+                            np.searchsorted(k, piece, side="right"))
+        else:
+            sel = np.flatnonzero(k == piece)
         kind, step = table.kind[piece], table.step[piece]
         feet = ["left", "right"]
         if kind == "swing":
@@ -265,7 +270,11 @@ def support_margins(model: RobotModel, traj: Trajectory, zmp: np.ndarray
     if traj.steps:
         bounds.append(("stop", traj.steps[-1].t_end, traj.duration + 1e-9))
     for name, lo, hi in bounds:
-        sel = np.flatnonzero((t >= lo) & (t < hi))
+        if ordered:
+            sel = np.arange(np.searchsorted(t, lo, side="left"),
+                            np.searchsorted(t, hi, side="left"))
+        else:
+            sel = np.flatnonzero((t >= lo) & (t < hi))
         if sel.size:
             j = sel[int(np.argmin(margin[sel]))]
             phases.append(StepMargin(name, float(margin[j]), float(t[j])))
