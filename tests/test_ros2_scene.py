@@ -9,11 +9,10 @@ import math
 
 import mujoco
 import pytest
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-
 from conftest import PLANS
 from readers import read_raw
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
 
 TS = get_typestore(Stores.ROS2_HUMBLE)
 MARKER = TS.types["visualization_msgs/msg/Marker"]
@@ -147,10 +146,22 @@ def test_the_terrain_is_a_marker_array_of_its_bumps_and_pits(exported):
 def test_lines_triangles_texts_and_deletions_have_their_marker_types(tmp_path):
     """Primitives hubowalk's own files do not use, in a file written here with foxglove-sdk's
     messages: each becomes the marker type that draws it, a cone is left out."""
-    from foxglove.messages import (Color, CylinderPrimitive, LinePrimitive, LinePrimitiveLineType,
-                                   Point3, Pose, Quaternion, SceneEntity,
-                                   SceneEntityDeletion, SceneEntityDeletionType, SceneUpdate,
-                                   TextPrimitive, TriangleListPrimitive, Vector3)
+    from foxglove.messages import (
+        Color,
+        CylinderPrimitive,
+        LinePrimitive,
+        LinePrimitiveLineType,
+        Point3,
+        Pose,
+        Quaternion,
+        SceneEntity,
+        SceneEntityDeletion,
+        SceneEntityDeletionType,
+        SceneUpdate,
+        TextPrimitive,
+        TriangleListPrimitive,
+        Vector3,
+    )
 
     from hubowalk.mcaplog import LogWriter, foxglove_schema
     from hubowalk.ros2 import export_ros2

@@ -12,11 +12,19 @@ import pytest
 
 from hubowalk.centroidal import CentroidalDynamics
 from hubowalk.gait import PieceTable, build, generate
-from hubowalk.joints import gait_config, plan_joints, solve_joints
+from hubowalk.joints import gait_config, plan_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import parse_plan
-from hubowalk.zmp import (DIFF_STEP, PinocchioModel, batched_dynamics, piece_index,
-                          planned_margins, plan_zmp, zmp_from_configurations, zmp_on_pieces)
+from hubowalk.zmp import (
+    DIFF_STEP,
+    PinocchioModel,
+    batched_dynamics,
+    piece_index,
+    plan_zmp,
+    planned_margins,
+    zmp_from_configurations,
+    zmp_on_pieces,
+)
 
 MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)

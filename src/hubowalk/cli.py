@@ -231,11 +231,12 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     Reads the YAML step plan PLAN.yaml, generates the pelvis and ankle trajectories of the
     paper (swing ankle: cycloid, eq. 1; pelvis: cubics, eqs. 2 and 4), turns them into joint
     angles with the closed-form leg kinematics of the robot, and computes the ZMP of the
-    whole-body motion with Pinocchio. Writes /plan/pelvis, /plan/ankle/left,
-    /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf, /robot_description and
-    /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a summary: steps, duration,
-    distance, mean speed, and the ZMP margin to the support polygon of every step (negative:
-    outside), with a warning when the plan is dynamically infeasible.
+    whole-body motion (the multibody dynamics of every link). Writes /plan/pelvis,
+    /plan/ankle/left, /plan/ankle/right, /plan/steps, /plan/joints, /plan/zmp, and /tf,
+    /robot_description and /scene for Foxglove's 3D panel (/tf at --tf-rate). Prints a
+    summary: steps, duration, distance, mean speed, and the ZMP margin to the support
+    polygon of every step (negative: outside), with a warning when the plan is dynamically
+    infeasible.
 
     A pose out of a leg's reach or past a joint limit is refused (exit 2), naming the step,
     the time and by how much. OUT.mcap is written completely or not at all: an existing file

@@ -312,7 +312,6 @@ _DELETE, _DELETEALL = 2, 3
 def scene_markers(bag: _Bag, update: dict[str, Any]) -> list[Any]:
     """The ``Marker`` list of one ``foxglove.SceneUpdate`` (as decoded: a dict), see the
     module docstring."""
-    T = bag.T
     markers: list[Any] = []
     for d in update.get("deletions") or []:
         every = int(d.get("type", 0)) == 1            # foxglove: 0 MATCHING_ID, 1 ALL
@@ -320,12 +319,11 @@ def scene_markers(bag: _Bag, update: dict[str, Any]) -> list[Any]:
         markers.append(_marker(bag, entity, 0, 0, {}, (0.0, 0.0, 0.0),
                                action=_DELETEALL if every else _DELETE))
     for e in update.get("entities") or []:
-        number = 0
+        own: list[Any] = []                # this entity's markers, numbered in order
 
-        def add(kind: int, prim: dict[str, Any], scale, **fields: Any) -> None:
-            nonlocal number
-            markers.append(_marker(bag, e, number, kind, prim, scale, **fields))
-            number += 1
+        def add(kind: int, prim: dict[str, Any], scale, entity=e, out=own, **fields: Any
+                ) -> None:
+            out.append(_marker(bag, entity, len(out), kind, prim, scale, **fields))
 
         for prim in e.get("cubes") or []:
             add(_CUBE, prim, _size(prim))
@@ -360,6 +358,7 @@ def scene_markers(bag: _Bag, update: dict[str, Any]) -> list[Any]:
         for prim in e.get("texts") or []:
             add(_TEXT, prim, (0.0, 0.0, float(prim.get("font_size", 0.0))),
                 text=prim.get("text", ""))
+        markers += own
     return markers
 
 
