@@ -3,17 +3,19 @@ the same walk, and the bulk protobuf encoder against foxglove-sdk's typed messag
 
 Runs, side by side in this run (CPU time of each process, user + system, best of 3):
 1. ``hubowalk plan`` of a 2-minute walk (148 steps of 0.8 s) at ``--rate 1000``, the whole
-   process: start-up, generator, kinematics, ZMP (Pinocchio), writing the MCAP (/tf at the
-   default 100 Hz);
+   process: start-up, generator, kinematics, ZMP (batched multibody dynamics), writing the
+   MCAP (/tf at the default 100 Hz);
 2. a process that loads the same scene and calls ``mujoco.mj_step`` for the same simulated
    time at 1 ms (the bare physics of the walk, as in bench_simulate.py);
 3. with ``PLACO_PYTHON=V/bin/python`` (an environment with placo), placo's walk pattern
    generator and its kinematics solver for the same steps and samples, the whole process
    (placo_cpu.py);
 and prints the ratios (the aims: at most 0.5x the physics, at most 1x placo). Then, in this
-process, where `plan`'s time goes (library to numpy arrays, then the file), and 120,000
-``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against foxglove-sdk's
-message objects.
+process, where `plan`'s time goes (library to numpy arrays, then the file; the ZMP split into
+the trajectory and inverse kinematics at t +- h and the dynamics, the batched numpy dynamics
+against Pinocchio called per sample on the same configurations, interleaved, least of 3),
+and 120,000 ``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against
+foxglove-sdk's message objects.
 
 Run: [PLACO_PYTHON=V/bin/python] python benchmarks/bench_logs.py
 """
@@ -84,7 +86,7 @@ def main() -> None:
         # where the time goes, in this process
         from hubowalk.gait import generate
         from hubowalk.joints import gait_config, plan_joints
-        from hubowalk.mcaplog import LogWriter
+        from hubowalk.mcaplog import LogWriter, list_topics
         from hubowalk.model import RobotModel
         from hubowalk.plan import load_plan
         from hubowalk.planlog import write_joints, write_trajectory, write_zmp
@@ -112,6 +114,43 @@ def main() -> None:
         print(f"  generator {c1 - c0:.2f} s, kinematics {c2 - c1:.2f} s, ZMP {c3 - c2:.2f} s, "
               f"encoding {c4 - c3:.2f} s, writing in time order {c5 - c4:.2f} s "
               f"({log.count} messages)")
+        counts = {}
+        for topic, (_, k) in list_topics(out).items():
+            counts[topic] = k
+        print("  messages per topic: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+
+        # the ZMP: its inputs, and the batched dynamics against Pinocchio on the same inputs
+        from hubowalk.joints import solve_joints
+        from hubowalk.zmp import (DIFF_STEP, PinocchioModel, batched_dynamics, piece_index,
+                                  zmp_from_configurations)
+
+        h = DIFF_STEP
+        pm = PinocchioModel(model)
+        dyn = batched_dynamics(model)
+        q0 = joints.qpos()
+        inputs, batched, pinocchio = [], [], []
+        for _ in range(3):
+            c0 = time.process_time()
+            k = piece_index(traj.pieces, traj.t)
+            pos_m, _ = traj.pieces.evaluate_on(k, traj.t - h)
+            pos_p, _ = traj.pieces.evaluate_on(k, traj.t + h)
+            c1 = time.process_time()
+            qm = solve_joints(model, traj.t - h, pos_m).qpos()
+            qp = solve_joints(model, traj.t + h, pos_p).qpos()
+            c2 = time.process_time()
+            za = dyn.zmp(qm, q0, qp, h)
+            c3 = time.process_time()
+            zb = zmp_from_configurations(pm, pm.q(qm), pm.q(q0), pm.q(qp), h)
+            c4 = time.process_time()
+            inputs.append((c1 - c0, c2 - c1))
+            batched.append(c3 - c2)
+            pinocchio.append(c4 - c3)
+        ev, ik = min(i[0] for i in inputs), min(i[1] for i in inputs)
+        print(f"  ZMP of {len(q0)} samples: trajectory at t +- h {ev:.2f} s, inverse "
+              f"kinematics at t +- h {ik:.2f} s; dynamics: batched numpy {min(batched):.2f} s, "
+              f"Pinocchio per sample {min(pinocchio):.2f} s "
+              f"({min(pinocchio) / min(batched):.1f}x), largest difference "
+              f"{np.abs(za - zb).max():.1e} m")
 
         # the encoder
         from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
