@@ -11,9 +11,9 @@ which the contact moment has no horizontal part::
 
 Two implementations of the same quantity: :func:`zmp_from_configurations` calls Pinocchio
 once per sample (the reference), :class:`hubowalk.centroidal.CentroidalDynamics` computes
-all samples at once in numpy (4x faster; the tests hold the two to 1e-9 m). The planner takes
-the second unless it is given a :class:`PinocchioModel` or the model has joints the batched
-form does not handle.
+all samples at once in numpy (6x faster, ``benchmarks/bench_logs.py``; the tests hold the two
+to 1e-9 m). The planner takes the second unless it is given a :class:`PinocchioModel` or the
+model has joints the batched form does not handle.
 
 Velocities and accelerations come from the closed-form trajectory by central differences of
 the configuration over ``h = 1e-4 s`` (on the Lie group, ``pinocchio.difference``). The three
