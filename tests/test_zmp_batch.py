@@ -183,3 +183,33 @@ def test_the_piece_ends_are_one_sided():
     ref = zmp_on_pieces(MODEL, table, tb, np.arange(len(tb)), pm=PM)
     np.testing.assert_allclose(left, ref, rtol=0, atol=1e-9)
     assert np.abs(left - right).max() > 1e-3
+
+
+def test_computed_in_blocks_the_zmp_and_its_refusals_are_those_of_one_go(monkeypatch):
+    """zmp_on_pieces works through long inputs in blocks: the same numbers, and a pose out
+    of reach names the worst sample of all, not the worst of the first block that has one."""
+    import hubowalk.zmp as zmp_module
+    from hubowalk.joints import UnreachableError
+
+    plan = parse_plan(WALK, "walk.yaml")
+    table = PieceTable.from_pieces(build(plan.steps, gait_config(plan, MODEL)).pieces)
+    t = np.linspace(0.0, float(table.t_end[-1]), 3001)
+    k = piece_index(table, t)
+    monkeypatch.setattr(zmp_module, "BLOCK", 10**9)
+    whole = zmp_on_pieces(MODEL, table, t, k)
+    monkeypatch.setattr(zmp_module, "BLOCK", 256)
+    assert np.array_equal(zmp_on_pieces(MODEL, table, t, k), whole)
+    # the pelvis 50 mm higher: out of reach in several blocks, worst in a later one than the
+    # first of them
+    high = dataclasses.replace(plan, height=gait_config(plan, MODEL).height + 0.05)
+    table = PieceTable.from_pieces(build(high.steps, gait_config(high, MODEL)).pieces)
+    messages = []
+    for block in (10**9, 256):
+        monkeypatch.setattr(zmp_module, "BLOCK", block)
+        with pytest.raises(UnreachableError) as err:
+            zmp_on_pieces(MODEL, table, t, k)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]
+    with pytest.raises(UnreachableError) as first:       # what the first block alone says
+        zmp_on_pieces(MODEL, table, t[:256], k[:256])
+    assert str(first.value) != messages[0]
