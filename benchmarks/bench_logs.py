@@ -17,6 +17,9 @@ against Pinocchio called per sample on the same configurations, interleaved, lea
 and 120,000 ``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against
 foxglove-sdk's message objects.
 
+Each child may write its bytecode cache (``PYTHONDONTWRITEBYTECODE`` is dropped for them), so
+the least of 3 measures an installed package, not a compilation of its sources.
+
 Run: [PLACO_PYTHON=V/bin/python] python benchmarks/bench_logs.py
 """
 
@@ -37,10 +40,16 @@ PLAN = ("name: two minutes\nstart_duration: 1.2\nstop_duration: 1.2\n"
         "defaults: {period: 0.8}\nsteps:\n  - {stride: 0.07, repeat: 147}\n  - {stride: 0.0}\n")
 
 
+#: the children may cache their bytecode (as an installed package has it): with
+#: PYTHONDONTWRITEBYTECODE set, every run would compile hubowalk's sources again (~0.2 s)
+CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def cpu(cmd: list[str]) -> float:
     """CPU seconds (user + system) of a child process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=CHILD_ENV)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
