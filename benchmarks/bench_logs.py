@@ -110,6 +110,7 @@ def main() -> None:
         joints = plan_joints(model, traj)
         c2 = time.process_time()
         zmp = plan_zmp(model, traj, joints)
+        c2b = time.process_time()
         margin, _ = support_margins(model, traj, zmp)
         c3 = time.process_time()
         with LogWriter(out) as log:
@@ -120,9 +121,9 @@ def main() -> None:
             write_tf(log, model, traj.t, joints.qpos(), rate=100.0)
             c4 = time.process_time()
         c5 = time.process_time()
-        print(f"  generator {c1 - c0:.2f} s, kinematics {c2 - c1:.2f} s, ZMP {c3 - c2:.2f} s, "
-              f"encoding {c4 - c3:.2f} s, writing in time order {c5 - c4:.2f} s "
-              f"({log.count} messages)")
+        print(f"  generator {c1 - c0:.2f} s, kinematics {c2 - c1:.2f} s, ZMP {c2b - c2:.2f} s, "
+              f"support margins {c3 - c2b:.2f} s, encoding {c4 - c3:.2f} s, writing in time "
+              f"order {c5 - c4:.2f} s ({log.count} messages)")
         counts = {}
         for topic, (_, k) in list_topics(out).items():
             counts[topic] = k
@@ -155,7 +156,7 @@ def main() -> None:
             batched.append(c3 - c2)
             pinocchio.append(c4 - c3)
         ev, ik = min(i[0] for i in inputs), min(i[1] for i in inputs)
-        print(f"  ZMP of {len(q0)} samples: trajectory at t +- h {ev:.2f} s, inverse "
+        print(f"  ZMP of {len(q0)} samples in one go: trajectory at t +- h {ev:.2f} s, inverse "
               f"kinematics at t +- h {ik:.2f} s; dynamics: batched numpy {min(batched):.2f} s, "
               f"Pinocchio per sample {min(pinocchio):.2f} s "
               f"({min(pinocchio) / min(batched):.1f}x), largest difference "
