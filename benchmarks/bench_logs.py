@@ -131,8 +131,13 @@ def main() -> None:
 
         # the ZMP: its inputs, and the batched dynamics against Pinocchio on the same inputs
         from hubowalk.joints import solve_joints
-        from hubowalk.zmp import (DIFF_STEP, PinocchioModel, batched_dynamics, piece_index,
-                                  zmp_from_configurations)
+        from hubowalk.zmp import (
+            DIFF_STEP,
+            PinocchioModel,
+            batched_dynamics,
+            piece_index,
+            zmp_from_configurations,
+        )
 
         h = DIFF_STEP
         pm = PinocchioModel(model)
