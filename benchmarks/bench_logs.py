@@ -45,6 +45,12 @@ PLAN = ("name: two minutes\nstart_duration: 1.2\nstop_duration: 1.2\n"
 CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
+#: what `hubowalk plan` does before its first sample: the interpreter, its imports, the model
+STARTUP = ("import hubowalk.cli, hubowalk.gait, hubowalk.joints, hubowalk.zmp, hubowalk.planlog, "
+           "hubowalk.robotviz, hubowalk.mcaplog, foxglove\n"
+           "from hubowalk.model import RobotModel\nRobotModel.load()\n")
+
+
 def cpu(cmd: list[str]) -> float:
     """CPU seconds (user + system) of a child process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -69,10 +75,13 @@ def main() -> None:
                       "--rate", "1000"]) for _ in range(3))
         size = os.path.getsize(out)
         bare = min(cpu([sys.executable, "-c", BARE, str(duration)]) for _ in range(3))
+        startup = min(cpu([sys.executable, "-c", STARTUP]) for _ in range(3))
         print(f"walk: {duration:.1f} s, {int(duration * 1000) + 1} samples at 1 kHz")
         print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU (file {size / 1e6:.1f} MB)")
         print(f"bare mj_step, whole process:              {bare:6.2f} s CPU")
         print(f"ratio: {hw / bare:.2f}x (aim <= 0.5x)")
+        print(f"  of which start-up (interpreter, the modules plan imports, the model): "
+              f"{startup:.2f} s = {startup / bare:.2f}x the physics")
         placo_python = os.environ.get("PLACO_PYTHON")
         if placo_python:
             from hubowalk.model import RobotModel
