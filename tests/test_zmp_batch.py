@@ -213,3 +213,36 @@ def test_computed_in_blocks_the_zmp_and_its_refusals_are_those_of_one_go(monkeyp
     with pytest.raises(UnreachableError) as first:       # what the first block alone says
         zmp_on_pieces(MODEL, table, t[:256], k[:256])
     assert str(first.value) != messages[0]
+
+
+def test_a_model_the_batched_form_does_not_handle_gets_pinocchios_zmp(tmp_path):
+    """A shoulder hinge away from its body's origin: the batched dynamics refuse the model and
+    the plan's ZMP is Pinocchio's, per sample; a shoulder hinge at the origin (held at 0 in a
+    plan) is merged into the torso, and the ZMP is still Pinocchio's."""
+    from hubowalk.centroidal import UnsupportedModelError
+    from hubowalk.model import builtin_path
+
+    text = open(builtin_path(), encoding="utf-8").read()
+    arm = '<body name="left_arm" pos="0 0.2 0.28">'
+    assert arm in text
+    plan = parse_plan(WALK, "walk.yaml")
+    for pos, handled in (("0 0 0.05", False), ("0 0 0", True)):
+        path = tmp_path / f"arm_{handled}.xml"
+        path.write_text(text.replace(arm, arm + f'<joint name="LSP" axis="0 1 0" pos="{pos}"/>'))
+        model = RobotModel.load(str(path))
+        if handled:
+            CentroidalDynamics(model)
+        else:
+            with pytest.raises(UnsupportedModelError):
+                CentroidalDynamics(model)
+        assert (batched_dynamics(model) is not None) == handled
+        traj = generate(plan, rate=200, config=gait_config(plan, model))
+        joints = plan_joints(model, traj)
+        got = plan_zmp(model, traj, joints)
+        pm = PinocchioModel(model)
+        k = piece_index(traj.pieces, traj.t)
+        want = zmp_on_pieces(model, traj.pieces, traj.t, k, pm=pm, q0=joints.qpos())
+        if handled:
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+        else:
+            assert np.array_equal(got, want)
