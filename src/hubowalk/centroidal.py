@@ -175,7 +175,6 @@ class CentroidalDynamics:
         # anchor's joint frame (rotation, position)
         anchor = np.full(mj.nbody, -1)
         pose: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        index: dict[int, int] = {}
         frames: list[np.ndarray] = []          # joint frame B (3, 3) of each moving body
         specs: list[tuple[int, np.ndarray, np.ndarray, int]] = []
         inertias: list[_Inertia] = []
@@ -185,7 +184,6 @@ class CentroidalDynamics:
                 continue                       # a static body of the world, massless
             R_off, p_off = _quat_mat(mj.body_quat[b]), mj.body_pos[b].copy()
             if b == 1:
-                index[b] = 0
                 frames.append(np.eye(3))
                 specs.append((-1, np.eye(3), np.zeros(3), -1))
                 inertias.append(_Inertia())
@@ -198,7 +196,6 @@ class CentroidalDynamics:
                 frames.append(B)
                 specs.append((int(a), Ra @ R_off @ B, pa + Ra @ p_off, self._hinges[b][0]))
                 inertias.append(_Inertia())
-                index[b] = k
                 anchor[b], pose[b] = k, (B.T, np.zeros(3))    # body frame = B . joint frame
             else:
                 a = anchor[parent]
