@@ -54,7 +54,8 @@ class BalanceModel:
                 + quad_xx p^2 + quad_xs p s + quad_ss s^2 + offset_x
         zmp_y = gain_y p - tau2_y p'' + swing_y s + swing_acc_y s''
 
-    ``lateral_reach`` bounds the sway (:func:`gait.WalkGenerator._balanced_pelvis`).
+    The sole, the hips and the ankle roll limit bound what :func:`zmp_spline` may choose
+    (:func:`gait.WalkGenerator._balanced_pelvis`).
 
     The linear inverted pendulum is ``gain = 1``, ``tau2 = z_c / g`` and nothing else; the
     legs make the real robot differ (the support leg tilts and bends, the swing leg is
@@ -77,11 +78,19 @@ class BalanceModel:
     tau2_y: float = 0.0626
     swing_y: float = 0.0775
     swing_acc_y: float = 0.0
-    #: how far across (m) the pelvis point may be from the swing ankle at tm: KHR-3's hips
-    #: are 88.5 mm off the pelvis point and its ankle roll stops at 11 degrees over a 0.557 m
-    #: leg, 0.0885 + 0.557 tan(11 deg) = 0.197 m, less 12 mm (the knots bound it, not the
-    #: curve between them)
-    lateral_reach: float = 0.19
+    #: KHR-3's sole about its ankle point (m): behind, ahead, half its width
+    sole_back: float = 0.081
+    sole_front: float = 0.153
+    sole_half_width: float = 0.070
+    #: how far inside the sole's edges the modelled ZMP is kept (m): the model's worst
+    #: error (11 mm) and more
+    zmp_margin: float = 0.025
+    #: KHR-3's hips, this far across from the pelvis point (m), and its ankle roll limit
+    #: (rad, 11 deg) less a margin for the curve between the samples (0.3 deg)
+    hip_offset: float = 0.0885
+    ankle_roll: float = 0.18675
+    #: the legs are kept this much short of their reach (m)
+    reach_margin: float = 0.003
 
     @property
     def omega2(self) -> float:
@@ -214,7 +223,7 @@ def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -
 
 __all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
            "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
-           "spline_values", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
+           "spline_values", "chain_rows", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
 
 
 #: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
@@ -235,9 +244,9 @@ def _chain_rows(knots: tuple[float, ...], Ts: float
     n = len(knots) - 1
     N = 2 * (n + 1)
     d = np.diff(np.asarray(knots)) * Ts                                      # (n,)
-    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
-    k = np.repeat(np.arange(n), ZMP_SAMPLES)
-    uu = np.tile(u, n)
+    u = np.arange(ZMP_SAMPLES) / ZMP_SAMPLES
+    k = np.append(np.repeat(np.arange(n), ZMP_SAMPLES), n - 1)
+    uu = np.append(np.tile(u, n), 1.0)
     dk = d[k]
     M = len(k)
     val = np.zeros((M, N))
@@ -267,12 +276,35 @@ def _chain_rows(knots: tuple[float, ...], Ts: float
     return val, acc, c2, acc_at(0, 0.0), acc_at(n - 1, 1.0)
 
 
+def chain_rows(knots: list[float], Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """The linear maps (M, 2n+2) from a chain's knot values and speeds ``x = (P_0..P_n,
+    V_0..V_n)`` to its values and accelerations at the samples of :func:`sample_fractions`
+    (read-only, cached): what bounds on the pelvis or its modelled ZMP at the samples are
+    written in (``G x <= h`` for :func:`zmp_spline`)."""
+    val, acc, _, _, _ = _chain_rows(tuple(knots), Ts)
+    return val, acc
+
+
+#: a bound of :func:`zmp_spline` counts as met within this (m)
+BOUND_TOLERANCE = 1e-5
+#: a bound exceeded is penalised (its weight relative to the ZMP's, per sample) toward
+#: ``BOUND_SLACK`` (m) inside it; at most ``BOUND_PASSES`` passes (each one KKT solve). The legs' bounds outweigh the ZMP's: a pose out of reach is no plan at
+#: all, a ZMP nearer the sole's edge than the margin still one
+LEG_WEIGHT = 1e6
+ZMP_WEIGHT = 1e3
+BOUND_SLACK = 1e-3
+BOUND_PASSES = 8
+
+
 def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                end: tuple[float, float, float | None], positions: dict[int, float],
                velocities: dict[int, float], gain: "float | np.ndarray", tau2: float,
-               known: "np.ndarray | None", target: float) -> tuple[np.ndarray, np.ndarray]:
+               known: "np.ndarray | None", target: float,
+               bounds: "tuple[np.ndarray, np.ndarray, np.ndarray] | None" = None
+               ) -> tuple[np.ndarray, np.ndarray, float]:
     """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
-    ``Ts``) whose ZMP stays nearest ``target``: knot values ``P`` and speeds ``V`` (n+1,).
+    ``Ts``) whose ZMP stays nearest ``target`` within ``bounds``: knot values ``P`` and
+    speeds ``V`` (n+1,), and how far the worst bound is still exceeded (<= 0: all met).
 
     The constraints (an acceleration given as None is free): the state handed over at t1
     ``start = (P, P', P'')``, the steady state at t2 ``end``, the paper's knots
@@ -280,10 +312,20 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     0``), C2 at every interior knot. Of
     the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
-    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
+    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES + 1,) the swing ankle's share and the
     offset at the samples, in order; ``gain`` a number or one per sample, for a model
     linearised about a first solution). An equality-constrained least squares: one KKT
     solve of 2n+2 unknowns.
+
+    ``bounds = (G, h, w)``, (B, 2n+2), (B,) and (B,): inequalities ``G x <= h`` (the ZMP inside the
+    sole, the legs within their joint limits and reach, at the samples: rows of
+    :func:`chain_rows`). A one-sided quadratic penalty ``w_j max(0, G_j x - h_j +
+    BOUND_SLACK)^2`` (:data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`), minimised by a semismooth
+    Newton iteration: the bounds exceeded (within the slack) by the last solution are
+    penalised in the next, until that set stays the same (at most :data:`BOUND_PASSES`
+    KKT solves): a penalty, not a hard constraint, so that
+    bounds the chain's few free speeds cannot all meet trade off smoothly instead of
+    clashing; what is still exceeded is returned for the caller to act on.
 
     Raises:
         numpy.linalg.LinAlgError: the conditions clash (or leave the system singular).
@@ -297,24 +339,46 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
              if value is not None]
     nc = len(c2)
     m = nc + len(fixed) + len(extra)
-    K = np.zeros((N + m, N + m))
-    f = np.zeros(N + m)
     A = np.asarray(gain, dtype=float).reshape(-1, 1) * val - tau2 * acc
     b = target - (known if known is not None else 0.0)
-    K[:N, :N] = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
-    f[:N] = 2.0 * A.T @ (b * np.ones(len(A)))
-    K[N:N + nc, :N] = c2
+    H = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
+    E = np.zeros((m, N))
+    e = np.zeros(m)
+    E[:nc] = c2
     for i, (index, value) in enumerate(fixed):
-        K[N + nc + i, index] = 1.0
-        f[N + nc + i] = value
+        E[nc + i, index] = 1.0
+        e[nc + i] = value
     for i, (row, value) in enumerate(extra):
-        K[N + nc + len(fixed) + i, :N] = row
-        f[N + nc + len(fixed) + i] = value
-    K[:N, N:] = K[N:, :N].T
-    sol = np.linalg.solve(K, f)
-    if np.abs(K[N:, :N] @ sol[:N] - f[N:]).max() > 1e-9:
-        raise np.linalg.LinAlgError("the chain's conditions clash")
-    return sol[:n + 1], sol[n + 1:N]
+        E[nc + len(fixed) + i] = row
+        e[nc + len(fixed) + i] = value
+    g = 2.0 * A.T @ (b * np.ones(len(A)))
+
+    K = np.zeros((N + m, N + m))
+    K[N:, :N] = E
+    K[:N, N:] = E.T
+
+    def solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
+        K[:N, :N] = H
+        x = np.linalg.solve(K, np.concatenate([g, e]))[:N]
+        if np.abs(E @ x - e).max() > 1e-9:
+            raise np.linalg.LinAlgError("the chain's conditions clash")
+        return x
+
+    x = solve(H, g)
+    excess = -np.inf
+    if bounds is not None and len(bounds[1]):
+        G, h, weight = bounds
+        held = np.zeros(len(h), dtype=bool)
+        for _ in range(BOUND_PASSES):
+            now = G @ x - h + BOUND_SLACK > BOUND_TOLERANCE
+            if np.array_equal(now, held):
+                break
+            held = now
+            Gh, wh = G[held], weight[held]
+            x = solve(H + 2.0 * (Gh.T * wh) @ Gh,
+                      g + 2.0 * (Gh.T * wh) @ (h[held] - BOUND_SLACK))
+        excess = float((G @ x - h).max())
+    return x[:n + 1], x[n + 1:N], excess
 
 
 def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
@@ -329,11 +393,14 @@ def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
 
 
 def sample_fractions(knots: list[float]) -> np.ndarray:
-    """The fractions of the swing (n * ZMP_SAMPLES,) at which :func:`zmp_spline` samples."""
+    """The fractions of the swing (n * ZMP_SAMPLES + 1,) at which :func:`zmp_spline`
+    samples: :data:`ZMP_SAMPLES` a piece from its start, and the last knot (every knot is a
+    sample, where a bound held at the samples around it would let the ZMP swing out)."""
     return _sample_fractions(tuple(knots))
 
 
 @lru_cache(maxsize=512)
 def _sample_fractions(knots: tuple[float, ...]) -> np.ndarray:
-    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
-    return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])])
+    u = np.arange(ZMP_SAMPLES) / ZMP_SAMPLES
+    return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])]
+                          + [np.array([knots[-1]])])

@@ -395,19 +395,86 @@ _SWAY_KNOTS = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
 def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                 end: tuple[float, float, float | None], positions: dict[int, float],
                 velocities: dict[int, float], gain: float | np.ndarray, tau2: float,
-                known: np.ndarray,
-                target: float
-                ) -> tuple[list[SubPiece], tuple[float, float, float], np.ndarray]:
+                known: np.ndarray, target: float,
+                bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[list[SubPiece], tuple[float, float, float], np.ndarray, np.ndarray,
+                           float]:
     """Sub-pieces ``(tau_a, tau_b, coef)`` of :func:`balance.zmp_spline` over the swing's
-    ``knots`` (fractions of ``Ts``), the value, speed and acceleration at the last, and the
-    knot values (n+1,)."""
+    ``knots`` (fractions of ``Ts``), the value, speed and acceleration at the last, the
+    knot values and speeds (n+1,) each, and the excess of the worst bound."""
     d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
-    P, V = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2, known,
-                         target)
+    P, V, excess = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2,
+                                 known, target, bounds)
     pieces = [(knots[k], knots[k + 1], pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k]))
               for k in range(len(d))]
     a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
-    return pieces, (float(P[-1]), float(V[-1]), a_end), P
+    return pieces, (float(P[-1]), float(V[-1]), a_end), P, V, excess
+
+
+def _band(rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, weight: float,
+          offset: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``lo <= rows x + offset <= hi`` as ``G x <= h`` with a weight per row: (2M, N),
+    (2M,) and (2M,), only the finite bounds."""
+    G = np.vstack([rows, -rows])
+    h = np.concatenate([hi - offset, offset - lo])
+    keep = np.isfinite(h)
+    return G[keep], h[keep], np.full(int(keep.sum()), weight)
+
+
+def _stack(*bands: tuple[np.ndarray, np.ndarray, np.ndarray]
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (np.vstack([b[0] for b in bands]), np.concatenate([b[1] for b in bands]),
+            np.concatenate([b[2] for b in bands]))
+
+
+def _leg_bounds(fr: "StepFrame", step: Step, cfg: "GaitConfig", tau: np.ndarray,
+                other: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where the pelvis point may be along ``axis`` (0: x~, 1: y~; support frame) at swing
+    fractions ``tau`` (M,), given its other coordinate ``other`` (M,), for both legs to
+    reach their ankles within the ankle roll limit: ``(lo, hi)`` (M,) each.
+
+    For a leg with its ankle at ``a`` (yaw ``theta``, height ``z``), its hip at
+    ``p + R(psi) (0, +-hip_offset)`` (``psi`` the pelvis yaw, the mean of the ankles'), the
+    hip seen from the ankle ``r = R(theta)^T (p - c)``, ``c = a - R(psi) (0, +-hip_offset)``,
+    and ``r_z = height - z``; the closed-form IK (:mod:`kinematics`) has the ankle roll
+    ``atan2(r_y, r_z)`` and the reach ``|r|``, so::
+
+        |-sin(theta) (x - c_x) + cos(theta) (y - c_y)| <= tan(roll limit) r_z
+        (x - c_x)^2 + (y - c_y)^2 <= (reach - margin)^2 - r_z^2
+
+    the first only across (axis 1), both linear or an interval in the coordinate sought.
+    """
+    bm = cfg.balance
+    w = pr.TWO_PI * tau
+    cyc = tau - np.sin(w) / pr.TWO_PI
+    phi = (fr.a_yaw - fr.s_yaw) + (fr.l_yaw - fr.a_yaw) * cyc        # swing ankle's yaw
+    psi = 0.5 * phi
+    zeros = np.zeros_like(tau)
+    legs = ((fr.sigma_s, zeros, zeros, zeros, zeros),
+            (-fr.sigma_s, (fr.b + fr.f) * cyc - fr.b,
+             fr.a_loc[1] + (fr.l_loc[1] - fr.a_loc[1]) * cyc, phi,
+             step.lift * 0.5 * (1.0 - np.cos(w))))
+    lo = np.full_like(tau, -np.inf)
+    hi = np.full_like(tau, np.inf)
+    t = math.tan(bm.ankle_roll)
+    for side, ax, ay, theta, lift in legs:
+        cx = ax + side * bm.hip_offset * np.sin(psi)
+        cy = ay - side * bm.hip_offset * np.cos(psi)
+        rz = cfg.height - cfg.ankle_height - lift
+        rho2 = (cfg.reach - bm.reach_margin) ** 2 - rz ** 2
+        if axis == 1:
+            X = other - cx
+            half = np.sqrt(np.maximum(0.0, rho2 - X ** 2))
+            lo = np.maximum(lo, cy - half)
+            hi = np.minimum(hi, cy + half)
+            c, s_ = np.cos(theta), np.sin(theta)
+            lo = np.maximum(lo, cy + (s_ * X - t * rz) / c)
+            hi = np.minimum(hi, cy + (s_ * X + t * rz) / c)
+        else:
+            half = np.sqrt(np.maximum(0.0, rho2 - (other - cy) ** 2))
+            lo = np.maximum(lo, cx - half)
+            hi = np.minimum(hi, cx + half)
+    return lo, hi
 
 
 def swing_ankle(fr: StepFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -903,30 +970,12 @@ class WalkGenerator:
         gain = bm.gain_x + bm.quad_xs * sx_pos
         x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
                               np.array([v1[0], v_end[0]]), tx)
-        if fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
-                and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0:
-            # in place and at rest along: the pelvis stays (the swing leg's lift moves the
-            # ZMP a few mm, not worth a pelvis that rocks back and forth)
-            x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
-            x_end = (float(p1[0]), 0.0, 0.0)
-        else:
-            lin = (gain + 2.0 * bm.quad_xx * x0, bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
-                   bm.offset_x)
-            x_pieces, x_end, P = _zmp_pieces(knots_x, Ts, *args_x, *lin)
-            # the swing leg's reach: the pelvis no further behind (ahead of) the swing ankle
-            # than the leg reaches at that height with the hip a hip spacing across from it
-            kn = np.asarray(knots_x)
-            ank = (fr.b + fr.f) * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI) - fr.b
-            up = self.config.height - self.config.ankle_height \
-                - step.lift * 0.5 * (1.0 - np.cos(pr.TWO_PI * kn))
-            along = np.sqrt(np.maximum(0.0, (self.config.reach - 0.003) ** 2 - up ** 2
-                                       - (0.5 * self.config.foot_spacing) ** 2))
-            gap = np.abs(P - ank) - along
-            k = int(np.argmax(gap[1:-1])) + 1
-            if gap[k] > 0.0 and k not in fixed_x:
-                fixed_x = {**fixed_x, k: float(ank[k] + np.sign(P[k] - ank[k]) * along[k])}
-                args_x = (args_x[0], args_x[1], fixed_x, {})
-                x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, *lin)
+        val_x, acc_x = bl.chain_rows(knots_x, Ts)
+        lin_gain = gain + 2.0 * bm.quad_xx * x0
+        lin_known = known_x - bm.quad_xx * x0 ** 2
+        zmp_rows_x = lin_gain[:, None] * val_x - bm.tau2_x * acc_x
+        zx = _band(zmp_rows_x, np.full(len(tx), bm.zmp_margin - bm.sole_back),
+                   np.full(len(tx), bm.sole_front - bm.zmp_margin), bl.ZMP_WEIGHT, lin_known)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
         knots_y = knots_x if tau0 == 0.5 else _SWAY_KNOTS   # the same pieces when they can
@@ -939,35 +988,55 @@ class WalkGenerator:
         args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
         assert step.sway is not None  # a built Step has every derived key
         lo, hi = bl.sway_limits(step.sway)
-        # the swing ankle across at the knots, and the nearest the pelvis may come to the
-        # support side at each: no further from the swing ankle than the legs allow
-        kn = np.asarray(knots_y)
-        ank = fr.a_loc[1] + dy * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI)
-        cap = sigma * ank + bm.lateral_reach            # toward the support foot
-        fixed_y: dict[int, float] = {}
-        for _ in range(4):
-            try:
-                y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
-                                                 bm.gain_y, bm.tau2_y, known_y, 0.0)
-            except np.linalg.LinAlgError:    # the last knot pinned clashes: unpin it
-                if not fixed_y:
-                    raise
-                fixed_y.pop(next(reversed(fixed_y)))
-                y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
-                                                 bm.gain_y, bm.tau2_y, known_y, 0.0)
+        val_y, acc_y = bl.chain_rows(knots_y, Ts)
+        zy = _band(bm.gain_y * val_y - bm.tau2_y * acc_y,
+                   np.full(len(ty), bm.zmp_margin - bm.sole_half_width),
+                   np.full(len(ty), bm.sole_half_width - bm.zmp_margin), bl.ZMP_WEIGHT,
+                   known_y)
+        # the sway sway = sigma P(tm) + d_m within [lo, hi]: a bound on the knot's value
+        km = knots_y.index(0.5)
+        row = np.zeros((1, len(val_y[0])))
+        row[0, km] = sigma
+        zs = _band(row, np.array([lo - d_m]), np.array([hi - d_m]), bl.ZMP_WEIGHT)
+        # the pelvis across, first guessed: the cubic from the start to the end
+        y_guess = bl.spline_values([0.0, 1.0], Ts, np.array([p1[1], p_end[1]]),
+                                   np.array([v1[1], v_end[1]]), tx)
+        at_rest = fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
+            and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0
+        for _ in range(2):
+            if at_rest:
+                # in place and at rest along: the pelvis stays (the swing leg's lift moves
+                # the ZMP a few mm, not worth a pelvis that rocks back and forth)
+                x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
+                x_end = (float(p1[0]), 0.0, 0.0)
+                x_at = lambda f: np.full(len(f), float(p1[0]))  # noqa: E731
+            else:
+                # the ZMP inside the sole, the legs within reach (the pelvis across as
+                # guessed), at the samples
+                lo_x, hi_x = _leg_bounds(fr, step, self.config, tx, y_guess, 0)
+                bounds_x = _stack(zx, _band(val_x, lo_x, hi_x, bl.LEG_WEIGHT))
+                x_pieces, x_end, Px, Vx, _ = _zmp_pieces(
+                    knots_x, Ts, *args_x, lin_gain, bm.tau2_x, lin_known, bm.offset_x,
+                    bounds_x)
+                x_at = lambda f, Px=Px, Vx=Vx: bl.spline_values(  # noqa: E731
+                    knots_x, Ts, Px, Vx, f)
+            # across: the ZMP inside the sole, the sway in range, the legs within reach and
+            # their ankle roll limits (the pelvis along as just chosen), at the samples
+            lo_y, hi_y = _leg_bounds(fr, step, self.config, ty, x_at(ty), 1)
+            bounds_y = _stack(zy, zs, _band(val_y, lo_y, hi_y, bl.LEG_WEIGHT))
+            y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
+                                                     bm.gain_y, bm.tau2_y, known_y, 0.0,
+                                                     bounds_y)
+            if at_rest:
                 break
-            q = sigma * P                                # toward the support foot
-            over = [k for k in range(1, len(kn) - 1) if k not in fixed_y and q[k] > cap[k]]
-            sway = q[3] + d_m                   # past the centre line, toward the support foot
-            if len(fixed_y) >= 2:               # the chain keeps free speeds
+            # the reach along was bounded with the pelvis across as guessed: again with
+            # the one chosen, when that moves the bound
+            y_now = bl.spline_values(knots_y, Ts, Py, Vy, tx)
+            lo2, hi2 = _leg_bounds(fr, step, self.config, tx, y_now, 0)
+            x_now = x_at(tx)
+            if (x_now - hi2).max() <= 1e-4 and (lo2 - x_now).max() <= 1e-4:
                 break
-            if 3 not in fixed_y and not lo <= sway <= hi:
-                fixed_y[3] = sigma * (min(max(sway, lo), hi) - d_m)
-            elif not over:
-                break
-            else:                               # the worst knot first
-                k = max(over, key=lambda j: q[j] - cap[j])
-                fixed_y[k] = sigma * cap[k]
+            y_guess = y_now
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
