@@ -30,10 +30,10 @@ PM = PinocchioModel(MODEL)
 H = 1e-4
 
 #: shipped plans the balanced mode keeps inside the support polygon; not yet: side_step.yaml
-#: (an ankle roll 0.4 deg past its limit) and fig5_crossing.yaml (43 mm off the sole at a
-#: lift-off), see the README
+#: (its joints are now within their limits, but its ZMP leaves the sole), see the README
 BALANCED_PLANS = ["forward_walk.yaml", "backward_walk.yaml", "marking_time.yaml",
-                  "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml"]
+                  "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml",
+                  "fig5_crossing.yaml"]
 
 
 def balanced(plan: Plan) -> Plan:
@@ -160,7 +160,7 @@ def accelerations_at_boundaries(table: PieceTable, h: float = 1e-4
     return second(kl, tb - 2 * h, tb - h, tb), second(kr, tb, tb + h, tb + 2 * h)
 
 
-@pytest.mark.parametrize("name", BALANCED_PLANS + ["side_step.yaml", "fig5_crossing.yaml"])
+@pytest.mark.parametrize("name", BALANCED_PLANS + ["side_step.yaml"])
 def test_pelvis_acceleration_is_continuous_where_there_is_double_support(name):
     plan = balanced(load_plan(PLANS / name))
     table, gen = walk(plan)
@@ -250,3 +250,55 @@ def test_planned_margins_find_at_least_what_any_sampling_finds():
         sampled, _ = support_margins(MODEL, traj, plan_zmp(MODEL, traj))
         assert fine.worst <= sampled.min() + 1e-9
     assert fine.worst < -0.03 and fine.outside > 0.01
+
+
+def test_side_steps_get_joints_within_their_limits():
+    """80 mm side steps: the ankle roll stays within KHR-3's 11 degrees at every instant
+    (the closed-form IK, strict, on a 2 ms grid of every piece; before the legs bounded
+    every sample it asked 11.4 degrees)."""
+    plan = balanced(load_plan(PLANS / "side_step.yaml"))
+    table, gen = walk(plan)
+    t, k = grid(table, 2e-3)
+    pos, _ = table.evaluate_on(k, t)
+    joints = solve_joints(MODEL, t, pos, tuple(gen.records))      # raises past a limit
+    for name in ("LAR", "RAR"):
+        assert np.abs(joints.column(name)).max() <= math.radians(11.0)
+
+
+def random_plan(seed: int, per_step: bool) -> Plan:
+    """The issue's family of random plans: periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to
+    0.3 m, 30 % with side steps (to 50 mm; 60 mm when every step is drawn), 30 % with turns
+    (to 10 deg; 15): four steps of one draw and a closing step, or six drawn anew."""
+    rng = np.random.default_rng(seed)
+
+    def draw(side_max: float, turn_max: float) -> Step:
+        return Step(period=rng.uniform(0.6, 1.2), dsp_ratio=rng.uniform(0.0, 0.3),
+                    stride=rng.uniform(-0.1, 0.3),
+                    side=rng.uniform(0, side_max) if rng.random() < 0.3 else 0.0,
+                    turn=math.radians(rng.uniform(-turn_max, turn_max))
+                    if rng.random() < 0.3 else 0.0)
+    if per_step:
+        return Plan(steps=tuple(draw(0.06, 15.0) for _ in range(6)) + (Step(),),
+                    pelvis="balanced")
+    st = draw(0.05, 10.0)
+    return Plan(steps=(st,) * 4 + (Step(period=st.period, dsp_ratio=st.dsp_ratio),),
+                pelvis="balanced")
+
+
+#: random plans of the family the balanced mode does not yet keep feasible (README, "Pelvis
+#: modes"): strict, so that one it comes to keep is noticed
+RANDOM_NOT_YET = {(0, False): "a backward first step with a side step: ZMP 106 mm off",
+                  (4, False): "300 mm strides at 1.15 s: the swing leg 2 mm beyond reach",
+                  (2, True): "ZMP 3 mm off the sole"}
+
+
+@pytest.mark.parametrize("seed,per_step", [
+    pytest.param(s, p, marks=pytest.mark.xfail(strict=True, reason=RANDOM_NOT_YET[s, p]))
+    if (s, p) in RANDOM_NOT_YET else (s, p)
+    for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(4)]])
+def test_random_plans_keep_the_zmp_inside_and_the_joints_within_limits(seed, per_step):
+    plan = random_plan(seed, per_step)
+    table, gen = walk(plan)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # IK strict: in limits
+    assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
