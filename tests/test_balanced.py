@@ -287,9 +287,8 @@ def random_plan(seed: int, per_step: bool) -> Plan:
 
 #: random plans of the family the balanced mode does not yet keep feasible (README, "Pelvis
 #: modes"): strict, so that one it comes to keep is noticed
-RANDOM_NOT_YET = {(0, False): "a backward first step with a side step: ZMP 106 mm off",
-                  (4, False): "300 mm strides at 1.15 s: the swing leg 2 mm beyond reach",
-                  (2, True): "ZMP 3 mm off the sole"}
+RANDOM_NOT_YET = {(0, False): "backward steps with a side step: ZMP 12 mm off the sole",
+                  (4, False): "300 mm strides at 1.15 s: the swing leg 0.2 mm beyond reach"}
 
 
 @pytest.mark.parametrize("seed,per_step", [

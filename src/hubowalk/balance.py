@@ -26,6 +26,7 @@ lift-off, so the pelvis acceleration jumps there: the one boundary that cannot b
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -127,7 +128,44 @@ class SteadyY:
     sway: float
 
 
-def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel) -> SteadyX:
+@dataclass(frozen=True)
+class LegLimits:
+    """What bounds a steady step's free speeds and sway: the hip above the ankle on the
+    ground (``height``, m), the leg's reach less a margin (``reach``), the swing ankle's
+    ``lift`` at mid-swing, the hips ``hip_offset`` across from the pelvis point and the
+    tangent of the ankle roll limit ``tan_roll`` (see :func:`gait._leg_bounds`, which holds
+    the same limits at every sample of a swing)."""
+
+    height: float
+    reach: float
+    lift: float
+    hip_offset: float
+    tan_roll: float
+
+    @property
+    def stance(self) -> float:
+        """How far along (m) a hip may be from its ankle on the ground, both feet down:
+        :meth:`along` less :data:`STANCE_MARGIN` (a knee nearly straight turns a small
+        pelvis motion into fast joints)."""
+        return float(self.along(np.zeros(1), 0.0)[0]) - STANCE_MARGIN
+
+    def along(self, tau: np.ndarray, lateral: float) -> np.ndarray:
+        """How far along (m) the hip may be from the swing ankle at swing fractions ``tau``
+        (M,), ``lateral`` across from it: ``sqrt(reach^2 - r_z^2 - lateral^2)``, ``r_z``
+        the hip above the lifted ankle."""
+        rz = self.height - self.lift * 0.5 * (1.0 - np.cos(2.0 * np.pi * tau))
+        return np.sqrt(np.maximum(0.0, self.reach ** 2 - rz ** 2 - lateral ** 2))
+
+
+#: what :attr:`LegLimits.stance` keeps short of the reach, along (m)
+STANCE_MARGIN = 0.03
+
+#: swing fractions (the first half) at which :func:`steady_x` checks the reach
+_REACH_TAU = np.linspace(0.02, 0.5, 25)
+
+
+def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel,
+             legs: LegLimits | None = None) -> SteadyX:
     """The pelvis x~ of one step repeated, balanced.
 
     Two cubics split at t0 = (t1 + t2)/2 (b = f = s: the crossing is mid-swing), with the
@@ -145,21 +183,58 @@ def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel
       (and by symmetry at t2), which is linear in ``v1``.
 
     The double support then turns ``-a1`` at t2 into ``a1`` (:func:`profiles.hermite6`).
+
+    **Reach** (``legs``): at t1 the swing ankle is ``s`` behind and hardly moves at first
+    (the cycloid starts with zero speed and acceleration), so a pelvis leaving at ``v1`` may
+    take the hip beyond the swing leg's reach (:meth:`LegLimits.along`; by symmetry the
+    same before landing). The first cubic is linear in ``v1``::
+
+        P(u) = -E H00(u) + (3E/2) H11(u) + v1 h (H10(u) - H11(u)/2),  u = 2 tau
+
+    (Hermite basis), so ``v1`` is capped, in closed form, at the largest speed that keeps
+    ``P - ankle <= along`` at the samples (the ZMP at t1 then a little behind the ankle).
     """
     s, h, Dt = stride, 0.5 * swing_time, dsp_time
     g, t2, mu = bm.gain_x, bm.tau2_x, bm.swing_x
     k = g + 3.0 * t2 / h ** 2
     # -g E - t2 (3E/h^2 - 3 v1/h) = mu s  with  E = s/2 - v1 Dt/2
     v1 = (mu * s + 0.5 * s * k) / (3.0 * t2 / h + 0.5 * Dt * k)
+    c_max = None
+    if legs is not None and abs(s) > 0.0:
+        # both feet down, the pelvis c past the midpoint: the rear hip s/2 + c along from
+        # its ankle, within the stance reach; a longer glide is cut (its speed dips)
+        c_max = max(0.0, legs.stance - 0.5 * abs(s))
+        if 0.5 * v1 * Dt > c_max:
+            E = 0.5 * s - math.copysign(c_max, s)
+            v1 = h * (mu * s + k * E) / (3.0 * t2)
+    if legs is not None and s > 0.0:
+        u = 2.0 * _REACH_TAU
+        H00, H10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
+        H11 = u ** 3 - u ** 2
+        ankle = 2.0 * s * (_REACH_TAU - np.sin(2.0 * np.pi * _REACH_TAU) / (2.0 * np.pi)) - s
+        room = legs.along(_REACH_TAU, 0.0) + ankle
+        B = h * (H10 - 0.5 * H11)
+        if c_max is not None and 0.5 * v1 * Dt >= c_max:
+            E = 0.5 * s - c_max                        # the glide cut: E fixed
+            A0, B1 = E * (-H00 + 1.5 * H11), B
+        else:
+            # E = s/2 - v1 Dt/2: P = s/2 (-H00 + 1.5 H11) + v1 (B + Dt/2 (H00 - 1.5 H11))
+            A0 = 0.5 * s * (-H00 + 1.5 * H11)
+            B1 = B + 0.5 * Dt * (H00 - 1.5 * H11)
+        pos = B1 > 1e-12
+        if pos.any():
+            v1 = min(v1, max(0.0, float(((room - A0)[pos] / B1[pos]).min())))
     c = 0.5 * v1 * Dt
+    if c_max is not None:
+        c = math.copysign(min(abs(c), c_max), c)
     delta = 0.5 * s - c
     v0 = 0.5 * (3.0 * delta / h - v1)
     a1 = 3.0 * delta / h ** 2 - 3.0 * v1 / h
     return SteadyX(p1=-delta, v1=v1, a1=a1, v0=v0)
 
 
-def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: BalanceModel
-             ) -> SteadyY:
+def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: BalanceModel,
+             legs: LegLimits | None = None) -> SteadyY:
     """The sway of eq. (4) of one step repeated, balanced.
 
     Two cubics split at tm = (t1 + t2)/2, ``h = Ts/2``: from ``(e, v1)`` at t1 to
@@ -173,6 +248,12 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
 
     two linear equations in ``(v1, Sy)``. By symmetry the pieces meet C2 at tm; the double
     support turns the swing's end acceleration into the next one's start.
+
+    **Ankle roll** (``legs``): at tm the swing ankle is ``2 d`` across, so the swing hip is
+    ``d + Sy - hip_offset`` from it and its ankle roll stays within the limit while
+    ``Sy <= tan_roll (height - lift) + hip_offset - d``. A wider stance (a side step) or a
+    slower step may want more: then ``Sy`` is that cap and ``v1`` the least-squares
+    solution of the two equations (the ZMP a little off the ankle at t1 and at tm).
     """
     h, Dt, d = 0.5 * swing_time, dsp_time, half_spacing
     g, t2 = bm.gain_y, bm.tau2_y
@@ -182,6 +263,14 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
     det = A[0][0] * A[1][1] - A[0][1] * A[1][0]            # Cramer: a 2 x 2 system
     v1 = target * (A[1][1] - A[0][1]) / det
     sway = target * (A[0][0] - A[1][0]) / det
+    if legs is not None:
+        cap = legs.tan_roll * (legs.height - legs.lift) + legs.hip_offset - d
+        if sway > cap:
+            # the cap, and the v1 whose ZMP at t1 and at tm are nearest the ankle (least
+            # squares of the two equations, Sy given)
+            sway = max(cap, 0.0)
+            r0, r1 = target - A[0][1] * sway, target - A[1][1] * sway
+            v1 = (A[0][0] * r0 + A[1][0] * r1) / (A[0][0] ** 2 + A[1][0] ** 2)
     e = 0.5 * v1 * Dt
     a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
     return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
@@ -221,8 +310,8 @@ def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -
     return -6.0 * (p_b - p_a) / d ** 2 + (2.0 * v_a + 4.0 * v_b) / d
 
 
-__all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
-           "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
+__all__ = ["BalanceModel", "LegLimits", "SteadyX", "SteadyY", "steady_x", "steady_y",
+           "sway_limits", "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
            "spline_values", "chain_rows", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
 
 

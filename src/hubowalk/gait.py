@@ -890,6 +890,13 @@ class WalkGenerator:
         self._cursor = fr.t2 + D
 
     # ------------------------------------------------------------------ balanced mode
+    def _legs(self, step: Step) -> bl.LegLimits:
+        """The limits a steady ``step`` keeps (:class:`balance.LegLimits`)."""
+        cfg, bm = self.config, self.config.balance
+        return bl.LegLimits(height=cfg.height - cfg.ankle_height,
+                            reach=cfg.reach - bm.reach_margin, lift=step.lift,
+                            hip_offset=bm.hip_offset, tan_roll=math.tan(bm.ankle_roll))
+
     def _balanced_pelvis(self, fr: "StepFrame", step: Step, p1: np.ndarray, v1: np.ndarray,
                          a1: np.ndarray) -> tuple[list[SubPiece], list[SubPiece], float | None,
                                                   tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -926,10 +933,10 @@ class WalkGenerator:
         sigma = fr.sigma_s
         mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
         if self._handover == "jump":
-            a1 = np.array([bl.steady_x(fr.b, Ts, D, bm).a1,
-                           sigma * bl.steady_y(abs(mid1), Ts, D, bm).a1])
-        sx = bl.steady_x(fr.f, Ts, D, bm)
-        sy = bl.steady_y(abs(mid2), Ts, D, bm)
+            a1 = np.array([bl.steady_x(fr.b, Ts, D, bm, self._legs(step)).a1,
+                           sigma * bl.steady_y(abs(mid1), Ts, D, bm, self._legs(step)).a1])
+        sx = bl.steady_x(fr.f, Ts, D, bm, self._legs(step))
+        sy = bl.steady_y(abs(mid2), Ts, D, bm, self._legs(step))
         # x~: eq. (2)'s knot P(t0) = 0, the speeds chosen for C2 and the steady end
         t0: float | None = None
         tau0 = crossing(fr.b, fr.f, self.config.crossing) if crossing_exists(fr.b, fr.f) \
@@ -951,7 +958,7 @@ class WalkGenerator:
         # of the double support that follows, so that a turn does not kink it)
         R_b = _rot(fr.th_b)
         m = 0.5 * (fr.s_xy + fr.l_xy)
-        p_end = fr.R.T @ (m + R_b @ np.array([-0.5 * sx.v1 * D, sigma * sy.e]) - fr.s_xy)
+        p_end = fr.R.T @ (m + R_b @ np.array([-(0.5 * fr.f + sx.p1), sigma * sy.e]) - fr.s_xy)
         v_end = fr.R.T @ R_b @ np.array([sx.v1, -sigma * sy.v1])
         a_start: list[float | None] = [None, None] if self._handover == "jump" \
             else [float(a1[0]), float(a1[1])]
@@ -1071,8 +1078,9 @@ class WalkGenerator:
             (following.pelvis or self.config.pelvis) == "balanced" else step
         Tn = nxt.swing_time
         b_next = fr.f
-        sx = bl.steady_x(b_next, Tn, D, bm)   # what takes the pelvis over the new ankle
-        sy = bl.steady_y(half, Tn, D, bm)
+        legs = self._legs(nxt)
+        sx = bl.steady_x(b_next, Tn, D, bm, legs)   # what takes the pelvis over the new ankle
+        sy = bl.steady_y(half, Tn, D, bm, legs)
         # in the frame at the midpoint of the feet, along the heading and toward the new
         # support: speeds moved toward the steady ones as far as the double support allows
         q2 = R_l.T @ (p2 - m) * np.array([1.0, toward])
@@ -1080,6 +1088,9 @@ class WalkGenerator:
         lam = min(1.0, D / bl.ADAPT_TIME)
         w3 = w2 + lam * (np.array([sx.v1, sy.v1]) - w2)
         q3 = q2 + 0.5 * D * (w2 + w3)
+        # both hips within the stance reach of their ankles at lift-off (b_next/2 each way)
+        stance = legs.stance
+        q3[0] = min(max(q3[0], 0.5 * abs(b_next) - stance), stance - 0.5 * abs(b_next))
         ax, ay = bl.liftoff_acceleration(q3[0] - 0.5 * b_next, b_next, half - q3[1], half,
                                          nxt.lift, Tn, bm)
         p3 = m + R_l @ (q3 * np.array([1.0, toward]))
@@ -1112,7 +1123,8 @@ class WalkGenerator:
         D = first.dsp_time
         Ds = min(D, T / 3.0)                 # a short start shortens its parts
         h = min(0.5 * first.swing_time, 0.5 * (T - Ds))
-        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance)
+        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance,
+                         self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4))
         half = pr.hermite(sg * sy.sway, sg * sy.e, 0.0, -sg * sy.v1, h)
@@ -1154,13 +1166,14 @@ class WalkGenerator:
         x_end = p_loc[0] + v_loc[0] * T / 3.0
         h = 0.5 * last.swing_time
         half = 0.5 * float(np.hypot(*(np.array(rec.landing[:2]) - np.array(rec.support[:2]))))
-        sy = bl.steady_y(half, last.swing_time, last.dsp_time, cfg.balance)
+        sy = bl.steady_y(half, last.swing_time, last.dsp_time, cfg.balance, self._legs(last))
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
         if self._handover == "jump":
             # no double support before: the acceleration jumps at landing anyway, so the stop
             # starts with the steady one (the ZMP moving onto the landing foot), not the end
             # of a swing that expected another
-            a_loc = np.array([bl.steady_x(rec.f, last.swing_time, 0.0, cfg.balance).a1,
+            a_loc = np.array([bl.steady_x(rec.f, last.swing_time, 0.0, cfg.balance,
+                                          self._legs(last)).a1,
                               toward * sy.a1])
         Tb = min(h, 0.6 * T)
         Ta = T - Tb
