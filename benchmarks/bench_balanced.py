@@ -10,7 +10,9 @@
 - the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
 - what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
   online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
-- random balanced plans (:func:`random_plans`): how many stay inside;
+- random balanced plans (:func:`random_plans`): how many stay inside, how many are
+  refused (``InfeasibleStepError``), and for the others the worst moment (step, phase,
+  axis: :func:`worst_moment`);
 - the same footsteps in placo when ``import placo`` works (benchmarks/placo_walk.py), else
   placo 0.10.2's figures as the issue printed them.
 """
@@ -27,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hubowalk.gait import PELVIS, X, Y, GaitConfig, PieceTable, WalkGenerator, build, generate
+from hubowalk.gait import PELVIS, X, Y, GaitConfig, InfeasibleStepError, PieceTable, \
+    WalkGenerator, build, generate
 from hubowalk.joints import UnreachableError, gait_config
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan
@@ -91,11 +94,39 @@ def plan_cost(plan: Plan, repeats: int) -> float:
     return 1000 * best
 
 
+def worst_moment(plan: Plan, model: RobotModel, pm: PinocchioModel, resolution: float
+                 ) -> str:
+    """Where a plan's planned ZMP is furthest outside: the step, the phase, the fraction of
+    the swing, and the ZMP in the support foot's frame (along, across)."""
+    gen = build(plan.steps, gait_config(plan, model))
+    table = PieceTable.from_pieces(gen.pieces)
+    t, k, zmp, margin, _ = margins_on_grid(model, table, tuple(gen.records), resolution, pm)
+    j = int(np.argmin(margin))
+    piece = int(k[j])
+    kind, index = table.kind[piece], int(table.step[piece])
+    where = f"{margin[j] * 1000:.0f} mm at t = {t[j]:.3f} s, {kind}"
+    if index >= 0:
+        r = gen.records[index]
+        foot = r.support if kind == "swing" else r.landing
+        c, s_ = math.cos(foot[2]), math.sin(foot[2])
+        d = zmp[j] - np.array(foot[:2])
+        st = r.step
+        where += (f" of step {index} at tau {(t[j] - r.t1) / (r.t2 - r.t1):.2f} "
+                  f"(T {st.period:.2f} s, dsp {st.dsp_ratio:.2f}, stride {r.f:+.3f} after "
+                  f"{r.b:+.3f}, side {st.side:.3f}, turn {math.degrees(st.turn):+.0f} deg); "
+                  f"ZMP from the {'support' if kind == 'swing' else 'landing'} ankle "
+                  f"{1000 * (c * d[0] + s_ * d[1]):+.0f} along, "
+                  f"{1000 * (-s_ * d[0] + c * d[1]):+.0f} across mm")
+    return where
+
+
 def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool, seed: int
                  ) -> None:
     """Balanced random plans: constant parameters (5 steps and a closing one) or every step
     drawn anew; periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to 0.3 m, 30 % with side steps
-    to 50 mm (60 mm per step), 30 % with turns to 10 deg (15 per step)."""
+    to 50 mm (60 mm per step), 30 % with turns to 10 deg (15 per step). Each plan is inside
+    the support polygon, refused (the step named), out of the legs' reach or limits, or
+    outside: then where (:func:`worst_moment`)."""
     from hubowalk.zmp import planned_margins
 
     rng = np.random.default_rng(seed)
@@ -106,24 +137,32 @@ def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool, 
                     side=rng.uniform(0, side_max) if rng.random() < 0.3 else 0.0,
                     turn=math.radians(rng.uniform(-turn_max, turn_max))
                     if rng.random() < 0.3 else 0.0)
-    inside, worst = 0, []
-    for _ in range(n):
+    inside, refused, unreachable, outside = 0, [], [], []
+    for i in range(n):
         if per_step:
             steps = tuple(draw(0.06, 15.0) for _ in range(8)) + (Step(),)
         else:
             st = draw(0.05, 10.0)
             steps = (st,) * 5 + (Step(period=st.period, dsp_ratio=st.dsp_ratio),)
+        plan = Plan(steps=steps, pelvis="balanced")
         try:
-            m = planned_margins(Plan(steps=steps, pelvis="balanced"), model, 2e-3, pm=pm)
-            worst.append(m.worst)
-            inside += m.worst > 0.0
-        except UnreachableError:
-            worst.append(math.nan)
-    w = np.array(worst)
+            m = planned_margins(plan, model, 2e-3, pm=pm)
+        except InfeasibleStepError as exc:
+            refused.append(f"  plan {i} refused: {exc}")
+            continue
+        except UnreachableError as exc:
+            unreachable.append(f"  plan {i} unreachable: {exc}")
+            continue
+        if m.worst > 0.0:
+            inside += 1
+        else:
+            outside.append(f"  plan {i} outside: {worst_moment(plan, model, pm, 2e-3)}")
     kind = "every step drawn" if per_step else "constant parameters"
-    print(f"random plans, {kind}: {inside} of {n} inside the support polygon; "
-          f"{int(np.isnan(w).sum())} ask for joints out of reach or limits; worst margins of "
-          f"the others: {', '.join(f'{x * 1000:.0f}' for x in sorted(w[w <= 0]))} mm")
+    print(f"random plans, {kind}: {inside} of {n} inside the support polygon, "
+          f"{len(refused)} refused, {len(unreachable)} out of the legs' reach or limits, "
+          f"{len(outside)} outside")
+    for line in refused + unreachable + outside:
+        print(line[:300])
 
 
 def main() -> None:
@@ -177,6 +216,9 @@ def main() -> None:
                            f"{m['outside']:5.2f}% jump {m['jump']:5.2f}")
             except UnreachableError as exc:
                 out.append(f"{mode} unreachable: {str(exc).split(': ', 1)[-1][:60]}")
+            except InfeasibleStepError as exc:
+                out.append(f"{mode} refused: {str(exc).split(': ', 1)[0]}: "
+                           f"{str(exc).split('(', 2)[2].split(',')[0]}")
         print(f"{path.name:22s} " + " | ".join(out))
     print()
     random_plans(model, pm, 10 if args.quick else 40, per_step=False, seed=5)

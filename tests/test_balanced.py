@@ -16,8 +16,8 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from hubowalk.errors import PlanError
-from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, PieceTable, WalkGenerator, build, \
-    generate
+from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, InfeasibleStepError, PieceTable, \
+    WalkGenerator, build, generate
 from hubowalk.joints import gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
@@ -29,8 +29,8 @@ MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
 H = 1e-4
 
-#: shipped plans the balanced mode keeps inside the support polygon; not yet: side_step.yaml
-#: (its joints are now within their limits, but its ZMP leaves the sole), see the README
+#: shipped plans the balanced mode keeps inside the support polygon; side_step.yaml it
+#: refuses (test_side_steps_are_refused_naming_the_step)
 BALANCED_PLANS = ["forward_walk.yaml", "backward_walk.yaml", "marking_time.yaml",
                   "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml",
                   "fig5_crossing.yaml"]
@@ -160,7 +160,7 @@ def accelerations_at_boundaries(table: PieceTable, h: float = 1e-4
     return second(kl, tb - 2 * h, tb - h, tb), second(kr, tb, tb + h, tb + 2 * h)
 
 
-@pytest.mark.parametrize("name", BALANCED_PLANS + ["side_step.yaml"])
+@pytest.mark.parametrize("name", BALANCED_PLANS)
 def test_pelvis_acceleration_is_continuous_where_there_is_double_support(name):
     plan = balanced(load_plan(PLANS / name))
     table, gen = walk(plan)
@@ -252,17 +252,23 @@ def test_planned_margins_find_at_least_what_any_sampling_finds():
     assert fine.worst < -0.03 and fine.outside > 0.01
 
 
-def test_side_steps_get_joints_within_their_limits():
-    """80 mm side steps: the ankle roll stays within KHR-3's 11 degrees at every instant
-    (the closed-form IK, strict, on a 2 ms grid of every piece; before the legs bounded
-    every sample it asked 11.4 degrees)."""
+def test_side_steps_are_refused_naming_the_step():
+    """80 mm side steps: with the swing ankle's roll within KHR-3's 11 degrees the pelvis
+    cannot come over the support foot at lift-off, so no ZMP on the sole; refused, the step
+    named, rather than planned off the sole (the paper mode still plans it)."""
     plan = balanced(load_plan(PLANS / "side_step.yaml"))
-    table, gen = walk(plan)
-    t, k = grid(table, 2e-3)
-    pos, _ = table.evaluate_on(k, t)
-    joints = solve_joints(MODEL, t, pos, tuple(gen.records))      # raises past a limit
-    for name in ("LAR", "RAR"):
-        assert np.abs(joints.column(name)).max() <= math.radians(11.0)
+    with pytest.raises(InfeasibleStepError, match=r"^step 0 \(left swing, t = 1\.350 s\)"):
+        walk(plan)
+    # the oracle agrees that no pelvis the generator could choose there has the ZMP inside
+    # with the ankle within its limit: the plan the limits allow (refusal off) leaves it
+    cfg = gait_config(plan, MODEL)
+    cfg = dataclasses.replace(cfg, balance=dataclasses.replace(cfg.balance,
+                                                               refuse_beyond=math.inf))
+    gen = build(plan.steps, cfg)
+    table = PieceTable.from_pieces(gen.pieces)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # joints within limits
+    assert margin.min() < -0.02
 
 
 def random_plan(seed: int, per_step: bool) -> Plan:

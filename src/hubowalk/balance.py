@@ -92,6 +92,10 @@ class BalanceModel:
     ankle_roll: float = 0.18675
     #: the legs are kept this much short of their reach (m)
     reach_margin: float = 0.003
+    #: a swing whose modelled ZMP, with the legs within their limits, is further than this
+    #: (m) past the sole's edge is refused (gait.InfeasibleStepError): the model's worst
+    #: error (11 mm) and more, so that a plan it cannot tell is not refused
+    refuse_beyond: float = 0.02
 
     @property
     def omega2(self) -> float:
@@ -133,7 +137,7 @@ class LegLimits:
     """What bounds a steady step's free speeds and sway: the hip above the ankle on the
     ground (``height``, m), the leg's reach less a margin (``reach``), the swing ankle's
     ``lift`` at mid-swing, the hips ``hip_offset`` across from the pelvis point and the
-    tangent of the ankle roll limit ``tan_roll`` (see :func:`gait._leg_bounds`, which holds
+    tangent of the ankle roll limit ``tan_roll`` (see :func:`gait.leg_bounds`, which holds
     the same limits at every sample of a swing)."""
 
     height: float
@@ -145,16 +149,16 @@ class LegLimits:
     @property
     def stance(self) -> float:
         """How far along (m) a hip may be from its ankle on the ground, both feet down:
-        :meth:`along` less :data:`STANCE_MARGIN` (a knee nearly straight turns a small
-        pelvis motion into fast joints)."""
-        return float(self.along(np.zeros(1), 0.0)[0]) - STANCE_MARGIN
+        the reach's share along less :data:`STANCE_MARGIN` (a knee nearly straight turns a
+        small pelvis motion into fast joints)."""
+        return math.sqrt(max(0.0, self.reach ** 2 - self.height ** 2)) - STANCE_MARGIN
 
-    def along(self, tau: np.ndarray, lateral: float) -> np.ndarray:
-        """How far along (m) the hip may be from the swing ankle at swing fractions ``tau``
-        (M,), ``lateral`` across from it: ``sqrt(reach^2 - r_z^2 - lateral^2)``, ``r_z``
-        the hip above the lifted ankle."""
-        rz = self.height - self.lift * 0.5 * (1.0 - np.cos(2.0 * np.pi * tau))
-        return np.sqrt(np.maximum(0.0, self.reach ** 2 - rz ** 2 - lateral ** 2))
+    def along(self, lift_share: np.ndarray) -> np.ndarray:
+        """How far along (m) the hip may be from the swing ankle (right under it across)
+        with the ankle lifted ``lift_share`` (M,) of its lift: ``sqrt(reach^2 - r_z^2)``,
+        ``r_z`` the hip above the lifted ankle."""
+        rz = self.height - self.lift * lift_share
+        return np.sqrt(np.maximum(0.0, self.reach ** 2 - rz * rz))
 
 
 #: what :attr:`LegLimits.stance` keeps short of the reach, along (m)
@@ -162,6 +166,14 @@ STANCE_MARGIN = 0.03
 
 #: swing fractions (the first half) at which :func:`steady_x` checks the reach
 _REACH_TAU = np.linspace(0.02, 0.5, 25)
+# and what they need, once: the first cubic's Hermite basis (u = 2 tau), the cycloid's
+# share of the way and the lift's
+_U = 2.0 * _REACH_TAU
+_H00 = 2 * _U ** 3 - 3 * _U ** 2 + 1
+_H10 = _U ** 3 - 2 * _U ** 2 + _U
+_H11 = _U ** 3 - _U ** 2
+_CYCLOID = _REACH_TAU - np.sin(2.0 * np.pi * _REACH_TAU) / (2.0 * np.pi)
+_LIFT = 0.5 * (1.0 - np.cos(2.0 * np.pi * _REACH_TAU))
 
 
 def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel,
@@ -208,11 +220,8 @@ def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel
             E = 0.5 * s - math.copysign(c_max, s)
             v1 = h * (mu * s + k * E) / (3.0 * t2)
     if legs is not None and s > 0.0:
-        u = 2.0 * _REACH_TAU
-        H00, H10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
-        H11 = u ** 3 - u ** 2
-        ankle = 2.0 * s * (_REACH_TAU - np.sin(2.0 * np.pi * _REACH_TAU) / (2.0 * np.pi)) - s
-        room = legs.along(_REACH_TAU, 0.0) + ankle
+        H00, H10, H11 = _H00, _H10, _H11
+        room = legs.along(_LIFT) + 2.0 * s * _CYCLOID - s
         B = h * (H10 - 0.5 * H11)
         if c_max is not None and 0.5 * v1 * Dt >= c_max:
             E = 0.5 * s - c_max                        # the glide cut: E fixed
@@ -377,26 +386,35 @@ def chain_rows(knots: list[float], Ts: float) -> tuple[np.ndarray, np.ndarray]:
 #: a bound of :func:`zmp_spline` counts as met within this (m)
 BOUND_TOLERANCE = 1e-5
 #: a bound exceeded is penalised (its weight relative to the ZMP's, per sample) toward
-#: ``BOUND_SLACK`` (m) inside it; at most ``BOUND_PASSES`` passes (each one KKT solve). The legs' bounds outweigh the ZMP's: a pose out of reach is no plan at
+#: ``BOUND_SLACK`` (m) inside it; at most ``BOUND_PASSES`` passes (each one KKT solve).
+#: The legs' bounds outweigh the ZMP's: a pose out of reach is no plan at
 #: all, a ZMP nearer the sole's edge than the margin still one
 LEG_WEIGHT = 1e6
 ZMP_WEIGHT = 1e3
 BOUND_SLACK = 1e-3
 BOUND_PASSES = 8
+#: weight of the steady end speed of a swing followed by a double support (relative to
+#: the ZMP's, per sample; the speed over half a swing, in metres): asked for, not imposed,
+#: so that a swing whose bounds the steady speed cannot meet lands a little slower or
+#: faster, and the double support takes what it gets; without a double support the speed
+#: is imposed (the next swing starts from it at once)
+END_SPEED_WEIGHT = 3e3
 
 
 def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                end: tuple[float, float, float | None], positions: dict[int, float],
                velocities: dict[int, float], gain: "float | np.ndarray", tau2: float,
                known: "np.ndarray | None", target: float,
-               bounds: "tuple[np.ndarray, np.ndarray, np.ndarray] | None" = None
+               bounds: "tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None" = None,
+               end_speed_weight: float | None = None
                ) -> tuple[np.ndarray, np.ndarray, float]:
     """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
     ``Ts``) whose ZMP stays nearest ``target`` within ``bounds``: knot values ``P`` and
     speeds ``V`` (n+1,), and how far the worst bound is still exceeded (<= 0: all met).
 
     The constraints (an acceleration given as None is free): the state handed over at t1
-    ``start = (P, P', P'')``, the steady state at t2 ``end``, the paper's knots
+    ``start = (P, P', P'')``, the steady state at t2 ``end`` (its speed only asked for,
+    with ``end_speed_weight``), the paper's knots
     (``positions``: ``P_k``, e.g. ``P(t0) = 0``; ``velocities``: ``P'_k``, e.g. ``P'(tm) =
     0``), C2 at every interior knot. Of
     the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
@@ -406,10 +424,10 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     linearised about a first solution). An equality-constrained least squares: one KKT
     solve of 2n+2 unknowns.
 
-    ``bounds = (G, h, w)``, (B, 2n+2), (B,) and (B,): inequalities ``G x <= h`` (the ZMP inside the
+    ``bounds = (R, lo, hi, w)``, (B, 2n+2) and (B,) each: ``lo <= R x <= hi`` (the ZMP inside the
     sole, the legs within their joint limits and reach, at the samples: rows of
-    :func:`chain_rows`). A one-sided quadratic penalty ``w_j max(0, G_j x - h_j +
-    BOUND_SLACK)^2`` (:data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`), minimised by a semismooth
+    :func:`chain_rows`). A one-sided quadratic penalty ``w_j max(0, R_j x - hi_j +
+    BOUND_SLACK)^2`` (and below ``lo``) (:data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`), minimised by a semismooth
     Newton iteration: the bounds exceeded (within the slack) by the last solution are
     penalised in the next, until that set stays the same (at most :data:`BOUND_PASSES`
     KKT solves): a penalty, not a hard constraint, so that
@@ -422,7 +440,9 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     n = len(knots) - 1
     N = 2 * (n + 1)
     val, acc, c2, acc0, acc1 = _chain_rows(tuple(knots), Ts)
-    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0]), (2 * n + 1, end[1])]
+    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0])]
+    if end_speed_weight is None:
+        fixed.append((2 * n + 1, end[1]))
     fixed += list(positions.items()) + [(n + 1 + k, v) for k, v in velocities.items()]
     extra = [(row, value) for row, value in ((acc0, start[2]), (acc1, end[2]))
              if value is not None]
@@ -441,6 +461,11 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
         E[nc + len(fixed) + i] = row
         e[nc + len(fixed) + i] = value
     g = 2.0 * A.T @ (b * np.ones(len(A)))
+    if end_speed_weight is not None:
+        # the end speed asked for rather than imposed (over half a swing: metres)
+        sv2 = (0.5 * Ts) ** 2
+        H[2 * n + 1, 2 * n + 1] += 2.0 * end_speed_weight * sv2
+        g[2 * n + 1] += 2.0 * end_speed_weight * sv2 * end[1]
 
     K = np.zeros((N + m, N + m))
     K[N:, :N] = E
@@ -456,17 +481,20 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     x = solve(H, g)
     excess = -np.inf
     if bounds is not None and len(bounds[1]):
-        G, h, weight = bounds
-        held = np.zeros(len(h), dtype=bool)
+        R, lo, hi, weight = bounds
+        held = np.zeros(2 * len(lo), dtype=bool)
         for _ in range(BOUND_PASSES):
-            now = G @ x - h + BOUND_SLACK > BOUND_TOLERANCE
+            r = R @ x
+            now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
             if np.array_equal(now, held):
                 break
             held = now
-            Gh, wh = G[held], weight[held]
-            x = solve(H + 2.0 * (Gh.T * wh) @ Gh,
-                      g + 2.0 * (Gh.T * wh) @ (h[held] - BOUND_SLACK))
-        excess = float((G @ x - h).max())
+            on = held[:len(lo)] | held[len(lo):]
+            Rh, wh = R[on], weight[on]
+            aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
+            x = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim)
+        r = R @ x
+        excess = float(max((r - hi).max(), (lo - r).max()))
     return x[:n + 1], x[n + 1:N], excess
 
 

@@ -79,7 +79,7 @@ import numpy as np
 from . import balance as bl
 from . import profiles as pr
 from .crossing import CrossingMethod, crossing, crossing_exists
-from .errors import LateStepError
+from .errors import HubowalkError, LateStepError
 from .plan import PelvisMode, Plan, Side, Step
 
 CHANNELS: tuple[str, ...] = tuple(
@@ -102,6 +102,11 @@ STOP_DECEL = 4.0
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
 HEIGHT_FRACTION = 0.9283
+
+
+class InfeasibleStepError(HubowalkError):
+    """A step the balanced pelvis mode cannot make walkable: its modelled ZMP would leave
+    the support sole (:attr:`balance.BalanceModel.refuse_beyond`)."""
 
 
 @dataclass(frozen=True)
@@ -396,7 +401,8 @@ def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float 
                 end: tuple[float, float, float | None], positions: dict[int, float],
                 velocities: dict[int, float], gain: float | np.ndarray, tau2: float,
                 known: np.ndarray, target: float,
-                bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                bounds: Band | None = None,
+                end_speed_weight: float | None = None
                 ) -> tuple[list[SubPiece], tuple[float, float, float], np.ndarray, np.ndarray,
                            float]:
     """Sub-pieces ``(tau_a, tau_b, coef)`` of :func:`balance.zmp_spline` over the swing's
@@ -404,76 +410,106 @@ def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float 
     knot values and speeds (n+1,) each, and the excess of the worst bound."""
     d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
     P, V, excess = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2,
-                                 known, target, bounds)
+                                 known, target, bounds, end_speed_weight)
     pieces = [(knots[k], knots[k + 1], pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k]))
               for k in range(len(d))]
     a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
     return pieces, (float(P[-1]), float(V[-1]), a_end), P, V, excess
 
 
+Band = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
 def _band(rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, weight: float,
-          offset: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``lo <= rows x + offset <= hi`` as ``G x <= h`` with a weight per row: (2M, N),
-    (2M,) and (2M,), only the finite bounds."""
-    G = np.vstack([rows, -rows])
-    h = np.concatenate([hi - offset, offset - lo])
-    keep = np.isfinite(h)
-    return G[keep], h[keep], np.full(int(keep.sum()), weight)
+          offset: np.ndarray | float = 0.0) -> Band:
+    """``lo <= rows x + offset <= hi`` as :func:`balance.zmp_spline` takes it: rows (M, N),
+    lower and upper bounds and a weight per row (M,) each."""
+    return rows, lo - offset, hi - offset, np.full(len(rows), weight)
 
 
-def _stack(*bands: tuple[np.ndarray, np.ndarray, np.ndarray]
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _stack(*bands: Band) -> Band:
     return (np.vstack([b[0] for b in bands]), np.concatenate([b[1] for b in bands]),
-            np.concatenate([b[2] for b in bands]))
+            np.concatenate([b[2] for b in bands]), np.concatenate([b[3] for b in bands]))
 
 
-def _leg_bounds(fr: "StepFrame", step: Step, cfg: "GaitConfig", tau: np.ndarray,
-                other: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
-    """Where the pelvis point may be along ``axis`` (0: x~, 1: y~; support frame) at swing
-    fractions ``tau`` (M,), given its other coordinate ``other`` (M,), for both legs to
-    reach their ankles within the ankle roll limit: ``(lo, hi)`` (M,) each.
+def _cubic(p0: float, v0: float, p1: float, v1: float, d: float, u: np.ndarray) -> np.ndarray:
+    """The cubic from ``(p0, v0)`` to ``(p1, v1)`` over ``d`` seconds at ``u`` in [0, 1]."""
+    u2 = u * u
+    u3 = u2 * u
+    return ((2 * u3 - 3 * u2 + 1) * p0 + (3 * u2 - 2 * u3) * p1
+            + d * ((u3 - 2 * u2 + u) * v0 + (u3 - u2) * v1))
+
+
+@dataclass(frozen=True)
+class LegsAt:
+    """Both legs at the samples of a swing, support frame (:func:`legs_at`): for the
+    support and the swing leg, the point ``c`` (M,) each axis the pelvis point is measured
+    from (the ankle less the hip's offset, ``R(psi) (0, +-hip_offset)``), ``rho2`` (M,) the
+    horizontal reach squared left above the ankle, the swing ankle's yaw ``cos``, ``sin``
+    (M,) and the ankle roll's room ``tan(limit) r_z`` (M,)."""
+
+    cx: tuple[np.ndarray, np.ndarray]
+    cy: tuple[np.ndarray, np.ndarray]
+    rho2: tuple[np.ndarray, np.ndarray]
+    cos: tuple[np.ndarray, np.ndarray]
+    sin: tuple[np.ndarray, np.ndarray]
+    roll: tuple[np.ndarray, np.ndarray]
+
+
+def legs_at(fr: "StepFrame", step: Step, cfg: "GaitConfig", tau: np.ndarray) -> LegsAt:
+    """The legs' geometry at swing fractions ``tau`` (M,) that :func:`leg_bounds` needs.
 
     For a leg with its ankle at ``a`` (yaw ``theta``, height ``z``), its hip at
     ``p + R(psi) (0, +-hip_offset)`` (``psi`` the pelvis yaw, the mean of the ankles'), the
-    hip seen from the ankle ``r = R(theta)^T (p - c)``, ``c = a - R(psi) (0, +-hip_offset)``,
-    and ``r_z = height - z``; the closed-form IK (:mod:`kinematics`) has the ankle roll
-    ``atan2(r_y, r_z)`` and the reach ``|r|``, so::
-
-        |-sin(theta) (x - c_x) + cos(theta) (y - c_y)| <= tan(roll limit) r_z
-        (x - c_x)^2 + (y - c_y)^2 <= (reach - margin)^2 - r_z^2
-
-    the first only across (axis 1), both linear or an interval in the coordinate sought.
-    """
+    hip seen from the ankle is ``r = R(theta)^T (p - c)``, ``c = a - R(psi) (0,
+    +-hip_offset)``, and ``r_z = height - z``; the closed-form IK (:mod:`kinematics`) has
+    the ankle roll ``atan2(r_y, r_z)`` and the reach ``|r|``."""
     bm = cfg.balance
     w = pr.TWO_PI * tau
     cyc = tau - np.sin(w) / pr.TWO_PI
     phi = (fr.a_yaw - fr.s_yaw) + (fr.l_yaw - fr.a_yaw) * cyc        # swing ankle's yaw
-    psi = 0.5 * phi
-    zeros = np.zeros_like(tau)
-    legs = ((fr.sigma_s, zeros, zeros, zeros, zeros),
-            (-fr.sigma_s, (fr.b + fr.f) * cyc - fr.b,
-             fr.a_loc[1] + (fr.l_loc[1] - fr.a_loc[1]) * cyc, phi,
-             step.lift * 0.5 * (1.0 - np.cos(w))))
-    lo = np.full_like(tau, -np.inf)
-    hi = np.full_like(tau, np.inf)
+    sp, cp = np.sin(0.5 * phi), np.cos(0.5 * phi)
     t = math.tan(bm.ankle_roll)
-    for side, ax, ay, theta, lift in legs:
-        cx = ax + side * bm.hip_offset * np.sin(psi)
-        cy = ay - side * bm.hip_offset * np.cos(psi)
-        rz = cfg.height - cfg.ankle_height - lift
-        rho2 = (cfg.reach - bm.reach_margin) ** 2 - rz ** 2
+    rz0 = cfg.height - cfg.ankle_height
+    rz1 = rz0 - step.lift * 0.5 * (1.0 - np.cos(w))
+    r2 = (cfg.reach - bm.reach_margin) ** 2
+    h_s, h_w = fr.sigma_s * bm.hip_offset, -fr.sigma_s * bm.hip_offset
+    ones = np.ones_like(tau)
+    return LegsAt(
+        cx=(h_s * sp, (fr.b + fr.f) * cyc - fr.b + h_w * sp),
+        cy=(-h_s * cp, fr.a_loc[1] + (fr.l_loc[1] - fr.a_loc[1]) * cyc - h_w * cp),
+        rho2=((r2 - rz0 * rz0) * ones, r2 - rz1 * rz1),
+        cos=(ones, np.cos(phi)), sin=(0.0 * ones, np.sin(phi)),
+        roll=(t * rz0 * ones, t * rz1))
+
+
+def leg_bounds(legs: LegsAt, other: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where the pelvis point may be along ``axis`` (0: x~, 1: y~; support frame) at the
+    samples of ``legs`` (:func:`legs_at`), given its other coordinate ``other`` (M,), for
+    both legs to reach their ankles within the ankle roll limit: ``(lo, hi)`` (M,) each::
+
+        |-sin(theta) (x - c_x) + cos(theta) (y - c_y)| <= tan(roll limit) r_z
+        (x - c_x)^2 + (y - c_y)^2 <= (reach - margin)^2 - r_z^2
+
+    the first only across (axis 1), both an interval in the coordinate sought.
+    """
+    lo = hi = None
+    for i in (0, 1):
+        cx, cy = legs.cx[i], legs.cy[i]
         if axis == 1:
             X = other - cx
-            half = np.sqrt(np.maximum(0.0, rho2 - X ** 2))
-            lo = np.maximum(lo, cy - half)
-            hi = np.minimum(hi, cy + half)
-            c, s_ = np.cos(theta), np.sin(theta)
-            lo = np.maximum(lo, cy + (s_ * X - t * rz) / c)
-            hi = np.minimum(hi, cy + (s_ * X + t * rz) / c)
+            half = np.sqrt(np.maximum(0.0, legs.rho2[i] - X * X))
+            s_ = legs.sin[i] * X
+            c = legs.cos[i]
+            lo_i = cy + np.maximum(-half, (s_ - legs.roll[i]) / c)
+            hi_i = cy + np.minimum(half, (s_ + legs.roll[i]) / c)
         else:
-            half = np.sqrt(np.maximum(0.0, rho2 - (other - cy) ** 2))
-            lo = np.maximum(lo, cx - half)
-            hi = np.minimum(hi, cx + half)
+            Y = other - cy
+            half = np.sqrt(np.maximum(0.0, legs.rho2[i] - Y * Y))
+            lo_i, hi_i = cx - half, cx + half
+        lo = lo_i if lo is None else np.maximum(lo, lo_i)
+        hi = hi_i if hi is None else np.minimum(hi, hi_i)
+    assert lo is not None and hi is not None
     return lo, hi
 
 
@@ -514,6 +550,9 @@ class WalkGenerator:
         # how the state at the cursor was handed over: "balanced" (C2, by a balanced
         # double support or start), "jump" (no double support) or "paper"
         self._handover: Literal["balanced", "jump", "paper"] = "paper"
+        #: how far past the sole's edge (m) the model put the ZMP of the balanced swings so
+        #: far, at worst (negative: inside by that much)
+        self.worst_beyond = -math.inf
         # the balanced mode builds a double support with the step that follows it: the
         # swing's (frame, step, p2, v2, a2) wait here for it
         self._pending_dsp: tuple[StepFrame, Step, np.ndarray, np.ndarray, np.ndarray] | None \
@@ -975,8 +1014,7 @@ class WalkGenerator:
             = ((p1[0], v1[0], a_start[0]), (p_end[0], v_end[0], None), fixed_x, {})
         # the model's quadratic terms, linearised about the cubic from the start to the end
         gain = bm.gain_x + bm.quad_xs * sx_pos
-        x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
-                              np.array([v1[0], v_end[0]]), tx)
+        x0 = _cubic(p1[0], v1[0], p_end[0], v_end[0], Ts, tx)
         val_x, acc_x = bl.chain_rows(knots_x, Ts)
         lin_gain = gain + 2.0 * bm.quad_xx * x0
         lin_known = known_x - bm.quad_xx * x0 ** 2
@@ -1006,44 +1044,71 @@ class WalkGenerator:
         row[0, km] = sigma
         zs = _band(row, np.array([lo - d_m]), np.array([hi - d_m]), bl.ZMP_WEIGHT)
         # the pelvis across, first guessed: the cubic from the start to the end
-        y_guess = bl.spline_values([0.0, 1.0], Ts, np.array([p1[1], p_end[1]]),
-                                   np.array([v1[1], v_end[1]]), tx)
+        y_guess = _cubic(p1[1], v1[1], p_end[1], v_end[1], Ts, tx)
         at_rest = fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
             and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0
+        soft_end = bl.END_SPEED_WEIGHT if D > 0.0 else None
+        legs_x = legs_at(fr, step, self.config, tx)
+        legs_y = legs_x if knots_y is knots_x else legs_at(fr, step, self.config, ty)
         for _ in range(2):
             if at_rest:
                 # in place and at rest along: the pelvis stays (the swing leg's lift moves
                 # the ZMP a few mm, not worth a pelvis that rocks back and forth)
                 x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
                 x_end = (float(p1[0]), 0.0, 0.0)
-                x_at = lambda f: np.full(len(f), float(p1[0]))  # noqa: E731
+                x_tx, x_ty = np.full(len(tx), float(p1[0])), np.full(len(ty), float(p1[0]))
             else:
                 # the ZMP inside the sole, the legs within reach (the pelvis across as
                 # guessed), at the samples
-                lo_x, hi_x = _leg_bounds(fr, step, self.config, tx, y_guess, 0)
+                lo_x, hi_x = leg_bounds(legs_x, y_guess, 0)
                 bounds_x = _stack(zx, _band(val_x, lo_x, hi_x, bl.LEG_WEIGHT))
                 x_pieces, x_end, Px, Vx, _ = _zmp_pieces(
                     knots_x, Ts, *args_x, lin_gain, bm.tau2_x, lin_known, bm.offset_x,
-                    bounds_x)
-                x_at = lambda f, Px=Px, Vx=Vx: bl.spline_values(  # noqa: E731
-                    knots_x, Ts, Px, Vx, f)
+                    bounds_x, soft_end)
+                xs = np.concatenate([Px, Vx])
+                x_tx = val_x @ xs
+                x_ty = x_tx if knots_y is knots_x else \
+                    bl.spline_values(knots_x, Ts, Px, Vx, ty)
             # across: the ZMP inside the sole, the sway in range, the legs within reach and
             # their ankle roll limits (the pelvis along as just chosen), at the samples
-            lo_y, hi_y = _leg_bounds(fr, step, self.config, ty, x_at(ty), 1)
+            lo_y, hi_y = leg_bounds(legs_y, x_ty, 1)
             bounds_y = _stack(zy, zs, _band(val_y, lo_y, hi_y, bl.LEG_WEIGHT))
             y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
                                                      bm.gain_y, bm.tau2_y, known_y, 0.0,
-                                                     bounds_y)
-            if at_rest:
+                                                     bounds_y, soft_end)
+            ys = np.concatenate([Py, Vy])
+            if at_rest or np.minimum(hi_x - x_tx, x_tx - lo_x).min() > 0.02:
                 break
-            # the reach along was bounded with the pelvis across as guessed: again with
-            # the one chosen, when that moves the bound
-            y_now = bl.spline_values(knots_y, Ts, Py, Vy, tx)
-            lo2, hi2 = _leg_bounds(fr, step, self.config, tx, y_now, 0)
-            x_now = x_at(tx)
-            if (x_now - hi2).max() <= 1e-4 and (lo2 - x_now).max() <= 1e-4:
+            # the reach along was bounded with the pelvis across as guessed, and came near
+            # it: again with the one chosen, when that moves the bound
+            y_now = val_y @ ys if knots_y is knots_x else \
+                bl.spline_values(knots_y, Ts, Py, Vy, tx)
+            lo2, hi2 = leg_bounds(legs_x, y_now, 0)
+            if (x_tx - hi2).max() <= 1e-4 and (lo2 - x_tx).max() <= 1e-4:
                 break
             y_guess = y_now
+        # what the model says of the result: refuse a step whose ZMP it puts off the sole
+        z_y = zy[0] @ ys
+        beyond = float(max((z_y - zy[2]).max(), (zy[1] - z_y).max()))
+        axis = "across"
+        if not at_rest:
+            # along, the model itself (not linearised): its quadratic terms at the chain
+            p_s, a_s = val_x @ xs, acc_x @ xs
+            z_s = gain * p_s + bm.quad_xx * p_s ** 2 - bm.tau2_x * a_s + known_x
+            bx_ = float(max((z_s - (bm.sole_front - bm.zmp_margin)).max(),
+                            ((bm.zmp_margin - bm.sole_back) - z_s).max()))
+            if bx_ > beyond:
+                beyond, axis = bx_, "along"
+        beyond -= bm.zmp_margin
+        self.worst_beyond = max(self.worst_beyond, beyond)
+        if beyond > bm.refuse_beyond:
+            raise InfeasibleStepError(
+                f"step {fr.index} ({fr.swing} swing, t = {fr.t1:.3f} s): the balanced pelvis "
+                f"cannot keep the ZMP on the support sole ({axis} it would be "
+                f"{beyond * 1000:.0f} mm past its edge, with the legs within their limits): "
+                f"a {step.period:g} s step of stride {step.stride:g} m, side {step.side:g} m "
+                f"after a stride of {fr.b:g} m; shorten the stride or the side step, or "
+                "bring the period nearer the steps around it")
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
