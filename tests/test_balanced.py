@@ -9,6 +9,7 @@ on its own closed form up to both its ends, so nothing depends on an output rate
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -18,7 +19,7 @@ from scipy.spatial import ConvexHull
 from hubowalk.errors import PlanError
 from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, InfeasibleStepError, PieceTable, \
     WalkGenerator, build, generate
-from hubowalk.joints import gait_config, solve_joints
+from hubowalk.joints import UnreachableError, gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
 from hubowalk.zmp import PinocchioModel, planned_margins, plan_zmp, support_margins
@@ -252,19 +253,21 @@ def test_planned_margins_find_at_least_what_any_sampling_finds():
     assert fine.worst < -0.03 and fine.outside > 0.01
 
 
+def without_refusal(plan: Plan) -> GaitConfig:
+    cfg = gait_config(plan, MODEL)
+    return dataclasses.replace(cfg, balance=dataclasses.replace(cfg.balance,
+                                                                refuse_beyond=math.inf))
+
+
 def test_side_steps_are_refused_naming_the_step():
     """80 mm side steps: with the swing ankle's roll within KHR-3's 11 degrees the pelvis
-    cannot come over the support foot at lift-off, so no ZMP on the sole; refused, the step
-    named, rather than planned off the sole (the paper mode still plans it)."""
+    cannot come over the support foot at lift-off, so the ZMP cannot stay on the sole;
+    refused, the step named, rather than planned off the sole (the paper mode plans it)."""
     plan = balanced(load_plan(PLANS / "side_step.yaml"))
     with pytest.raises(InfeasibleStepError, match=r"^step 0 \(left swing, t = 1\.350 s\)"):
         walk(plan)
-    # the oracle agrees that no pelvis the generator could choose there has the ZMP inside
-    # with the ankle within its limit: the plan the limits allow (refusal off) leaves it
-    cfg = gait_config(plan, MODEL)
-    cfg = dataclasses.replace(cfg, balance=dataclasses.replace(cfg.balance,
-                                                               refuse_beyond=math.inf))
-    gen = build(plan.steps, cfg)
+    # rightly: planned anyway (the legs within their limits), its ZMP leaves the sole
+    gen = build(plan.steps, without_refusal(plan))
     table = PieceTable.from_pieces(gen.pieces)
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # joints within limits
@@ -291,19 +294,35 @@ def random_plan(seed: int, per_step: bool) -> Plan:
                 pelvis="balanced")
 
 
-#: random plans of the family the balanced mode does not yet keep feasible (README, "Pelvis
-#: modes"): strict, so that one it comes to keep is noticed
+#: random plans of the family the balanced mode neither keeps inside nor refuses (README,
+#: "Pelvis modes"): strict, so that one it comes to keep is noticed
 RANDOM_NOT_YET = {(0, False): "backward steps with a side step: ZMP 12 mm off the sole",
-                  (4, False): "300 mm strides at 1.15 s: the swing leg 0.2 mm beyond reach"}
+                  (5, True): "ZMP 12 mm off the sole (the model: 11 mm, not refused)"}
 
 
 @pytest.mark.parametrize("seed,per_step", [
     pytest.param(s, p, marks=pytest.mark.xfail(strict=True, reason=RANDOM_NOT_YET[s, p]))
     if (s, p) in RANDOM_NOT_YET else (s, p)
-    for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(4)]])
-def test_random_plans_keep_the_zmp_inside_and_the_joints_within_limits(seed, per_step):
+    for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(6)]])
+def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
+    """Each plan of the family either keeps the ZMP inside the support polygon with every
+    joint within its limits (the RNEA oracle, the IK strict), or is refused naming the
+    step; and a refusal must be right: planned anyway, its ZMP leaves the sole (or a leg
+    goes past a limit)."""
     plan = random_plan(seed, per_step)
-    table, gen = walk(plan)
+    try:
+        table, gen = walk(plan)
+    except InfeasibleStepError as exc:
+        assert re.match(r"step \d+ \((left|right) swing, t = ", str(exc))
+        gen = build(plan.steps, without_refusal(plan))
+        table = PieceTable.from_pieces(gen.pieces)
+        t, k = grid(table, 6e-3)
+        try:
+            margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+        except UnreachableError:
+            return
+        assert margin.min() < 0.0, f"refused, yet {margin.min() * 1000:.1f} mm inside"
+        return
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # IK strict: in limits
     assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
