@@ -10,11 +10,11 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from hubowalk.errors import LateStepError
-from hubowalk.gait import (CHANNELS, LEFT, PELVIS, RIGHT, GaitConfig, WalkGenerator, build,
-                           generate, time_grid)
+from hubowalk.gait import (CHANNELS, LEFT, PELVIS, RIGHT, GaitConfig, InfeasibleStepError,
+                           WalkGenerator, build, generate, time_grid)
 from hubowalk.plan import Plan, Step
 
 SETTINGS = settings(max_examples=int(os.environ.get("HUBOWALK_EXAMPLES", "60")), deadline=None,
@@ -41,6 +41,15 @@ def steps(draw, forward=False, straight=False):
     return out
 
 
+def walkable(plan: Plan, rate: float):
+    """``generate``, the balanced plans that mode refuses (``InfeasibleStepError``: their ZMP
+    cannot stay on the sole) left out: nobody walks their geometry."""
+    try:
+        return generate(plan, rate=rate)
+    except InfeasibleStepError:
+        assume(False)
+
+
 @st.composite
 def plans(draw, forward=False, straight=False, modes=("paper", "balanced")):
     return Plan(steps=tuple(draw(steps(forward, straight))),
@@ -53,7 +62,7 @@ def plans(draw, forward=False, straight=False, modes=("paper", "balanced")):
 @SETTINGS
 @given(plans())
 def test_every_channel_is_c1_at_every_piece_boundary(plan):
-    traj = generate(plan, rate=50)
+    traj = walkable(plan, rate=50)
     pl, vl, pr, vr = traj.pieces.evaluate_at_boundaries()
     assert np.max(np.abs(pl - pr)) < 1e-9
     assert np.max(np.abs(vl - vr)) < 1e-9
@@ -62,7 +71,7 @@ def test_every_channel_is_c1_at_every_piece_boundary(plan):
 @SETTINGS
 @given(plans())
 def test_starts_and_ends_at_rest(plan):
-    traj = generate(plan, rate=50)
+    traj = walkable(plan, rate=50)
     _, vel = traj.pieces.evaluate(np.array([0.0, traj.duration]))
     assert np.max(np.abs(vel)) < 1e-12
     # and ends standing with the pelvis on the centre line between the feet
@@ -76,7 +85,7 @@ def test_starts_and_ends_at_rest(plan):
 @SETTINGS
 @given(plans(), st.sampled_from([100.0, 333.0]))
 def test_online_ticks_equal_the_batch_path(plan, rate):
-    traj = generate(plan, rate=rate)
+    traj = walkable(plan, rate=rate)
     gen = WalkGenerator(GaitConfig.from_plan(plan))
     pending = list(plan.steps)
     gen.push(pending.pop(0))
@@ -95,7 +104,7 @@ def test_online_ticks_equal_the_batch_path(plan, rate):
 @SETTINGS
 @given(plans())
 def test_feet_stand_still_except_in_their_own_swing(plan):
-    traj = generate(plan, rate=200)
+    traj = walkable(plan, rate=200)
     for side, base in (("left", LEFT), ("right", RIGHT)):
         swinging = np.zeros(len(traj.t), bool)
         for r in traj.steps:
@@ -108,7 +117,7 @@ def test_feet_stand_still_except_in_their_own_swing(plan):
 @SETTINGS
 @given(plans(straight=True))
 def test_straight_walk_lands_each_foot_at_the_sum_of_the_strides(plan):
-    traj = generate(plan, rate=50)
+    traj = walkable(plan, rate=50)
     x = {"left": 0.0, "right": 0.0}
     support = {"left": "right", "right": "left"}
     for r, step in zip(traj.steps, plan.steps):
@@ -125,7 +134,7 @@ def test_straight_walk_lands_each_foot_at_the_sum_of_the_strides(plan):
 @SETTINGS
 @given(plans(forward=True, straight=True, modes=("paper",)))
 def test_forward_walk_pelvis_never_moves_backward(plan):
-    traj = generate(plan, rate=50)
+    traj = walkable(plan, rate=50)
     assert traj.pieces.t_start.size
     # velocity on a fine grid, from the closed form
     t = time_grid(traj.duration, 2000.0)
