@@ -274,6 +274,18 @@ def test_side_steps_are_refused_naming_the_step():
     assert margin.min() < -0.02
 
 
+def test_hubowalk_plan_refuses_a_balanced_plan_it_cannot_keep_on_the_sole(run, tmp_path):
+    """Exit 2, one line naming the file and the step, no traceback, no file written."""
+    text = (PLANS / "side_step.yaml").read_text().replace("first_swing: left",
+                                                            "first_swing: left\npelvis: balanced")
+    plan = tmp_path / "side.yaml"
+    plan.write_text(text)
+    res = run("plan", plan, "-o", tmp_path / "side.mcap")
+    assert res.exit_code == 2
+    assert "step 0 (left swing, t = 1.350 s)" in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "side.mcap").exists()
+
+
 def random_plan(seed: int, per_step: bool) -> Plan:
     """The issue's family of random plans: periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to
     0.3 m, 30 % with side steps (to 50 mm; 60 mm when every step is drawn), 30 % with turns
