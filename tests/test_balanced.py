@@ -224,7 +224,12 @@ def test_online_pushes_give_the_batch_walk():
 def test_mixed_modes_stay_c1_and_the_paper_steps_keep_their_sway_peak():
     steps = tuple(Step(stride=0.1, pelvis="balanced" if i % 4 < 2 else "paper", sway=0.05)
                   for i in range(8)) + (Step(),)
-    traj = generate(Plan(steps=steps), rate=500)
+    plan = Plan(steps=steps)
+    # the first balanced step after two paper ones starts from the paper's slow sway and
+    # cannot keep its ZMP on the sole (14 mm off, the oracle says): refused by default
+    with pytest.raises(InfeasibleStepError, match=r"^step 4 "):
+        generate(plan, rate=500)
+    traj = generate(plan, rate=500, config=without_refusal(plan))
     pl, vl, pr_, vr = traj.pieces.evaluate_at_boundaries()
     assert np.abs(pl - pr_).max() < 1e-9 and np.abs(vl - vr).max() < 1e-9
 
@@ -306,10 +311,9 @@ def random_plan(seed: int, per_step: bool) -> Plan:
                 pelvis="balanced")
 
 
-#: random plans of the family the balanced mode neither keeps inside nor refuses (README,
-#: "Pelvis modes"): strict, so that one it comes to keep is noticed
-RANDOM_NOT_YET = {(0, False): "backward steps with a side step: ZMP 12 mm off the sole",
-                  (5, True): "ZMP 12 mm off the sole (the model: 11 mm, not refused)"}
+#: random plans of the family the balanced mode neither keeps inside nor refuses rightly
+#: (README, "Pelvis modes"), as strict xfails naming why; none of these twelve today
+RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
 
 
 @pytest.mark.parametrize("seed,per_step", [

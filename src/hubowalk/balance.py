@@ -95,7 +95,7 @@ class BalanceModel:
     #: a swing whose modelled ZMP, with the legs within their limits, is further than this
     #: (m) past the sole's edge is refused (gait.InfeasibleStepError): the model's worst
     #: error (11 mm) and more, so that a plan it cannot tell is not refused
-    refuse_beyond: float = 0.02
+    refuse_beyond: float = 0.011
 
     @property
     def omega2(self) -> float:
