@@ -14,7 +14,13 @@ and the swing ankle's position and acceleration, with small quadratic terms alon
 **One swing** (:func:`zmp_spline`): each axis is a chain of cubics (the paper's knots and a
 few more), C2 at every knot, from the state handed over at t1 to the steady state at t2
 (:func:`steady_x`, :func:`steady_y`: one step repeated, the ZMP on the support ankle at the
-knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle.
+knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle,
+within bounds held at every sample: the ZMP inside the sole, both legs within their reach and
+the ankle roll limit (:class:`LegLimits`; :func:`gait.leg_bounds`). The steady states
+themselves respect the legs: the sway capped at the swing ankle's roll limit, the speed at
+lift-off and landing at the swing leg's reach, the double support's glide at the stance
+reach. A step whose model ZMP stays off the sole all the same is refused
+(:attr:`BalanceModel.refuse_beyond`, ``gait.InfeasibleStepError``).
 
 **Double support** (``D`` > 0) is where the ZMP goes from one foot to the other: the pelvis
 acceleration changes sign there. The paper has no formula for it; the balanced mode joins the
@@ -320,8 +326,9 @@ def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -
 
 
 __all__ = ["BalanceModel", "LegLimits", "SteadyX", "SteadyY", "steady_x", "steady_y",
-           "sway_limits", "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
-           "spline_values", "chain_rows", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
+           "sway_limits", "liftoff_acceleration", "end_acceleration", "zmp_spline",
+           "sample_fractions", "spline_values", "chain_rows", "ADAPT_TIME",
+           "MIN_KNOT_FRACTION"]
 
 
 #: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
@@ -419,20 +426,20 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     0``), C2 at every interior knot. Of
     the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
-    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES + 1,) the swing ankle's share and the
-    offset at the samples, in order; ``gain`` a number or one per sample, for a model
+    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES + 1,) the swing ankle's share and
+    the offset at the samples, in order; ``gain`` a number or one per sample, for a model
     linearised about a first solution). An equality-constrained least squares: one KKT
     solve of 2n+2 unknowns.
 
-    ``bounds = (R, lo, hi, w)``, (B, 2n+2) and (B,) each: ``lo <= R x <= hi`` (the ZMP inside the
-    sole, the legs within their joint limits and reach, at the samples: rows of
-    :func:`chain_rows`). A one-sided quadratic penalty ``w_j max(0, R_j x - hi_j +
-    BOUND_SLACK)^2`` (and below ``lo``) (:data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`), minimised by a semismooth
-    Newton iteration: the bounds exceeded (within the slack) by the last solution are
-    penalised in the next, until that set stays the same (at most :data:`BOUND_PASSES`
-    KKT solves): a penalty, not a hard constraint, so that
-    bounds the chain's few free speeds cannot all meet trade off smoothly instead of
-    clashing; what is still exceeded is returned for the caller to act on.
+    ``bounds = (R, lo, hi, w)``, (B, 2n+2) and (B,) each: ``lo <= R x <= hi`` (the ZMP
+    inside the sole, the legs within their joint limits and reach, at the samples: rows of
+    :func:`chain_rows`), held by a one-sided quadratic penalty ``w_j max(0, R_j x - hi_j +
+    BOUND_SLACK)^2`` (and below ``lo``; :data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`) minimised
+    by a semismooth Newton iteration: the bounds the last solution exceeds (within the
+    slack) are penalised in the next, until that set stays the same (at most
+    :data:`BOUND_PASSES` KKT solves). A penalty, not a hard constraint, so that bounds the
+    chain's few free speeds cannot all meet trade off smoothly instead of clashing; what
+    is still exceeded is returned for the caller to act on.
 
     Raises:
         numpy.linalg.LinAlgError: the conditions clash (or leave the system singular).

@@ -955,14 +955,24 @@ class WalkGenerator:
           place that is at rest along stays still along;
         - y~ (eq. 4): ``P'(tm) = 0``, the whole y~ (the centre line's motion in a side step
           included), two more knots in each half; the sway ``P(tm)`` is what the ZMP wants,
-          pinned into :func:`balance.sway_limits` when outside it.
+          held within :func:`balance.sway_limits`.
 
-        The legs bound it at the knots: across, no further from the swing ankle than
-        :attr:`balance.BalanceModel.lateral_reach` (at most two knots pinned); along, no
-        further from it than the swing leg reaches (:attr:`GaitConfig.reach`, at that
-        instant's height, the hip a hip spacing across; one knot pinned). When the state
-        handed over has no acceleration to join (no double support before this step: there
-        the ZMP must jump from one sole to the other) the start acceleration is free.
+        **Bounds**, at every sample of the chains (:func:`balance.sample_fractions`, the
+        knots included), held by :func:`balance.zmp_spline`'s penalties: the modelled ZMP
+        inside the support sole less :attr:`balance.BalanceModel.zmp_margin`; both legs
+        within their reach and the ankle roll limit (:func:`leg_bounds`, the closed-form
+        IK's ``|r|`` and ``atan2(r_y, r_z)``: linear or an interval in one coordinate given
+        the other), weighted far above the ZMP's. x~ is solved first with y~ guessed (the
+        cubic from start to end), y~ with x~ as solved; when the reach bound along came
+        near, x~ again with y~ as solved. Where a double support follows, the end speed is
+        asked for, not imposed (:data:`balance.END_SPEED_WEIGHT`). When the state handed
+        over has no acceleration to join (no double support before this step: there the
+        ZMP must jump from one sole to the other) the start acceleration is free.
+
+        **Refusal:** when, with the legs within their limits, the model still puts the ZMP
+        further than :attr:`balance.BalanceModel.refuse_beyond` past the sole's edge, the
+        step is refused (:class:`InfeasibleStepError`, naming it) rather than planned off
+        the sole.
 
         Returns the x~ and y~ sub-pieces, t0 (None when the ankle does not pass), and the
         state ``(p, v, a)`` at t2 (world).
