@@ -1116,8 +1116,9 @@ class WalkGenerator:
                 f"step {fr.index} ({fr.swing} swing, t = {fr.t1:.3f} s): the balanced pelvis "
                 f"cannot keep the ZMP on the support sole ({axis} it would be "
                 f"{beyond * 1000:.0f} mm past its edge, with the legs within their limits): "
-                f"a {step.period:g} s step of stride {step.stride:g} m, side {step.side:g} m "
-                f"after a stride of {fr.b:g} m; shorten the stride or the side step, or "
+                f"a {step.period:.3g} s step of stride {step.stride:.3g} m, side "
+                f"{step.side:.3g} m after a stride of {fr.b:.3g} m; shorten the stride or the "
+                "side step, or "
                 "bring the period nearer the steps around it")
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
