@@ -99,6 +99,9 @@ STOP_SWAY = 0.5
 #: a faster sway (a larger alpha_1) would otherwise stop within a few milliseconds
 STOP_DECEL = 4.0
 
+#: a balanced double support shorter than this (s) ends where its end accelerations put it
+SHORT_DSP = 0.05
+
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
 HEIGHT_FRACTION = 0.9283
@@ -1164,6 +1167,15 @@ class WalkGenerator:
         lam = min(1.0, D / bl.ADAPT_TIME)
         w3 = w2 + lam * (np.array([sx.v1, sy.v1]) - w2)
         q3 = q2 + 0.5 * D * (w2 + w3)
+        if D < SHORT_DSP:
+            # a short double support: the end position the speeds and the accelerations at
+            # both ends make (the trapezoid rule's end correction D^2/12 (a2 - a3)); one a few
+            # micrometres off would swing the pelvis by metres per second squared inside it
+            a2_l = R_l.T @ a2 * np.array([1.0, toward])
+            for _ in range(2):
+                a3_l = np.array(bl.liftoff_acceleration(q3[0] - 0.5 * b_next, b_next,
+                                                        half - q3[1], half, nxt.lift, Tn, bm))
+                q3 = q2 + 0.5 * D * (w2 + w3) + D * D / 12.0 * (a2_l - a3_l)
         # both hips within the stance reach of their ankles at lift-off (b_next/2 each way)
         stance = legs.stance
         q3[0] = min(max(q3[0], 0.5 * abs(b_next) - stance), stance - 0.5 * abs(b_next))
