@@ -322,8 +322,8 @@ RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
     for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(6)]])
 def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
     """Each plan of the family either keeps the ZMP inside the support polygon with every
-    joint within its limits (the RNEA oracle, the IK strict), or is refused naming the
-    step; and a refusal must be right: planned anyway, its ZMP leaves the sole (or a leg
+    joint within its limits (the RNEA oracle, the IK strict) and its pelvis acceleration
+    continuous (finite differences), or is refused naming the step; and a refusal must be right: planned anyway, its ZMP leaves the sole (or a leg
     goes past a limit)."""
     plan = random_plan(seed, per_step)
     try:
@@ -342,3 +342,11 @@ def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # IK strict: in limits
     assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
+    # and C2 but where there is no double support (a 10 us step: some double supports of
+    # the family last 1 ms)
+    left, right = accelerations_at_boundaries(table, h=1e-5)
+    jump = np.abs(right - left).max(axis=1)
+    liftoff = {r.t1 for r in gen.records if r.index == 0 and r.step.dsp_time == 0.0} | \
+        {r.t2 for r in gen.records if r.step.dsp_time == 0.0}
+    allowed = np.array([any(abs(tb - x) < 1e-9 for x in liftoff) for tb in table.t_start[1:]])
+    assert jump[~allowed].max() < 0.1, f"{jump[~allowed].max():.3f} m/s^2"
