@@ -9,6 +9,7 @@ on its own closed form up to both its ends, so nothing depends on an output rate
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -16,9 +17,9 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from hubowalk.errors import PlanError
-from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, PieceTable, WalkGenerator, build, \
-    generate
-from hubowalk.joints import gait_config, solve_joints
+from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, InfeasibleStepError, PieceTable, \
+    WalkGenerator, build, generate
+from hubowalk.joints import UnreachableError, gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
 from hubowalk.zmp import PinocchioModel, planned_margins, plan_zmp, support_margins
@@ -29,11 +30,11 @@ MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
 H = 1e-4
 
-#: shipped plans the balanced mode keeps inside the support polygon; not yet: side_step.yaml
-#: (an ankle roll 0.4 deg past its limit) and fig5_crossing.yaml (43 mm off the sole at a
-#: lift-off), see the README
+#: shipped plans the balanced mode keeps inside the support polygon; side_step.yaml it
+#: refuses (test_side_steps_are_refused_naming_the_step)
 BALANCED_PLANS = ["forward_walk.yaml", "backward_walk.yaml", "marking_time.yaml",
-                  "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml"]
+                  "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml",
+                  "fig5_crossing.yaml"]
 
 
 def balanced(plan: Plan) -> Plan:
@@ -160,7 +161,7 @@ def accelerations_at_boundaries(table: PieceTable, h: float = 1e-4
     return second(kl, tb - 2 * h, tb - h, tb), second(kr, tb, tb + h, tb + 2 * h)
 
 
-@pytest.mark.parametrize("name", BALANCED_PLANS + ["side_step.yaml", "fig5_crossing.yaml"])
+@pytest.mark.parametrize("name", BALANCED_PLANS)
 def test_pelvis_acceleration_is_continuous_where_there_is_double_support(name):
     plan = balanced(load_plan(PLANS / name))
     table, gen = walk(plan)
@@ -223,7 +224,12 @@ def test_online_pushes_give_the_batch_walk():
 def test_mixed_modes_stay_c1_and_the_paper_steps_keep_their_sway_peak():
     steps = tuple(Step(stride=0.1, pelvis="balanced" if i % 4 < 2 else "paper", sway=0.05)
                   for i in range(8)) + (Step(),)
-    traj = generate(Plan(steps=steps), rate=500)
+    plan = Plan(steps=steps)
+    # the first balanced step after two paper ones starts from the paper's slow sway and
+    # cannot keep its ZMP on the sole (14 mm off, the oracle says): refused by default
+    with pytest.raises(InfeasibleStepError, match=r"^step 4 "):
+        generate(plan, rate=500)
+    traj = generate(plan, rate=500, config=without_refusal(plan))
     pl, vl, pr_, vr = traj.pieces.evaluate_at_boundaries()
     assert np.abs(pl - pr_).max() < 1e-9 and np.abs(vl - vr).max() < 1e-9
 
@@ -250,3 +256,97 @@ def test_planned_margins_find_at_least_what_any_sampling_finds():
         sampled, _ = support_margins(MODEL, traj, plan_zmp(MODEL, traj))
         assert fine.worst <= sampled.min() + 1e-9
     assert fine.worst < -0.03 and fine.outside > 0.01
+
+
+def without_refusal(plan: Plan) -> GaitConfig:
+    cfg = gait_config(plan, MODEL)
+    return dataclasses.replace(cfg, balance=dataclasses.replace(cfg.balance,
+                                                                refuse_beyond=math.inf))
+
+
+def test_side_steps_are_refused_naming_the_step():
+    """80 mm side steps: with the swing ankle's roll within KHR-3's 11 degrees the pelvis
+    cannot come over the support foot at lift-off, so the ZMP cannot stay on the sole;
+    refused, the step named, rather than planned off the sole (the paper mode plans it)."""
+    plan = balanced(load_plan(PLANS / "side_step.yaml"))
+    with pytest.raises(InfeasibleStepError, match=r"^step 0 \(left swing, t = 1\.350 s\)"):
+        walk(plan)
+    # rightly: planned anyway (the legs within their limits), its ZMP leaves the sole
+    gen = build(plan.steps, without_refusal(plan))
+    table = PieceTable.from_pieces(gen.pieces)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # joints within limits
+    assert margin.min() < -0.02
+
+
+def test_hubowalk_plan_refuses_a_balanced_plan_it_cannot_keep_on_the_sole(run, tmp_path):
+    """Exit 2, one line naming the file and the step, no traceback, no file written."""
+    text = (PLANS / "side_step.yaml").read_text().replace("first_swing: left",
+                                                            "first_swing: left\npelvis: balanced")
+    plan = tmp_path / "side.yaml"
+    plan.write_text(text)
+    res = run("plan", plan, "-o", tmp_path / "side.mcap")
+    assert res.exit_code == 2
+    assert "step 0 (left swing, t = 1.350 s)" in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "side.mcap").exists()
+
+
+def random_plan(seed: int, per_step: bool) -> Plan:
+    """The issue's family of random plans: periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to
+    0.3 m, 30 % with side steps (to 50 mm; 60 mm when every step is drawn), 30 % with turns
+    (to 10 deg; 15): four steps of one draw and a closing step, or six drawn anew."""
+    rng = np.random.default_rng(seed)
+
+    def draw(side_max: float, turn_max: float) -> Step:
+        return Step(period=rng.uniform(0.6, 1.2), dsp_ratio=rng.uniform(0.0, 0.3),
+                    stride=rng.uniform(-0.1, 0.3),
+                    side=rng.uniform(0, side_max) if rng.random() < 0.3 else 0.0,
+                    turn=math.radians(rng.uniform(-turn_max, turn_max))
+                    if rng.random() < 0.3 else 0.0)
+    if per_step:
+        return Plan(steps=tuple(draw(0.06, 15.0) for _ in range(6)) + (Step(),),
+                    pelvis="balanced")
+    st = draw(0.05, 10.0)
+    return Plan(steps=(st,) * 4 + (Step(period=st.period, dsp_ratio=st.dsp_ratio),),
+                pelvis="balanced")
+
+
+#: random plans of the family the balanced mode neither keeps inside nor refuses rightly
+#: (README, "Pelvis modes"), as strict xfails naming why; none of these twelve today
+RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
+
+
+@pytest.mark.parametrize("seed,per_step", [
+    pytest.param(s, p, marks=pytest.mark.xfail(strict=True, reason=RANDOM_NOT_YET[s, p]))
+    if (s, p) in RANDOM_NOT_YET else (s, p)
+    for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(6)]])
+def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
+    """Each plan of the family either keeps the ZMP inside the support polygon with every
+    joint within its limits (the RNEA oracle, the IK strict) and its pelvis acceleration
+    continuous (finite differences), or is refused naming the step; and a refusal must be right: planned anyway, its ZMP leaves the sole (or a leg
+    goes past a limit)."""
+    plan = random_plan(seed, per_step)
+    try:
+        table, gen = walk(plan)
+    except InfeasibleStepError as exc:
+        assert re.match(r"step \d+ \((left|right) swing, t = ", str(exc))
+        gen = build(plan.steps, without_refusal(plan))
+        table = PieceTable.from_pieces(gen.pieces)
+        t, k = grid(table, 6e-3)
+        try:
+            margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+        except UnreachableError:
+            return
+        assert margin.min() < 0.0, f"refused, yet {margin.min() * 1000:.1f} mm inside"
+        return
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # IK strict: in limits
+    assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
+    # and C2 but where there is no double support (a 10 us step: some double supports of
+    # the family last 1 ms)
+    left, right = accelerations_at_boundaries(table, h=1e-5)
+    jump = np.abs(right - left).max(axis=1)
+    liftoff = {r.t1 for r in gen.records if r.index == 0 and r.step.dsp_time == 0.0} | \
+        {r.t2 for r in gen.records if r.step.dsp_time == 0.0}
+    allowed = np.array([any(abs(tb - x) < 1e-9 for x in liftoff) for tb in table.t_start[1:]])
+    assert jump[~allowed].max() < 0.1, f"{jump[~allowed].max():.3f} m/s^2"

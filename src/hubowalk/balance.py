@@ -14,7 +14,13 @@ and the swing ankle's position and acceleration, with small quadratic terms alon
 **One swing** (:func:`zmp_spline`): each axis is a chain of cubics (the paper's knots and a
 few more), C2 at every knot, from the state handed over at t1 to the steady state at t2
 (:func:`steady_x`, :func:`steady_y`: one step repeated, the ZMP on the support ankle at the
-knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle.
+knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle,
+within bounds held at every sample: the ZMP inside the sole, both legs within their reach and
+the ankle roll limit (:class:`LegLimits`; :func:`gait.leg_bounds`). The steady states
+themselves respect the legs: the sway capped at the swing ankle's roll limit, the speed at
+lift-off and landing at the swing leg's reach, the double support's glide at the stance
+reach. A step whose model ZMP stays off the sole all the same is refused
+(:attr:`BalanceModel.refuse_beyond`, ``gait.InfeasibleStepError``).
 
 **Double support** (``D`` > 0) is where the ZMP goes from one foot to the other: the pelvis
 acceleration changes sign there. The paper has no formula for it; the balanced mode joins the
@@ -26,6 +32,7 @@ lift-off, so the pelvis acceleration jumps there: the one boundary that cannot b
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -54,7 +61,8 @@ class BalanceModel:
                 + quad_xx p^2 + quad_xs p s + quad_ss s^2 + offset_x
         zmp_y = gain_y p - tau2_y p'' + swing_y s + swing_acc_y s''
 
-    ``lateral_reach`` bounds the sway (:func:`gait.WalkGenerator._balanced_pelvis`).
+    The sole, the hips and the ankle roll limit bound what :func:`zmp_spline` may choose
+    (:func:`gait.WalkGenerator._balanced_pelvis`).
 
     The linear inverted pendulum is ``gain = 1``, ``tau2 = z_c / g`` and nothing else; the
     legs make the real robot differ (the support leg tilts and bends, the swing leg is
@@ -77,11 +85,23 @@ class BalanceModel:
     tau2_y: float = 0.0626
     swing_y: float = 0.0775
     swing_acc_y: float = 0.0
-    #: how far across (m) the pelvis point may be from the swing ankle at tm: KHR-3's hips
-    #: are 88.5 mm off the pelvis point and its ankle roll stops at 11 degrees over a 0.557 m
-    #: leg, 0.0885 + 0.557 tan(11 deg) = 0.197 m, less 12 mm (the knots bound it, not the
-    #: curve between them)
-    lateral_reach: float = 0.19
+    #: KHR-3's sole about its ankle point (m): behind, ahead, half its width
+    sole_back: float = 0.081
+    sole_front: float = 0.153
+    sole_half_width: float = 0.070
+    #: how far inside the sole's edges the modelled ZMP is kept (m): the model's worst
+    #: error (11 mm) and more
+    zmp_margin: float = 0.025
+    #: KHR-3's hips, this far across from the pelvis point (m), and its ankle roll limit
+    #: (rad, 11 deg) less a margin for the curve between the samples (0.3 deg)
+    hip_offset: float = 0.0885
+    ankle_roll: float = 0.18675
+    #: the legs are kept this much short of their reach (m)
+    reach_margin: float = 0.003
+    #: a swing whose modelled ZMP, with the legs within their limits, is further than this
+    #: (m) past the sole's edge is refused (gait.InfeasibleStepError): the model's worst
+    #: error (11 mm) and more, so that a plan it cannot tell is not refused
+    refuse_beyond: float = 0.011
 
     @property
     def omega2(self) -> float:
@@ -118,7 +138,52 @@ class SteadyY:
     sway: float
 
 
-def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel) -> SteadyX:
+@dataclass(frozen=True)
+class LegLimits:
+    """What bounds a steady step's free speeds and sway: the hip above the ankle on the
+    ground (``height``, m), the leg's reach less a margin (``reach``), the swing ankle's
+    ``lift`` at mid-swing, the hips ``hip_offset`` across from the pelvis point and the
+    tangent of the ankle roll limit ``tan_roll`` (see :func:`gait.leg_bounds`, which holds
+    the same limits at every sample of a swing)."""
+
+    height: float
+    reach: float
+    lift: float
+    hip_offset: float
+    tan_roll: float
+
+    @property
+    def stance(self) -> float:
+        """How far along (m) a hip may be from its ankle on the ground, both feet down:
+        the reach's share along less :data:`STANCE_MARGIN` (a knee nearly straight turns a
+        small pelvis motion into fast joints)."""
+        return math.sqrt(max(0.0, self.reach ** 2 - self.height ** 2)) - STANCE_MARGIN
+
+    def along(self, lift_share: np.ndarray) -> np.ndarray:
+        """How far along (m) the hip may be from the swing ankle (right under it across)
+        with the ankle lifted ``lift_share`` (M,) of its lift: ``sqrt(reach^2 - r_z^2)``,
+        ``r_z`` the hip above the lifted ankle."""
+        rz = self.height - self.lift * lift_share
+        return np.sqrt(np.maximum(0.0, self.reach ** 2 - rz * rz))
+
+
+#: what :attr:`LegLimits.stance` keeps short of the reach, along (m)
+STANCE_MARGIN = 0.03
+
+#: swing fractions (the first half) at which :func:`steady_x` checks the reach
+_REACH_TAU = np.linspace(0.02, 0.5, 25)
+# and what they need, once: the first cubic's Hermite basis (u = 2 tau), the cycloid's
+# share of the way and the lift's
+_U = 2.0 * _REACH_TAU
+_H00 = 2 * _U ** 3 - 3 * _U ** 2 + 1
+_H10 = _U ** 3 - 2 * _U ** 2 + _U
+_H11 = _U ** 3 - _U ** 2
+_CYCLOID = _REACH_TAU - np.sin(2.0 * np.pi * _REACH_TAU) / (2.0 * np.pi)
+_LIFT = 0.5 * (1.0 - np.cos(2.0 * np.pi * _REACH_TAU))
+
+
+def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel,
+             legs: LegLimits | None = None) -> SteadyX:
     """The pelvis x~ of one step repeated, balanced.
 
     Two cubics split at t0 = (t1 + t2)/2 (b = f = s: the crossing is mid-swing), with the
@@ -136,21 +201,55 @@ def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel
       (and by symmetry at t2), which is linear in ``v1``.
 
     The double support then turns ``-a1`` at t2 into ``a1`` (:func:`profiles.hermite6`).
+
+    **Reach** (``legs``): at t1 the swing ankle is ``s`` behind and hardly moves at first
+    (the cycloid starts with zero speed and acceleration), so a pelvis leaving at ``v1`` may
+    take the hip beyond the swing leg's reach (:meth:`LegLimits.along`; by symmetry the
+    same before landing). The first cubic is linear in ``v1``::
+
+        P(u) = -E H00(u) + (3E/2) H11(u) + v1 h (H10(u) - H11(u)/2),  u = 2 tau
+
+    (Hermite basis), so ``v1`` is capped, in closed form, at the largest speed that keeps
+    ``P - ankle <= along`` at the samples (the ZMP at t1 then a little behind the ankle).
     """
     s, h, Dt = stride, 0.5 * swing_time, dsp_time
     g, t2, mu = bm.gain_x, bm.tau2_x, bm.swing_x
     k = g + 3.0 * t2 / h ** 2
     # -g E - t2 (3E/h^2 - 3 v1/h) = mu s  with  E = s/2 - v1 Dt/2
     v1 = (mu * s + 0.5 * s * k) / (3.0 * t2 / h + 0.5 * Dt * k)
+    c_max = None
+    if legs is not None and abs(s) > 0.0:
+        # both feet down, the pelvis c past the midpoint: the rear hip s/2 + c along from
+        # its ankle, within the stance reach; a longer glide is cut (its speed dips)
+        c_max = max(0.0, legs.stance - 0.5 * abs(s))
+        if 0.5 * v1 * Dt > c_max:
+            E = 0.5 * s - math.copysign(c_max, s)
+            v1 = h * (mu * s + k * E) / (3.0 * t2)
+    if legs is not None and s > 0.0:
+        H00, H10, H11 = _H00, _H10, _H11
+        room = legs.along(_LIFT) + 2.0 * s * _CYCLOID - s
+        B = h * (H10 - 0.5 * H11)
+        if c_max is not None and 0.5 * v1 * Dt >= c_max:
+            E = 0.5 * s - c_max                        # the glide cut: E fixed
+            A0, B1 = E * (-H00 + 1.5 * H11), B
+        else:
+            # E = s/2 - v1 Dt/2: P = s/2 (-H00 + 1.5 H11) + v1 (B + Dt/2 (H00 - 1.5 H11))
+            A0 = 0.5 * s * (-H00 + 1.5 * H11)
+            B1 = B + 0.5 * Dt * (H00 - 1.5 * H11)
+        pos = B1 > 1e-12
+        if pos.any():
+            v1 = min(v1, max(0.0, float(((room - A0)[pos] / B1[pos]).min())))
     c = 0.5 * v1 * Dt
+    if c_max is not None:
+        c = math.copysign(min(abs(c), c_max), c)
     delta = 0.5 * s - c
     v0 = 0.5 * (3.0 * delta / h - v1)
     a1 = 3.0 * delta / h ** 2 - 3.0 * v1 / h
     return SteadyX(p1=-delta, v1=v1, a1=a1, v0=v0)
 
 
-def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: BalanceModel
-             ) -> SteadyY:
+def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: BalanceModel,
+             legs: LegLimits | None = None) -> SteadyY:
     """The sway of eq. (4) of one step repeated, balanced.
 
     Two cubics split at tm = (t1 + t2)/2, ``h = Ts/2``: from ``(e, v1)`` at t1 to
@@ -164,6 +263,12 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
 
     two linear equations in ``(v1, Sy)``. By symmetry the pieces meet C2 at tm; the double
     support turns the swing's end acceleration into the next one's start.
+
+    **Ankle roll** (``legs``): at tm the swing ankle is ``2 d`` across, so the swing hip is
+    ``d + Sy - hip_offset`` from it and its ankle roll stays within the limit while
+    ``Sy <= tan_roll (height - lift) + hip_offset - d``. A wider stance (a side step) or a
+    slower step may want more: then ``Sy`` is that cap and ``v1`` the least-squares
+    solution of the two equations (the ZMP a little off the ankle at t1 and at tm).
     """
     h, Dt, d = 0.5 * swing_time, dsp_time, half_spacing
     g, t2 = bm.gain_y, bm.tau2_y
@@ -173,6 +278,14 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
     det = A[0][0] * A[1][1] - A[0][1] * A[1][0]            # Cramer: a 2 x 2 system
     v1 = target * (A[1][1] - A[0][1]) / det
     sway = target * (A[0][0] - A[1][0]) / det
+    if legs is not None:
+        cap = legs.tan_roll * (legs.height - legs.lift) + legs.hip_offset - d
+        if sway > cap:
+            # the cap, and the v1 whose ZMP at t1 and at tm are nearest the ankle (least
+            # squares of the two equations, Sy given)
+            sway = max(cap, 0.0)
+            r0, r1 = target - A[0][1] * sway, target - A[1][1] * sway
+            v1 = (A[0][0] * r0 + A[1][0] * r1) / (A[0][0] ** 2 + A[1][0] ** 2)
     e = 0.5 * v1 * Dt
     a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
     return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
@@ -212,9 +325,10 @@ def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -
     return -6.0 * (p_b - p_a) / d ** 2 + (2.0 * v_a + 4.0 * v_b) / d
 
 
-__all__ = ["BalanceModel", "SteadyX", "SteadyY", "steady_x", "steady_y", "sway_limits",
-           "liftoff_acceleration", "end_acceleration", "zmp_spline", "sample_fractions",
-           "spline_values", "ADAPT_TIME", "MIN_KNOT_FRACTION"]
+__all__ = ["BalanceModel", "LegLimits", "SteadyX", "SteadyY", "steady_x", "steady_y",
+           "sway_limits", "liftoff_acceleration", "end_acceleration", "zmp_spline",
+           "sample_fractions", "spline_values", "chain_rows", "ADAPT_TIME",
+           "MIN_KNOT_FRACTION"]
 
 
 #: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
@@ -235,9 +349,9 @@ def _chain_rows(knots: tuple[float, ...], Ts: float
     n = len(knots) - 1
     N = 2 * (n + 1)
     d = np.diff(np.asarray(knots)) * Ts                                      # (n,)
-    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
-    k = np.repeat(np.arange(n), ZMP_SAMPLES)
-    uu = np.tile(u, n)
+    u = np.arange(ZMP_SAMPLES) / ZMP_SAMPLES
+    k = np.append(np.repeat(np.arange(n), ZMP_SAMPLES), n - 1)
+    uu = np.append(np.tile(u, n), 1.0)
     dk = d[k]
     M = len(k)
     val = np.zeros((M, N))
@@ -267,23 +381,65 @@ def _chain_rows(knots: tuple[float, ...], Ts: float
     return val, acc, c2, acc_at(0, 0.0), acc_at(n - 1, 1.0)
 
 
+def chain_rows(knots: list[float], Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """The linear maps (M, 2n+2) from a chain's knot values and speeds ``x = (P_0..P_n,
+    V_0..V_n)`` to its values and accelerations at the samples of :func:`sample_fractions`
+    (read-only, cached): what bounds on the pelvis or its modelled ZMP at the samples are
+    written in (``G x <= h`` for :func:`zmp_spline`)."""
+    val, acc, _, _, _ = _chain_rows(tuple(knots), Ts)
+    return val, acc
+
+
+#: a bound of :func:`zmp_spline` counts as met within this (m)
+BOUND_TOLERANCE = 1e-5
+#: a bound exceeded is penalised (its weight relative to the ZMP's, per sample) toward
+#: ``BOUND_SLACK`` (m) inside it; at most ``BOUND_PASSES`` passes (each one KKT solve).
+#: The legs' bounds outweigh the ZMP's: a pose out of reach is no plan at
+#: all, a ZMP nearer the sole's edge than the margin still one
+LEG_WEIGHT = 1e6
+ZMP_WEIGHT = 1e3
+BOUND_SLACK = 1e-3
+BOUND_PASSES = 8
+#: weight of the steady end speed of a swing followed by a double support (relative to
+#: the ZMP's, per sample; the speed over half a swing, in metres): asked for, not imposed,
+#: so that a swing whose bounds the steady speed cannot meet lands a little slower or
+#: faster, and the double support takes what it gets; without a double support the speed
+#: is imposed (the next swing starts from it at once)
+END_SPEED_WEIGHT = 3e3
+
+
 def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                end: tuple[float, float, float | None], positions: dict[int, float],
                velocities: dict[int, float], gain: "float | np.ndarray", tau2: float,
-               known: "np.ndarray | None", target: float) -> tuple[np.ndarray, np.ndarray]:
+               known: "np.ndarray | None", target: float,
+               bounds: "tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None" = None,
+               end_speed_weight: float | None = None
+               ) -> tuple[np.ndarray, np.ndarray, float]:
     """The C2 chain of cubics over the swing's ``knots`` (fractions of the swing time
-    ``Ts``) whose ZMP stays nearest ``target``: knot values ``P`` and speeds ``V`` (n+1,).
+    ``Ts``) whose ZMP stays nearest ``target`` within ``bounds``: knot values ``P`` and
+    speeds ``V`` (n+1,), and how far the worst bound is still exceeded (<= 0: all met).
 
     The constraints (an acceleration given as None is free): the state handed over at t1
-    ``start = (P, P', P'')``, the steady state at t2 ``end``, the paper's knots
+    ``start = (P, P', P'')``, the steady state at t2 ``end`` (its speed only asked for,
+    with ``end_speed_weight``), the paper's knots
     (``positions``: ``P_k``, e.g. ``P(t0) = 0``; ``velocities``: ``P'_k``, e.g. ``P'(tm) =
     0``), C2 at every interior knot. Of
     the cubics that meet them, the one minimising, over :data:`ZMP_SAMPLES` points per piece,
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
-    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES,) the swing ankle's share and the
-    offset at the samples, in order; ``gain`` a number or one per sample, for a model
+    of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES + 1,) the swing ankle's share and
+    the offset at the samples, in order; ``gain`` a number or one per sample, for a model
     linearised about a first solution). An equality-constrained least squares: one KKT
     solve of 2n+2 unknowns.
+
+    ``bounds = (R, lo, hi, w)``, (B, 2n+2) and (B,) each: ``lo <= R x <= hi`` (the ZMP
+    inside the sole, the legs within their joint limits and reach, at the samples: rows of
+    :func:`chain_rows`), held by a one-sided quadratic penalty ``w_j max(0, R_j x - hi_j +
+    BOUND_SLACK)^2`` (and below ``lo``; :data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`) minimised
+    by a semismooth Newton iteration: the bounds the last solution exceeds (within the
+    slack) are penalised in the next, until that set stays the same (at most
+    :data:`BOUND_PASSES` KKT solves). A penalty, not a hard constraint, so that bounds the
+    chain's few free speeds cannot all meet trade off smoothly instead of clashing; what
+    is still exceeded is returned for the caller to act on.
 
     Raises:
         numpy.linalg.LinAlgError: the conditions clash (or leave the system singular).
@@ -291,30 +447,62 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     n = len(knots) - 1
     N = 2 * (n + 1)
     val, acc, c2, acc0, acc1 = _chain_rows(tuple(knots), Ts)
-    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0]), (2 * n + 1, end[1])]
+    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0])]
+    if end_speed_weight is None:
+        fixed.append((2 * n + 1, end[1]))
     fixed += list(positions.items()) + [(n + 1 + k, v) for k, v in velocities.items()]
     extra = [(row, value) for row, value in ((acc0, start[2]), (acc1, end[2]))
              if value is not None]
     nc = len(c2)
     m = nc + len(fixed) + len(extra)
-    K = np.zeros((N + m, N + m))
-    f = np.zeros(N + m)
     A = np.asarray(gain, dtype=float).reshape(-1, 1) * val - tau2 * acc
     b = target - (known if known is not None else 0.0)
-    K[:N, :N] = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
-    f[:N] = 2.0 * A.T @ (b * np.ones(len(A)))
-    K[N:N + nc, :N] = c2
+    H = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
+    E = np.zeros((m, N))
+    e = np.zeros(m)
+    E[:nc] = c2
     for i, (index, value) in enumerate(fixed):
-        K[N + nc + i, index] = 1.0
-        f[N + nc + i] = value
+        E[nc + i, index] = 1.0
+        e[nc + i] = value
     for i, (row, value) in enumerate(extra):
-        K[N + nc + len(fixed) + i, :N] = row
-        f[N + nc + len(fixed) + i] = value
-    K[:N, N:] = K[N:, :N].T
-    sol = np.linalg.solve(K, f)
-    if np.abs(K[N:, :N] @ sol[:N] - f[N:]).max() > 1e-9:
-        raise np.linalg.LinAlgError("the chain's conditions clash")
-    return sol[:n + 1], sol[n + 1:N]
+        E[nc + len(fixed) + i] = row
+        e[nc + len(fixed) + i] = value
+    g = 2.0 * A.T @ (b * np.ones(len(A)))
+    if end_speed_weight is not None:
+        # the end speed asked for rather than imposed (over half a swing: metres)
+        sv2 = (0.5 * Ts) ** 2
+        H[2 * n + 1, 2 * n + 1] += 2.0 * end_speed_weight * sv2
+        g[2 * n + 1] += 2.0 * end_speed_weight * sv2 * end[1]
+
+    K = np.zeros((N + m, N + m))
+    K[N:, :N] = E
+    K[:N, N:] = E.T
+
+    def solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
+        K[:N, :N] = H
+        x = np.linalg.solve(K, np.concatenate([g, e]))[:N]
+        if np.abs(E @ x - e).max() > 1e-9:
+            raise np.linalg.LinAlgError("the chain's conditions clash")
+        return x
+
+    x = solve(H, g)
+    excess = -np.inf
+    if bounds is not None and len(bounds[1]):
+        R, lo, hi, weight = bounds
+        held = np.zeros(2 * len(lo), dtype=bool)
+        for _ in range(BOUND_PASSES):
+            r = R @ x
+            now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
+            if np.array_equal(now, held):
+                break
+            held = now
+            on = held[:len(lo)] | held[len(lo):]
+            Rh, wh = R[on], weight[on]
+            aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
+            x = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim)
+        r = R @ x
+        excess = float(max((r - hi).max(), (lo - r).max()))
+    return x[:n + 1], x[n + 1:N], excess
 
 
 def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
@@ -329,11 +517,14 @@ def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
 
 
 def sample_fractions(knots: list[float]) -> np.ndarray:
-    """The fractions of the swing (n * ZMP_SAMPLES,) at which :func:`zmp_spline` samples."""
+    """The fractions of the swing (n * ZMP_SAMPLES + 1,) at which :func:`zmp_spline`
+    samples: :data:`ZMP_SAMPLES` a piece from its start, and the last knot (every knot is a
+    sample, where a bound held at the samples around it would let the ZMP swing out)."""
     return _sample_fractions(tuple(knots))
 
 
 @lru_cache(maxsize=512)
 def _sample_fractions(knots: tuple[float, ...]) -> np.ndarray:
-    u = (np.arange(ZMP_SAMPLES) + 0.5) / ZMP_SAMPLES
-    return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])])
+    u = np.arange(ZMP_SAMPLES) / ZMP_SAMPLES
+    return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])]
+                          + [np.array([knots[-1]])])

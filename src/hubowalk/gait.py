@@ -79,7 +79,7 @@ import numpy as np
 from . import balance as bl
 from . import profiles as pr
 from .crossing import CrossingMethod, crossing, crossing_exists
-from .errors import LateStepError
+from .errors import HubowalkError, LateStepError
 from .plan import PelvisMode, Plan, Side, Step
 
 CHANNELS: tuple[str, ...] = tuple(
@@ -99,9 +99,17 @@ STOP_SWAY = 0.5
 #: a faster sway (a larger alpha_1) would otherwise stop within a few milliseconds
 STOP_DECEL = 4.0
 
+#: a balanced double support shorter than this (s) ends where its end accelerations put it
+SHORT_DSP = 0.05
+
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
 HEIGHT_FRACTION = 0.9283
+
+
+class InfeasibleStepError(HubowalkError):
+    """A step the balanced pelvis mode cannot make walkable: its modelled ZMP would leave
+    the support sole (:attr:`balance.BalanceModel.refuse_beyond`)."""
 
 
 @dataclass(frozen=True)
@@ -395,19 +403,117 @@ _SWAY_KNOTS = [0.0, 1.0 / 6.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 5.0 / 6.0, 1.0]
 def _zmp_pieces(knots: list[float], Ts: float, start: tuple[float, float, float | None],
                 end: tuple[float, float, float | None], positions: dict[int, float],
                 velocities: dict[int, float], gain: float | np.ndarray, tau2: float,
-                known: np.ndarray,
-                target: float
-                ) -> tuple[list[SubPiece], tuple[float, float, float], np.ndarray]:
+                known: np.ndarray, target: float,
+                bounds: Band | None = None,
+                end_speed_weight: float | None = None
+                ) -> tuple[list[SubPiece], tuple[float, float, float], np.ndarray, np.ndarray,
+                           float]:
     """Sub-pieces ``(tau_a, tau_b, coef)`` of :func:`balance.zmp_spline` over the swing's
-    ``knots`` (fractions of ``Ts``), the value, speed and acceleration at the last, and the
-    knot values (n+1,)."""
+    ``knots`` (fractions of ``Ts``), the value, speed and acceleration at the last, the
+    knot values and speeds (n+1,) each, and the excess of the worst bound."""
     d = [(b - a) * Ts for a, b in zip(knots[:-1], knots[1:])]
-    P, V = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2, known,
-                         target)
+    P, V, excess = bl.zmp_spline(knots, Ts, start, end, positions, velocities, gain, tau2,
+                                 known, target, bounds, end_speed_weight)
     pieces = [(knots[k], knots[k + 1], pr.hermite(P[k], P[k + 1], V[k], V[k + 1], d[k]))
               for k in range(len(d))]
     a_end = bl.end_acceleration(P[-2], V[-2], P[-1], V[-1], d[-1])
-    return pieces, (float(P[-1]), float(V[-1]), a_end), P
+    return pieces, (float(P[-1]), float(V[-1]), a_end), P, V, excess
+
+
+Band = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _band(rows: np.ndarray, lo: np.ndarray, hi: np.ndarray, weight: float,
+          offset: np.ndarray | float = 0.0) -> Band:
+    """``lo <= rows x + offset <= hi`` as :func:`balance.zmp_spline` takes it: rows (M, N),
+    lower and upper bounds and a weight per row (M,) each."""
+    return rows, lo - offset, hi - offset, np.full(len(rows), weight)
+
+
+def _stack(*bands: Band) -> Band:
+    return (np.vstack([b[0] for b in bands]), np.concatenate([b[1] for b in bands]),
+            np.concatenate([b[2] for b in bands]), np.concatenate([b[3] for b in bands]))
+
+
+def _cubic(p0: float, v0: float, p1: float, v1: float, d: float, u: np.ndarray) -> np.ndarray:
+    """The cubic from ``(p0, v0)`` to ``(p1, v1)`` over ``d`` seconds at ``u`` in [0, 1]."""
+    u2 = u * u
+    u3 = u2 * u
+    return ((2 * u3 - 3 * u2 + 1) * p0 + (3 * u2 - 2 * u3) * p1
+            + d * ((u3 - 2 * u2 + u) * v0 + (u3 - u2) * v1))
+
+
+@dataclass(frozen=True)
+class LegsAt:
+    """Both legs at the samples of a swing, support frame (:func:`legs_at`): for the
+    support and the swing leg, the point ``c`` (M,) each axis the pelvis point is measured
+    from (the ankle less the hip's offset, ``R(psi) (0, +-hip_offset)``), ``rho2`` (M,) the
+    horizontal reach squared left above the ankle, the swing ankle's yaw ``cos``, ``sin``
+    (M,) and the ankle roll's room ``tan(limit) r_z`` (M,)."""
+
+    cx: tuple[np.ndarray, np.ndarray]
+    cy: tuple[np.ndarray, np.ndarray]
+    rho2: tuple[np.ndarray, np.ndarray]
+    cos: tuple[np.ndarray, np.ndarray]
+    sin: tuple[np.ndarray, np.ndarray]
+    roll: tuple[np.ndarray, np.ndarray]
+
+
+def legs_at(fr: "StepFrame", step: Step, cfg: "GaitConfig", tau: np.ndarray) -> LegsAt:
+    """The legs' geometry at swing fractions ``tau`` (M,) that :func:`leg_bounds` needs.
+
+    For a leg with its ankle at ``a`` (yaw ``theta``, height ``z``), its hip at
+    ``p + R(psi) (0, +-hip_offset)`` (``psi`` the pelvis yaw, the mean of the ankles'), the
+    hip seen from the ankle is ``r = R(theta)^T (p - c)``, ``c = a - R(psi) (0,
+    +-hip_offset)``, and ``r_z = height - z``; the closed-form IK (:mod:`kinematics`) has
+    the ankle roll ``atan2(r_y, r_z)`` and the reach ``|r|``."""
+    bm = cfg.balance
+    w = pr.TWO_PI * tau
+    cyc = tau - np.sin(w) / pr.TWO_PI
+    phi = (fr.a_yaw - fr.s_yaw) + (fr.l_yaw - fr.a_yaw) * cyc        # swing ankle's yaw
+    sp, cp = np.sin(0.5 * phi), np.cos(0.5 * phi)
+    t = math.tan(bm.ankle_roll)
+    rz0 = cfg.height - cfg.ankle_height
+    rz1 = rz0 - step.lift * 0.5 * (1.0 - np.cos(w))
+    r2 = (cfg.reach - bm.reach_margin) ** 2
+    h_s, h_w = fr.sigma_s * bm.hip_offset, -fr.sigma_s * bm.hip_offset
+    ones = np.ones_like(tau)
+    return LegsAt(
+        cx=(h_s * sp, (fr.b + fr.f) * cyc - fr.b + h_w * sp),
+        cy=(-h_s * cp, fr.a_loc[1] + (fr.l_loc[1] - fr.a_loc[1]) * cyc - h_w * cp),
+        rho2=((r2 - rz0 * rz0) * ones, r2 - rz1 * rz1),
+        cos=(ones, np.cos(phi)), sin=(0.0 * ones, np.sin(phi)),
+        roll=(t * rz0 * ones, t * rz1))
+
+
+def leg_bounds(legs: LegsAt, other: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where the pelvis point may be along ``axis`` (0: x~, 1: y~; support frame) at the
+    samples of ``legs`` (:func:`legs_at`), given its other coordinate ``other`` (M,), for
+    both legs to reach their ankles within the ankle roll limit: ``(lo, hi)`` (M,) each::
+
+        |-sin(theta) (x - c_x) + cos(theta) (y - c_y)| <= tan(roll limit) r_z
+        (x - c_x)^2 + (y - c_y)^2 <= (reach - margin)^2 - r_z^2
+
+    the first only across (axis 1), both an interval in the coordinate sought.
+    """
+    lo = hi = None
+    for i in (0, 1):
+        cx, cy = legs.cx[i], legs.cy[i]
+        if axis == 1:
+            X = other - cx
+            half = np.sqrt(np.maximum(0.0, legs.rho2[i] - X * X))
+            s_ = legs.sin[i] * X
+            c = legs.cos[i]
+            lo_i = cy + np.maximum(-half, (s_ - legs.roll[i]) / c)
+            hi_i = cy + np.minimum(half, (s_ + legs.roll[i]) / c)
+        else:
+            Y = other - cy
+            half = np.sqrt(np.maximum(0.0, legs.rho2[i] - Y * Y))
+            lo_i, hi_i = cx - half, cx + half
+        lo = lo_i if lo is None else np.maximum(lo, lo_i)
+        hi = hi_i if hi is None else np.minimum(hi, hi_i)
+    assert lo is not None and hi is not None
+    return lo, hi
 
 
 def swing_ankle(fr: StepFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -447,6 +553,9 @@ class WalkGenerator:
         # how the state at the cursor was handed over: "balanced" (C2, by a balanced
         # double support or start), "jump" (no double support) or "paper"
         self._handover: Literal["balanced", "jump", "paper"] = "paper"
+        #: how far past the sole's edge (m) the model put the ZMP of the balanced swings so
+        #: far, at worst (negative: inside by that much)
+        self.worst_beyond = -math.inf
         # the balanced mode builds a double support with the step that follows it: the
         # swing's (frame, step, p2, v2, a2) wait here for it
         self._pending_dsp: tuple[StepFrame, Step, np.ndarray, np.ndarray, np.ndarray] | None \
@@ -823,6 +932,13 @@ class WalkGenerator:
         self._cursor = fr.t2 + D
 
     # ------------------------------------------------------------------ balanced mode
+    def _legs(self, step: Step) -> bl.LegLimits:
+        """The limits a steady ``step`` keeps (:class:`balance.LegLimits`)."""
+        cfg, bm = self.config, self.config.balance
+        return bl.LegLimits(height=cfg.height - cfg.ankle_height,
+                            reach=cfg.reach - bm.reach_margin, lift=step.lift,
+                            hip_offset=bm.hip_offset, tan_roll=math.tan(bm.ankle_roll))
+
     def _balanced_pelvis(self, fr: "StepFrame", step: Step, p1: np.ndarray, v1: np.ndarray,
                          a1: np.ndarray) -> tuple[list[SubPiece], list[SubPiece], float | None,
                                                   tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -842,14 +958,24 @@ class WalkGenerator:
           place that is at rest along stays still along;
         - y~ (eq. 4): ``P'(tm) = 0``, the whole y~ (the centre line's motion in a side step
           included), two more knots in each half; the sway ``P(tm)`` is what the ZMP wants,
-          pinned into :func:`balance.sway_limits` when outside it.
+          held within :func:`balance.sway_limits`.
 
-        The legs bound it at the knots: across, no further from the swing ankle than
-        :attr:`balance.BalanceModel.lateral_reach` (at most two knots pinned); along, no
-        further from it than the swing leg reaches (:attr:`GaitConfig.reach`, at that
-        instant's height, the hip a hip spacing across; one knot pinned). When the state
-        handed over has no acceleration to join (no double support before this step: there
-        the ZMP must jump from one sole to the other) the start acceleration is free.
+        **Bounds**, at every sample of the chains (:func:`balance.sample_fractions`, the
+        knots included), held by :func:`balance.zmp_spline`'s penalties: the modelled ZMP
+        inside the support sole less :attr:`balance.BalanceModel.zmp_margin`; both legs
+        within their reach and the ankle roll limit (:func:`leg_bounds`, the closed-form
+        IK's ``|r|`` and ``atan2(r_y, r_z)``: linear or an interval in one coordinate given
+        the other), weighted far above the ZMP's. x~ is solved first with y~ guessed (the
+        cubic from start to end), y~ with x~ as solved; when the reach bound along came
+        near, x~ again with y~ as solved. Where a double support follows, the end speed is
+        asked for, not imposed (:data:`balance.END_SPEED_WEIGHT`). When the state handed
+        over has no acceleration to join (no double support before this step: there the
+        ZMP must jump from one sole to the other) the start acceleration is free.
+
+        **Refusal:** when, with the legs within their limits, the model still puts the ZMP
+        further than :attr:`balance.BalanceModel.refuse_beyond` past the sole's edge, the
+        step is refused (:class:`InfeasibleStepError`, naming it) rather than planned off
+        the sole.
 
         Returns the x~ and y~ sub-pieces, t0 (None when the ankle does not pass), and the
         state ``(p, v, a)`` at t2 (world).
@@ -859,10 +985,10 @@ class WalkGenerator:
         sigma = fr.sigma_s
         mid1, mid2 = 0.5 * fr.a_loc[1], 0.5 * fr.l_loc[1]
         if self._handover == "jump":
-            a1 = np.array([bl.steady_x(fr.b, Ts, D, bm).a1,
-                           sigma * bl.steady_y(abs(mid1), Ts, D, bm).a1])
-        sx = bl.steady_x(fr.f, Ts, D, bm)
-        sy = bl.steady_y(abs(mid2), Ts, D, bm)
+            a1 = np.array([bl.steady_x(fr.b, Ts, D, bm, self._legs(step)).a1,
+                           sigma * bl.steady_y(abs(mid1), Ts, D, bm, self._legs(step)).a1])
+        sx = bl.steady_x(fr.f, Ts, D, bm, self._legs(step))
+        sy = bl.steady_y(abs(mid2), Ts, D, bm, self._legs(step))
         # x~: eq. (2)'s knot P(t0) = 0, the speeds chosen for C2 and the steady end
         t0: float | None = None
         tau0 = crossing(fr.b, fr.f, self.config.crossing) if crossing_exists(fr.b, fr.f) \
@@ -884,7 +1010,7 @@ class WalkGenerator:
         # of the double support that follows, so that a turn does not kink it)
         R_b = _rot(fr.th_b)
         m = 0.5 * (fr.s_xy + fr.l_xy)
-        p_end = fr.R.T @ (m + R_b @ np.array([-0.5 * sx.v1 * D, sigma * sy.e]) - fr.s_xy)
+        p_end = fr.R.T @ (m + R_b @ np.array([-(0.5 * fr.f + sx.p1), sigma * sy.e]) - fr.s_xy)
         v_end = fr.R.T @ R_b @ np.array([sx.v1, -sigma * sy.v1])
         a_start: list[float | None] = [None, None] if self._handover == "jump" \
             else [float(a1[0]), float(a1[1])]
@@ -901,32 +1027,13 @@ class WalkGenerator:
             = ((p1[0], v1[0], a_start[0]), (p_end[0], v_end[0], None), fixed_x, {})
         # the model's quadratic terms, linearised about the cubic from the start to the end
         gain = bm.gain_x + bm.quad_xs * sx_pos
-        x0 = bl.spline_values([0.0, 1.0], Ts, np.array([p1[0], p_end[0]]),
-                              np.array([v1[0], v_end[0]]), tx)
-        if fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
-                and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0:
-            # in place and at rest along: the pelvis stays (the swing leg's lift moves the
-            # ZMP a few mm, not worth a pelvis that rocks back and forth)
-            x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
-            x_end = (float(p1[0]), 0.0, 0.0)
-        else:
-            lin = (gain + 2.0 * bm.quad_xx * x0, bm.tau2_x, known_x - bm.quad_xx * x0 ** 2,
-                   bm.offset_x)
-            x_pieces, x_end, P = _zmp_pieces(knots_x, Ts, *args_x, *lin)
-            # the swing leg's reach: the pelvis no further behind (ahead of) the swing ankle
-            # than the leg reaches at that height with the hip a hip spacing across from it
-            kn = np.asarray(knots_x)
-            ank = (fr.b + fr.f) * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI) - fr.b
-            up = self.config.height - self.config.ankle_height \
-                - step.lift * 0.5 * (1.0 - np.cos(pr.TWO_PI * kn))
-            along = np.sqrt(np.maximum(0.0, (self.config.reach - 0.003) ** 2 - up ** 2
-                                       - (0.5 * self.config.foot_spacing) ** 2))
-            gap = np.abs(P - ank) - along
-            k = int(np.argmax(gap[1:-1])) + 1
-            if gap[k] > 0.0 and k not in fixed_x:
-                fixed_x = {**fixed_x, k: float(ank[k] + np.sign(P[k] - ank[k]) * along[k])}
-                args_x = (args_x[0], args_x[1], fixed_x, {})
-                x_pieces, x_end, _ = _zmp_pieces(knots_x, Ts, *args_x, *lin)
+        x0 = _cubic(p1[0], v1[0], p_end[0], v_end[0], Ts, tx)
+        val_x, acc_x = bl.chain_rows(knots_x, Ts)
+        lin_gain = gain + 2.0 * bm.quad_xx * x0
+        lin_known = known_x - bm.quad_xx * x0 ** 2
+        zmp_rows_x = lin_gain[:, None] * val_x - bm.tau2_x * acc_x
+        zx = _band(zmp_rows_x, np.full(len(tx), bm.zmp_margin - bm.sole_back),
+                   np.full(len(tx), bm.sole_front - bm.zmp_margin), bl.ZMP_WEIGHT, lin_known)
         # y~: eq. (4)'s knot P'(tm) = 0 (of the whole y~: the centre line moves in a side
         # step); the peak Sy = P(tm) what the ZMP wants, within balance.sway_limits
         knots_y = knots_x if tau0 == 0.5 else _SWAY_KNOTS   # the same pieces when they can
@@ -939,35 +1046,83 @@ class WalkGenerator:
         args = ((p1[1], v1[1], a_start[1]), (p_end[1], v_end[1], None))
         assert step.sway is not None  # a built Step has every derived key
         lo, hi = bl.sway_limits(step.sway)
-        # the swing ankle across at the knots, and the nearest the pelvis may come to the
-        # support side at each: no further from the swing ankle than the legs allow
-        kn = np.asarray(knots_y)
-        ank = fr.a_loc[1] + dy * (kn - np.sin(pr.TWO_PI * kn) / pr.TWO_PI)
-        cap = sigma * ank + bm.lateral_reach            # toward the support foot
-        fixed_y: dict[int, float] = {}
-        for _ in range(4):
-            try:
-                y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
-                                                 bm.gain_y, bm.tau2_y, known_y, 0.0)
-            except np.linalg.LinAlgError:    # the last knot pinned clashes: unpin it
-                if not fixed_y:
-                    raise
-                fixed_y.pop(next(reversed(fixed_y)))
-                y_pieces, y_end, P = _zmp_pieces(knots_y, Ts, *args, fixed_y, {3: 0.0},
-                                                 bm.gain_y, bm.tau2_y, known_y, 0.0)
+        val_y, acc_y = bl.chain_rows(knots_y, Ts)
+        zy = _band(bm.gain_y * val_y - bm.tau2_y * acc_y,
+                   np.full(len(ty), bm.zmp_margin - bm.sole_half_width),
+                   np.full(len(ty), bm.sole_half_width - bm.zmp_margin), bl.ZMP_WEIGHT,
+                   known_y)
+        # the sway sway = sigma P(tm) + d_m within [lo, hi]: a bound on the knot's value
+        km = knots_y.index(0.5)
+        row = np.zeros((1, len(val_y[0])))
+        row[0, km] = sigma
+        zs = _band(row, np.array([lo - d_m]), np.array([hi - d_m]), bl.ZMP_WEIGHT)
+        # the pelvis across, first guessed: the cubic from the start to the end
+        y_guess = _cubic(p1[1], v1[1], p_end[1], v_end[1], Ts, tx)
+        at_rest = fr.b == 0.0 and fr.f == 0.0 and v1[0] == 0.0 and v_end[0] == 0.0 \
+            and abs(p_end[0] - p1[0]) < 1e-12 and (a_start[0] or 0.0) == 0.0
+        soft_end = bl.END_SPEED_WEIGHT if D > 0.0 else None
+        legs_x = legs_at(fr, step, self.config, tx)
+        legs_y = legs_x if knots_y is knots_x else legs_at(fr, step, self.config, ty)
+        for _ in range(2):
+            if at_rest:
+                # in place and at rest along: the pelvis stays (the swing leg's lift moves
+                # the ZMP a few mm, not worth a pelvis that rocks back and forth)
+                x_pieces = [(0.0, 1.0, pr.constant(float(p1[0])))]
+                x_end = (float(p1[0]), 0.0, 0.0)
+                x_tx, x_ty = np.full(len(tx), float(p1[0])), np.full(len(ty), float(p1[0]))
+            else:
+                # the ZMP inside the sole, the legs within reach (the pelvis across as
+                # guessed), at the samples
+                lo_x, hi_x = leg_bounds(legs_x, y_guess, 0)
+                bounds_x = _stack(zx, _band(val_x, lo_x, hi_x, bl.LEG_WEIGHT))
+                x_pieces, x_end, Px, Vx, _ = _zmp_pieces(
+                    knots_x, Ts, *args_x, lin_gain, bm.tau2_x, lin_known, bm.offset_x,
+                    bounds_x, soft_end)
+                xs = np.concatenate([Px, Vx])
+                x_tx = val_x @ xs
+                x_ty = x_tx if knots_y is knots_x else \
+                    bl.spline_values(knots_x, Ts, Px, Vx, ty)
+            # across: the ZMP inside the sole, the sway in range, the legs within reach and
+            # their ankle roll limits (the pelvis along as just chosen), at the samples
+            lo_y, hi_y = leg_bounds(legs_y, x_ty, 1)
+            bounds_y = _stack(zy, zs, _band(val_y, lo_y, hi_y, bl.LEG_WEIGHT))
+            y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
+                                                     bm.gain_y, bm.tau2_y, known_y, 0.0,
+                                                     bounds_y, soft_end)
+            ys = np.concatenate([Py, Vy])
+            if at_rest or np.minimum(hi_x - x_tx, x_tx - lo_x).min() > 0.02:
                 break
-            q = sigma * P                                # toward the support foot
-            over = [k for k in range(1, len(kn) - 1) if k not in fixed_y and q[k] > cap[k]]
-            sway = q[3] + d_m                   # past the centre line, toward the support foot
-            if len(fixed_y) >= 2:               # the chain keeps free speeds
+            # the reach along was bounded with the pelvis across as guessed, and came near
+            # it: again with the one chosen, when that moves the bound
+            y_now = val_y @ ys if knots_y is knots_x else \
+                bl.spline_values(knots_y, Ts, Py, Vy, tx)
+            lo2, hi2 = leg_bounds(legs_x, y_now, 0)
+            if (x_tx - hi2).max() <= 1e-4 and (lo2 - x_tx).max() <= 1e-4:
                 break
-            if 3 not in fixed_y and not lo <= sway <= hi:
-                fixed_y[3] = sigma * (min(max(sway, lo), hi) - d_m)
-            elif not over:
-                break
-            else:                               # the worst knot first
-                k = max(over, key=lambda j: q[j] - cap[j])
-                fixed_y[k] = sigma * cap[k]
+            y_guess = y_now
+        # what the model says of the result: refuse a step whose ZMP it puts off the sole
+        z_y = zy[0] @ ys
+        beyond = float(max((z_y - zy[2]).max(), (zy[1] - z_y).max()))
+        axis = "across"
+        if not at_rest:
+            # along, the model itself (not linearised): its quadratic terms at the chain
+            p_s, a_s = val_x @ xs, acc_x @ xs
+            z_s = gain * p_s + bm.quad_xx * p_s ** 2 - bm.tau2_x * a_s + known_x
+            bx_ = float(max((z_s - (bm.sole_front - bm.zmp_margin)).max(),
+                            ((bm.zmp_margin - bm.sole_back) - z_s).max()))
+            if bx_ > beyond:
+                beyond, axis = bx_, "along"
+        beyond -= bm.zmp_margin
+        self.worst_beyond = max(self.worst_beyond, beyond)
+        if beyond > bm.refuse_beyond:
+            raise InfeasibleStepError(
+                f"step {fr.index} ({fr.swing} swing, t = {fr.t1:.3f} s): the balanced pelvis "
+                f"cannot keep the ZMP on the support sole ({axis} it would be "
+                f"{beyond * 1000:.0f} mm past its edge, with the legs within their limits): "
+                f"a {step.period:.3g} s step of stride {step.stride:.3g} m, side "
+                f"{step.side:.3g} m after a stride of {fr.b:.3g} m; shorten the stride or the "
+                "side step, or "
+                "bring the period nearer the steps around it")
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
@@ -1002,8 +1157,9 @@ class WalkGenerator:
             (following.pelvis or self.config.pelvis) == "balanced" else step
         Tn = nxt.swing_time
         b_next = fr.f
-        sx = bl.steady_x(b_next, Tn, D, bm)   # what takes the pelvis over the new ankle
-        sy = bl.steady_y(half, Tn, D, bm)
+        legs = self._legs(nxt)
+        sx = bl.steady_x(b_next, Tn, D, bm, legs)   # what takes the pelvis over the new ankle
+        sy = bl.steady_y(half, Tn, D, bm, legs)
         # in the frame at the midpoint of the feet, along the heading and toward the new
         # support: speeds moved toward the steady ones as far as the double support allows
         q2 = R_l.T @ (p2 - m) * np.array([1.0, toward])
@@ -1011,6 +1167,18 @@ class WalkGenerator:
         lam = min(1.0, D / bl.ADAPT_TIME)
         w3 = w2 + lam * (np.array([sx.v1, sy.v1]) - w2)
         q3 = q2 + 0.5 * D * (w2 + w3)
+        if D < SHORT_DSP:
+            # a short double support: the end position the speeds and the accelerations at
+            # both ends make (the trapezoid rule's end correction D^2/12 (a2 - a3)); one a few
+            # micrometres off would swing the pelvis by metres per second squared inside it
+            a2_l = R_l.T @ a2 * np.array([1.0, toward])
+            for _ in range(2):
+                a3_l = np.array(bl.liftoff_acceleration(q3[0] - 0.5 * b_next, b_next,
+                                                        half - q3[1], half, nxt.lift, Tn, bm))
+                q3 = q2 + 0.5 * D * (w2 + w3) + D * D / 12.0 * (a2_l - a3_l)
+        # both hips within the stance reach of their ankles at lift-off (b_next/2 each way)
+        stance = legs.stance
+        q3[0] = min(max(q3[0], 0.5 * abs(b_next) - stance), stance - 0.5 * abs(b_next))
         ax, ay = bl.liftoff_acceleration(q3[0] - 0.5 * b_next, b_next, half - q3[1], half,
                                          nxt.lift, Tn, bm)
         p3 = m + R_l @ (q3 * np.array([1.0, toward]))
@@ -1043,7 +1211,8 @@ class WalkGenerator:
         D = first.dsp_time
         Ds = min(D, T / 3.0)                 # a short start shortens its parts
         h = min(0.5 * first.swing_time, 0.5 * (T - Ds))
-        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance)
+        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance,
+                         self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4))
         half = pr.hermite(sg * sy.sway, sg * sy.e, 0.0, -sg * sy.v1, h)
@@ -1085,13 +1254,14 @@ class WalkGenerator:
         x_end = p_loc[0] + v_loc[0] * T / 3.0
         h = 0.5 * last.swing_time
         half = 0.5 * float(np.hypot(*(np.array(rec.landing[:2]) - np.array(rec.support[:2]))))
-        sy = bl.steady_y(half, last.swing_time, last.dsp_time, cfg.balance)
+        sy = bl.steady_y(half, last.swing_time, last.dsp_time, cfg.balance, self._legs(last))
         toward = math.copysign(1.0, v_loc[1]) if v_loc[1] != 0.0 else 0.0
         if self._handover == "jump":
             # no double support before: the acceleration jumps at landing anyway, so the stop
             # starts with the steady one (the ZMP moving onto the landing foot), not the end
             # of a swing that expected another
-            a_loc = np.array([bl.steady_x(rec.f, last.swing_time, 0.0, cfg.balance).a1,
+            a_loc = np.array([bl.steady_x(rec.f, last.swing_time, 0.0, cfg.balance,
+                                          self._legs(last)).a1,
                               toward * sy.a1])
         Tb = min(h, 0.6 * T)
         Ta = T - Tb
