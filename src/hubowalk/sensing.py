@@ -93,6 +93,7 @@ class Sensors:
         self.min_load = ZMP_LOAD_FRACTION * (9.81 * model.mass)
         self._feet = tuple((s, self.ft_force[s], self.ft_torque[s], self.ft_site[s],
                             self.ft_depth[s]) for s in SIDES)
+        self._d = None                  # the MjData whose array views are kept (_bind)
 
     def wrench(self, d, side: Side) -> tuple[float, float, float, float, float, float]:
         """The ground's wrench on the foot at the F/T sensor, in the sensor frame
@@ -101,22 +102,31 @@ class Sensors:
         a, b = self.ft_force[side], self.ft_torque[side]
         return (-sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1], -sd[b + 2])
 
+    def _bind(self, d) -> None:
+        """Keep views of ``d``'s arrays: they share its memory for as long as it lives, and
+        taking them anew costs more than the reading itself."""
+        self._d = d
+        self._sd, self._qpos = d.sensordata, d.qpos
+        self._site_xmat, self._site_xpos = d.site_xmat, d.site_xpos
+
     def read(self, d, r: Reading) -> Reading:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
+        if d is not self._d:
+            self._bind(d)
         zx = zy = 0.0
         fz_total = 0.0
-        sd = d.sensordata
+        # Python floats from here on: the arithmetic is the same IEEE double, 3x faster
+        sd = self._sd.tolist()
+        wrench, touching = r.wrench, r.touching
+        contact, min_load = self.contact_force, self.min_load
         for s, a, b, sid, dd in self._feet:
-            # Python floats from here on: the arithmetic is the same IEEE double, 3x faster
-            f0, f1, f2 = sd[a:a + 3].tolist()
-            t0, t1, t2 = sd[b:b + 3].tolist()
-            fx, fy, fz, tx, ty = -f0, -f1, -f2, -t0, -t1
-            r.wrench[s] = (fx, fy, fz, tx, ty, -t2)
-            r.touching[s] = fz > self.contact_force
-            if fz > self.min_load:
+            fx, fy, fz, tx, ty = -sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1]
+            wrench[s] = (fx, fy, fz, tx, ty, -sd[b + 2])
+            touching[s] = fz > contact
+            if fz > min_load:
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                R = d.site_xmat[sid].tolist()
-                sp = d.site_xpos[sid].tolist()
+                R = self._site_xmat[sid].tolist()
+                sp = self._site_xpos[sid].tolist()
                 wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd
                 wy = sp[1] + R[3] * px + R[4] * py - R[5] * dd
                 zx += wx * fz
@@ -127,11 +137,12 @@ class Sensors:
             r.zmp_y = zy / fz_total
         else:
             r.zmp_x = r.zmp_y = math.nan
-        q = d.qpos[:7].tolist()
+        q = self._qpos[:7].tolist()
         r.pelvis = q[:3]
         r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
         r.tilt = quat_tilt(q[4], q[5])
-        r.gyro = sd[self.gyro:self.gyro + 3].tolist()
+        g = self.gyro
+        r.gyro = sd[g:g + 3]
         return r
 
     def ground_height(self, d, side: Side, ankle_height: float) -> float:
