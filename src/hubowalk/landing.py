@@ -118,11 +118,13 @@ class LandingScheduler:
             found = 0.0
         self.offset[side] = self.offset_from[side] = found
 
-    def update(self, d, reading: Reading, ref: np.ndarray) -> None:
+    def update(self, d, reading: Reading, ref: np.ndarray) -> list[float]:
         """One control period: sample the generator at the schedule time into ``ref`` (12,),
-        check a due landing, run a hold, and add each foot's ground offset to ``ref``."""
+        check a due landing, run a hold, and add each foot's ground offset to ``ref``.
+        Returns the same 12 values as Python floats (the arithmetic is done on them: the same
+        IEEE doubles as numpy's, without numpy's cost per element)."""
         gen, touching, timing = self.gen, reading.touching, self.timing
-        ref[:] = gen.sample(self.t_sched)
+        r = gen.sample(self.t_sched).tolist()
         if self.pending and gen.queued == 0:
             gen.push(self.pending.pop(0))
         records = gen.records
@@ -143,7 +145,7 @@ class LandingScheduler:
                 # soft maximum of an early touch-down had not quite reached the bump's top; a
                 # sole over a pit's edge stands lower) goes over the soft landing, never in
                 # one jump
-                gap = self._last_z[rec.swing] - (ref[ANKLE_CHANNEL[rec.swing] + 2]
+                gap = self._last_z[rec.swing] - (r[ANKLE_CHANNEL[rec.swing] + 2]
                                                  + self.offset[rec.swing])
                 if math.isfinite(gap) and gap != 0.0:
                     self.soft[rec.swing] = [gap, 0.0]
@@ -183,7 +185,7 @@ class LandingScheduler:
                 self.offset[s] = self.offset_from[s] * (1.0 - blend)
             elif swing != s:
                 self.offset_from[s] = self.offset[s]
-            ref[z] += self.offset[s]
+            r[z] += self.offset[s]
             if lifted:
                 if self.lifted[s] != k and not touching[s] and \
                         reading.wrench[s][2] < LIFT_FORCE:
@@ -206,19 +208,21 @@ class LandingScheduler:
                                              "its swing"))
                 early = self.early[s]
                 if early is not None:
-                    ref[z] = _soft_max(ref[z], self.ankle_height + early, EARLY_SMOOTH)
+                    r[z] = _soft_max(r[z], self.ankle_height + early, EARLY_SMOOTH)
             soft = self.soft[s]
             if soft is not None:
                 v = min(soft[1] / SOFT_LANDING, 1.0)
-                ref[z] += soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
+                r[z] += soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
                 soft[1] += self.dt
                 if v >= 1.0:
                     self.soft[s] = None
         if timing.holding:
-            ref[ANKLE_CHANNEL[records[self.last_checked].swing] + 2] -= timing.reach
+            r[ANKLE_CHANNEL[records[self.last_checked].swing] + 2] -= timing.reach
         for s, z in _ANKLE_Z:
-            self._last_z[s] = ref[z]
+            self._last_z[s] = r[z]
         self.at_rest = gen.stopped and t >= gen.end_time - 1e-9
+        ref[:] = r
+        return r
 
     def support(self, side: str) -> bool:
         """This foot supports: the schedule says so, or it touched down early on a bump, or it
