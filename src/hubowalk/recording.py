@@ -12,6 +12,7 @@ Rows hold the state at the start of a control period and the commands sent in it
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -29,24 +30,51 @@ FULL = SUMMARY + ("qpos", "jpos", "jvel", "jeff", "cmd", "imu", "ctrl", "zmpoff"
 
 @dataclass
 class SimLog:
-    """The recorded arrays, one row per control period (``log["pelvis"]``: (n, 6))."""
+    """The recorded arrays, one row per control period (``log["pelvis"]``: (n, 6)).
+
+    The arrays named in ``allocate(..., joined=...)`` are column ranges (views) of one matrix,
+    ``block`` (cap, their total width), in that order: a row of them is written in one
+    assignment (the per-tick path of :class:`Recorder`)."""
 
     n: int = 0
     cap: int = 0
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    block: np.ndarray | None = None
+    #: (key, first column, width) of each array that is a view of ``block``
+    joined: tuple[tuple[str, int, int], ...] = ()
 
-    def allocate(self, cap: int, widths: dict[str, int]) -> None:
+    def allocate(self, cap: int, widths: dict[str, int], joined: tuple[str, ...] = ()) -> None:
         self.cap = cap
-        self.arrays = {k: np.full((cap, w), np.nan) for k, w in widths.items()}
+        self.arrays = {k: np.full((cap, w), np.nan) for k, w in widths.items()
+                       if k not in joined}
+        spans, a = [], 0
+        for k in joined:
+            spans.append((k, a, widths[k]))
+            a += widths[k]
+        self.joined = tuple(spans)
+        self.block = np.full((cap, a), np.nan) if joined else None
+        self._views()
+
+    def _views(self) -> None:
+        if self.block is not None:
+            for k, a, w in self.joined:
+                self.arrays[k] = self.block[:, a:a + w]
 
     def row(self) -> int:
         """The index of a new row (the arrays double when full)."""
         if self.n == self.cap:
             self.cap = max(2 * self.cap, 16)
+            views = {k for k, _, _ in self.joined} if self.block is not None else set()
             for k, a in self.arrays.items():
-                b = np.full((self.cap, a.shape[1]), np.nan)
-                b[:self.n] = a[:self.n]
-                self.arrays[k] = b
+                if k not in views:
+                    b = np.full((self.cap, a.shape[1]), np.nan)
+                    b[:self.n] = a[:self.n]
+                    self.arrays[k] = b
+            if self.block is not None:
+                b = np.full((self.cap, self.block.shape[1]), np.nan)
+                b[:self.n] = self.block[:self.n]
+                self.block = b
+                self._views()
         self.n += 1
         return self.n - 1
 
@@ -61,7 +89,8 @@ class Recorder:
     """Writes one row per control period into a :class:`SimLog` (see the module doc).
 
     ``sim`` is the :class:`~hubowalk.simulate.Simulator` (its index tables), ``controllers``
-    the controllers by name (their outputs fill the ``ctrl`` columns)."""
+    the controllers by name (their outputs fill the ``ctrl`` columns). The :data:`SUMMARY`
+    arrays are one block, written in one assignment a row."""
 
     def __init__(self, sim, cap: int, level: LogLevel, controllers: dict) -> None:
         m = sim.mj
@@ -73,37 +102,41 @@ class Recorder:
         keys = FULL if level == "full" else SUMMARY
         self.full = level == "full"
         self.log = SimLog()
-        self.log.allocate(cap, {k: widths[k] for k in keys})
+        self.log.allocate(cap, {k: widths[k] for k in keys}, joined=SUMMARY)
         self.sim = sim
-        self.ankle_body = sim.sensors.ankle_body
+        self.ankle_left, self.ankle_right = (sim.sensors.ankle_body[s] for s in ("left", "right"))
         self.gyro, self.accel = sim.sensors.gyro, sim.sensors.accel
         self.damping = controllers["damping"].ankles
         self.landing = controllers["landing_orientation"].ankles
         self.zmp = controllers["zmp"].zmp
         self.tilt = 0.0
+        self._d = None                  # the MjData whose xpos view is kept
 
     def record(self, d, reading, schedule, ref) -> float:
-        """Append the row of this control period; returns the torso tilt (rad)."""
+        """Append the row of this control period (``ref``: the 12 references, a sequence);
+        returns the torso tilt (rad)."""
+        if d is not self._d:
+            self._d, self._xpos = d, d.xpos
         log = self.log
         r = log.row()
-        A = log.arrays
-        A["t"][r, 0] = d.time
-        A["sched"][r, 0] = schedule.t_sched
-        x, y, z = reading.pelvis
+        xpos = self._xpos
         self.tilt = tilt = reading.tilt
-        A["tilt"][r, 0] = tilt
-        A["ankle_left"][r] = d.xpos[self.ankle_body["left"]]
-        A["ankle_right"][r] = d.xpos[self.ankle_body["right"]]
-        A["ft_left"][r] = reading.wrench["left"]
-        A["ft_right"][r] = reading.wrench["right"]
-        A["zmp"][r, 0], A["zmp"][r, 1] = reading.zmp_x, reading.zmp_y
-        A["ref"][r] = ref          # the ZMP controller's offset is in "zmpoff"
         swing = schedule.swing
-        A["support"][r, 0] = 0 if swing is None else (1 if swing == "right" else 2)
+        nan = math.nan
+        x, y, z = reading.pelvis
+        if self.full:
+            att = (reading.roll, reading.pitch, reading.yaw)
+        else:
+            att = (nan, nan, nan)       # the summary needs no attitude but the tilt
+        w = reading.wrench
+        # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
+        log.block[r] = (d.time, schedule.t_sched, x, y, z, *att, tilt,
+                        *xpos[self.ankle_left].tolist(), *xpos[self.ankle_right].tolist(),
+                        *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
+                        0 if swing is None else (1 if swing == "right" else 2))
         if not self.full:
-            A["pelvis"][r, :3] = (x, y, z)     # the summary needs no attitude but the tilt
             return tilt
-        A["pelvis"][r] = (x, y, z, reading.roll, reading.pitch, reading.yaw)
+        A = log.arrays
         sim = self.sim
         qp = d.qpos
         A["qpos"][r] = qp
