@@ -19,6 +19,7 @@ A simulation is a deterministic function of its plan, terrain, seed and options.
 from __future__ import annotations
 
 import math
+import operator
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,7 +53,7 @@ from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
-from .sides import SIDES, Side
+from .sides import SIDES
 from .simscene import build_scene, footholds, ground_under, random_course
 from .terrain import Bump
 
@@ -148,10 +149,6 @@ class SimResult:
                 "realtime": self.sim_time / self.wall_time if self.wall_time else math.inf}
 
 
-
-
-#: each leg and the first of its ankle's channels in the generator's 12
-_LEG_CHANNELS: tuple[tuple[Side, int], ...] = (("left", LEFT), ("right", RIGHT))
 
 
 def _scene_for(model: RobotModel) -> str:
@@ -269,9 +266,14 @@ class Simulator:
         reading = Reading()
         ref = np.empty(12)
         tick = Tick(d, reading, schedule, ref, dt)
-        q_cmd = np.empty(12)                         # (12,) left leg, then right leg
-        q_leg = {"left": q_cmd[:6], "right": q_cmd[6:]}
-        act_perm = np.array([(0 if s == "left" else 6) + k for s, k in self.act_map])
+        # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
+        q_l, q_r = [0.0] * 6, [0.0] * 6
+        legs_ik = (("left", LEFT, q_l), ("right", RIGHT, q_r))
+        # the 12 commands (left leg, then right) in the actuators' order
+        act_order = operator.itemgetter(*[(0 if s == "left" else 6) + k
+                                          for s, k in self.act_map])
+        ankle_roll, ankle_pitch = tick.ankle_roll, tick.ankle_pitch
+        sensors, cos, sin = self.sensors, math.cos, math.sin
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -297,39 +299,38 @@ class Simulator:
         t0_wall = last_report = wallclock.perf_counter()
         try:
             while True:
-                self.sensors.read(d, reading)
-                schedule.update(d, reading, ref)
+                sensors.read(d, reading)
+                r = schedule.update(d, reading, ref)     # ref (12,), and as Python floats
                 # pelvis stage, inverse kinematics, ankle stage
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
-                r = ref.tolist()              # Python floats: same arithmetic, faster
                 yaw = r[PELVIS + 3]
-                c_, s_ = math.cos(yaw), math.sin(yaw)
+                c_, s_ = cos(yaw), sin(yaw)
                 Rz[0][0], Rz[0][1], Rz[1][0], Rz[1][1] = c_, -s_, s_, c_
                 p_pel[0] = r[PELVIS] + tick.pelvis_dx
                 p_pel[1] = r[PELVIS + 1] + tick.pelvis_dy
                 p_pel[2] = r[PELVIS + 2]
-                for s, base in _LEG_CHANNELS:
+                for s, base, q_s in legs_ik:
                     ya = r[base + 3]
-                    ca, sa = math.cos(ya), math.sin(ya)
+                    ca, sa = cos(ya), sin(ya)
                     Ra[0][0], Ra[0][1], Ra[1][0], Ra[1][1] = ca, -sa, sa, ca
                     p_ank[0], p_ank[1], p_ank[2] = r[base], r[base + 1], r[base + 2]
-                    leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_leg[s])
-                    tick.ankle_roll[s] = tick.ankle_pitch[s] = 0.0
+                    leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_s)
+                ankle_roll["left"] = ankle_pitch["left"] = 0.0
+                ankle_roll["right"] = ankle_pitch["right"] = 0.0
                 for c in ankle_stage:
                     c.update(tick)
-                roll, pitch = tick.ankle_roll, tick.ankle_pitch
-                q_cmd[5] += roll["left"]
-                q_cmd[4] += pitch["left"]
-                q_cmd[11] += roll["right"]
-                q_cmd[10] += pitch["right"]
-                np.take(q_cmd, act_perm, out=ctrl)
+                q_l[5] += ankle_roll["left"]
+                q_l[4] += ankle_pitch["left"]
+                q_r[5] += ankle_roll["right"]
+                q_r[4] += ankle_pitch["right"]
+                ctrl[:] = act_order(q_l + q_r)
 
-                tilt = recorder.record(d, reading, schedule, ref)
+                tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
                 steps_done = schedule.checked
-                fall = falls.check(d.time, tilt, d.qpos[2], schedule.step)
+                fall = falls.check(d.time, tilt, reading.pelvis[2], schedule.step)
                 if fall is not None:
                     fell = True
                     cause = fall_cause(events, d.time, reading.roll, reading.pitch)
