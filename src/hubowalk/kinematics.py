@@ -104,15 +104,20 @@ def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
     """
     acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
     L1, L2 = leg.thigh, leg.shank
-    Rp, Ra = pelvis_rot, ankle_rot
+    # every element once into a local: the arithmetic below is the closed form term by term,
+    # in the same order (so the same bits), without a subscript per use
+    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = pelvis_rot
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = ankle_rot
+    px, py, pz = pelvis_pos
+    ax, ay, az = ankle_pos
     hx, hy, hz = leg.hip
     # hip in the world, then r = Ra^T (hip - ankle)
-    wx = pelvis_pos[0] + Rp[0][0] * hx + Rp[0][1] * hy + Rp[0][2] * hz - ankle_pos[0]
-    wy = pelvis_pos[1] + Rp[1][0] * hx + Rp[1][1] * hy + Rp[1][2] * hz - ankle_pos[1]
-    wz = pelvis_pos[2] + Rp[2][0] * hx + Rp[2][1] * hy + Rp[2][2] * hz - ankle_pos[2]
-    rx = Ra[0][0] * wx + Ra[1][0] * wy + Ra[2][0] * wz
-    ry = Ra[0][1] * wx + Ra[1][1] * wy + Ra[2][1] * wz
-    rz = Ra[0][2] * wx + Ra[1][2] * wy + Ra[2][2] * wz
+    wx = px + p00 * hx + p01 * hy + p02 * hz - ax
+    wy = py + p10 * hx + p11 * hy + p12 * hz - ay
+    wz = pz + p20 * hx + p21 * hy + p22 * hz - az
+    rx = a00 * wx + a10 * wy + a20 * wz
+    ry = a01 * wx + a11 * wy + a21 * wz
+    rz = a02 * wx + a12 * wy + a22 * wz
     C2 = rx * rx + ry * ry + rz * rz
     C = sqrt(C2)
     c4 = (C2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
@@ -128,22 +133,22 @@ def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
     b00, b01, b02 = ca, 0.0, sa
     b10, b11, b12 = -s6 * sa, c6, s6 * ca
     b20, b21, b22 = -c6 * sa, -s6, c6 * ca
-    # N = Ra B (columns N0, N1, N2); M = Rp^T N
-    Ra0, Ra1, Ra2 = Ra[0], Ra[1], Ra[2]
-    N0 = (Ra0[0] * b00 + Ra0[1] * b10 + Ra0[2] * b20,
-          Ra1[0] * b00 + Ra1[1] * b10 + Ra1[2] * b20,
-          Ra2[0] * b00 + Ra2[1] * b10 + Ra2[2] * b20)
-    N1 = (Ra0[0] * b01 + Ra0[1] * b11 + Ra0[2] * b21,
-          Ra1[0] * b01 + Ra1[1] * b11 + Ra1[2] * b21,
-          Ra2[0] * b01 + Ra2[1] * b11 + Ra2[2] * b21)
-    N2 = (Ra0[0] * b02 + Ra0[1] * b12 + Ra0[2] * b22,
-          Ra1[0] * b02 + Ra1[1] * b12 + Ra1[2] * b22,
-          Ra2[0] * b02 + Ra2[1] * b12 + Ra2[2] * b22)
-    M01 = Rp[0][0] * N1[0] + Rp[1][0] * N1[1] + Rp[2][0] * N1[2]
-    M11 = Rp[0][1] * N1[0] + Rp[1][1] * N1[1] + Rp[2][1] * N1[2]
-    M21 = Rp[0][2] * N1[0] + Rp[1][2] * N1[1] + Rp[2][2] * N1[2]
-    M20 = Rp[0][2] * N0[0] + Rp[1][2] * N0[1] + Rp[2][2] * N0[2]
-    M22 = Rp[0][2] * N2[0] + Rp[1][2] * N2[1] + Rp[2][2] * N2[2]
+    # N = Ra B (columns N0, N1, N2; the products by b01 = 0 stay: they set the sign of a
+    # zero); M = Rp^T N
+    n00 = a00 * b00 + a01 * b10 + a02 * b20
+    n01 = a10 * b00 + a11 * b10 + a12 * b20
+    n02 = a20 * b00 + a21 * b10 + a22 * b20
+    n10 = a00 * b01 + a01 * b11 + a02 * b21
+    n11 = a10 * b01 + a11 * b11 + a12 * b21
+    n12 = a20 * b01 + a21 * b11 + a22 * b21
+    n20 = a00 * b02 + a01 * b12 + a02 * b22
+    n21 = a10 * b02 + a11 * b12 + a12 * b22
+    n22 = a20 * b02 + a21 * b12 + a22 * b22
+    M01 = p00 * n10 + p10 * n11 + p20 * n12
+    M11 = p01 * n10 + p11 * n11 + p21 * n12
+    M21 = p02 * n10 + p12 * n11 + p22 * n12
+    M20 = p02 * n00 + p12 * n01 + p22 * n02
+    M22 = p02 * n20 + p12 * n21 + p22 * n22
     out[0] = atan2(-M01, M11)
     out[1] = atan2(M21, sqrt(M01 * M01 + M11 * M11))
     out[2] = atan2(-M20, M22)
