@@ -150,8 +150,10 @@ class Sensors:
         points (so a tilted foot does not read as a bump); the ankle point's height less the
         ankle's height above the sole when there is no contact."""
         geoms = self.sole_geoms[side]
-        zs = [d.contact[i].pos[2] for i in range(d.ncon)
-              if d.contact[i].geom1 in geoms or d.contact[i].geom2 in geoms]
+        n = d.ncon
+        c = d.contact                   # all contacts' fields as arrays, (ncon, ...)
+        g1, g2, z = c.geom1[:n].tolist(), c.geom2[:n].tolist(), c.pos[:n, 2].tolist()
+        zs = [z[i] for i in range(n) if g1[i] in geoms or g2[i] in geoms]
         if zs:
             return float(sum(zs) / len(zs))
         return float(d.xpos[self.ankle_body[side]][2]) - ankle_height
