@@ -174,6 +174,7 @@ class LandingScheduler:
                                              text))
         _, k, swing = gen.swing_at(t)
         self.swing, self.step = swing, k
+        offset, offset_from, softs = self.offset, self.offset_from, self.soft
         for s, z in _ANKLE_Z:
             lifted = swing == s and k >= self.checked     # lifted, not yet landed
             if lifted:
@@ -182,10 +183,10 @@ class LandingScheduler:
                 # back to the plan's height over the first part of the swing
                 v = min(max(u / OFFSET_BLEND, 0.0), 1.0)
                 blend = v - math.sin(2 * math.pi * v) / (2 * math.pi)
-                self.offset[s] = self.offset_from[s] * (1.0 - blend)
+                offset[s] = offset_from[s] * (1.0 - blend)
             elif swing != s:
-                self.offset_from[s] = self.offset[s]
-            r[z] += self.offset[s]
+                offset_from[s] = offset[s]
+            r[z] += offset[s]
             if lifted:
                 if self.lifted[s] != k and not touching[s] and \
                         reading.wrench[s][2] < LIFT_FORCE:
@@ -209,13 +210,13 @@ class LandingScheduler:
                 early = self.early[s]
                 if early is not None:
                     r[z] = _soft_max(r[z], self.ankle_height + early, EARLY_SMOOTH)
-            soft = self.soft[s]
+            soft = softs[s]
             if soft is not None:
                 v = min(soft[1] / SOFT_LANDING, 1.0)
                 r[z] += soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
                 soft[1] += self.dt
                 if v >= 1.0:
-                    self.soft[s] = None
+                    softs[s] = None
         if timing.holding:
             r[ANKLE_CHANNEL[records[self.last_checked].swing] + 2] -= timing.reach
         for s, z in _ANKLE_Z:
