@@ -197,7 +197,9 @@ class Simulator:
         self.passive_stiff = np.array([m.jnt_stiffness[joint(n)] for n in self.joint_names])
         self.legs = model.legs
 
-    def _initial_state(self) -> None:
+    def _initial_state(self, soles: dict[str, np.ndarray] | None = None) -> None:
+        """Set the robot down on its course in the plan's first pose (``soles``: each sole's
+        polygon, :meth:`RobotModel.sole_polygon`, if already at hand)."""
         mujoco = self.mujoco
         gen = WalkGenerator(self.config)
         gen.push(self.plan.steps[0])
@@ -205,7 +207,7 @@ class Simulator:
         # the robot is set down on its course: each foot on the ground under its sole
         self.start_ground = {}
         for side, base in (("left", LEFT), ("right", RIGHT)):
-            P = self.model.sole_polygon(side)
+            P = soles[side] if soles is not None else self.model.sole_polygon(side)
             sole = (float(P[:, 0].max()), float(-P[:, 0].min()),
                     float(P[:, 1].max() - P[:, 1].min()))
             h = ground_under(self.terrain, float(pos[0, base]), float(pos[0, base + 1]),
@@ -246,7 +248,8 @@ class Simulator:
         its log rows that are new and complete (measured margins included): the hook of a
         log written as the run goes (:class:`hubowalk.simlog.SimStream`)."""
         mujoco, m, d, opt = self.mujoco, self.mj, self.data, self.options
-        self._initial_state()
+        soles = {s: self.model.sole_polygon(s) for s in SIDES}    # (M, 2) each, once a run
+        self._initial_state(soles)
         steps = list(self.plan.steps)
         gen = WalkGenerator(self.config)
         gen.push(steps[0])
@@ -283,7 +286,7 @@ class Simulator:
         complete = steps_done = 0
         events.append(Event(0.0, "start", -1, f"{len(steps)} steps; controllers: " + (
             ", ".join(c for c in CONTROLLERS if opt.enabled(c)) or "none")))
-        margins = MarginMeter({s: self.model.sole_polygon(s) for s in SIDES},
+        margins = MarginMeter(soles,
                               opt.timing_gains.contact_force, LEFT + 3, RIGHT + 3)
         chunk_rows = max(1, int(round(chunk_time / dt)))
         chunked = 0                                  # rows handed to on_chunk so far
