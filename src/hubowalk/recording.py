@@ -110,16 +110,15 @@ class Recorder:
         self.landing = controllers["landing_orientation"].ankles
         self.zmp = controllers["zmp"].zmp
         self.tilt = 0.0
-        self._d = None                  # the MjData whose xpos view is kept
+        self._d = None                  # the MjData whose views are kept
 
     def record(self, d, reading, schedule, ref) -> float:
         """Append the row of this control period (``ref``: the 12 references, a sequence);
         returns the torso tilt (rad)."""
-        if d is not self._d:
-            self._d, self._xpos = d, d.xpos
+        if d is not self._d:            # views of the ankles' positions (3,) each
+            self._d, self._al, self._ar = d, d.xpos[self.ankle_left], d.xpos[self.ankle_right]
         log = self.log
         r = log.row()
-        xpos = self._xpos
         self.tilt = tilt = reading.tilt
         swing = schedule.swing
         nan = math.nan
@@ -131,7 +130,7 @@ class Recorder:
         w = reading.wrench
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
         log.block[r] = (d.time, schedule.t_sched, x, y, z, *att, tilt,
-                        *xpos[self.ankle_left].tolist(), *xpos[self.ankle_right].tolist(),
+                        *self._al.tolist(), *self._ar.tolist(),
                         *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
                         0 if swing is None else (1 if swing == "right" else 2))
         if not self.full:

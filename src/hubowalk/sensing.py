@@ -106,8 +106,11 @@ class Sensors:
         """Keep views of ``d``'s arrays: they share its memory for as long as it lives, and
         taking them anew costs more than the reading itself."""
         self._d = d
-        self._sd, self._qpos = d.sensordata, d.qpos
-        self._site_xmat, self._site_xpos = d.site_xmat, d.site_xpos
+        self._sd, self._base = d.sensordata, d.qpos[:7]
+        # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
+        # position (3,) (views), the sensor's depth above the sole
+        self._bound = tuple((s, a, b, d.site_xmat[sid], d.site_xpos[sid], dd)
+                            for s, a, b, sid, dd in self._feet)
 
     def read(self, d, r: Reading) -> Reading:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
@@ -119,14 +122,14 @@ class Sensors:
         sd = self._sd.tolist()
         wrench, touching = r.wrench, r.touching
         contact, min_load = self.contact_force, self.min_load
-        for s, a, b, sid, dd in self._feet:
+        for s, a, b, site_R, site_p, dd in self._bound:
             fx, fy, fz, tx, ty = -sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1]
             wrench[s] = (fx, fy, fz, tx, ty, -sd[b + 2])
             touching[s] = fz > contact
             if fz > min_load:
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                R = self._site_xmat[sid].tolist()
-                sp = self._site_xpos[sid].tolist()
+                R = site_R.tolist()
+                sp = site_p.tolist()
                 wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd
                 wy = sp[1] + R[3] * px + R[4] * py - R[5] * dd
                 zx += wx * fz
@@ -137,7 +140,7 @@ class Sensors:
             r.zmp_y = zy / fz_total
         else:
             r.zmp_x = r.zmp_y = math.nan
-        q = self._qpos[:7].tolist()
+        q = self._base.tolist()
         r.pelvis = q[:3]
         r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
         r.tilt = quat_tilt(q[4], q[5])
