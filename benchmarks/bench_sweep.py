@@ -51,12 +51,12 @@ def worker_start(method: str) -> float:
     return t1 - t0
 
 
-def run_cost(plan, model, log: str) -> tuple[float, float, float]:
-    """(wall s, CPU s, simulated s) of one forward walk on the seeded course."""
+def run_cost(plan, model, log: str) -> tuple[float, float, float, int]:
+    """(wall s, CPU s, simulated s, control ticks) of one forward walk on the seeded course."""
     sim = Simulator(plan, model, SimOptions(seed=SEED, roughness=ROUGHNESS))
     t0, c0 = time.perf_counter(), time.process_time()
     res = sim.run(log=log)
-    return time.perf_counter() - t0, time.process_time() - c0, res.sim_time
+    return time.perf_counter() - t0, time.process_time() - c0, res.sim_time, res.log.n
 
 
 def bare_cost(plan, model, sim_time: float) -> tuple[float, float]:
@@ -139,6 +139,10 @@ def main() -> None:
     print(f"   log none / bare = {w_none / w_bare:.2f}x wall, {c_none / c_bare:.2f}x CPU "
           f"(aim <= 1.2x); log full / bare = {w_full / w_bare:.2f}x wall, "
           f"{c_full / c_bare:.2f}x CPU")
+    ticks = none[0][3]
+    print(f"   CPU beyond the physics per control tick ({ticks} ticks): log none "
+          f"{(c_none - c_bare) / ticks * 1e6:.1f} us, log full {(c_full - c_bare) / ticks * 1e6:.1f} "
+          f"us; 1.2x allows {0.2 * c_bare / ticks * 1e6:.1f} us")
     # the task path of a sweep worker (plan checked once, then cached), for the record
     task = Task(run=Sweep(plans=(("forward_walk", FORWARD),), seeds=(SEED,),
                           roughness=(ROUGHNESS,)).runs()[0],
