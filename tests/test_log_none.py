@@ -50,3 +50,22 @@ def test_log_none_is_the_same_run_as_log_full(case):
             assert np.isnan(x[:, 3:]).all()
             x, y = x[:, :3], y[:, :3]
         assert x.tobytes() == y.tobytes(), k
+
+
+def test_a_log_that_outgrows_its_arrays_keeps_every_row_and_its_joined_views():
+    from hubowalk.recording import SimLog
+
+    log = SimLog()
+    log.allocate(2, {"t": 1, "pelvis": 6, "qpos": 3}, joined=("t", "pelvis"))
+    for i in range(37):                          # doubles from 2 rows to 16, 32, 64
+        r = log.row()
+        log.block[r] = (i, *(10 * i + k for k in range(6)))       # t, then pelvis
+        log.arrays["qpos"][r] = (-i, -2 * i, -3 * i)
+    assert log.n == 37 and log.cap >= 37
+    i = np.arange(37)
+    assert (log["t"][:, 0] == i).all()
+    assert (log["pelvis"] == 10 * i[:, None] + np.arange(6)).all()
+    assert (log["qpos"] == -i[:, None] * np.arange(1, 4)).all()
+    # the joined arrays are still views of the block: a write through one shows in the other
+    log.arrays["pelvis"][5, 2] = 0.5
+    assert log.block[5, 3] == 0.5
