@@ -140,9 +140,10 @@ def main() -> None:
           f"(aim <= 1.2x); log full / bare = {w_full / w_bare:.2f}x wall, "
           f"{c_full / c_bare:.2f}x CPU")
     ticks = none[0][3]
+    per_tick = {k: (c - c_bare) / ticks * 1e6 for k, c in (("none", c_none), ("full", c_full))}
     print(f"   CPU beyond the physics per control tick ({ticks} ticks): log none "
-          f"{(c_none - c_bare) / ticks * 1e6:.1f} us, log full {(c_full - c_bare) / ticks * 1e6:.1f} "
-          f"us; 1.2x allows {0.2 * c_bare / ticks * 1e6:.1f} us")
+          f"{per_tick['none']:.1f} us, log full {per_tick['full']:.1f} us; 1.2x allows "
+          f"{0.2 * c_bare / ticks * 1e6:.1f} us")
     # the task path of a sweep worker (plan checked once, then cached), for the record
     task = Task(run=Sweep(plans=(("forward_walk", FORWARD),), seeds=(SEED,),
                           roughness=(ROUGHNESS,)).runs()[0],

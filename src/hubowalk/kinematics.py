@@ -95,10 +95,10 @@ def limit_violation(leg: LegGeometry, q: np.ndarray) -> np.ndarray:
 
 
 def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
-                out: np.ndarray) -> float:
+                out: np.ndarray | list[float]) -> float:
     """The same closed form as :func:`leg_ik` for one pose, in scalar arithmetic (the online
-    path: no temporary arrays). Writes the six angles into ``out`` (6,) and returns the excess
-    over the leg's reach (m).
+    path: no temporary arrays). Writes the six angles into ``out`` (6,; an array or a list of
+    floats) and returns the excess over the leg's reach (m).
 
     ``pelvis_rot`` and ``ankle_rot`` are 3x3 (nested sequences or arrays); positions (3,).
     """

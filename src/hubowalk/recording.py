@@ -39,7 +39,7 @@ class SimLog:
     n: int = 0
     cap: int = 0
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
-    block: np.ndarray | None = None
+    block: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
     #: (key, first column, width) of each array that is a view of ``block``
     joined: tuple[tuple[str, int, int], ...] = ()
 
@@ -52,25 +52,24 @@ class SimLog:
             spans.append((k, a, widths[k]))
             a += widths[k]
         self.joined = tuple(spans)
-        self.block = np.full((cap, a), np.nan) if joined else None
+        self.block = np.full((cap, a), np.nan)
         self._views()
 
     def _views(self) -> None:
-        if self.block is not None:
-            for k, a, w in self.joined:
-                self.arrays[k] = self.block[:, a:a + w]
+        for k, a, w in self.joined:
+            self.arrays[k] = self.block[:, a:a + w]
 
     def row(self) -> int:
         """The index of a new row (the arrays double when full)."""
         if self.n == self.cap:
             self.cap = max(2 * self.cap, 16)
-            views = {k for k, _, _ in self.joined} if self.block is not None else set()
+            views = {k for k, _, _ in self.joined}
             for k, a in self.arrays.items():
                 if k not in views:
                     b = np.full((self.cap, a.shape[1]), np.nan)
                     b[:self.n] = a[:self.n]
                     self.arrays[k] = b
-            if self.block is not None:
+            if self.joined:
                 b = np.full((self.cap, self.block.shape[1]), np.nan)
                 b[:self.n] = self.block[:self.n]
                 self.block = b

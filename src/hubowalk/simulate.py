@@ -248,7 +248,8 @@ class Simulator:
         its log rows that are new and complete (measured margins included): the hook of a
         log written as the run goes (:class:`hubowalk.simlog.SimStream`)."""
         mujoco, m, d, opt = self.mujoco, self.mj, self.data, self.options
-        soles = {s: self.model.sole_polygon(s) for s in SIDES}    # (M, 2) each, once a run
+        # (M, 2) each, once a run
+        soles: dict[str, np.ndarray] = {s: self.model.sole_polygon(s) for s in SIDES}
         self._initial_state(soles)
         steps = list(self.plan.steps)
         gen = WalkGenerator(self.config)
