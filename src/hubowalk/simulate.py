@@ -19,6 +19,7 @@ A simulation is a deterministic function of its plan, terrain, seed and options.
 from __future__ import annotations
 
 import math
+import operator
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,7 +53,7 @@ from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
-from .sides import SIDES, Side
+from .sides import SIDES
 from .simscene import build_scene, footholds, ground_under, random_course
 from .terrain import Bump
 
@@ -150,10 +151,6 @@ class SimResult:
 
 
 
-#: each leg and the first of its ankle's channels in the generator's 12
-_LEG_CHANNELS: tuple[tuple[Side, int], ...] = (("left", LEFT), ("right", RIGHT))
-
-
 def _scene_for(model: RobotModel) -> str:
     return builtin_scene() if model.path == builtin_path() else model.path
 
@@ -200,7 +197,9 @@ class Simulator:
         self.passive_stiff = np.array([m.jnt_stiffness[joint(n)] for n in self.joint_names])
         self.legs = model.legs
 
-    def _initial_state(self) -> None:
+    def _initial_state(self, soles: dict[str, np.ndarray] | None = None) -> None:
+        """Set the robot down on its course in the plan's first pose (``soles``: each sole's
+        polygon, :meth:`RobotModel.sole_polygon`, if already at hand)."""
         mujoco = self.mujoco
         gen = WalkGenerator(self.config)
         gen.push(self.plan.steps[0])
@@ -208,7 +207,7 @@ class Simulator:
         # the robot is set down on its course: each foot on the ground under its sole
         self.start_ground = {}
         for side, base in (("left", LEFT), ("right", RIGHT)):
-            P = self.model.sole_polygon(side)
+            P = soles[side] if soles is not None else self.model.sole_polygon(side)
             sole = (float(P[:, 0].max()), float(-P[:, 0].min()),
                     float(P[:, 1].max() - P[:, 1].min()))
             h = ground_under(self.terrain, float(pos[0, base]), float(pos[0, base + 1]),
@@ -249,7 +248,9 @@ class Simulator:
         its log rows that are new and complete (measured margins included): the hook of a
         log written as the run goes (:class:`hubowalk.simlog.SimStream`)."""
         mujoco, m, d, opt = self.mujoco, self.mj, self.data, self.options
-        self._initial_state()
+        # (M, 2) each, once a run
+        soles: dict[str, np.ndarray] = {s: self.model.sole_polygon(s) for s in SIDES}
+        self._initial_state(soles)
         steps = list(self.plan.steps)
         gen = WalkGenerator(self.config)
         gen.push(steps[0])
@@ -269,9 +270,14 @@ class Simulator:
         reading = Reading()
         ref = np.empty(12)
         tick = Tick(d, reading, schedule, ref, dt)
-        q_cmd = np.empty(12)                         # (12,) left leg, then right leg
-        q_leg = {"left": q_cmd[:6], "right": q_cmd[6:]}
-        act_perm = np.array([(0 if s == "left" else 6) + k for s, k in self.act_map])
+        # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
+        q_l, q_r = [0.0] * 6, [0.0] * 6
+        legs_ik = (("left", LEFT, q_l), ("right", RIGHT, q_r))
+        # the 12 commands (left leg, then right) in the actuators' order
+        act_order = operator.itemgetter(*[(0 if s == "left" else 6) + k
+                                          for s, k in self.act_map])
+        ankle_roll, ankle_pitch = tick.ankle_roll, tick.ankle_pitch
+        sensors, cos, sin = self.sensors, math.cos, math.sin
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -281,7 +287,7 @@ class Simulator:
         complete = steps_done = 0
         events.append(Event(0.0, "start", -1, f"{len(steps)} steps; controllers: " + (
             ", ".join(c for c in CONTROLLERS if opt.enabled(c)) or "none")))
-        margins = MarginMeter({s: self.model.sole_polygon(s) for s in SIDES},
+        margins = MarginMeter(soles,
                               opt.timing_gains.contact_force, LEFT + 3, RIGHT + 3)
         chunk_rows = max(1, int(round(chunk_time / dt)))
         chunked = 0                                  # rows handed to on_chunk so far
@@ -297,39 +303,38 @@ class Simulator:
         t0_wall = last_report = wallclock.perf_counter()
         try:
             while True:
-                self.sensors.read(d, reading)
-                schedule.update(d, reading, ref)
+                sensors.read(d, reading)
+                r = schedule.update(d, reading, ref)     # ref (12,), and as Python floats
                 # pelvis stage, inverse kinematics, ankle stage
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
-                r = ref.tolist()              # Python floats: same arithmetic, faster
                 yaw = r[PELVIS + 3]
-                c_, s_ = math.cos(yaw), math.sin(yaw)
+                c_, s_ = cos(yaw), sin(yaw)
                 Rz[0][0], Rz[0][1], Rz[1][0], Rz[1][1] = c_, -s_, s_, c_
                 p_pel[0] = r[PELVIS] + tick.pelvis_dx
                 p_pel[1] = r[PELVIS + 1] + tick.pelvis_dy
                 p_pel[2] = r[PELVIS + 2]
-                for s, base in _LEG_CHANNELS:
+                for s, base, q_s in legs_ik:
                     ya = r[base + 3]
-                    ca, sa = math.cos(ya), math.sin(ya)
+                    ca, sa = cos(ya), sin(ya)
                     Ra[0][0], Ra[0][1], Ra[1][0], Ra[1][1] = ca, -sa, sa, ca
                     p_ank[0], p_ank[1], p_ank[2] = r[base], r[base + 1], r[base + 2]
-                    leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_leg[s])
-                    tick.ankle_roll[s] = tick.ankle_pitch[s] = 0.0
+                    leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_s)
+                ankle_roll["left"] = ankle_pitch["left"] = 0.0
+                ankle_roll["right"] = ankle_pitch["right"] = 0.0
                 for c in ankle_stage:
                     c.update(tick)
-                roll, pitch = tick.ankle_roll, tick.ankle_pitch
-                q_cmd[5] += roll["left"]
-                q_cmd[4] += pitch["left"]
-                q_cmd[11] += roll["right"]
-                q_cmd[10] += pitch["right"]
-                np.take(q_cmd, act_perm, out=ctrl)
+                q_l[5] += ankle_roll["left"]
+                q_l[4] += ankle_pitch["left"]
+                q_r[5] += ankle_roll["right"]
+                q_r[4] += ankle_pitch["right"]
+                ctrl[:] = act_order(q_l + q_r)
 
-                tilt = recorder.record(d, reading, schedule, ref)
+                tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
                 steps_done = schedule.checked
-                fall = falls.check(d.time, tilt, d.qpos[2], schedule.step)
+                fall = falls.check(d.time, tilt, reading.pelvis[2], schedule.step)
                 if fall is not None:
                     fell = True
                     cause = fall_cause(events, d.time, reading.roll, reading.pitch)
