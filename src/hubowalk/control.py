@@ -43,10 +43,13 @@ class Tick:
     ``schedule`` (:class:`~hubowalk.landing.LandingScheduler`: support legs, at rest),
     ``ref`` (12,) the generator's references with the ground offsets, ``dt`` (s).
     Written: ``pelvis_dx``, ``pelvis_dy`` (m); ``ankle_roll[side]``, ``ankle_pitch[side]``
-    (rad), cleared at the start of the stage that writes them."""
+    (rad), cleared at the start of the stage that writes them; in the ankle stage ``q``
+    (12,) the leg joints' references (left leg, then right, in the order of
+    :data:`~hubowalk.model.LEG_JOINTS`), the inverse kinematics' until a controller adds to
+    them (the feed-forward controllers, which run first)."""
 
     __slots__ = ("d", "reading", "schedule", "ref", "dt", "pelvis_dx", "pelvis_dy",
-                 "ankle_roll", "ankle_pitch")
+                 "ankle_roll", "ankle_pitch", "q")
 
     def __init__(self, d, reading: Reading, schedule: LandingScheduler, ref, dt: float) -> None:
         self.d = d
@@ -57,6 +60,7 @@ class Tick:
         self.pelvis_dx = self.pelvis_dy = 0.0
         self.ankle_roll = {s: 0.0 for s in SIDES}
         self.ankle_pitch = {s: 0.0 for s in SIDES}
+        self.q = None
 
 
 class Controller(Protocol):

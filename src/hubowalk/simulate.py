@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .compliance import ComplianceFeedForward, LegLoads
 from .control import (
     Controller,
     DampingControl,
@@ -52,6 +53,7 @@ from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
+from .servo_lag import ServoLagFeedForward, servo_lead_times
 from .sides import SIDES, Side
 from .simscene import build_scene, footholds, ground_under, random_course
 from .terrain import Bump
@@ -231,6 +233,11 @@ class Simulator:
         opt = self.options
         return {"zmp": ZmpPelvisControl(opt.zmp_gains, self.sensors.ankle_body,
                                         self.model.sole_center, LEFT + 3, RIGHT + 3),
+                "servo_lag": ServoLagFeedForward(servo_lead_times(self.mj, opt.control_period)),
+                "compliance": ComplianceFeedForward(
+                    self.mj, LegLoads(self.mj), self.model.mass,
+                    float(self.data.subtree_com[1][2]) - 0.5 * sum(self.start_ground.values()),
+                    self.config.ankle_height, self.sensors.ankle_body),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
@@ -271,6 +278,7 @@ class Simulator:
         tick = Tick(d, reading, schedule, ref, dt)
         q_cmd = np.empty(12)                         # (12,) left leg, then right leg
         q_leg = {"left": q_cmd[:6], "right": q_cmd[6:]}
+        tick.q = q_cmd
         act_perm = np.array([(0 if s == "left" else 6) + k for s, k in self.act_map])
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]

@@ -1,0 +1,196 @@
+"""Feed-forward of the load: each leg joint commanded ahead of how far the load of the planned
+motion will bend it (the servo's stiffness and the ankle's compliance), as the HUBO software
+compensated its ankle compliance (ankle roll command plus the expected torque over K).
+
+The planned motion says where the contact force is and how large it is. With the pelvis
+reference ``c`` (x, y) standing for the centre of mass at its height ``z_c`` over the ground
+and its acceleration ``c''`` (backward differences of the reference over the control period),
+the cart-table model gives the planned ZMP and the ground's total force::
+
+    p = c - (z_c / g) c'',        F = m (c''_x, c''_y, g)                       (N)
+
+The foot the schedule calls swinging carries nothing; in double support the feet share it
+by where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - a_R) /
+|a_L - a_R|^2, 0, 1)`` (a lever rule), each foot's share acting at its ankle plus the ZMP's
+offset across the line between the ankles (in single support: at the ZMP). A foot's force
+``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot stands) loads
+the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the foot), and the
+links below each joint load it by their weight (``qfrc_bias``, the generalised gravity and
+velocity forces). In statics the servo of joint ``j`` (``kp_j (q_cmd - q)``) and the passive
+compliance ``c`` behind the ankle (``-K_c q_c``, zero in the plan) hold::
+
+    kp_j (q_cmd,j - q_j) = bias_j - tau_j,         K_c q_c = tau_c - bias_c
+
+so the command that puts the joint where the plan wants it, and the sole where the plan
+wants it (ankle plus compliance, about the same axis), is::
+
+    q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
+
+The offsets are filtered with the control period's time constant (the load model's
+acceleration jumps where the plan's does) and limited.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from .gait import LEFT, PELVIS, RIGHT
+from .model import LEG_JOINTS
+from .sides import SIDES
+
+#: gravity (m/s^2)
+G = 9.81
+#: the largest offset of one joint (rad)
+LIMIT = 0.08
+#: the time constant of the offsets' filter (s)
+FILTER = 0.01
+#: each ankle's first channel in the generator's 12
+_ANKLE = {"left": LEFT, "right": RIGHT}
+
+
+class LegLoads:
+    """Where the loads of one model act: per side the foot body, the MuJoCo dof of each of
+    the 6 leg joints, their servo stiffness, and the passive compliance dofs behind each
+    ankle (dof, stiffness, and the ankle joint, 4 pitch or 5 roll, whose axis it shares)."""
+
+    def __init__(self, mj) -> None:
+        import mujoco
+
+        def jid(name: str) -> int:
+            return mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+        kp = {}
+        for a in range(mj.nu):
+            if mj.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                kp[int(mj.actuator_trnid[a, 0])] = float(mj.actuator_gainprm[a, 0])
+        self.dofs: dict[str, np.ndarray] = {}       # (6,) the leg joints' dofs
+        self.inv_k: dict[str, np.ndarray] = {}      # (6,) 1 / kp (0 without a servo)
+        self.comp: dict[str, list[tuple[int, float, int]]] = {}
+        self.foot: dict[str, int] = {}
+        for s in SIDES:
+            ids = [jid(n) for n in LEG_JOINTS[s]]
+            self.dofs[s] = np.array([mj.jnt_dofadr[j] for j in ids])
+            self.inv_k[s] = np.array([1.0 / kp[j] if kp.get(j, 0.0) > 0.0 else 0.0
+                                      for j in ids])
+            ankle_body = int(mj.jnt_bodyid[ids[5]])
+            comp, foot = [], ankle_body
+            for j in range(mj.njnt):
+                b = int(mj.jnt_bodyid[j])
+                if j in ids or mj.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or \
+                        not _below(mj, b, ankle_body) or mj.jnt_stiffness[j] <= 0.0:
+                    continue
+                axis = np.asarray(mj.jnt_axis[j])
+                k = 4 if abs(axis[1]) >= abs(axis[0]) else 5
+                comp.append((int(mj.jnt_dofadr[j]), 1.0 / float(mj.jnt_stiffness[j]), k))
+                foot = b if _below(mj, b, foot) else foot
+            self.comp[s] = comp
+            # the body the sole belongs to: the deepest body under the ankle with a joint
+            self.foot[s] = foot
+
+
+def _below(mj, body: int, ancestor: int) -> bool:
+    while body > 0:
+        if body == ancestor:
+            return True
+        body = int(mj.body_parentid[body])
+    return ancestor == 0
+
+
+class ComplianceFeedForward:
+    """The load feed-forward on every leg joint (see the module doc), from the plan and the
+    schedule's support legs. Runs in the ankle stage after the servo lag feed-forward."""
+
+    name: ClassVar[str] = "compliance"
+    stage: ClassVar[str] = "ankle"
+
+    def __init__(self, mj, loads: LegLoads, mass: float, com_height: float,
+                 ankle_height: float, ankle_body: dict[str, int]) -> None:
+        self.mj = mj
+        self.loads = loads
+        self.mass = mass
+        self.zc = com_height
+        self.ankle_height = ankle_height
+        self.ankle_body = ankle_body
+        self.jacp = np.zeros((3, mj.nv))
+        self.off = {s: np.zeros(6) for s in SIDES}
+        self.point = np.zeros(3)
+        self.force = np.zeros(3)
+        self.reset()
+
+    def reset(self) -> None:
+        self.hist: list[tuple[float, float]] = []
+        for s in SIDES:
+            self.off[s][:] = 0.0
+        self.zmp = (math.nan, math.nan)
+        self.active = False
+
+    def update(self, tick) -> None:
+        import mujoco
+
+        ref, d, dt = tick.ref, tick.d, tick.dt
+        c = (float(ref[PELVIS]), float(ref[PELVIS + 1]))
+        h = self.hist
+        h.append(c)
+        if len(h) > 3:
+            h.pop(0)
+        if len(h) == 3:
+            ax = (h[2][0] - 2.0 * h[1][0] + h[0][0]) / (dt * dt)
+            ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
+        else:
+            ax = ay = 0.0
+        px, py = c[0] - self.zc / G * ax, c[1] - self.zc / G * ay
+        self.zmp = (px, py)
+        swing = tick.schedule.swing
+        al = (float(ref[LEFT]), float(ref[LEFT + 1]))
+        ar = (float(ref[RIGHT]), float(ref[RIGHT + 1]))
+        ex, ey = al[0] - ar[0], al[1] - ar[1]
+        n2 = ex * ex + ey * ey
+        u = ((px - ar[0]) * ex + (py - ar[1]) * ey) / n2 if n2 > 0.0 else 0.5
+        # the ZMP's offset across the line between the ankles
+        ox, oy = px - (ar[0] + u * ex), py - (ar[1] + u * ey)
+        if swing == "left":
+            share = {"left": 0.0, "right": 1.0}
+        elif swing == "right":
+            share = {"left": 1.0, "right": 0.0}
+        else:
+            w = min(max(u, 0.0), 1.0)
+            share = {"left": w, "right": 1.0 - w}
+        m = self.mass
+        loads = self.loads
+        bias = d.qfrc_bias
+        jacp, point, force = self.jacp, self.point, self.force
+        q = tick.q
+        for k, s in enumerate(SIDES):
+            base = _ANKLE[s]
+            dofs = loads.dofs[s]
+            w = share[s]
+            comp = loads.comp[s]
+            if w > 0.0:
+                if swing is None:
+                    lx, ly = (al if s == "left" else ar)
+                    qx, qy = lx + ox, ly + oy
+                else:
+                    qx, qy = px, py
+                # the planned point, carried to where the foot stands
+                ank = d.xpos[self.ankle_body[s]]
+                point[0] = ank[0] + qx - float(ref[base])
+                point[1] = ank[1] + qy - float(ref[base + 1])
+                point[2] = ank[2] - self.ankle_height
+                force[0], force[1], force[2] = w * m * ax, w * m * ay, w * m * G
+                mujoco.mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
+                tau = force @ jacp[:, dofs]                         # (6,) N m
+                tau_c = [float(force @ jacp[:, dof]) for dof, _, _ in comp]
+            else:
+                tau = 0.0
+                tau_c = [0.0] * len(comp)
+            off = (bias[dofs] - tau) * loads.inv_k[s]               # (6,) rad
+            for (dof, inv_k, j), tc in zip(comp, tau_c):
+                off[j] += (float(bias[dof]) - tc) * inv_k
+            np.clip(off, -LIMIT, LIMIT, out=off)
+            a = self.off[s]
+            a += (off - a) * (dt / (FILTER + dt))
+            q[6 * k:6 * k + 6] += a
+        self.active = True
