@@ -16,7 +16,7 @@ offset across the line between the ankles (in single support: at the ZMP). A foo
 ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot stands) loads
 the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the foot), and the
 links below each joint load it by their weight (``qfrc_bias``, the generalised gravity and
-velocity forces). In statics the servo of joint ``j`` (``kp_j (q_cmd - q)``) and the passive
+velocity forces' static part). In statics the servo of joint ``j`` (``kp_j (q_cmd - q)``) and the passive
 compliance ``c`` behind the ankle (``-K_c q_c``, zero in the plan) hold::
 
     kp_j (q_cmd,j - q_j) = bias_j - tau_j,         K_c q_c = tau_c - bias_c
@@ -51,6 +51,14 @@ FILTER = 0.01
 _ANKLE = {"left": LEFT, "right": RIGHT}
 
 
+def damping_dc(g) -> tuple[float, float]:
+    """The damping controller's static gain (pitch, roll) in rad per N m: its
+    ``du/M = -pc (s + pb) / (s + pa)`` at ``s = 0``, times its gain (positive: with the
+    ankle's compliance; :class:`~hubowalk.controllers.Damping`)."""
+    return (-g.gain_pitch * g.pc_pitch * g.pb_pitch / g.pa_pitch,
+            -g.gain_roll * g.pc_roll * g.pb_roll / g.pa_roll)
+
+
 class LegLoads:
     """Where the loads of one model act: per side the foot body, the MuJoCo dof of each of
     the 6 leg joints, their servo stiffness, and the passive compliance dofs behind each
@@ -67,6 +75,8 @@ class LegLoads:
             if mj.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
                 kp[int(mj.actuator_trnid[a, 0])] = float(mj.actuator_gainprm[a, 0])
         self.dofs: dict[str, np.ndarray] = {}       # (6,) the leg joints' dofs
+        self.joints: dict[str, list[int]] = {}      # the 6 leg joints, then the compliance
+        self.mass: dict[str, np.ndarray] = {}       # ... the mass below each (kg)
         self.inv_k: dict[str, np.ndarray] = {}      # (6,) 1 / kp (0 without a servo)
         self.comp: dict[str, list[tuple[int, float, int]]] = {}
         self.foot: dict[str, int] = {}
@@ -87,6 +97,10 @@ class LegLoads:
                 comp.append((int(mj.jnt_dofadr[j]), 1.0 / float(mj.jnt_stiffness[j]), k))
                 foot = b if _below(mj, b, foot) else foot
             self.comp[s] = comp
+            cj = [int(np.flatnonzero(mj.jnt_dofadr == dof)[0]) for dof, _, _ in comp]
+            self.joints[s] = ids + cj
+            self.mass[s] = np.array([mj.body_subtreemass[mj.jnt_bodyid[j]]
+                                     for j in self.joints[s]])
             # the body the sole belongs to: the deepest body under the ankle with a joint
             self.foot[s] = foot
 
@@ -107,8 +121,12 @@ class ComplianceFeedForward:
     stage: ClassVar[str] = "ankle"
 
     def __init__(self, mj, loads: LegLoads, mass: float, com_height: float,
-                 ankle_height: float, ankle_body: dict[str, int]) -> None:
+                 ankle_height: float, ankle_body: dict[str, int],
+                 damping_dc: tuple[float, float] = (0.0, 0.0)) -> None:
+        """``damping_dc``: the damping controller's static response (pitch, roll; rad per
+        N m of ankle torque, 0 when it is off): it bends the ankle the compliance's way."""
         self.mj = mj
+        self.dc = {4: damping_dc[0], 5: damping_dc[1]}
         self.loads = loads
         self.mass = mass
         self.zc = com_height
@@ -117,6 +135,7 @@ class ComplianceFeedForward:
         self.jacp = np.zeros((3, mj.nv))
         self.off = {s: np.zeros(6) for s in SIDES}
         self.point = np.zeros(3)
+        self.bias = {s: np.zeros(len(loads.joints[s])) for s in SIDES}
         self.force = np.zeros(3)
         self.reset()
 
@@ -126,6 +145,22 @@ class ComplianceFeedForward:
             self.off[s][:] = 0.0
         self.zmp = (math.nan, math.nan)
         self.active = False
+
+    def gravity(self, d, side: str) -> np.ndarray:
+        """(6 + compliance,) N m: the generalised gravity force each leg joint's servo (or
+        spring) holds, from the links below it: with ``M`` their mass, ``c`` their centre of
+        mass, ``o`` and ``e`` the joint's anchor and axis, ``bias = M g e . ((c - o) x z)``
+        (the static part of MuJoCo's ``qfrc_bias``, without the velocity terms, which would
+        turn the feed-forward into a feedback of the measured motion)."""
+        loads = self.loads
+        out = self.bias[side]
+        for k, j in enumerate(loads.joints[side]):
+            b = self.mj.jnt_bodyid[j]
+            r = d.subtree_com[b] - d.xanchor[j]
+            e = d.xaxis[j]
+            # e . (r x z) = e_x r_y - e_y r_x
+            out[k] = loads.mass[side][k] * G * (e[0] * r[1] - e[1] * r[0])
+        return out
 
     def update(self, tick) -> None:
         import mujoco
@@ -160,7 +195,7 @@ class ComplianceFeedForward:
             share = {"left": w, "right": 1.0 - w}
         m = self.mass
         loads = self.loads
-        bias = d.qfrc_bias
+        gravity = self.gravity
         jacp, point, force = self.jacp, self.point, self.force
         q = tick.q
         for k, s in enumerate(SIDES):
@@ -186,9 +221,10 @@ class ComplianceFeedForward:
             else:
                 tau = 0.0
                 tau_c = [0.0] * len(comp)
-            off = (bias[dofs] - tau) * loads.inv_k[s]               # (6,) rad
-            for (dof, inv_k, j), tc in zip(comp, tau_c):
-                off[j] += (float(bias[dof]) - tc) * inv_k
+            bias = gravity(d, s)                                    # (6 + comp,) N m
+            off = (bias[:6] - tau) * loads.inv_k[s]                 # (6,) rad
+            for k_c, ((dof, inv_k, j), tc) in enumerate(zip(comp, tau_c)):
+                off[j] += (float(bias[6 + k_c]) - tc) * (inv_k + self.dc[j])
             np.clip(off, -LIMIT, LIMIT, out=off)
             a = self.off[s]
             a += (off - a) * (dt / (FILTER + dt))

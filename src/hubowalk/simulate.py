@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compliance import ComplianceFeedForward, LegLoads
+from .compliance import ComplianceFeedForward, LegLoads, damping_dc
 from .control import (
     Controller,
     DampingControl,
@@ -36,6 +36,7 @@ from .control import (
 )
 from .controllers import (
     CONTROLLERS,
+    OPT_IN,
     AttitudeGains,
     DampingGains,
     LandingGains,
@@ -53,7 +54,6 @@ from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
-from .servo_lag import ServoLagFeedForward, servo_lead_times
 from .sides import SIDES, Side
 from .simscene import build_scene, footholds, ground_under, random_course
 from .terrain import Bump
@@ -73,6 +73,8 @@ class SimOptions:
     control_period: float = 0.01
     physics_step: float = 0.001
     disable: frozenset[str] = frozenset()
+    #: the opt-in controllers (controllers.OPT_IN) to run
+    enable: frozenset[str] = frozenset()
     bumps: tuple[Bump, ...] = ()
     seed: int | None = None
     roughness: float = 0.005
@@ -86,7 +88,7 @@ class SimOptions:
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
 
     def __post_init__(self) -> None:
-        unknown = sorted(set(self.disable) - set(CONTROLLERS))
+        unknown = sorted((set(self.disable) | set(self.enable)) - set(CONTROLLERS))
         if unknown:
             raise SimulationError(f"unknown controller {unknown[0]!r} (controllers: "
                                   f"{', '.join(CONTROLLERS)})")
@@ -102,7 +104,7 @@ class SimOptions:
             raise SimulationError("roughness must be in [0, 0.2] m")
 
     def enabled(self, name: str) -> bool:
-        return name not in self.disable
+        return name not in self.disable and (name not in OPT_IN or name in self.enable)
 
 
 @dataclass
@@ -233,11 +235,11 @@ class Simulator:
         opt = self.options
         return {"zmp": ZmpPelvisControl(opt.zmp_gains, self.sensors.ankle_body,
                                         self.model.sole_center, LEFT + 3, RIGHT + 3),
-                "servo_lag": ServoLagFeedForward(servo_lead_times(self.mj, opt.control_period)),
                 "compliance": ComplianceFeedForward(
                     self.mj, LegLoads(self.mj), self.model.mass,
                     float(self.data.subtree_com[1][2]) - 0.5 * sum(self.start_ground.values()),
-                    self.config.ankle_height, self.sensors.ankle_body),
+                    self.config.ankle_height, self.sensors.ankle_body,
+                    damping_dc(opt.damping_gains) if opt.enabled("damping") else (0.0, 0.0)),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}

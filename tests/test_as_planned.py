@@ -1,0 +1,107 @@
+"""The robot does what the plan says: the load feed-forward (``compliance``) against off.
+
+Truth here is independent of the controller's own arithmetic: the joint deflections come from
+MuJoCo's joint positions and the passive compliance joints, lift-offs and touch-downs from the
+ankle F/T sensors (the swing foot under 30 N, then over a fifth of the weight) against the
+plan's step times, as ``benchmarks/walk_as_planned.py`` measures them.
+"""
+
+import numpy as np
+import pytest
+
+from hubowalk.compliance import LegLoads, damping_dc
+from hubowalk.controllers import DampingGains
+from hubowalk.model import RobotModel
+from hubowalk.plan import Plan, Step
+from hubowalk.simulate import SimOptions, Simulator
+
+MODEL = RobotModel.load()
+WEIGHT = 9.81 * MODEL.mass
+
+
+def simulate(plan, enable=()):
+    return Simulator(plan, MODEL, SimOptions(enable=frozenset(enable), settle=0.5)).run()
+
+
+def test_the_damping_controllers_static_gain_is_its_coded_law_at_rest():
+    """du/M = -pc (s + pb)/(s + pa) at s = 0, times the gain (MODEL-FACTS: the coded
+    constants): roll 1.0 * 7.567e-4 * 4.333 / 3.939, pitch 0.6 * 6.317e-4 * 5.712 / 4.238;
+    and the coded per-tick law converges to it under a constant moment."""
+    pitch, roll = damping_dc(DampingGains())
+    assert roll == pytest.approx(7.567e-4 * 4.333 / 3.939, rel=1e-12)
+    assert pitch == pytest.approx(0.6 * 6.317e-4 * 5.712 / 4.238, rel=1e-12)
+    from hubowalk.controllers import Damping
+    d = Damping()
+    for _ in range(2000):
+        d.update(10.0, 10.0, True, 0.01)
+    assert d.roll == pytest.approx(10.0 * roll, rel=1e-6)
+    assert d.pitch == pytest.approx(10.0 * pitch, rel=1e-6)
+
+
+def test_the_loads_are_read_from_the_model():
+    """The servo stiffness and the compliance springs the MJCF gives (models/khr3.xml: kp 3000
+    for hip roll, hip pitch, knee, 2000 for hip yaw and ankles; compliance 1500 pitch and 1200
+    roll N m/rad behind each ankle)."""
+    loads = LegLoads(MODEL.mj)
+    for s in ("left", "right"):
+        np.testing.assert_allclose(1.0 / loads.inv_k[s], [2000, 3000, 3000, 3000, 2000, 2000])
+        springs = sorted((j, round(1.0 / inv)) for _, inv, j in loads.comp[s])
+        assert springs == [(4, 1500), (5, 1200)]
+        assert MODEL.mj.body(loads.foot[s]).name == f"{s}_foot"
+
+
+def _timing(res):
+    """Lift-off and touch-down errors (s) of every step, from the ankle F/T (as
+    benchmarks/walk_as_planned.py)."""
+    t, log = res.t, res.log
+    sched = log["sched"][:, 0]
+    lift, land = [], []
+    for rec in res.records:
+        fz = log[f"ft_{rec.swing}"][:, 2]
+        i1 = int(np.searchsorted(sched, rec.t1 - 1e-9))
+        i2 = int(np.searchsorted(sched, rec.t2 - 1e-9))
+        lo, hi = max(i1 - 30, 0), min(i2 + 30, len(t) - 1)
+        under = lo + np.flatnonzero(fz[lo:hi] < 30.0)
+        if under.size == 0:
+            continue
+        a = int(under[0])
+        over = a + np.flatnonzero(fz[a:hi + 20] > WEIGHT / 5.0)
+        if over.size == 0:
+            continue
+        lift.append(t[a] - t[i1])
+        land.append(t[int(over[0])] - t[i2])
+    return np.array(lift), np.array(land)
+
+
+@pytest.fixture(scope="module")
+def marking_runs():
+    plan = Plan(steps=(Step(period=0.8),) * 6)
+    return simulate(plan, ["compliance"]), simulate(plan)
+
+
+def test_the_feed_forward_takes_the_sag_out_of_the_stance_leg(marking_runs):
+    """Standing on one leg the pelvis sinks as the knee servo and the ankle give under the
+    load; the feed-forward brings it back to the planned height (the pelvis's measured height
+    against its reference, mid single support)."""
+    def sag(res):
+        log, sched = res.log, res.log["sched"][:, 0]
+        out = []
+        for rec in res.records[1:-1]:
+            i = int(np.searchsorted(sched, 0.5 * (rec.t1 + rec.t2) - 1e-9))
+            out.append(log["ref"][i, 2] - log["pelvis"][i, 2])
+        return float(np.median(out))
+
+    on, off = marking_runs
+    assert not on.fell and not off.fell
+    assert sag(off) > 0.0015            # the stance leg gives ~2 mm without it
+    assert abs(sag(on)) < 0.5 * sag(off)
+
+
+def test_the_feed_forward_brings_lift_off_and_touch_down_nearer_the_plan(marking_runs):
+    on, off = marking_runs
+    lift_on, land_on = _timing(on)
+    lift_off, land_off = _timing(off)
+    assert len(lift_on) >= 4 and len(lift_off) >= 4
+    err_on = np.median(np.abs(np.r_[lift_on, land_on]))
+    err_off = np.median(np.abs(np.r_[lift_off, land_off]))
+    assert err_on < 0.7 * err_off
