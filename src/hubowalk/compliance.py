@@ -15,8 +15,8 @@ by where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L
 offset across the line between the ankles (in single support: at the ZMP). A foot's force
 ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot stands) loads
 the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the foot), and the
-links below each joint load it by their weight (``qfrc_bias``, the generalised gravity and
-velocity forces' static part). In statics the servo of joint ``j`` (``kp_j (q_cmd - q)``) and the passive
+links below each joint load it by their weight (the gravity part of ``qfrc_bias``, see
+:meth:`ComplianceFeedForward.gravity`). In statics the servo of joint ``j`` (``kp_j (q_cmd - q)``) and the passive
 compliance ``c`` behind the ankle (``-K_c q_c``, zero in the plan) hold::
 
     kp_j (q_cmd,j - q_j) = bias_j - tau_j,         K_c q_c = tau_c - bias_c
@@ -26,8 +26,14 @@ wants it (ankle plus compliance, about the same axis), is::
 
     q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
 
-The offsets are filtered with the control period's time constant (the load model's
-acceleration jumps where the plan's does) and limited.
+The damping controller bends the ankle the same way at rest (its static gain, about
+``1/K`` again: :func:`damping_dc`), so while it runs its static bend is taken out too. The
+offsets are filtered with the control period's time constant (the load model's acceleration
+jumps where the plan's does) and limited to :data:`LIMIT`.
+
+Opt-in (``SimOptions.enable``): measured with ``benchmarks/walk_as_planned.py`` it brings the
+lift-offs and touch-downs of most shipped plans from 60-185 ms to 40-85 ms off the plan, but
+the crossing of Fig. 5 falls with it and the fast walk leaves the ground.
 """
 
 from __future__ import annotations
