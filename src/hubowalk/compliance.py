@@ -3,7 +3,9 @@ motion will bend it (the servo's stiffness and the ankle's compliance), as the H
 compensated its ankle compliance (ankle roll command plus the expected torque over K).
 
 The planned motion says where the contact force is and how large it is. With the pelvis
-reference ``c`` (x, y) standing for the centre of mass at its height ``z_c`` over the ground
+reference plus the centre of mass's offset from the pelvis point (as the robot stands at the
+start, turned with the pelvis) standing for the centre of mass ``c`` (x, y) at its height
+``z_c`` over the ground
 and its acceleration ``c''`` (backward differences of the reference over the control period),
 the cart-table model gives the planned ZMP and the ground's total force::
 
@@ -128,9 +130,13 @@ class ComplianceFeedForward:
 
     def __init__(self, mj, loads: LegLoads, mass: float, com_height: float,
                  ankle_height: float, ankle_body: dict[str, int],
-                 damping_dc: tuple[float, float] = (0.0, 0.0)) -> None:
+                 damping_dc: tuple[float, float] = (0.0, 0.0),
+                 com_offset: tuple[float, float] = (0.0, 0.0)) -> None:
         """``damping_dc``: the damping controller's static response (pitch, roll; rad per
-        N m of ankle torque, 0 when it is off): it bends the ankle the compliance's way."""
+        N m of ankle torque, 0 when it is off): it bends the ankle the compliance's way.
+        ``com_offset``: where the centre of mass stands from the pelvis point, in the pelvis
+        frame (m; forward, left), as the robot stands at the start."""
+        self.com_offset = com_offset
         self.mj = mj
         self.dc = {4: damping_dc[0], 5: damping_dc[1]}
         self.loads = loads
@@ -172,7 +178,10 @@ class ComplianceFeedForward:
         import mujoco
 
         ref, d, dt = tick.ref, tick.d, tick.dt
-        c = (float(ref[PELVIS]), float(ref[PELVIS + 1]))
+        yaw = float(ref[PELVIS + 3])
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        ox, oy = self.com_offset
+        c = (float(ref[PELVIS]) + cy * ox - sy * oy, float(ref[PELVIS + 1]) + sy * ox + cy * oy)
         h = self.hist
         h.append(c)
         if len(h) > 3:

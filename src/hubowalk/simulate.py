@@ -229,6 +229,14 @@ class Simulator:
             d.ctrl[i] = q0[7 + self.joint_names.index(LEG_JOINTS[side][k])]
         mujoco.mj_forward(self.mj, d)
 
+    def _com_offset(self) -> tuple[float, float]:
+        """Where the centre of mass stands from the pelvis point in the pelvis frame (m;
+        forward, left), in the current state."""
+        d = self.data
+        dx, dy = (d.subtree_com[1][:2] - d.xpos[1][:2]).tolist()
+        R = d.xmat[1]
+        return (float(R[0] * dx + R[3] * dy), float(R[1] * dx + R[4] * dy))
+
     def controllers(self) -> dict[str, Controller]:
         """A fresh instance of every controller of the loop, by name (the pelvis stage, then
         the ankle stage, each in the order it runs)."""
@@ -239,7 +247,8 @@ class Simulator:
                     self.mj, LegLoads(self.mj), self.model.mass,
                     float(self.data.subtree_com[1][2]) - 0.5 * sum(self.start_ground.values()),
                     self.config.ankle_height, self.sensors.ankle_body,
-                    damping_dc(opt.damping_gains) if opt.enabled("damping") else (0.0, 0.0)),
+                    damping_dc(opt.damping_gains) if opt.enabled("damping") else (0.0, 0.0),
+                    self._com_offset()),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
