@@ -9,8 +9,7 @@ plan's step times, as ``benchmarks/walk_as_planned.py`` measures them.
 import numpy as np
 import pytest
 
-from hubowalk.compliance import LegLoads, damping_dc
-from hubowalk.controllers import DampingGains
+from hubowalk.compliance import LegLoads
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step
 from hubowalk.simulate import SimOptions, Simulator
@@ -19,23 +18,8 @@ MODEL = RobotModel.load()
 WEIGHT = 9.81 * MODEL.mass
 
 
-def simulate(plan, enable=()):
-    return Simulator(plan, MODEL, SimOptions(enable=frozenset(enable), settle=0.5)).run()
-
-
-def test_the_damping_controllers_static_gain_is_its_coded_law_at_rest():
-    """du/M = -pc (s + pb)/(s + pa) at s = 0, times the gain (MODEL-FACTS: the coded
-    constants): roll 1.0 * 7.567e-4 * 4.333 / 3.939, pitch 0.6 * 6.317e-4 * 5.712 / 4.238;
-    and the coded per-tick law converges to it under a constant moment."""
-    pitch, roll = damping_dc(DampingGains())
-    assert roll == pytest.approx(7.567e-4 * 4.333 / 3.939, rel=1e-12)
-    assert pitch == pytest.approx(0.6 * 6.317e-4 * 5.712 / 4.238, rel=1e-12)
-    from hubowalk.controllers import Damping
-    d = Damping()
-    for _ in range(2000):
-        d.update(10.0, 10.0, True, 0.01)
-    assert d.roll == pytest.approx(10.0 * roll, rel=1e-6)
-    assert d.pitch == pytest.approx(10.0 * pitch, rel=1e-6)
+def simulate(plan, disable=()):
+    return Simulator(plan, MODEL, SimOptions(disable=frozenset(disable), settle=0.5)).run()
 
 
 def test_the_loads_are_read_from_the_model():
@@ -76,7 +60,7 @@ def _timing(res):
 @pytest.fixture(scope="module")
 def marking_runs():
     plan = Plan(steps=(Step(period=0.8),) * 6)
-    return simulate(plan, ["compliance"]), simulate(plan)
+    return simulate(plan), simulate(plan, ["compliance"])
 
 
 def test_the_feed_forward_takes_the_sag_out_of_the_stance_leg(marking_runs):

@@ -2,14 +2,19 @@
 motion will bend it (the servo's stiffness and the ankle's compliance), as the HUBO software
 compensated its ankle compliance (ankle roll command plus the expected torque over K).
 
-The planned motion says where the contact force is and how large it is. With the pelvis
-reference plus the centre of mass's offset from the pelvis point (as the robot stands at the
-start, turned with the pelvis) standing for the centre of mass ``c`` (x, y) at its height
-``z_c`` over the ground
-and its acceleration ``c''`` (backward differences of the reference over the control period),
-the cart-table model gives the planned ZMP and the ground's total force::
+The planned motion says where the contact force is and how large it is. The centre of mass
+``c`` (x, y) is the pelvis reference plus the centre of mass's offset from the pelvis point
+(as the robot stands at the start, turned with the pelvis), at its height ``z_c`` over the
+ground; ``c''`` is the reference's acceleration (backward differences over the control
+period). The cart-table model gives the planned ZMP and the ground's total force::
 
-    p = c - (z_c / g) c'',        F = m (c''_x, c''_y, g)                       (N)
+    p = c - k (z_c / g) c'',        F = m (c''_x, c''_y, g)                      (N)
+
+with ``k`` = :data:`DYNAMIC` = 0.5, the part of the planned acceleration's moment the
+compliant robot is expected to carry at its ankles (``k = 1``: the plan's moment in full;
+measured on the shipped plans and others, ``benchmarks/README.md``: with ``k = 1`` the
+compensated ankles push the measured ZMP past the planned one and the robot rocks, the
+Fig. 5 crossing falls; 0.3 lets the fast walk fall, 0.7 the Fig. 5 crossing).
 
 The foot the schedule calls swinging carries nothing; in double support the feet share it
 by where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - a_R) /
@@ -18,8 +23,9 @@ offset across the line between the ankles (in single support: at the ZMP). A foo
 ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot stands) loads
 the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the foot), and the
 links below each joint load it by their weight (the gravity part of ``qfrc_bias``, see
-:meth:`ComplianceFeedForward.gravity`). In statics the servo of joint ``j`` (``kp_j (q_cmd - q)``) and the passive
-compliance ``c`` behind the ankle (``-K_c q_c``, zero in the plan) hold::
+:meth:`ComplianceFeedForward.gravity`). In statics the servo of joint ``j``
+(``kp_j (q_cmd - q)``) and the passive compliance ``c`` behind the ankle (``-K_c q_c``, zero
+in the plan) hold::
 
     kp_j (q_cmd,j - q_j) = bias_j - tau_j,         K_c q_c = tau_c - bias_c
 
@@ -28,14 +34,9 @@ wants it (ankle plus compliance, about the same axis), is::
 
     q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
 
-The damping controller bends the ankle the same way at rest (its static gain, about
-``1/K`` again: :func:`damping_dc`), so while it runs its static bend is taken out too. The
-offsets are filtered with the control period's time constant (the load model's acceleration
-jumps where the plan's does) and limited to :data:`LIMIT`.
-
-Opt-in (``SimOptions.enable``): measured with ``benchmarks/walk_as_planned.py`` it brings the
-lift-offs and touch-downs of most shipped plans from 60-185 ms to 40-85 ms off the plan, but
-the crossing of Fig. 5 falls with it and the fast walk leaves the ground.
+The offsets are filtered with the control period's time constant (the load model's
+acceleration jumps where the plan's does) and limited to :data:`LIMIT`. The robot is not
+changed: the servo gains and the springs are read from the model (:class:`LegLoads`).
 """
 
 from __future__ import annotations
@@ -53,18 +54,13 @@ from .sides import SIDES
 G = 9.81
 #: the largest offset of one joint (rad)
 LIMIT = 0.08
+#: the part of the planned acceleration's moment the feed-forward expects (see the module
+#: doc: measured, benchmarks/walk_as_planned.py)
+DYNAMIC = 0.5
 #: the time constant of the offsets' filter (s)
 FILTER = 0.01
 #: each ankle's first channel in the generator's 12
 _ANKLE = {"left": LEFT, "right": RIGHT}
-
-
-def damping_dc(g) -> tuple[float, float]:
-    """The damping controller's static gain (pitch, roll) in rad per N m: its
-    ``du/M = -pc (s + pb) / (s + pa)`` at ``s = 0``, times its gain (positive: with the
-    ankle's compliance; :class:`~hubowalk.controllers.Damping`)."""
-    return (-g.gain_pitch * g.pc_pitch * g.pb_pitch / g.pa_pitch,
-            -g.gain_roll * g.pc_roll * g.pb_roll / g.pa_roll)
 
 
 class LegLoads:
@@ -130,15 +126,11 @@ class ComplianceFeedForward:
 
     def __init__(self, mj, loads: LegLoads, mass: float, com_height: float,
                  ankle_height: float, ankle_body: dict[str, int],
-                 damping_dc: tuple[float, float] = (0.0, 0.0),
                  com_offset: tuple[float, float] = (0.0, 0.0)) -> None:
-        """``damping_dc``: the damping controller's static response (pitch, roll; rad per
-        N m of ankle torque, 0 when it is off): it bends the ankle the compliance's way.
-        ``com_offset``: where the centre of mass stands from the pelvis point, in the pelvis
+        """``com_offset``: where the centre of mass stands from the pelvis point, in the pelvis
         frame (m; forward, left), as the robot stands at the start."""
         self.com_offset = com_offset
         self.mj = mj
-        self.dc = {4: damping_dc[0], 5: damping_dc[1]}
         self.loads = loads
         self.mass = mass
         self.zc = com_height
@@ -191,7 +183,8 @@ class ComplianceFeedForward:
             ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
         else:
             ax = ay = 0.0
-        px, py = c[0] - self.zc / G * ax, c[1] - self.zc / G * ay
+        k = DYNAMIC * self.zc / G
+        px, py = c[0] - k * ax, c[1] - k * ay
         self.zmp = (px, py)
         swing = tick.schedule.swing
         al = (float(ref[LEFT]), float(ref[LEFT + 1]))
@@ -239,7 +232,7 @@ class ComplianceFeedForward:
             bias = gravity(d, s)                                    # (6 + comp,) N m
             off = (bias[:6] - tau) * loads.inv_k[s]                 # (6,) rad
             for k_c, ((dof, inv_k, j), tc) in enumerate(zip(comp, tau_c)):
-                off[j] += (float(bias[6 + k_c]) - tc) * (inv_k + self.dc[j])
+                off[j] += (float(bias[6 + k_c]) - tc) * inv_k
             np.clip(off, -LIMIT, LIMIT, out=off)
             a = self.off[s]
             a += (off - a) * (dt / (FILTER + dt))

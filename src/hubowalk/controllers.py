@@ -44,9 +44,6 @@ from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
                "compliance")
-#: controllers that are off unless a run enables them (``SimOptions.enable``): not yet
-#: better than without on every shipped plan (benchmarks/README.md, walk_as_planned.py)
-OPT_IN = frozenset({"compliance"})
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compliance import ComplianceFeedForward, LegLoads, damping_dc
+from .compliance import ComplianceFeedForward, LegLoads
 from .control import (
     Controller,
     DampingControl,
@@ -36,7 +36,6 @@ from .control import (
 )
 from .controllers import (
     CONTROLLERS,
-    OPT_IN,
     AttitudeGains,
     DampingGains,
     LandingGains,
@@ -73,8 +72,6 @@ class SimOptions:
     control_period: float = 0.01
     physics_step: float = 0.001
     disable: frozenset[str] = frozenset()
-    #: the opt-in controllers (controllers.OPT_IN) to run
-    enable: frozenset[str] = frozenset()
     bumps: tuple[Bump, ...] = ()
     seed: int | None = None
     roughness: float = 0.005
@@ -88,7 +85,7 @@ class SimOptions:
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
 
     def __post_init__(self) -> None:
-        unknown = sorted((set(self.disable) | set(self.enable)) - set(CONTROLLERS))
+        unknown = sorted(set(self.disable) - set(CONTROLLERS))
         if unknown:
             raise SimulationError(f"unknown controller {unknown[0]!r} (controllers: "
                                   f"{', '.join(CONTROLLERS)})")
@@ -104,7 +101,7 @@ class SimOptions:
             raise SimulationError("roughness must be in [0, 0.2] m")
 
     def enabled(self, name: str) -> bool:
-        return name not in self.disable and (name not in OPT_IN or name in self.enable)
+        return name not in self.disable
 
 
 @dataclass
@@ -247,8 +244,7 @@ class Simulator:
                     self.mj, LegLoads(self.mj), self.model.mass,
                     float(self.data.subtree_com[1][2]) - 0.5 * sum(self.start_ground.values()),
                     self.config.ankle_height, self.sensors.ankle_body,
-                    damping_dc(opt.damping_gains) if opt.enabled("damping") else (0.0, 0.0),
-                    self._com_offset()),
+                    com_offset=self._com_offset()),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
