@@ -6,6 +6,8 @@ ankle F/T sensors (the swing foot under 30 N, then over a fifth of the weight) a
 plan's step times, as ``benchmarks/walk_as_planned.py`` measures them.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -89,3 +91,32 @@ def test_the_feed_forward_brings_lift_off_and_touch_down_nearer_the_plan(marking
     err_on = np.median(np.abs(np.r_[lift_on, land_on]))
     err_off = np.median(np.abs(np.r_[lift_off, land_off]))
     assert err_on < 0.7 * err_off
+
+
+def _turn_and_travel(res):
+    pel, ref = res.log["pelvis"], res.log["ref"]
+    turn = (pel[-1, 5] - pel[0, 5]) / (ref[-1, 3] - ref[0, 3])
+    d = ref[-1, :2] - ref[0, :2]
+    travel = float((pel[-1, :2] - pel[0, :2]) @ d / (d @ d)) if d @ d > 0 else math.nan
+    return float(turn), travel
+
+
+def test_a_quick_turn_reaches_its_angle_with_the_feed_forward_only():
+    """8 turns of 15 deg at 0.7 s (not a shipped plan): the pelvis's yaw at the end against
+    the plan's; without the feed-forward the lightly loaded feet slip their yaw away."""
+    plan = Plan(steps=(Step(period=0.7, turn=math.radians(15.0)),) * 8 + (Step(period=0.7),))
+    on, off = simulate(plan), simulate(plan, ["compliance"])
+    assert not on.fell
+    assert _turn_and_travel(on)[0] >= 0.97
+    assert _turn_and_travel(off)[0] < _turn_and_travel(on)[0] - 0.05
+
+
+def test_a_side_walk_reaches_its_lateral_travel():
+    """Side steps of 60 mm at 0.9 s (not a shipped plan): at least 95 % of the planned
+    lateral travel of the pelvis, start to end."""
+    plan = Plan(first_swing="left",
+                steps=(Step(period=0.9, side=0.06), Step(period=0.9)) * 3)
+    on, off = simulate(plan), simulate(plan, ["compliance"])
+    assert not on.fell
+    assert _turn_and_travel(on)[1] >= 0.95
+    assert _turn_and_travel(on)[1] > _turn_and_travel(off)[1]

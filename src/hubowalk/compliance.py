@@ -119,7 +119,7 @@ def _below(mj, body: int, ancestor: int) -> bool:
 
 class ComplianceFeedForward:
     """The load feed-forward on every leg joint (see the module doc), from the plan and the
-    schedule's support legs. Runs in the ankle stage after the servo lag feed-forward."""
+    schedule's support legs. Runs in the ankle stage; it adds to ``tick.q``."""
 
     name: ClassVar[str] = "compliance"
     stage: ClassVar[str] = "ankle"
