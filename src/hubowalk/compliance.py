@@ -19,7 +19,9 @@ Fig. 5 crossing falls; 0.3 lets the fast walk fall, 0.7 the Fig. 5 crossing).
 The foot the schedule calls swinging carries nothing; in double support the feet share it
 by where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - a_R) /
 |a_L - a_R|^2, 0, 1)`` (a lever rule), each foot's share acting at its ankle plus the ZMP's
-offset across the line between the ankles (in single support: at the ZMP). A foot's force
+offset across the line between the ankles (in single support: at the ZMP). A foot that does
+not touch the ground (its F/T under the contact threshold: over a pit, beside a bump)
+carries nothing whatever the plan says, and the feet that touch carry the whole force. A foot's force
 ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot stands) loads
 the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the foot), and the
 links below each joint load it by their weight (the gravity part of ``qfrc_bias``, see
@@ -172,8 +174,8 @@ class ComplianceFeedForward:
         ref, d, dt = tick.ref, tick.d, tick.dt
         yaw = float(ref[PELVIS + 3])
         cy, sy = math.cos(yaw), math.sin(yaw)
-        ox, oy = self.com_offset
-        c = (float(ref[PELVIS]) + cy * ox - sy * oy, float(ref[PELVIS + 1]) + sy * ox + cy * oy)
+        fx, fy = self.com_offset
+        c = (float(ref[PELVIS]) + cy * fx - sy * fy, float(ref[PELVIS + 1]) + sy * fx + cy * fy)
         h = self.hist
         h.append(c)
         if len(h) > 3:
@@ -183,8 +185,8 @@ class ComplianceFeedForward:
             ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
         else:
             ax = ay = 0.0
-        k = DYNAMIC * self.zc / G
-        px, py = c[0] - k * ax, c[1] - k * ay
+        lever = DYNAMIC * self.zc / G
+        px, py = c[0] - lever * ax, c[1] - lever * ay
         self.zmp = (px, py)
         swing = tick.schedule.swing
         al = (float(ref[LEFT]), float(ref[LEFT + 1]))
@@ -201,6 +203,12 @@ class ComplianceFeedForward:
         else:
             w = min(max(u, 0.0), 1.0)
             share = {"left": w, "right": 1.0 - w}
+        # a foot that does not touch (a pit, a bump under the other) carries nothing: the
+        # weight is on the feet that do
+        touching = tick.reading.touching
+        total = sum(share[s] for s in SIDES if touching[s])
+        for s in SIDES:
+            share[s] = share[s] / total if touching[s] and total > 0.0 else 0.0
         m = self.mass
         loads = self.loads
         gravity = self.gravity
