@@ -12,7 +12,8 @@ the plan's steps, the pelvis sway at mid-swing against the planned sway, travel 
 - peak: the largest normal force on a foot over the robot's weight; air: time with both feet
   under 20 N.
 
-Run: python benchmarks/walk_as_planned.py [--disable NAME,...] [--lift M] [PLAN.yaml ...]
+Run: python benchmarks/walk_as_planned.py [--disable NAME,...] [--enable NAME,...] [--lift M]
+[PLAN.yaml ...]
 (default: every shipped plan; ``--lift`` sets every step's lift, m)
 """
 
@@ -47,7 +48,7 @@ def _unloaded(t: np.ndarray, fz: np.ndarray, weight: float) -> list[tuple[float,
 
 
 def measure(path: str, disable: frozenset[str] = frozenset(),
-            lift: float | None = None) -> dict[str, float]:
+            lift: float | None = None, enable: frozenset[str] = frozenset()) -> dict[str, float]:
     from hubowalk.model import RobotModel
     from hubowalk.plan import load_plan
     from hubowalk.simulate import SimOptions, Simulator
@@ -57,7 +58,7 @@ def measure(path: str, disable: frozenset[str] = frozenset(),
         plan = dataclasses.replace(plan, steps=tuple(dataclasses.replace(s, lift=lift)
                                                      for s in plan.steps))
     model = RobotModel.load()
-    res = Simulator(plan, model, SimOptions(disable=disable)).run()
+    res = Simulator(plan, model, SimOptions(disable=disable, enable=enable)).run()
     t, log = res.t, res.log
     weight = 9.81 * model.mass
     sched = log["sched"][:, 0]
@@ -112,30 +113,33 @@ def measure(path: str, disable: frozenset[str] = frozenset(),
             "air_s": 0.01 * float(np.sum((fz["left"] < 20.0) & (fz["right"] < 20.0)))}
 
 
-def _job(args: tuple[str, frozenset[str], float | None]) -> dict[str, float]:
+def _job(args: tuple[str, frozenset[str], float | None, frozenset[str]]) -> dict[str, float]:
     return measure(*args)
 
 
 def main() -> None:
-    argv, disable, lift = sys.argv[1:], frozenset(), None
+    argv, disable, enable, lift = sys.argv[1:], frozenset(), frozenset(), None
     while argv and argv[0].startswith("--"):
         opt = argv.pop(0)
         if opt == "--disable":
             disable = frozenset(n for n in argv.pop(0).split(",") if n)
+        elif opt == "--enable":
+            enable = frozenset(n for n in argv.pop(0).split(",") if n)
         elif opt == "--lift":
             lift = float(argv.pop(0))
         else:
             sys.exit(f"unknown option {opt}")
     plans = argv or sorted(str(p) for p in (ROOT / "plans").glob("*.yaml"))
-    if disable or lift is not None:
-        print(f"disabled: {', '.join(sorted(disable)) or 'none'}; lift: "
+    if disable or enable or lift is not None:
+        print(f"disabled: {', '.join(sorted(disable)) or 'none'}; enabled: "
+              f"{', '.join(sorted(enable)) or 'none'}; lift: "
               f"{'as planned' if lift is None else f'{lift} m'}\n")
     print("| plan | fell | lift-off late, median (mean) | touch-down, median (mean) | worst | "
           "sway / plan (worst) | unloadings | travel / plan | turn / plan | peak / weight | "
           "airborne |")
     print("|" + "---|" * 11)
     with Pool(os.cpu_count() or 1) as pool:
-        for p, d in zip(plans, pool.map(_job, [(p, disable, lift) for p in plans])):
+        for p, d in zip(plans, pool.map(_job, [(p, disable, lift, enable) for p in plans])):
             print(f"| {Path(p).stem} | {int(d['fell'])} | {d['lift_off_ms']:.0f} "
                   f"({d['lift_off_mean_ms']:+.0f}) ms | {d['touch_down_ms']:.0f} "
                   f"({d['touch_down_mean_ms']:+.0f}) ms | {d['worst_ms']:.0f} ms | "

@@ -20,8 +20,10 @@ MODEL = RobotModel.load()
 WEIGHT = 9.81 * MODEL.mass
 
 
-def simulate(plan, disable=()):
-    return Simulator(plan, MODEL, SimOptions(disable=frozenset(disable), settle=0.5)).run()
+def simulate(plan, on=True):
+    """With the load feed-forward (opt-in) or without it."""
+    enable = frozenset({"compliance"}) if on else frozenset()
+    return Simulator(plan, MODEL, SimOptions(enable=enable, settle=0.5)).run()
 
 
 def test_the_loads_are_read_from_the_model():
@@ -62,7 +64,7 @@ def _timing(res):
 @pytest.fixture(scope="module")
 def marking_runs():
     plan = Plan(steps=(Step(period=0.8),) * 6)
-    return simulate(plan), simulate(plan, ["compliance"])
+    return simulate(plan), simulate(plan, on=False)
 
 
 def test_the_feed_forward_takes_the_sag_out_of_the_stance_leg(marking_runs):
@@ -93,22 +95,27 @@ def test_the_feed_forward_brings_lift_off_and_touch_down_nearer_the_plan(marking
     assert err_on < 0.7 * err_off
 
 
-def _turn_and_travel(res):
+def _turn(res):
+    """The pelvis's yaw, start to end, over the plan's."""
     pel, ref = res.log["pelvis"], res.log["ref"]
-    turn = (pel[-1, 5] - pel[0, 5]) / (ref[-1, 3] - ref[0, 3])
+    return float((pel[-1, 5] - pel[0, 5]) / (ref[-1, 3] - ref[0, 3]))
+
+
+def _travel(res):
+    """The pelvis's travel, start to end, along the plan's, over the plan's."""
+    pel, ref = res.log["pelvis"], res.log["ref"]
     d = ref[-1, :2] - ref[0, :2]
-    travel = float((pel[-1, :2] - pel[0, :2]) @ d / (d @ d)) if d @ d > 0 else math.nan
-    return float(turn), travel
+    return float((pel[-1, :2] - pel[0, :2]) @ d / (d @ d))
 
 
 def test_a_quick_turn_reaches_its_angle_with_the_feed_forward_only():
     """8 turns of 15 deg at 0.7 s (not a shipped plan): the pelvis's yaw at the end against
     the plan's; without the feed-forward the lightly loaded feet slip their yaw away."""
     plan = Plan(steps=(Step(period=0.7, turn=math.radians(15.0)),) * 8 + (Step(period=0.7),))
-    on, off = simulate(plan), simulate(plan, ["compliance"])
+    on, off = simulate(plan), simulate(plan, on=False)
     assert not on.fell
-    assert _turn_and_travel(on)[0] >= 0.97
-    assert _turn_and_travel(off)[0] < _turn_and_travel(on)[0] - 0.05
+    assert _turn(on) >= 0.97
+    assert _turn(off) < _turn(on) - 0.05
 
 
 def test_a_side_walk_reaches_its_lateral_travel():
@@ -116,7 +123,27 @@ def test_a_side_walk_reaches_its_lateral_travel():
     lateral travel of the pelvis, start to end."""
     plan = Plan(first_swing="left",
                 steps=(Step(period=0.9, side=0.06), Step(period=0.9)) * 3)
-    on, off = simulate(plan), simulate(plan, ["compliance"])
+    on, off = simulate(plan), simulate(plan, on=False)
     assert not on.fell
-    assert _turn_and_travel(on)[1] >= 0.95
-    assert _turn_and_travel(on)[1] > _turn_and_travel(off)[1]
+    assert _travel(on) >= 0.95
+    assert _travel(on) > _travel(off)
+
+
+def test_simulate_enables_the_feed_forward_on_request_only(run, tmp_path):
+    """Opt-in from the command line: ``--enable compliance`` runs it (the summary lists it),
+    without it the controllers are the default ones; a controller that is not opt-in is
+    refused with exit 2."""
+    plan = tmp_path / "p.yaml"
+    plan.write_text("steps:\n  - {stride: 0.05, repeat: 2}\n")
+    on = run("simulate", plan, "-o", tmp_path / "on.mcap", "--enable", "compliance",
+             "--settle", "0.2")
+    assert on.exit_code == 0, on.output
+    line = next(ln for ln in on.output.splitlines() if "controllers" in ln)
+    assert "compliance" in line
+    off = run("simulate", plan, "-o", tmp_path / "off.mcap", "--settle", "0.2")
+    assert off.exit_code == 0, off.output
+    line = next(ln for ln in off.output.splitlines() if "controllers" in ln)
+    assert "compliance" not in line and "damping" in line
+    bad = run("simulate", plan, "-o", tmp_path / "bad.mcap", "--enable", "damping")
+    assert bad.exit_code == 2
+    assert "Traceback" not in bad.output

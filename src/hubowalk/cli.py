@@ -21,7 +21,7 @@ from rich.console import Console
 from rich.table import Table as RichTable
 
 from . import __version__
-from .controllers import CONTROLLERS
+from .controllers import CONTROLLERS, OPT_IN
 from .errors import HubowalkError
 from .sweep import Reporter
 
@@ -380,6 +380,10 @@ def _print_margins(phases, limit: int = 40) -> None:
 @click.option("--disable", "disabled", multiple=True, metavar="CONTROLLER",
               type=click.Choice(list(CONTROLLERS)),
               help="Switch a controller off (repeatable).")
+@click.option("--enable", "enabled", multiple=True, metavar="CONTROLLER",
+              type=click.Choice(list(OPT_IN)),
+              help="Switch an opt-in controller on (repeatable): compliance, the load "
+                   "feed-forward (README, Simulation).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
 @click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.005, show_default=True,
@@ -391,8 +395,8 @@ def _print_margins(phases, limit: int = 40) -> None:
               show_default=True, metavar="S", help="MuJoCo time step (s).")
 @click.option("--settle", type=click.FloatRange(0.0, 60.0), default=1.0, show_default=True,
               metavar="S", help="Time to stand after the plan ends (the ZMP controller's).")
-def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, model_spec,
-                 control_period, physics_step, settle) -> None:
+def simulate_cmd(plan_file: str, output: str, bumps, disabled, enabled, seed, roughness,
+                 model_spec, control_period, physics_step, settle) -> None:
     """Walk a step plan closed-loop in MuJoCo, with the paper's controllers, and log it.
 
     The online generator drives the robot every control period (10 ms, the HUBO walking
@@ -442,7 +446,8 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
                 raise InputError(f"--bump {spec!r}: {exc}") from None
         try:
             options = SimOptions(control_period=control_period, physics_step=physics_step,
-                                 disable=frozenset(disabled), bumps=tuple(parsed), seed=seed,
+                                 disable=frozenset(disabled), enable=frozenset(enabled),
+                                 bumps=tuple(parsed), seed=seed,
                                  roughness=roughness, settle=settle)
         except HubowalkError as exc:
             raise InputError(f"--control-period {control_period:g}, --physics-step "
@@ -606,7 +611,7 @@ def _print_sim_summary(result, output: str, planned=None) -> None:
                           f"{planned.single_p05 * 1000:+.1f} mm 5th percentile (planned)")
     table.add_row("terrain", f"{len(result.terrain)} bumps and pits")
     table.add_row("controllers", ", ".join(c for c in CONTROLLERS
-                                           if c not in result.options.disable) or "none")
+                                           if result.options.enabled(c)) or "none")
     table.add_row("fell", "[bold red]yes[/]" if result.fell else "no")
     console.print(table)
 

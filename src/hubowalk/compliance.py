@@ -36,7 +36,9 @@ wants it (ankle plus compliance, about the same axis), is::
 
     q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
 
-The offsets are filtered with the control period's time constant (the load model's
+While a landing hold stops the schedule clock the offsets stay as they were (the planned
+motion stops there, its acceleration with it, the body does not). The offsets are filtered
+with the control period's time constant (the load model's
 acceleration jumps where the plan's does) and limited to :data:`LIMIT`. The robot is not
 changed: the servo gains and the springs are read from the model (:class:`LegLoads`).
 """
@@ -172,6 +174,13 @@ class ComplianceFeedForward:
         import mujoco
 
         ref, d, dt = tick.ref, tick.d, tick.dt
+        q = tick.q
+        if tick.schedule.holding:
+            # the schedule clock stands while a foot searches the ground: the planned motion
+            # (and its acceleration) stops, the body does not; keep the load as it was
+            for k, s in enumerate(SIDES):
+                q[6 * k:6 * k + 6] += self.off[s]
+            return
         yaw = float(ref[PELVIS + 3])
         cy, sy = math.cos(yaw), math.sin(yaw)
         fx, fy = self.com_offset
@@ -213,7 +222,6 @@ class ComplianceFeedForward:
         loads = self.loads
         gravity = self.gravity
         jacp, point, force = self.jacp, self.point, self.force
-        q = tick.q
         for k, s in enumerate(SIDES):
             base = _ANKLE[s]
             dofs = loads.dofs[s]

@@ -36,6 +36,7 @@ from .control import (
 )
 from .controllers import (
     CONTROLLERS,
+    OPT_IN,
     AttitudeGains,
     DampingGains,
     LandingGains,
@@ -72,6 +73,8 @@ class SimOptions:
     control_period: float = 0.01
     physics_step: float = 0.001
     disable: frozenset[str] = frozenset()
+    #: the opt-in controllers (:data:`~hubowalk.controllers.OPT_IN`) to run
+    enable: frozenset[str] = frozenset()
     bumps: tuple[Bump, ...] = ()
     seed: int | None = None
     roughness: float = 0.005
@@ -89,6 +92,10 @@ class SimOptions:
         if unknown:
             raise SimulationError(f"unknown controller {unknown[0]!r} (controllers: "
                                   f"{', '.join(CONTROLLERS)})")
+        unknown = sorted(set(self.enable) - set(OPT_IN))
+        if unknown:
+            raise SimulationError(f"{unknown[0]!r} is not an opt-in controller (opt-in: "
+                                  f"{', '.join(OPT_IN)})")
         if not 0.0 < self.physics_step <= 0.01:
             raise SimulationError("the physics step must be in (0, 0.01] s")
         ratio = self.control_period / self.physics_step
@@ -101,7 +108,7 @@ class SimOptions:
             raise SimulationError("roughness must be in [0, 0.2] m")
 
     def enabled(self, name: str) -> bool:
-        return name not in self.disable
+        return name not in self.disable and (name not in OPT_IN or name in self.enable)
 
 
 @dataclass
