@@ -14,6 +14,10 @@ the plan's steps, the pelvis sway at mid-swing against the planned sway, travel 
 
 Run: python benchmarks/walk_as_planned.py [--disable NAME,...] [--enable NAME,...] [--lift M]
 [PLAN.yaml ...]
+
+With ``--courses A-B [--roughness M]`` it counts instead the falls on the seeded courses A..B
+(default roughness 0.01 m) of each plan, with those controllers, side by side with and
+without the ``--enable``d ones: does the robot stay up as well as without them?
 (default: every shipped plan; ``--lift`` sets every step's lift, m)
 """
 
@@ -117,19 +121,51 @@ def _job(args: tuple[str, frozenset[str], float | None, frozenset[str]]) -> dict
     return measure(*args)
 
 
+def _fell(args: tuple[str, int, float, frozenset[str]]) -> bool:
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.simulate import SimOptions, Simulator
+
+    path, seed, roughness, enable = args
+    opt = SimOptions(seed=seed, roughness=roughness, enable=enable)
+    return Simulator(load_plan(path), RobotModel.load(), opt).run(log="none").fell
+
+
+def courses(plans: list[str], seeds: range, roughness: float, enable: frozenset[str]) -> None:
+    print(f"falls on seeded courses {seeds.start}-{seeds.stop - 1} at {roughness * 1000:g} mm "
+          f"(with {', '.join(sorted(enable)) or 'nothing'} enabled, and without)\n")
+    print("| plan | with | without |\n|---|---|---|")
+    with Pool(os.cpu_count() or 1) as pool:
+        for p in plans:
+            jobs = [(p, s, roughness, e) for e in (enable, frozenset()) for s in seeds]
+            fell = pool.map(_fell, jobs)
+            n = len(seeds)
+            print(f"| {Path(p).stem} | {sum(fell[:n])} of {n} | {sum(fell[n:])} of {n} |",
+                  flush=True)
+
+
 def main() -> None:
     argv, disable, enable, lift = sys.argv[1:], frozenset(), frozenset(), None
+    seeds, roughness = None, 0.01
     while argv and argv[0].startswith("--"):
         opt = argv.pop(0)
         if opt == "--disable":
             disable = frozenset(n for n in argv.pop(0).split(",") if n)
         elif opt == "--enable":
             enable = frozenset(n for n in argv.pop(0).split(",") if n)
+        elif opt == "--courses":
+            a, _, b = argv.pop(0).partition("-")
+            seeds = range(int(a), int(b or a) + 1)
+        elif opt == "--roughness":
+            roughness = float(argv.pop(0))
         elif opt == "--lift":
             lift = float(argv.pop(0))
         else:
             sys.exit(f"unknown option {opt}")
     plans = argv or sorted(str(p) for p in (ROOT / "plans").glob("*.yaml"))
+    if seeds is not None:
+        courses(plans, seeds, roughness, enable)
+        return
     if disable or enable or lift is not None:
         print(f"disabled: {', '.join(sorted(disable)) or 'none'}; enabled: "
               f"{', '.join(sorted(enable)) or 'none'}; lift: "

@@ -41,6 +41,11 @@ motion stops there, its acceleration with it, the body does not). The offsets ar
 with the control period's time constant (the load model's
 acceleration jumps where the plan's does) and limited to :data:`LIMIT`. The robot is not
 changed: the servo gains and the springs are read from the model (:class:`LegLoads`).
+
+Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
+the lift-offs and touch-downs of the shipped plans from 90-185 ms to 0-70 ms off the plan,
+but on the seeded rough courses the forward and fast walks fall more often with it
+(benchmarks/README.md).
 """
 
 from __future__ import annotations
