@@ -44,7 +44,7 @@ changed: the servo gains and the springs are read from the model (:class:`LegLoa
 
 Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
 the lift-offs and touch-downs of the shipped plans from 90-185 ms to 0-70 ms off the plan,
-but on the seeded rough courses the forward and fast walks fall more often with it
+but on the seeded rough courses the robot falls more often with it
 (benchmarks/README.md).
 """
 

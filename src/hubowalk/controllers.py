@@ -46,7 +46,7 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
                "compliance")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
-#: plan, but on seeded 10 mm courses the forward and fast walks fall more often with it
+#: plan, but on seeded 10 mm courses the robot falls more often with it
 #: (benchmarks/README.md, walk_as_planned.py)
 OPT_IN = ("compliance",)
 
