@@ -16,18 +16,18 @@ measured on the shipped plans and others, ``benchmarks/README.md``: with ``k = 1
 compensated ankles push the measured ZMP past the planned one and the robot rocks, the
 Fig. 5 crossing falls; 0.3 lets the fast walk fall, 0.7 the Fig. 5 crossing).
 
-The foot the schedule calls swinging carries nothing; in double support the feet share it
-by where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - a_R) /
+The foot the schedule calls swinging carries nothing; in double support the feet share it by
+where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - a_R) /
 |a_L - a_R|^2, 0, 1)`` (a lever rule), each foot's share acting at its ankle plus the ZMP's
 offset across the line between the ankles (in single support: at the ZMP). A foot that does
 not touch the ground (its F/T under the contact threshold: over a pit, beside a bump)
-carries nothing whatever the plan says, and the feet that touch carry the whole force. A foot's force
-``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot stands) loads
-the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the foot), and the
-links below each joint load it by their weight (the gravity part of ``qfrc_bias``, see
-:meth:`ComplianceFeedForward.gravity`). In statics the servo of joint ``j``
-(``kp_j (q_cmd - q)``) and the passive compliance ``c`` behind the ankle (``-K_c q_c``, zero
-in the plan) hold::
+carries nothing whatever the plan says, and the feet that touch carry the whole force. A
+foot's force ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot
+stands) loads the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the
+foot), and the links below each joint load it by their weight (the gravity part of
+``qfrc_bias``, see :meth:`ComplianceFeedForward.gravity`). In statics the servo of joint
+``j`` (``kp_j (q_cmd - q)``) and the passive compliance ``c`` behind the ankle
+(``-K_c q_c``, zero in the plan) hold::
 
     kp_j (q_cmd,j - q_j) = bias_j - tau_j,         K_c q_c = tau_c - bias_c
 
@@ -38,26 +38,27 @@ wants it (ankle plus compliance, about the same axis), is::
 
 While a landing hold stops the schedule clock the offsets stay as they were (the planned
 motion stops there, its acceleration with it, the body does not). The offsets are filtered
-with the control period's time constant (the load model's
-acceleration jumps where the plan's does) and limited to :data:`LIMIT`. The robot is not
-changed: the servo gains and the springs are read from the model (:class:`LegLoads`).
+with the control period's time constant (the load model's acceleration jumps where the
+plan's does) and limited to :data:`LIMIT`. The robot is not changed: the servo gains and the
+springs are read from the model (:class:`LegLoads`).
 
 Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
 the lift-offs and touch-downs of the shipped plans from 90-185 ms to 0-70 ms off the plan,
-but on the seeded rough courses the robot falls more often with it
-(benchmarks/README.md).
+but on the seeded rough courses the robot falls more often with it (benchmarks/README.md).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import ClassVar
 
 import numpy as np
 
+from .control import Stage, Tick
 from .gait import LEFT, PELVIS, RIGHT
 from .model import LEG_JOINTS
-from .sides import SIDES
+from .sides import SIDES, Side
 
 #: gravity (m/s^2)
 G = 9.81
@@ -88,8 +89,9 @@ class LegLoads:
             if mj.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
                 kp[int(mj.actuator_trnid[a, 0])] = float(mj.actuator_gainprm[a, 0])
         self.dofs: dict[str, np.ndarray] = {}       # (6,) the leg joints' dofs
-        self.joints: dict[str, list[int]] = {}      # the 6 leg joints, then the compliance
-        self.mass: dict[str, np.ndarray] = {}       # ... the mass below each (kg)
+        self.joints: dict[str, np.ndarray] = {}     # the 6 leg joints, then the compliance
+        self.bodies: dict[str, np.ndarray] = {}     # ... the body each moves
+        self.weight: dict[str, np.ndarray] = {}     # ... the weight below each (N)
         self.inv_k: dict[str, np.ndarray] = {}      # (6,) 1 / kp (0 without a servo)
         self.comp: dict[str, list[tuple[int, float, int]]] = {}
         self.foot: dict[str, int] = {}
@@ -111,9 +113,9 @@ class LegLoads:
                 foot = b if _below(mj, b, foot) else foot
             self.comp[s] = comp
             cj = [int(np.flatnonzero(mj.jnt_dofadr == dof)[0]) for dof, _, _ in comp]
-            self.joints[s] = ids + cj
-            self.mass[s] = np.array([mj.body_subtreemass[mj.jnt_bodyid[j]]
-                                     for j in self.joints[s]])
+            self.joints[s] = np.array(ids + cj)
+            self.bodies[s] = np.array([mj.jnt_bodyid[j] for j in self.joints[s]])
+            self.weight[s] = G * np.array([mj.body_subtreemass[b] for b in self.bodies[s]])
             # the body the sole belongs to: the deepest body under the ankle with a joint
             self.foot[s] = foot
 
@@ -131,10 +133,10 @@ class ComplianceFeedForward:
     schedule's support legs. Runs in the ankle stage; it adds to ``tick.q``."""
 
     name: ClassVar[str] = "compliance"
-    stage: ClassVar[str] = "ankle"
+    stage: ClassVar[Stage] = "ankle"
 
     def __init__(self, mj, loads: LegLoads, mass: float, com_height: float,
-                 ankle_height: float, ankle_body: dict[str, int],
+                 ankle_height: float, ankle_body: Mapping[Side, int],
                  com_offset: tuple[float, float] = (0.0, 0.0)) -> None:
         """``com_offset``: where the centre of mass stands from the pelvis point, in the pelvis
         frame (m; forward, left), as the robot stands at the start."""
@@ -150,6 +152,7 @@ class ComplianceFeedForward:
         self.point = np.zeros(3)
         self.bias = {s: np.zeros(len(loads.joints[s])) for s in SIDES}
         self.force = np.zeros(3)
+        self.zero = np.zeros(6)
         self.reset()
 
     def reset(self) -> None:
@@ -159,27 +162,29 @@ class ComplianceFeedForward:
         self.zmp = (math.nan, math.nan)
         self.active = False
 
-    def gravity(self, d, side: str) -> np.ndarray:
+    def gravity(self, d, side: Side) -> np.ndarray:
         """(6 + compliance,) N m: the generalised gravity force each leg joint's servo (or
         spring) holds, from the links below it: with ``M`` their mass, ``c`` their centre of
         mass, ``o`` and ``e`` the joint's anchor and axis, ``bias = M g e . ((c - o) x z)``
         (the static part of MuJoCo's ``qfrc_bias``, without the velocity terms, which would
         turn the feed-forward into a feedback of the measured motion)."""
         loads = self.loads
+        joints = loads.joints[side]
+        r = d.subtree_com[loads.bodies[side]] - d.xanchor[joints]        # (n, 3) m
+        e = d.xaxis[joints]                                               # (n, 3)
+        # e . (r x z) = e_x r_y - e_y r_x
         out = self.bias[side]
-        for k, j in enumerate(loads.joints[side]):
-            b = self.mj.jnt_bodyid[j]
-            r = d.subtree_com[b] - d.xanchor[j]
-            e = d.xaxis[j]
-            # e . (r x z) = e_x r_y - e_y r_x
-            out[k] = loads.mass[side][k] * G * (e[0] * r[1] - e[1] * r[0])
+        np.multiply(e[:, 0], r[:, 1], out=out)
+        out -= e[:, 1] * r[:, 0]
+        out *= loads.weight[side]
         return out
 
-    def update(self, tick) -> None:
+    def update(self, tick: Tick) -> None:
         import mujoco
 
         ref, d, dt = tick.ref, tick.d, tick.dt
         q = tick.q
+        assert q is not None    # the loop sets it before the ankle stage
         if tick.schedule.holding:
             # the schedule clock stands while a foot searches the ground: the planned motion
             # (and its acceleration) stops, the body does not; keep the load as it was
@@ -248,11 +253,11 @@ class ComplianceFeedForward:
                 tau = force @ jacp[:, dofs]                         # (6,) N m
                 tau_c = [float(force @ jacp[:, dof]) for dof, _, _ in comp]
             else:
-                tau = 0.0
+                tau = self.zero
                 tau_c = [0.0] * len(comp)
             bias = gravity(d, s)                                    # (6 + comp,) N m
             off = (bias[:6] - tau) * loads.inv_k[s]                 # (6,) rad
-            for k_c, ((dof, inv_k, j), tc) in enumerate(zip(comp, tau_c)):
+            for k_c, ((_, inv_k, j), tc) in enumerate(zip(comp, tau_c)):
                 off[j] += (float(bias[6 + k_c]) - tc) * inv_k
             np.clip(off, -LIMIT, LIMIT, out=off)
             a = self.off[s]

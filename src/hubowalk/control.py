@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 from typing import ClassVar, Literal, Protocol
 
+import numpy as np
+
 from .controllers import (
     AttitudeGains,
     Damping,
@@ -60,7 +62,7 @@ class Tick:
         self.pelvis_dx = self.pelvis_dy = 0.0
         self.ankle_roll = {s: 0.0 for s in SIDES}
         self.ankle_pitch = {s: 0.0 for s in SIDES}
-        self.q = None
+        self.q: np.ndarray | None = None
 
 
 class Controller(Protocol):
