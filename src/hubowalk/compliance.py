@@ -43,7 +43,7 @@ plan's does) and limited to :data:`LIMIT`. The robot is not changed: the servo g
 springs are read from the model (:class:`LegLoads`).
 
 Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
-the lift-offs and touch-downs of the shipped plans from 90-185 ms to 0-70 ms off the plan,
+the lift-offs and touch-downs of the shipped plans from 40-185 ms to 0-70 ms off the plan,
 but on the seeded rough courses the robot falls more often with it (benchmarks/README.md).
 """
 
