@@ -42,7 +42,13 @@ from dataclasses import dataclass
 
 from .sensing import CONTACT_FORCE
 
-CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude")
+CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
+               "compliance")
+#: the controllers that run only when a run enables them (``SimOptions.enable``,
+#: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
+#: plan, but on seeded 10 mm courses the robot falls more often with it
+#: (benchmarks/README.md, walk_as_planned.py)
+OPT_IN = ("compliance",)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .compliance import ComplianceFeedForward, LegLoads
 from .control import (
     Controller,
     DampingControl,
@@ -36,6 +37,7 @@ from .control import (
 )
 from .controllers import (
     CONTROLLERS,
+    OPT_IN,
     AttitudeGains,
     DampingGains,
     LandingGains,
@@ -72,6 +74,8 @@ class SimOptions:
     control_period: float = 0.01
     physics_step: float = 0.001
     disable: frozenset[str] = frozenset()
+    #: the opt-in controllers (:data:`~hubowalk.controllers.OPT_IN`) to run
+    enable: frozenset[str] = frozenset()
     bumps: tuple[Bump, ...] = ()
     seed: int | None = None
     roughness: float = 0.005
@@ -89,6 +93,10 @@ class SimOptions:
         if unknown:
             raise SimulationError(f"unknown controller {unknown[0]!r} (controllers: "
                                   f"{', '.join(CONTROLLERS)})")
+        unknown = sorted(set(self.enable) - set(OPT_IN))
+        if unknown:
+            raise SimulationError(f"{unknown[0]!r} is not an opt-in controller (opt-in: "
+                                  f"{', '.join(OPT_IN)})")
         if not 0.0 < self.physics_step <= 0.01:
             raise SimulationError("the physics step must be in (0, 0.01] s")
         ratio = self.control_period / self.physics_step
@@ -101,7 +109,7 @@ class SimOptions:
             raise SimulationError("roughness must be in [0, 0.2] m")
 
     def enabled(self, name: str) -> bool:
-        return name not in self.disable
+        return name not in self.disable and (name not in OPT_IN or name in self.enable)
 
 
 @dataclass
@@ -224,12 +232,25 @@ class Simulator:
             d.ctrl[i] = q0[7 + self.joint_names.index(LEG_JOINTS[side][k])]
         mujoco.mj_forward(self.mj, d)
 
+    def _com_offset(self) -> tuple[float, float]:
+        """Where the centre of mass stands from the pelvis point in the pelvis frame (m;
+        forward, left), in the current state."""
+        d = self.data
+        dx, dy = (d.subtree_com[1][:2] - d.xpos[1][:2]).tolist()
+        R = d.xmat[1]
+        return (float(R[0] * dx + R[3] * dy), float(R[1] * dx + R[4] * dy))
+
     def controllers(self) -> dict[str, Controller]:
         """A fresh instance of every controller of the loop, by name (the pelvis stage, then
         the ankle stage, each in the order it runs)."""
         opt = self.options
         return {"zmp": ZmpPelvisControl(opt.zmp_gains, self.sensors.ankle_body,
                                         self.model.sole_center, LEFT + 3, RIGHT + 3),
+                "compliance": ComplianceFeedForward(
+                    self.mj, LegLoads(self.mj), self.model.mass,
+                    float(self.data.subtree_com[1][2]) - 0.5 * sum(self.start_ground.values()),
+                    self.config.ankle_height, self.sensors.ankle_body,
+                    com_offset=self._com_offset()),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
@@ -278,6 +299,11 @@ class Simulator:
                                           for s, k in self.act_map])
         ankle_roll, ankle_pitch = tick.ankle_roll, tick.ankle_pitch
         sensors, cos, sin = self.sensors, math.cos, math.sin
+        # what a controller adds to any leg joint (compliance), (12,) left leg then right,
+        # only when one that does is on
+        q_add = (np.zeros(12) if any(getattr(c, "adds_q", False) for c in ankle_stage)
+                 else None)
+        tick.q = q_add
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -323,8 +349,15 @@ class Simulator:
                     leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_s)
                 ankle_roll["left"] = ankle_pitch["left"] = 0.0
                 ankle_roll["right"] = ankle_pitch["right"] = 0.0
+                if q_add is not None:
+                    q_add[:] = 0.0
                 for c in ankle_stage:
                     c.update(tick)
+                if q_add is not None:
+                    qa = q_add.tolist()
+                    for k in range(6):
+                        q_l[k] += qa[k]
+                        q_r[k] += qa[6 + k]
                 q_l[5] += ankle_roll["left"]
                 q_l[4] += ankle_pitch["left"]
                 q_r[5] += ankle_roll["right"]

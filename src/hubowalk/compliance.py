@@ -1,0 +1,268 @@
+"""Feed-forward of the load: each leg joint commanded ahead of how far the load of the planned
+motion will bend it (the servo's stiffness and the ankle's compliance), as the HUBO software
+compensated its ankle compliance (ankle roll command plus the expected torque over K).
+
+The planned motion says where the contact force is and how large it is. The centre of mass
+``c`` (x, y) is the pelvis reference plus the centre of mass's offset from the pelvis point
+(as the robot stands at the start, turned with the pelvis), at its height ``z_c`` over the
+ground; ``c''`` is the reference's acceleration (backward differences over the control
+period). The cart-table model gives the planned ZMP and the ground's total force::
+
+    p = c - k (z_c / g) c'',        F = m (c''_x, c''_y, g)                      (N)
+
+with ``k`` = :data:`DYNAMIC` = 0.5, the part of the planned acceleration's moment the
+compliant robot is expected to carry at its ankles (``k = 1``: the plan's moment in full;
+measured on the shipped plans and others, ``benchmarks/README.md``: with ``k = 1`` the
+compensated ankles push the measured ZMP past the planned one and the robot rocks, the
+Fig. 5 crossing falls; 0.3 lets the fast walk fall, 0.7 the Fig. 5 crossing).
+
+The foot the schedule calls swinging carries nothing; in double support the feet share it by
+where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - a_R) /
+|a_L - a_R|^2, 0, 1)`` (a lever rule), each foot's share acting at its ankle plus the ZMP's
+offset across the line between the ankles (in single support: at the ZMP). A foot that does
+not touch the ground (its F/T under the contact threshold: over a pit, beside a bump)
+carries nothing whatever the plan says, and the feet that touch carry the whole force. A
+foot's force ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot
+stands) loads the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the
+foot), and the links below each joint load it by their weight (the gravity part of
+``qfrc_bias``, see :meth:`ComplianceFeedForward.gravity`). In statics the servo of joint
+``j`` (``kp_j (q_cmd - q)``) and the passive compliance ``c`` behind the ankle
+(``-K_c q_c``, zero in the plan) hold::
+
+    kp_j (q_cmd,j - q_j) = bias_j - tau_j,         K_c q_c = tau_c - bias_c
+
+so the command that puts the joint where the plan wants it, and the sole where the plan
+wants it (ankle plus compliance, about the same axis), is::
+
+    q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
+
+While a landing hold stops the schedule clock the offsets stay as they were (the planned
+motion stops there, its acceleration with it, the body does not). The offsets are filtered
+with the control period's time constant (the load model's acceleration jumps where the
+plan's does) and limited to :data:`LIMIT`. The robot is not changed: the servo gains and the
+springs are read from the model (:class:`LegLoads`).
+
+Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
+the lift-offs and touch-downs of the shipped plans from 40-185 ms to 0-70 ms off the plan,
+but on the seeded rough courses the robot falls more often with it (benchmarks/README.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import ClassVar
+
+import numpy as np
+
+from .control import Stage, Tick
+from .gait import LEFT, PELVIS, RIGHT
+from .model import LEG_JOINTS
+from .sides import SIDES, Side
+
+#: gravity (m/s^2)
+G = 9.81
+#: the largest offset of one joint (rad)
+LIMIT = 0.08
+#: the part of the planned acceleration's moment the feed-forward expects (see the module
+#: doc: measured, benchmarks/walk_as_planned.py)
+DYNAMIC = 0.5
+#: the time constant of the offsets' filter (s)
+FILTER = 0.01
+#: each ankle's first channel in the generator's 12
+_ANKLE = {"left": LEFT, "right": RIGHT}
+
+
+class LegLoads:
+    """Where the loads of one model act: per side the foot body, the MuJoCo dof of each of
+    the 6 leg joints, their servo stiffness, and the passive compliance dofs behind each
+    ankle (dof, stiffness, and the ankle joint, 4 pitch or 5 roll, whose axis it shares)."""
+
+    def __init__(self, mj) -> None:
+        import mujoco
+
+        def jid(name: str) -> int:
+            return mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+        kp = {}
+        for a in range(mj.nu):
+            if mj.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                kp[int(mj.actuator_trnid[a, 0])] = float(mj.actuator_gainprm[a, 0])
+        self.dofs: dict[str, np.ndarray] = {}       # (6,) the leg joints' dofs
+        self.joints: dict[str, np.ndarray] = {}     # the 6 leg joints, then the compliance
+        self.bodies: dict[str, np.ndarray] = {}     # ... the body each moves
+        self.weight: dict[str, np.ndarray] = {}     # ... the weight below each (N)
+        self.inv_k: dict[str, np.ndarray] = {}      # (6,) 1 / kp (0 without a servo)
+        self.comp: dict[str, list[tuple[int, float, int]]] = {}
+        self.foot: dict[str, int] = {}
+        for s in SIDES:
+            ids = [jid(n) for n in LEG_JOINTS[s]]
+            self.dofs[s] = np.array([mj.jnt_dofadr[j] for j in ids])
+            self.inv_k[s] = np.array([1.0 / kp[j] if kp.get(j, 0.0) > 0.0 else 0.0
+                                      for j in ids])
+            ankle_body = int(mj.jnt_bodyid[ids[5]])
+            comp, foot = [], ankle_body
+            for j in range(mj.njnt):
+                b = int(mj.jnt_bodyid[j])
+                if j in ids or mj.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or \
+                        not _below(mj, b, ankle_body) or mj.jnt_stiffness[j] <= 0.0:
+                    continue
+                axis = np.asarray(mj.jnt_axis[j])
+                k = 4 if abs(axis[1]) >= abs(axis[0]) else 5
+                comp.append((int(mj.jnt_dofadr[j]), 1.0 / float(mj.jnt_stiffness[j]), k))
+                foot = b if _below(mj, b, foot) else foot
+            self.comp[s] = comp
+            cj = [int(np.flatnonzero(mj.jnt_dofadr == dof)[0]) for dof, _, _ in comp]
+            self.joints[s] = np.array(ids + cj)
+            self.bodies[s] = np.array([mj.jnt_bodyid[j] for j in self.joints[s]])
+            self.weight[s] = G * np.array([mj.body_subtreemass[b] for b in self.bodies[s]])
+            # the body the sole belongs to: the deepest body under the ankle with a joint
+            self.foot[s] = foot
+
+
+def _below(mj, body: int, ancestor: int) -> bool:
+    while body > 0:
+        if body == ancestor:
+            return True
+        body = int(mj.body_parentid[body])
+    return ancestor == 0
+
+
+class ComplianceFeedForward:
+    """The load feed-forward on every leg joint (see the module doc), from the plan and the
+    schedule's support legs. Runs in the ankle stage; it adds to ``tick.q``."""
+
+    name: ClassVar[str] = "compliance"
+    stage: ClassVar[Stage] = "ankle"
+    #: it adds to any leg joint's command (``tick.q``), not only the ankles'
+    adds_q: ClassVar[bool] = True
+
+    def __init__(self, mj, loads: LegLoads, mass: float, com_height: float,
+                 ankle_height: float, ankle_body: Mapping[Side, int],
+                 com_offset: tuple[float, float] = (0.0, 0.0)) -> None:
+        """``com_offset``: where the centre of mass stands from the pelvis point, in the pelvis
+        frame (m; forward, left), as the robot stands at the start."""
+        self.com_offset = com_offset
+        self.mj = mj
+        self.loads = loads
+        self.mass = mass
+        self.zc = com_height
+        self.ankle_height = ankle_height
+        self.ankle_body = ankle_body
+        self.jacp = np.zeros((3, mj.nv))
+        self.off = {s: np.zeros(6) for s in SIDES}
+        self.point = np.zeros(3)
+        self.bias = {s: np.zeros(len(loads.joints[s])) for s in SIDES}
+        self.force = np.zeros(3)
+        self.zero = np.zeros(6)
+        self.reset()
+
+    def reset(self) -> None:
+        self.hist: list[tuple[float, float]] = []
+        for s in SIDES:
+            self.off[s][:] = 0.0
+        self.zmp = (math.nan, math.nan)
+        self.active = False
+
+    def gravity(self, d, side: Side) -> np.ndarray:
+        """(6 + compliance,) N m: the generalised gravity force each leg joint's servo (or
+        spring) holds, from the links below it: with ``M`` their mass, ``c`` their centre of
+        mass, ``o`` and ``e`` the joint's anchor and axis, ``bias = M g e . ((c - o) x z)``
+        (the static part of MuJoCo's ``qfrc_bias``, without the velocity terms, which would
+        turn the feed-forward into a feedback of the measured motion)."""
+        loads = self.loads
+        joints = loads.joints[side]
+        r = d.subtree_com[loads.bodies[side]] - d.xanchor[joints]        # (n, 3) m
+        e = d.xaxis[joints]                                               # (n, 3)
+        # e . (r x z) = e_x r_y - e_y r_x
+        out = self.bias[side]
+        np.multiply(e[:, 0], r[:, 1], out=out)
+        out -= e[:, 1] * r[:, 0]
+        out *= loads.weight[side]
+        return out
+
+    def update(self, tick: Tick) -> None:
+        import mujoco
+
+        ref, d, dt = tick.ref, tick.d, tick.dt
+        q = tick.q
+        assert q is not None    # the loop sets it before the ankle stage
+        if tick.schedule.holding:
+            # the schedule clock stands while a foot searches the ground: the planned motion
+            # (and its acceleration) stops, the body does not; keep the load as it was
+            for k, s in enumerate(SIDES):
+                q[6 * k:6 * k + 6] += self.off[s]
+            return
+        yaw = float(ref[PELVIS + 3])
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        fx, fy = self.com_offset
+        c = (float(ref[PELVIS]) + cy * fx - sy * fy, float(ref[PELVIS + 1]) + sy * fx + cy * fy)
+        h = self.hist
+        h.append(c)
+        if len(h) > 3:
+            h.pop(0)
+        if len(h) == 3:
+            ax = (h[2][0] - 2.0 * h[1][0] + h[0][0]) / (dt * dt)
+            ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
+        else:
+            ax = ay = 0.0
+        lever = DYNAMIC * self.zc / G
+        px, py = c[0] - lever * ax, c[1] - lever * ay
+        self.zmp = (px, py)
+        swing = tick.schedule.swing
+        al = (float(ref[LEFT]), float(ref[LEFT + 1]))
+        ar = (float(ref[RIGHT]), float(ref[RIGHT + 1]))
+        ex, ey = al[0] - ar[0], al[1] - ar[1]
+        n2 = ex * ex + ey * ey
+        u = ((px - ar[0]) * ex + (py - ar[1]) * ey) / n2 if n2 > 0.0 else 0.5
+        # the ZMP's offset across the line between the ankles
+        ox, oy = px - (ar[0] + u * ex), py - (ar[1] + u * ey)
+        if swing == "left":
+            share = {"left": 0.0, "right": 1.0}
+        elif swing == "right":
+            share = {"left": 1.0, "right": 0.0}
+        else:
+            w = min(max(u, 0.0), 1.0)
+            share = {"left": w, "right": 1.0 - w}
+        # a foot that does not touch (a pit, a bump under the other) carries nothing: the
+        # weight is on the feet that do
+        touching = tick.reading.touching
+        total = sum(share[s] for s in SIDES if touching[s])
+        for s in SIDES:
+            share[s] = share[s] / total if touching[s] and total > 0.0 else 0.0
+        m = self.mass
+        loads = self.loads
+        gravity = self.gravity
+        jacp, point, force = self.jacp, self.point, self.force
+        for k, s in enumerate(SIDES):
+            base = _ANKLE[s]
+            dofs = loads.dofs[s]
+            w = share[s]
+            comp = loads.comp[s]
+            if w > 0.0:
+                if swing is None:
+                    lx, ly = (al if s == "left" else ar)
+                    qx, qy = lx + ox, ly + oy
+                else:
+                    qx, qy = px, py
+                # the planned point, carried to where the foot stands
+                ank = d.xpos[self.ankle_body[s]]
+                point[0] = ank[0] + qx - float(ref[base])
+                point[1] = ank[1] + qy - float(ref[base + 1])
+                point[2] = ank[2] - self.ankle_height
+                force[0], force[1], force[2] = w * m * ax, w * m * ay, w * m * G
+                mujoco.mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
+                tau = force @ jacp[:, dofs]                         # (6,) N m
+                tau_c = [float(force @ jacp[:, dof]) for dof, _, _ in comp]
+            else:
+                tau = self.zero
+                tau_c = [0.0] * len(comp)
+            bias = gravity(d, s)                                    # (6 + comp,) N m
+            off = (bias[:6] - tau) * loads.inv_k[s]                 # (6,) rad
+            for k_c, ((_, inv_k, j), tc) in enumerate(zip(comp, tau_c)):
+                off[j] += (float(bias[6 + k_c]) - tc) * inv_k
+            np.clip(off, -LIMIT, LIMIT, out=off)
+            a = self.off[s]
+            a += (off - a) * (dt / (FILTER + dt))
+            q[6 * k:6 * k + 6] += a
+        self.active = True

@@ -1,0 +1,149 @@
+"""The robot does what the plan says: the load feed-forward (``compliance``) against off.
+
+Truth here is independent of the controller's own arithmetic: the joint deflections come from
+MuJoCo's joint positions and the passive compliance joints, lift-offs and touch-downs from the
+ankle F/T sensors (the swing foot under 30 N, then over a fifth of the weight) against the
+plan's step times, as ``benchmarks/walk_as_planned.py`` measures them.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from hubowalk.compliance import LegLoads
+from hubowalk.model import RobotModel
+from hubowalk.plan import Plan, Step
+from hubowalk.simulate import SimOptions, Simulator
+
+MODEL = RobotModel.load()
+WEIGHT = 9.81 * MODEL.mass
+
+
+def simulate(plan, on=True):
+    """With the load feed-forward (opt-in) or without it."""
+    enable = frozenset({"compliance"}) if on else frozenset()
+    return Simulator(plan, MODEL, SimOptions(enable=enable, settle=0.5)).run()
+
+
+def test_the_loads_are_read_from_the_model():
+    """The servo stiffness and the compliance springs the MJCF gives (models/khr3.xml: kp 3000
+    for hip roll, hip pitch, knee, 2000 for hip yaw and ankles; compliance 1500 pitch and 1200
+    roll N m/rad behind each ankle)."""
+    loads = LegLoads(MODEL.mj)
+    for s in ("left", "right"):
+        np.testing.assert_allclose(1.0 / loads.inv_k[s], [2000, 3000, 3000, 3000, 2000, 2000])
+        springs = sorted((j, round(1.0 / inv)) for _, inv, j in loads.comp[s])
+        assert springs == [(4, 1500), (5, 1200)]
+        assert MODEL.mj.body(loads.foot[s]).name == f"{s}_foot"
+
+
+def _timing(res):
+    """Lift-off and touch-down errors (s) of every step, from the ankle F/T (as
+    benchmarks/walk_as_planned.py)."""
+    t, log = res.t, res.log
+    sched = log["sched"][:, 0]
+    lift, land = [], []
+    for rec in res.records:
+        fz = log[f"ft_{rec.swing}"][:, 2]
+        i1 = int(np.searchsorted(sched, rec.t1 - 1e-9))
+        i2 = int(np.searchsorted(sched, rec.t2 - 1e-9))
+        lo, hi = max(i1 - 30, 0), min(i2 + 30, len(t) - 1)
+        under = lo + np.flatnonzero(fz[lo:hi] < 30.0)
+        if under.size == 0:
+            continue
+        a = int(under[0])
+        over = a + np.flatnonzero(fz[a:hi + 20] > WEIGHT / 5.0)
+        if over.size == 0:
+            continue
+        lift.append(t[a] - t[i1])
+        land.append(t[int(over[0])] - t[i2])
+    return np.array(lift), np.array(land)
+
+
+@pytest.fixture(scope="module")
+def marking_runs():
+    plan = Plan(steps=(Step(period=0.8),) * 6)
+    return simulate(plan), simulate(plan, on=False)
+
+
+def test_the_feed_forward_takes_the_sag_out_of_the_stance_leg(marking_runs):
+    """Standing on one leg the pelvis sinks as the knee servo and the ankle give under the
+    load; the feed-forward brings it back to the planned height (the pelvis's measured height
+    against its reference, mid single support)."""
+    def sag(res):
+        log, sched = res.log, res.log["sched"][:, 0]
+        out = []
+        for rec in res.records[1:-1]:
+            i = int(np.searchsorted(sched, 0.5 * (rec.t1 + rec.t2) - 1e-9))
+            out.append(log["ref"][i, 2] - log["pelvis"][i, 2])
+        return float(np.median(out))
+
+    on, off = marking_runs
+    assert not on.fell and not off.fell
+    assert sag(off) > 0.0015            # the stance leg gives ~2 mm without it
+    assert abs(sag(on)) < 0.5 * sag(off)
+
+
+def test_the_feed_forward_brings_lift_off_and_touch_down_nearer_the_plan(marking_runs):
+    on, off = marking_runs
+    lift_on, land_on = _timing(on)
+    lift_off, land_off = _timing(off)
+    assert len(lift_on) >= 4 and len(lift_off) >= 4
+    err_on = np.median(np.abs(np.r_[lift_on, land_on]))
+    err_off = np.median(np.abs(np.r_[lift_off, land_off]))
+    assert err_on < 0.7 * err_off
+
+
+def _turn(res):
+    """The pelvis's yaw, start to end, over the plan's."""
+    pel, ref = res.log["pelvis"], res.log["ref"]
+    return float((pel[-1, 5] - pel[0, 5]) / (ref[-1, 3] - ref[0, 3]))
+
+
+def _travel(res):
+    """The pelvis's travel, start to end, along the plan's, over the plan's."""
+    pel, ref = res.log["pelvis"], res.log["ref"]
+    d = ref[-1, :2] - ref[0, :2]
+    return float((pel[-1, :2] - pel[0, :2]) @ d / (d @ d))
+
+
+def test_a_quick_turn_reaches_its_angle_with_the_feed_forward_only():
+    """8 turns of 15 deg at 0.7 s (not a shipped plan): the pelvis's yaw at the end against
+    the plan's; without the feed-forward the lightly loaded feet slip their yaw away."""
+    plan = Plan(steps=(Step(period=0.7, turn=math.radians(15.0)),) * 8 + (Step(period=0.7),))
+    on, off = simulate(plan), simulate(plan, on=False)
+    assert not on.fell
+    assert _turn(on) >= 0.97
+    assert _turn(off) < _turn(on) - 0.05
+
+
+def test_a_side_walk_reaches_its_lateral_travel():
+    """Side steps of 60 mm at 0.9 s (not a shipped plan): at least 95 % of the planned
+    lateral travel of the pelvis, start to end."""
+    plan = Plan(first_swing="left",
+                steps=(Step(period=0.9, side=0.06), Step(period=0.9)) * 3)
+    on, off = simulate(plan), simulate(plan, on=False)
+    assert not on.fell
+    assert _travel(on) >= 0.95
+    assert _travel(on) > _travel(off)
+
+
+def test_simulate_enables_the_feed_forward_on_request_only(run, tmp_path):
+    """Opt-in from the command line: ``--enable compliance`` runs it (the summary lists it),
+    without it the controllers are the default ones; a controller that is not opt-in is
+    refused with exit 2."""
+    plan = tmp_path / "p.yaml"
+    plan.write_text("steps:\n  - {stride: 0.05, repeat: 2}\n")
+    on = run("simulate", plan, "-o", tmp_path / "on.mcap", "--enable", "compliance",
+             "--settle", "0.2")
+    assert on.exit_code == 0, on.output
+    line = next(ln for ln in on.output.splitlines() if "controllers" in ln)
+    assert "compliance" in line
+    off = run("simulate", plan, "-o", tmp_path / "off.mcap", "--settle", "0.2")
+    assert off.exit_code == 0, off.output
+    line = next(ln for ln in off.output.splitlines() if "controllers" in ln)
+    assert "compliance" not in line and "damping" in line
+    bad = run("simulate", plan, "-o", tmp_path / "bad.mcap", "--enable", "damping")
+    assert bad.exit_code == 2
+    assert "Traceback" not in bad.output
