@@ -480,10 +480,12 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, seed, roughness, 
         interrupts.shielded(stream.close, result, reraise=False)
     from .zmp import planned_margins
 
-    try:      # the plan's own margins, on a 2 ms grid of its pieces, beside the measured
-        planned = planned_margins(plan, model, resolution=0.002)
-    except HubowalkError:
-        planned = None
+    planned = None
+    if not result.interrupted:    # Ctrl-C ends the command now, not after the whole plan's
+        try:      # the plan's own margins, on a 2 ms grid of its pieces, beside the measured
+            planned = planned_margins(plan, model, resolution=0.002)
+        except HubowalkError:
+            pass
     _print_sim_summary(result, output, planned)
     _warn_sway(plan)
     if result.interrupted:
