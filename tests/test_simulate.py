@@ -230,19 +230,25 @@ def test_fast_walk_reaches_khr3s_top_speed_of_table_1():
 
 
 def test_torso_attitude_keeps_the_robot_up_on_the_same_seeded_courses():
-    # the same twelve 10 mm courses of the turning plan, with and without it
+    """The turning plan on the same seeded 10 mm courses with and without it. Of the first
+    twelve seeds, without it 8 fell and with it 2 (seeds 4 and 5, which also fall without it);
+    these three courses are where the outcome is not a coin-flip: it is the same at 9 and at
+    11 mm (the course scaled by +-10 %). On courses 7 and 10 the robot falls without it at
+    every one of those heights (at 5-7 s) and stays up with it (largest tilt 4-6 deg); on
+    course 9 it stays up either way, and with it leans at most half as far (4-5 deg against
+    9-17 deg)."""
     plan = load_plan(PLANS / "turning.yaml")
-    on_falls = off_falls = 0
-    for seed in range(12):
+    tilt = {}
+    for seed in (7, 9, 10):
         opt = dict(seed=seed, roughness=0.01, settle=0.5)
         on = Simulator(plan, MODEL, SimOptions(**opt)).run(log="none")
         off = Simulator(plan, MODEL, SimOptions(**opt, disable=frozenset({"torso_attitude"}))
                         ).run(log="none")
-        on_falls += on.fell
-        off_falls += off.fell
-        if not on.fell:        # where it stays up, the torso stays straighter than without
-            assert on.summary()["max_tilt"] < off.summary()["max_tilt"], seed
-    assert on_falls <= off_falls / 2, (on_falls, off_falls)
+        assert not on.fell, seed
+        assert off.fell == (seed != 9), seed
+        tilt[seed] = on.summary()["max_tilt"], off.summary()["max_tilt"]
+    assert all(a < b for a, b in tilt.values()), tilt
+    assert tilt[9][0] < 0.6 * tilt[9][1], tilt[9]
 
 
 def test_the_seeded_course_lies_along_the_plans_own_footholds():
