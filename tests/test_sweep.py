@@ -1,7 +1,7 @@
-"""`hubowalk sweep`: real, small sweeps (a six-step walk, a few seeds and roughness levels),
-the same rows serially, on two worker processes and on a local Ray; resumed after an
-interruption to the same rows; bad sweep files refused; error rows that do not stop it; the
-summary's rates and Wilson intervals computed here from the formula."""
+"""`hubowalk sweep`: real, small sweeps (a six-step walk, a few seeds and roughness levels; a
+four-step one on Ray), the same rows serially, on two worker processes and on a local Ray;
+resumed after an interruption to the same rows; bad sweep files refused; error rows that do
+not stop it; the summary's rates and Wilson intervals computed here from the formula."""
 
 from __future__ import annotations
 
@@ -89,14 +89,30 @@ def here(run):
     return _here
 
 
+def sweep_here(*args) -> SimpleNamespace:
+    """``hubowalk ARGS`` in this process, for a module's fixture (``here`` is per test)."""
+    from click.testing import CliRunner
+
+    from hubowalk.cli import main
+
+    res = CliRunner().invoke(main, [os.fspath(a) for a in args], catch_exceptions=False)
+    return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
+
+
+#: the tests that compare with the serial sweep run on one xdist worker, which runs it once
+SERIAL = pytest.mark.xdist_group("serial sweep")
+
+
 @pytest.fixture(scope="module")
 def serial(course, tmp_path_factory):
+    """The sweep run serially in this process: the rows the other ways must give."""
     out = tmp_path_factory.mktemp("serial") / "out"
-    res = cli("sweep", course, "-o", out, "--workers", "1")
+    res = sweep_here("sweep", course, "-o", out, "--workers", "1")
     assert res.returncode == 0, res.stderr
     return out, read_rows(out), res
 
 
+@SERIAL
 def test_serial_sweep_has_every_run_once_with_the_interface_columns(serial):
     out, rows, res = serial
     with open(out / "results.csv", newline="") as fh:
@@ -121,6 +137,7 @@ def test_serial_sweep_has_every_run_once_with_the_interface_columns(serial):
     assert "success" in res.stdout and "walk" in res.stdout
 
 
+@SERIAL
 def test_a_row_is_what_the_simulator_gives_for_its_seed_and_options(course, serial):
     """The row of one run against a Simulator built here with the same options, and the end
     error against the generator's planned end."""
@@ -150,6 +167,7 @@ def wilson_by_hand(k: int, n: int, z: float = 1.959963984540054) -> tuple[float,
     return (centre - half) / (1 + z * z / n), (centre + half) / (1 + z * z / n)
 
 
+@SERIAL
 def test_summary_rates_and_wilson_intervals_computed_independently(serial):
     out, rows, _ = serial
     with open(out / "summary.csv", newline="") as fh:
@@ -170,6 +188,7 @@ def test_summary_rates_and_wilson_intervals_computed_independently(serial):
     assert wilson_by_hand(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
 
 
+@SERIAL
 def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, tmp_path):
     _, rows, _ = serial
     res = cli("sweep", course, "-o", tmp_path / "out", "--workers", "2")
@@ -178,34 +197,69 @@ def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, 
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
-@pytest.mark.xdist_group("ray")       # one Ray at a time on this machine
-def test_a_local_ray_gives_the_rows_of_the_serial_sweep(course, serial, tmp_path):
+#: the Ray sweeps: a four-step walk on 3 seeds x 2 levels (at 25 mm two of the three fall):
+#: six runs, more than the four a 2-CPU Ray is given at once, so that Ray's queue refills
+SHORT_WALK = """name: four steps
+defaults: {period: 0.6}
+steps:
+  - {stride: 0.0}
+  - {stride: 0.15, repeat: 2}
+  - {stride: 0.0}
+"""
+RAY_SWEEP = """name: ray sweep
+plans: [short.yaml]
+seeds: 3
+roughness: [0.01, 0.025]
+options: {settle: 0.3}
+log: none
+"""
+#: one Ray at a time on this machine; and the serial rows of the Ray sweep computed once
+RAY = pytest.mark.xdist_group("ray")
+
+
+@pytest.fixture(scope="module")
+def ray_course(tmp_path_factory):
+    """The Ray sweep and its rows run serially in this process."""
+    d = tmp_path_factory.mktemp("ray")
+    write(d / "short.yaml", SHORT_WALK)
+    sweep = write(d / "sweep.yaml", RAY_SWEEP)
+    res = sweep_here("sweep", sweep, "-o", d / "serial", "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    rows = read_rows(d / "serial")
+    assert len(rows) == 6 and 0 < sum(r["fell"] == "1" for r in rows) < 6
+    return sweep, rows
+
+
+@RAY
+def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path):
     pytest.importorskip("ray")
-    _, rows, _ = serial
-    res = cli("sweep", course, "-o", tmp_path / "out", "--ray", "auto", "--workers", "2")
+    sweep, rows = ray_course
+    res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", "auto", "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert "Ray (auto)" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
-@pytest.mark.xdist_group("ray")
-def test_a_sweep_joins_a_running_ray_cluster_by_its_address(course, serial, tmp_path):
+@RAY
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_course, tmp_path):
     """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
     ray = pytest.importorskip("ray")
     import logging
 
+    sweep, rows = ray_course
     ray.init(address="local", num_cpus=2, include_dashboard=False,
              logging_level=logging.ERROR, log_to_driver=False)
     try:
         address = ray.get_runtime_context().gcs_address
-        res = cli("sweep", course, "-o", tmp_path / "out", "--ray", address)
+        res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
     finally:
         ray.shutdown()
     assert res.returncode == 0, res.stderr
     assert f"Ray ({address})" in res.stderr
-    assert comparable(read_rows(tmp_path / "out")) == comparable(serial[1])
+    assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
+@SERIAL
 def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, here):
     """A sweep killed mid-line (its last row cut short) then run again: only the missing runs
     run, and the rows are those of an uninterrupted sweep."""
@@ -232,6 +286,7 @@ def test_a_killed_sweep_resumed_gives_the_same_rows(course, serial, tmp_path, he
     assert len(read_rows(out)) == 8
 
 
+@SERIAL
 def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(course, serial,
                                                                            tmp_path, here):
     _, rows, _ = serial
@@ -264,6 +319,7 @@ def _children(pid: int) -> list[int]:
         return [int(x) for x in fh.read().split()]
 
 
+@SERIAL
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc: Linux")
 def test_kill_9_loses_only_the_runs_in_flight_and_leaves_no_worker(course, serial, tmp_path,
                                                                    here):
@@ -365,6 +421,7 @@ def test_runs_that_cannot_run_are_error_rows_and_the_sweep_goes_on(tmp_path, her
     assert len(read_rows(tmp_path / "out")) == 4
 
 
+@SERIAL
 def test_log_full_keeps_each_runs_mcap_named_by_its_row_and_log_none_writes_none(tmp_path,
                                                                                  serial, here):
     write(tmp_path / "walk.yaml", WALK)
