@@ -45,3 +45,28 @@ def fig5_mcap(tmp_path_factory) -> Path:
                                     os.fspath(out)], catch_exceptions=False)
     assert res.exit_code == 0, res.output
     return out
+
+
+def pytest_configure(config):
+    # the mark below, known also when xdist is not loaded (-p no:xdist)
+    config.addinivalue_line("markers", "xdist_group(name): run on one pytest-xdist worker")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``), the tests of a module that share one of its
+    module-scoped fixtures (a run simulated once, files planned once) run on one worker, so
+    that the fixture is made once rather than once per worker; a test with an xdist_group of
+    its own keeps it. Without xdist the mark does nothing."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is not None:
+            continue
+        module = item.module.__name__ if getattr(item, "module", None) else None
+        info = getattr(item, "_fixtureinfo", None)
+        if module is None or info is None:
+            continue
+        for name in item.fixturenames:
+            defs = info.name2fixturedefs.get(name)
+            if defs and defs[-1].scope == "module" and \
+                    getattr(defs[-1].func, "__module__", None) == module:
+                item.add_marker(pytest.mark.xdist_group(f"{module} fixtures"))
+                break

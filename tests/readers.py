@@ -13,22 +13,31 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 
+#: descriptor -> its fields as (name, repeated, a message, has presence), read once per type
+_FIELDS: dict = {}
+_TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
+
+
 def proto_dict(msg):
     """Every field of a protobuf message (defaults included; an unset optional is None)."""
     d = msg.DESCRIPTOR
-    if d.full_name in ("google.protobuf.Timestamp", "google.protobuf.Duration"):
+    fields = _FIELDS.get(d)
+    if fields is None:
+        fields = _FIELDS[d] = tuple((f.name, f.is_repeated, f.message_type is not None,
+                                     f.has_presence) for f in d.fields)
+    if d.full_name in _TIME_TYPES:
         return {"sec": msg.seconds, "nsec": msg.nanos}
     out = {}
-    for f in d.fields:
-        v = getattr(msg, f.name)
-        if f.is_repeated:
-            out[f.name] = [proto_dict(x) for x in v] if f.message_type else list(v)
-        elif f.message_type:
-            out[f.name] = proto_dict(v)
-        elif f.has_presence and not msg.HasField(f.name):
-            out[f.name] = None
+    for name, repeated, message, presence in fields:
+        v = getattr(msg, name)
+        if repeated:
+            out[name] = [proto_dict(x) for x in v] if message else list(v)
+        elif message:
+            out[name] = proto_dict(v)
+        elif presence and not msg.HasField(name):
+            out[name] = None
         else:
-            out[f.name] = v
+            out[name] = v
     return out
 
 

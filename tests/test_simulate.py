@@ -89,8 +89,14 @@ def test_landing_orientation_lowers_the_landing_moment_on_an_uneven_landing():
     assert peaks[0] < 0.9 * peaks[1]
 
 
-def test_landing_timing_holds_over_a_pit_and_walks_on(forward):
-    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+@pytest.fixture(scope="module")
+def pit_run(forward):
+    """The forward walk over the pit, with every controller."""
+    return simulate(forward, bumps=(parse_bump_spec(PIT),))
+
+
+def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run):
+    res = pit_run
     kinds = [e.kind for e in res.events]
     assert "landing_hold_start" in kinds and "landing_hold_end" in kinds
     hold = next(e for e in res.events if e.kind == "landing_hold_start")
@@ -273,8 +279,8 @@ def test_the_robot_is_set_down_on_its_course():
     assert np.max(np.abs(res.log["ft_left"][:20, 2])) < 1.5 * 9.81 * MODEL.mass
 
 
-def test_a_landing_in_the_pit_is_soft_and_never_airborne(forward):
-    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+def test_a_landing_in_the_pit_is_soft_and_never_airborne(pit_run):
+    res = pit_run
     assert not res.fell
     fz_l, fz_r = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
     assert not np.any((fz_l < 20.0) & (fz_r < 20.0))

@@ -198,7 +198,7 @@ def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, 
 
 
 #: the Ray sweeps: a four-step walk on 3 seeds x 2 levels (at 25 mm two of the three fall):
-#: six runs, more than the four a 2-CPU Ray is given at once, so that Ray's queue refills
+#: six runs, more than a Ray is handed at once (two per CPU), so that its queue refills
 SHORT_WALK = """name: four steps
 defaults: {period: 0.6}
 steps:
@@ -232,9 +232,11 @@ def ray_course(tmp_path_factory):
 
 @RAY
 def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path):
+    """`--ray auto` starts a Ray of its own, of one CPU here (the cluster of the next test has
+    two: runs on two Ray workers at once)."""
     pytest.importorskip("ray")
     sweep, rows = ray_course
-    res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", "auto", "--workers", "2")
+    res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", "auto", "--workers", "1")
     assert res.returncode == 0, res.stderr
     assert "Ray (auto)" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
