@@ -42,6 +42,20 @@ def files(tmp_path_factory):
             "dir": d}
 
 
+@pytest.fixture(scope="module")
+def raw_of(files):
+    """``raw_of(kind)``: :func:`readers.read_raw` of ``files[kind]``, read once for the tests
+    that only look at it (do not change what it returns)."""
+    read: dict[str, dict] = {}
+
+    def _raw(kind):
+        if kind not in read:
+            read[kind] = read_raw(files[kind])
+        return read[kind]
+
+    return _raw
+
+
 def _summary(path):
     with open(path, "rb") as fh:
         return make_reader(fh).get_summary()
@@ -83,11 +97,11 @@ def test_bulk_protobuf_is_byte_for_byte_foxglove_sdks_encoding():
 
 
 @pytest.mark.parametrize("kind", ["plan", "sim"])
-def test_foxglove_topics_carry_the_official_schemas_and_decode_with_them(files, kind):
+def test_foxglove_topics_carry_the_official_schemas_and_decode_with_them(files, raw_of, kind):
     import foxglove.messages as fm
 
     summary = _summary(files[kind])
-    raw = read_raw(files[kind])
+    raw = raw_of(kind)
     seen = set()
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
@@ -151,9 +165,10 @@ def _conforms(msg, node, path, problems):
 
 
 @pytest.mark.parametrize("kind", ["plan", "sim"])
-def test_own_json_schemas_are_complete_and_every_message_keeps_to_its_schema(files, kind):
+def test_own_json_schemas_are_complete_and_every_message_keeps_to_its_schema(files, raw_of,
+                                                                            kind):
     summary = _summary(files[kind])
-    raw = read_raw(files[kind])
+    raw = raw_of(kind)
     problems: list[str] = []
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
@@ -206,7 +221,7 @@ def test_csv_numbers_are_floats_where_the_fields_are_numbers(files, run, tmp_pat
                            "dsp_ratio", "sway"]
 
 
-def test_ros2_export_reads_back_with_rosbags_as_standard_types(files, run, tmp_path):
+def test_ros2_export_reads_back_with_rosbags_as_standard_types(files, raw_of, run, tmp_path):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -214,7 +229,7 @@ def test_ros2_export_reads_back_with_rosbags_as_standard_types(files, run, tmp_p
     res = run("export", "ros2", files["sim"], "-o", out)
     assert res.exit_code == 0, res.output
     ts = get_typestore(Stores.ROS2_HUMBLE)
-    src = read_raw(files["sim"])
+    src = raw_of("sim")
     with open(out, "rb") as fh:
         header_profile = make_reader(fh).get_header().profile
     assert header_profile == "ros2"
@@ -252,7 +267,7 @@ def test_ros2_export_reads_back_with_rosbags_as_standard_types(files, run, tmp_p
     # a plan file: its joints too
     out = tmp_path / "plan.ros2.mcap"
     assert run("export", "ros2", files["plan"], "-o", out).exit_code == 0
-    src = read_raw(files["plan"])
+    src = raw_of("plan")
     with Reader(out) as reader:
         conns = [c for c in reader.connections if c.topic == "/plan/joints"]
         assert conns and conns[0].msgtype == "sensor_msgs/msg/JointState"
@@ -344,13 +359,13 @@ def test_urdf_has_every_geom_limits_from_the_model_and_passive_compliance(urdf_t
         assert f"{j}: passive" in urdf_text
 
 
-def test_scene_draws_every_body_with_a_geom(files):
+def test_scene_draws_every_body_with_a_geom(files, raw_of):
     import mujoco
 
     from hubowalk.model import builtin_path
 
     mj = mujoco.MjModel.from_xml_path(builtin_path())
-    scene = read_raw(files["plan"])["/scene"][0][2]
+    scene = raw_of("plan")["/scene"][0][2]
     drawn = {e["frame_id"]: e for e in scene["entities"]}
     for b in range(1, mj.nbody):
         n = int(sum(mj.geom_bodyid == b))

@@ -34,13 +34,22 @@ def _by_topic(path):
     return {topic: [(t, m) for _, t, m in msgs] for topic, msgs in read_raw(path).items()}
 
 
-def test_a_streamed_log_holds_the_same_messages_as_one_written_at_the_end(result, tmp_path):
+@pytest.fixture(scope="module")
+def whole(result, tmp_path_factory):
+    """The run written at its end, as the readers read it (topic -> [(time, message)])."""
     from hubowalk.mcaplog import LogWriter
-    from hubowalk.simlog import SimStream, write_simulation
+    from hubowalk.simlog import write_simulation
 
-    whole = tmp_path / "whole.mcap"
-    with LogWriter(whole) as log:
+    path = tmp_path_factory.mktemp("whole") / "whole.mcap"
+    with LogWriter(path) as log:
         write_simulation(log, result)
+    return _by_topic(path)
+
+
+def test_a_streamed_log_holds_the_same_messages_as_one_written_at_the_end(result, whole,
+                                                                         tmp_path):
+    from hubowalk.simlog import SimStream
+
     streamed = tmp_path / "streamed.mcap"
     stream = SimStream(streamed)
     t = result.t
@@ -50,7 +59,7 @@ def test_a_streamed_log_holds_the_same_messages_as_one_written_at_the_end(result
         stream.append(result, start, int(end))
         start = int(end)
     stream.close(result)
-    a, b = _by_topic(whole), _by_topic(streamed)
+    a, b = whole, _by_topic(streamed)
     assert set(a) == set(b)
     for topic in a:
         assert sorted(a[topic], key=lambda x: (x[0], str(x[1]))) == \
@@ -146,18 +155,14 @@ def test_a_second_run_on_the_same_output_is_refused_while_the_first_writes(tmp_p
         pass
 
 
-def test_a_stream_fed_the_run_as_it_grows_writes_the_whole_run(result, tmp_path):
+def test_a_stream_fed_the_run_as_it_grows_writes_the_whole_run(result, whole, tmp_path):
     """What the simulator loop hands the stream every second: the log so far (a SimLog of the
     rows recorded), the events so far, the generator's step records so far."""
     import dataclasses
 
-    from hubowalk.mcaplog import LogWriter
     from hubowalk.recording import SimLog
-    from hubowalk.simlog import SimStream, write_simulation
+    from hubowalk.simlog import SimStream
 
-    whole = tmp_path / "whole.mcap"
-    with LogWriter(whole) as log:
-        write_simulation(log, result)
     t = result.t
     stream = SimStream(tmp_path / "live.mcap")
     start = 0
@@ -170,7 +175,7 @@ def test_a_stream_fed_the_run_as_it_grows_writes_the_whole_run(result, tmp_path)
         stream.append(so_far, start, end)
         start = end
     stream.close(result)
-    a, b = _by_topic(whole), _by_topic(tmp_path / "live.mcap")
+    a, b = whole, _by_topic(tmp_path / "live.mcap")
     assert set(a) == set(b)
     for topic in a:
         assert sorted(a[topic], key=lambda x: (x[0], str(x[1]))) == \
