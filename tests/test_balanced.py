@@ -13,7 +13,6 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from scipy.spatial import ConvexHull
 
 from hubowalk.errors import PlanError
 from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, PieceTable, WalkGenerator, build, \
@@ -78,6 +77,7 @@ def margins(table: PieceTable, gen: WalkGenerator, t: np.ndarray, k: np.ndarray,
             zmp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Margin (N,) of the ZMP inside the hull of the soles on the ground (positive inside),
     and whether each sample is in single support (N,)."""
+    from scipy.spatial import ConvexHull      # here: its import costs 0.8 s per xdist worker
     out = np.empty(len(t))
     single = np.zeros(len(t), bool)
     for piece in np.unique(k):
