@@ -47,6 +47,17 @@ def fig5_mcap(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def turning_mcap(tmp_path_factory) -> Path:
+    """`hubowalk plan plans/turning.yaml` (100 Hz), planned once for the tests that only read
+    it (do not change the file)."""
+    out = tmp_path_factory.mktemp("turning") / "turning.mcap"
+    res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / "turning.yaml"), "-o",
+                                    os.fspath(out)], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    return out
+
+
 def pytest_configure(config):
     # the mark below, known also when xdist is not loaded (-p no:xdist)
     config.addinivalue_line("markers", "xdist_group(name): run on one pytest-xdist worker")

@@ -81,9 +81,8 @@ def test_missing_plan_and_bad_rate_exit_2(run, tmp_path):
                tmp_path / "no" / "dir" / "o.mcap").exit_code == 2
 
 
-def test_export_csv_writes_the_interface_columns(run, tmp_path):
-    out = tmp_path / "w.mcap"
-    run("plan", PLANS / "turning.yaml", "-o", out)
+def test_export_csv_writes_the_interface_columns(run, tmp_path, turning_mcap):
+    out = turning_mcap
     res = run("export", "csv", out, "-o", tmp_path / "csv")
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in (tmp_path / "csv").iterdir())
@@ -172,14 +171,12 @@ def test_check_continuity_bad_input_exits_2(run, tmp_path):
     assert res.exit_code == 2 and "bad.yaml:2" in res.stderr
 
 
-def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(run, tmp_path):
+def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(turning_mcap):
     import pinocchio as pin
 
     from hubowalk.model import builtin_path
 
-    out = tmp_path / "t.mcap"
-    assert run("plan", PLANS / "turning.yaml", "-o", out).exit_code == 0
-    raw = read_raw(out)
+    raw = read_raw(turning_mcap)
     assert all(s == "foxglove.JointStates" for s, _, _ in raw["/plan/joints"])
     joints = [joint_positions(m) for _, _, m in raw["/plan/joints"]]
     assert {"RHY", "RHR", "RHP", "RKN", "RAP", "RAR", "LHY", "LHR", "LHP", "LKN", "LAP",
@@ -250,15 +247,14 @@ def test_plan_with_a_bad_model_exits_2(run, tmp_path):
     assert res.exit_code == 2 and "none.xml" in res.stderr
 
 
-def test_written_mcap_is_indexed_ordered_and_streamable(run, tmp_path):
+def test_written_mcap_is_indexed_ordered_and_streamable(turning_mcap):
     import io
     import struct
     import zlib
 
     from mcap.stream_reader import StreamReader
 
-    out = tmp_path / "w.mcap"
-    run("plan", PLANS / "turning.yaml", "-o", out)
+    out = turning_mcap
     with open(out, "rb") as fh:
         reader = make_reader(fh, validate_crcs=True)
         summary = reader.get_summary()

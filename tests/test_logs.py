@@ -24,7 +24,7 @@ FOXGLOVE = {"/plan/pelvis": "PoseInFrame", "/plan/ankle/left": "PoseInFrame",
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory):
+def files(tmp_path_factory, turning_mcap):
     from click.testing import CliRunner
 
     from hubowalk.cli import main
@@ -33,12 +33,11 @@ def files(tmp_path_factory):
     plan = d / "p.yaml"
     plan.write_text("name: short\nsteps:\n  - {stride: 0.05, repeat: 3}\n  - {}\n")
     runner = CliRunner()
-    for args in (["plan", PLANS / "turning.yaml", "-o", d / "plan.mcap"],
-                 ["plan", PLANS / "turning.yaml", "-o", d / "plan1k.mcap", "--rate", "1000"],
+    for args in (["plan", PLANS / "turning.yaml", "-o", d / "plan1k.mcap", "--rate", "1000"],
                  ["simulate", plan, "-o", d / "sim.mcap", "--bump", "x=0.3,y=1.0,height=0.01"]):
         res = runner.invoke(main, [str(a) for a in args], catch_exceptions=False)
         assert res.exit_code == 0, res.output
-    return {"plan": d / "plan.mcap", "plan1k": d / "plan1k.mcap", "sim": d / "sim.mcap",
+    return {"plan": turning_mcap, "plan1k": d / "plan1k.mcap", "sim": d / "sim.mcap",
             "dir": d}
 
 
