@@ -41,14 +41,16 @@ def proto_dict(msg):
     return out
 
 
-def read_raw(path):
-    """topic -> [(schema name, log time ns, message as a dict)] in the file's order."""
+def read_raw(path, topics=None):
+    """topic -> [(schema name, log time ns, message as a dict)] in the file's order (only
+    ``topics``, when given: the others are not decoded)."""
     out = {}
     factory = DecoderFactory()
     decoders = {}
     with open(path, "rb") as fh:
         reader = make_reader(fh, validate_crcs=True)
-        for schema, channel, message in reader.iter_messages(log_time_order=False):
+        for schema, channel, message in reader.iter_messages(topics=topics,
+                                                             log_time_order=False):
             if channel.message_encoding == "json":
                 value = json.loads(message.data)
             else:

@@ -159,12 +159,12 @@ def test_bad_options_are_refused():
 
 # ---------------------------------------------------------------------- the command line
 
-def read(path):
+def read(path, topics=None):
     """topic -> messages as dicts, read with the mcap reader (JSON, and protobuf through the
-    file's own descriptors)."""
+    file's own descriptors); only ``topics`` when given."""
     from readers import read_raw
 
-    return {topic: [m for _, _, m in msgs] for topic, msgs in read_raw(path).items()}
+    return {topic: [m for _, _, m in msgs] for topic, msgs in read_raw(path, topics).items()}
 
 
 def test_simulate_writes_every_interface_topic(run, tmp_path):
@@ -202,7 +202,7 @@ def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
     res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
               "--disable", "landing_timing")
     assert res.exit_code == 1 and "fell" in res.stderr
-    events = read(out)["/sim/events"]
+    events = read(out, ["/sim/events"])["/sim/events"]
     assert [m["kind"] for m in events][-2:] == ["fall", "end"]
     # the fall says what happened first: the foot found no ground at the pit (no hold: the
     # landing timing is off, so it is the direction the robot went)
