@@ -293,9 +293,15 @@ def test_ctrl_c_stops_the_workers_keeps_what_finished_and_a_rerun_completes(cour
                                                                            tmp_path, here):
     _, rows, _ = serial
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course), "-o",
-                             str(out), "--workers", "2"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    # the sweep starts with Ctrl-C as a terminal gives it, however pytest was started (a
+    # shell's background job has SIGINT ignored, and a child would inherit that)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "hubowalk.cli", "sweep", str(course),
+                                 "-o", str(out), "--workers", "2"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, old)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         if (out / "results.csv").exists() and len(read_rows(out)) >= 1:
