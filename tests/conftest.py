@@ -63,11 +63,39 @@ def pytest_configure(config):
     config.addinivalue_line("markers", "xdist_group(name): run on one pytest-xdist worker")
 
 
+#: groups that wait more than they compute (a Ray starting), handed out first so that the
+#: other worker fills the wait
+EARLY_GROUPS = ("ray",)
+
+
+def _group(item) -> str | None:
+    """The xdist group of ``item``, named as pytest-xdist names it."""
+    names = sorted(str(m.args[0]) for m in item.iter_markers("xdist_group") if m.args)
+    return "_".join(names) or None
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (``--dist loadgroup``), the tests of a module that share one of its
     module-scoped fixtures (a run simulated once, files planned once) run on one worker, so
     that the fixture is made once rather than once per worker; a test with an xdist_group of
-    its own keeps it. Without xdist the mark does nothing."""
+    its own keeps it. Without xdist the mark does nothing.
+
+    The order (xdist hands out the work in it, ``--no-loadscope-reorder``): the early groups,
+    then the other groups, most tests first, then the single tests, each in the order of
+    their files."""
+    _group_by_module_fixtures(items)
+    size: dict[str | None, int] = {}
+    for item in items:
+        size[_group(item)] = size.get(_group(item), 0) + 1
+
+    def rank(item):
+        g = _group(item)
+        return (0, 0, "") if g in EARLY_GROUPS else (1, -size[g], g) if g else (2, 0, "")
+
+    items.sort(key=rank)                     # stable: the order of the files within a rank
+
+
+def _group_by_module_fixtures(items) -> None:
     for item in items:
         if item.get_closest_marker("xdist_group") is not None:
             continue
