@@ -65,7 +65,7 @@ def pytest_configure(config):
 
 #: groups that wait more than they compute (a Ray starting), handed out first so that the
 #: other worker fills the wait
-EARLY_GROUPS = ("ray",)
+EARLY_GROUPS = ("ray auto", "ray address")
 
 
 def _group(item) -> str | None:

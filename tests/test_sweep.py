@@ -213,8 +213,10 @@ roughness: [0.01, 0.025]
 options: {settle: 0.3}
 log: none
 """
-#: one Ray at a time on this machine; and the serial rows of the Ray sweep computed once
-RAY = pytest.mark.xdist_group("ray")
+#: each Ray test in a group of its own, handed out first (tests/conftest.py): the two Rays
+#: start at once on the two workers, their waits overlapping (each computes its serial rows)
+RAY_AUTO = pytest.mark.xdist_group("ray auto")
+RAY_ADDRESS = pytest.mark.xdist_group("ray address")
 
 
 @pytest.fixture(scope="module")
@@ -230,7 +232,7 @@ def ray_course(tmp_path_factory):
     return sweep, rows
 
 
-@RAY
+@RAY_AUTO
 def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path):
     """`--ray auto` starts a Ray of its own, of one CPU here (the cluster of the next test has
     two: runs on two Ray workers at once)."""
@@ -242,7 +244,7 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path):
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
-@RAY
+@RAY_ADDRESS
 def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_course, tmp_path):
     """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
     ray = pytest.importorskip("ray")
