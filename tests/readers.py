@@ -13,33 +13,44 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 
+#: descriptor -> its fields as (name, repeated, a message, has presence), read once per type
+_FIELDS: dict = {}
+_TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
+
+
 def proto_dict(msg):
     """Every field of a protobuf message (defaults included; an unset optional is None)."""
     d = msg.DESCRIPTOR
-    if d.full_name in ("google.protobuf.Timestamp", "google.protobuf.Duration"):
+    fields = _FIELDS.get(d)
+    if fields is None:
+        fields = _FIELDS[d] = tuple((f.name, f.is_repeated, f.message_type is not None,
+                                     f.has_presence) for f in d.fields)
+    if d.full_name in _TIME_TYPES:
         return {"sec": msg.seconds, "nsec": msg.nanos}
     out = {}
-    for f in d.fields:
-        v = getattr(msg, f.name)
-        if f.is_repeated:
-            out[f.name] = [proto_dict(x) for x in v] if f.message_type else list(v)
-        elif f.message_type:
-            out[f.name] = proto_dict(v)
-        elif f.has_presence and not msg.HasField(f.name):
-            out[f.name] = None
+    for name, repeated, message, presence in fields:
+        v = getattr(msg, name)
+        if repeated:
+            out[name] = [proto_dict(x) for x in v] if message else list(v)
+        elif message:
+            out[name] = proto_dict(v)
+        elif presence and not msg.HasField(name):
+            out[name] = None
         else:
-            out[f.name] = v
+            out[name] = v
     return out
 
 
-def read_raw(path):
-    """topic -> [(schema name, log time ns, message as a dict)] in the file's order."""
+def read_raw(path, topics=None):
+    """topic -> [(schema name, log time ns, message as a dict)] in the file's order (only
+    ``topics``, when given: the others are not decoded)."""
     out = {}
     factory = DecoderFactory()
     decoders = {}
     with open(path, "rb") as fh:
         reader = make_reader(fh, validate_crcs=True)
-        for schema, channel, message in reader.iter_messages(log_time_order=False):
+        for schema, channel, message in reader.iter_messages(topics=topics,
+                                                             log_time_order=False):
             if channel.message_encoding == "json":
                 value = json.loads(message.data)
             else:

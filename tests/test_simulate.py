@@ -89,8 +89,14 @@ def test_landing_orientation_lowers_the_landing_moment_on_an_uneven_landing():
     assert peaks[0] < 0.9 * peaks[1]
 
 
-def test_landing_timing_holds_over_a_pit_and_walks_on(forward):
-    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+@pytest.fixture(scope="module")
+def pit_run(forward):
+    """The forward walk over the pit, with every controller."""
+    return simulate(forward, bumps=(parse_bump_spec(PIT),))
+
+
+def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run):
+    res = pit_run
     kinds = [e.kind for e in res.events]
     assert "landing_hold_start" in kinds and "landing_hold_end" in kinds
     hold = next(e for e in res.events if e.kind == "landing_hold_start")
@@ -153,12 +159,12 @@ def test_bad_options_are_refused():
 
 # ---------------------------------------------------------------------- the command line
 
-def read(path):
+def read(path, topics=None):
     """topic -> messages as dicts, read with the mcap reader (JSON, and protobuf through the
-    file's own descriptors)."""
+    file's own descriptors); only ``topics`` when given."""
     from readers import read_raw
 
-    return {topic: [m for _, _, m in msgs] for topic, msgs in read_raw(path).items()}
+    return {topic: [m for _, _, m in msgs] for topic, msgs in read_raw(path, topics).items()}
 
 
 def test_simulate_writes_every_interface_topic(run, tmp_path):
@@ -196,7 +202,7 @@ def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
     res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
               "--disable", "landing_timing")
     assert res.exit_code == 1 and "fell" in res.stderr
-    events = read(out)["/sim/events"]
+    events = read(out, ["/sim/events"])["/sim/events"]
     assert [m["kind"] for m in events][-2:] == ["fall", "end"]
     # the fall says what happened first: the foot found no ground at the pit (no hold: the
     # landing timing is off, so it is the direction the robot went)
@@ -230,19 +236,25 @@ def test_fast_walk_reaches_khr3s_top_speed_of_table_1():
 
 
 def test_torso_attitude_keeps_the_robot_up_on_the_same_seeded_courses():
-    # the same twelve 10 mm courses of the turning plan, with and without it
+    """The turning plan on the same seeded 10 mm courses with and without it. Of the first
+    twelve seeds, without it 8 fell and with it 2 (seeds 4 and 5, which also fall without it);
+    these three courses are where the outcome is not a coin-flip: it is the same at 9 and at
+    11 mm (the course scaled by +-10 %). On courses 7 and 10 the robot falls without it at
+    every one of those heights (at 5-7 s) and stays up with it (largest tilt 4-6 deg); on
+    course 9 it stays up either way, and with it leans at most half as far (4-5 deg against
+    9-17 deg)."""
     plan = load_plan(PLANS / "turning.yaml")
-    on_falls = off_falls = 0
-    for seed in range(12):
+    tilt = {}
+    for seed in (7, 9, 10):
         opt = dict(seed=seed, roughness=0.01, settle=0.5)
         on = Simulator(plan, MODEL, SimOptions(**opt)).run(log="none")
         off = Simulator(plan, MODEL, SimOptions(**opt, disable=frozenset({"torso_attitude"}))
                         ).run(log="none")
-        on_falls += on.fell
-        off_falls += off.fell
-        if not on.fell:        # where it stays up, the torso stays straighter than without
-            assert on.summary()["max_tilt"] < off.summary()["max_tilt"], seed
-    assert on_falls <= off_falls / 2, (on_falls, off_falls)
+        assert not on.fell, seed
+        assert off.fell == (seed != 9), seed
+        tilt[seed] = on.summary()["max_tilt"], off.summary()["max_tilt"]
+    assert all(a < b for a, b in tilt.values()), tilt
+    assert tilt[9][0] < 0.6 * tilt[9][1], tilt[9]
 
 
 def test_the_seeded_course_lies_along_the_plans_own_footholds():
@@ -267,8 +279,8 @@ def test_the_robot_is_set_down_on_its_course():
     assert np.max(np.abs(res.log["ft_left"][:20, 2])) < 1.5 * 9.81 * MODEL.mass
 
 
-def test_a_landing_in_the_pit_is_soft_and_never_airborne(forward):
-    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+def test_a_landing_in_the_pit_is_soft_and_never_airborne(pit_run):
+    res = pit_run
     assert not res.fell
     fz_l, fz_r = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
     assert not np.any((fz_l < 20.0) & (fz_r < 20.0))
