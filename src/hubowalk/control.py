@@ -29,7 +29,8 @@ from .controllers import (
     ZmpControl,
     ZmpGains,
 )
-from .landing import LandingScheduler
+from .landing import ANKLE_CHANNEL, LandingScheduler
+from .placement import PlacementGains, StepPlacement
 from .sensing import Reading
 from .sides import SIDES, Side
 
@@ -185,3 +186,61 @@ class TorsoAttitudeControl:
             a.update(roll, pitch, r.touching[s] and not holding, tick.dt, gx, gy, share)
             tick.ankle_roll[s] += a.roll
             tick.ankle_pitch[s] += a.pitch
+
+
+class StepPlacementControl:
+    """Step placement (beyond the paper) on the swing foot's reference, while it is in the
+    air by its F/T sensor (lifted, not yet down again): the plan's foothold moves by the
+    measured DCM error, the pelvis measured against the loaded feet. Runs after the pelvis
+    stage's offsets (it writes the swing ankle's x, y in ``tick.ref``).
+    See :class:`~hubowalk.placement.StepPlacement`."""
+
+    name: ClassVar[str] = "step_placement"
+    stage: ClassVar[Stage] = "pelvis"
+
+    def __init__(self, gains: PlacementGains, ankle_body: dict[Side, int], height: float,
+                 pelvis: int) -> None:
+        self.place = StepPlacement(gains, height)
+        self.ankle_body = ankle_body
+        self.pelvis = pelvis
+
+    def reset(self) -> None:
+        self.place.reset()
+
+    def update(self, tick: Tick) -> None:
+        r, sch, ref, d, pl = tick.reading, tick.schedule, tick.ref, tick.d, self.place
+        off = pl.offset
+        w = r.wrench
+        # the loaded feet: where they are against where they were commanded
+        ax = ay = tot = 0.0
+        for s in SIDES:
+            fz = w[s][2]
+            if r.touching[s] and fz > 0.0:
+                c = ANKLE_CHANNEL[s]
+                p = d.xpos[self.ankle_body[s]]
+                ax += fz * (p[0] - ref[c] - off[s][0])
+                ay += fz * (p[1] - ref[c + 1] - off[s][1])
+                tot += fz
+        if tot > 0.0:
+            pel, sh = r.pelvis, pl.shift
+            pl.measure(pel[0] - ref[self.pelvis] - tick.pelvis_dx - sh[0] - ax / tot,
+                       pel[1] - ref[self.pelvis + 1] - tick.pelvis_dy - sh[1] - ay / tot, tick.dt)
+            fl = w["left"][2] if r.touching["left"] and w["left"][2] > 0.0 else 0.0
+            pl.follow(fl / tot, tick.dt)
+        tick.pelvis_dx += pl.shift[0]
+        tick.pelvis_dy += pl.shift[1]
+        walking = not sch.at_rest
+        pl.active = False
+        for s in SIDES:
+            k = sch.step
+            flying = walking and sch.swing == s and sch.lifted[s] == k and \
+                sch.landed[s] != k and sch.early[s] is None and not r.touching[s]
+            u = 0.0
+            if sch.swing == s:
+                rec = sch.gen.records[k]
+                u = (sch.t_sched - rec.t1) / (rec.t2 - rec.t1)
+            c = ANKLE_CHANNEL[s]
+            pl.update(s, flying, u, ref[c + 3], tick.dt)
+            pl.active |= flying
+            ref[c] += off[s][0]
+            ref[c + 1] += off[s][1]

@@ -42,7 +42,8 @@ from dataclasses import dataclass
 
 from .sensing import CONTACT_FORCE
 
-CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude")
+CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
+               "step_placement")
 
 
 @dataclass(frozen=True)

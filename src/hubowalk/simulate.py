@@ -28,6 +28,7 @@ import numpy as np
 from .control import (
     Controller,
     DampingControl,
+    StepPlacementControl,
     LandingOrientationControl,
     Tick,
     TorsoAttitudeControl,
@@ -49,6 +50,7 @@ from .joints import solve_joints
 from .kinematics import leg_ik_tick
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
+from .placement import PlacementGains
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
@@ -82,6 +84,7 @@ class SimOptions:
     timing_gains: TimingGains = field(default_factory=TimingGains)
     zmp_gains: ZmpGains = field(default_factory=ZmpGains)
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
+    placement_gains: PlacementGains = field(default_factory=PlacementGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -233,7 +236,10 @@ class Simulator:
                                         self.model.sole_center, LEFT + 3, RIGHT + 3),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
-                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
+                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains),
+                "step_placement": StepPlacementControl(opt.placement_gains,
+                                                       self.sensors.ankle_body,
+                                                       self.config.height, PELVIS)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,

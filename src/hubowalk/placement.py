@@ -1,0 +1,127 @@
+"""Step placement: the swing foot lands where the measured body needs it (capture point).
+
+Beyond the paper. The body over its support foot is a linear inverted pendulum of height
+``z_c`` (``omega = sqrt(g / z_c)``); its divergent component of motion (the capture point,
+DCM) is ``xi = c + c' / omega``. A foot set down at the DCM stops the body; the plan's own
+footholds do that for the planned motion, so what the measured motion needs is the plan's
+foothold moved by the DCM's error::
+
+    e      = (p_pelvis - p_pelvis_ref) - (p_stance - p_stance_ref)      (2,) m, world x, y
+    xi_err = e + e' / omega                                              (Englsberger et al.
+    dp     = k xi_err                                                     2011, eq. 10-11)
+
+``e`` is the pelvis's error relative to the loaded feet (the feet weighted by their measured
+normal force), so a foot that crept or a course that drifted is not an error; ``e'`` is its
+rate through a first-order filter. While a foot is in the air (it has left the ground, by its
+F/T sensor, and not yet touched down again) its reference moves toward ``planned + dp``, rate
+limited, and clipped in the foot's own frame (forward and back, outward, a little inward:
+the legs must not cross); at touch-down the offset freezes, the foot stands there, and over
+its next swing the offset returns to the plan's footholds (the same cycloid as the ground
+offsets, :mod:`landing`) while a new one builds up.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .sides import SIDES, Side
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class PlacementGains:
+    """Step placement: ``gain`` (m/m) on the DCM error, the filter (s) on its rate, how fast
+    the foot's offset may move (m/s), its limits in the foot's frame (m: forward and back,
+    outward, inward), and the part of the swing (0-1) after which the offset freezes."""
+
+    gain: float = 1.5
+    deadband: float = 0.03
+    filter: float = 0.03
+    shift_filter: float = 0.1
+    rate: float = 0.6
+    forward: float = 0.06
+    outward: float = 0.08
+    inward: float = 0.0
+    freeze: float = 0.85
+
+
+def _dead(x: float, band: float) -> float:
+    return x - band if x > band else (x + band if x < -band else 0.0)
+
+
+def _cycloid(v: float) -> float:
+    v = min(max(v, 0.0), 1.0)
+    return v - math.sin(2.0 * math.pi * v) / (2.0 * math.pi)
+
+
+class StepPlacement:
+    """The DCM error and each foot's placement offset (world x, y, m) of one run."""
+
+    def __init__(self, gains: PlacementGains, height: float) -> None:
+        self.g = gains
+        self.omega = math.sqrt(GRAVITY / height)
+        self.reset()
+
+    def reset(self) -> None:
+        self.held = {s: [0.0, 0.0] for s in SIDES}       # offset a foot stands at
+        self.adj = {s: [0.0, 0.0] for s in SIDES}        # offset built in this swing
+        self.offset = {s: [0.0, 0.0] for s in SIDES}     # what the reference gets
+        self.flying = {s: False for s in SIDES}
+        self.e = [math.nan, math.nan]
+        self.de = [0.0, 0.0]
+        self.xi = [0.0, 0.0]
+        self.shift = [0.0, 0.0]
+        self.active = False
+
+    def follow(self, share_left: float, dt: float) -> None:
+        """The pelvis follows the feet it stands on: the offsets of the feet weighted by their
+        share of the weight (measured), through a first-order filter."""
+        g, a = self.g, dt / (self.g.shift_filter + dt)
+        sl, sr = share_left, 1.0 - share_left
+        for i in (0, 1):
+            want = sl * self.held["left"][i] + sr * self.held["right"][i]
+            self.shift[i] += a * (want - self.shift[i])
+
+    def measure(self, ex: float, ey: float, dt: float) -> None:
+        """The pelvis's error relative to the loaded feet (m): updates its rate and the DCM
+        error ``xi``."""
+        g = self.g
+        if math.isnan(self.e[0]):
+            self.e = [ex, ey]
+        a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
+        for i, v in enumerate((ex, ey)):
+            self.de[i] += a * ((v - self.e[i]) / dt - self.de[i])
+            self.e[i] = v
+            self.xi[i] = v + self.de[i] / self.omega
+
+    def update(self, side: Side, flying: bool, u: float, yaw: float, dt: float) -> None:
+        """One foot: ``flying`` (in the air, by its sensor), ``u`` the phase of its swing
+        (0-1, the schedule's), ``yaw`` its heading (rad)."""
+        g, held, adj = self.g, self.held[side], self.adj[side]
+        if flying:
+            if not self.flying[side]:
+                adj[0] = adj[1] = 0.0
+            if u < g.freeze:
+                # the target in the foot's frame, clipped, back to the world
+                c, s_ = math.cos(yaw), math.sin(yaw)
+                tx = g.gain * _dead(self.xi[0], g.deadband)
+                ty = g.gain * _dead(self.xi[1], g.deadband)
+                fx, fy = c * tx + s_ * ty, -s_ * tx + c * ty
+                fx = min(max(fx, -g.forward), g.forward)
+                out = 1.0 if side == "left" else -1.0
+                lo, hi = (-g.inward, g.outward) if out > 0 else (-g.outward, g.inward)
+                fy = min(max(fy, lo), hi)
+                wx, wy = c * fx - s_ * fy, s_ * fx + c * fy
+                step = g.rate * dt
+                adj[0] += min(max(wx - adj[0], -step), step)
+                adj[1] += min(max(wy - adj[1], -step), step)
+            b = _cycloid(u / 0.4)
+            self.offset[side][0] = held[0] * (1.0 - b) + adj[0]
+            self.offset[side][1] = held[1] * (1.0 - b) + adj[1]
+        elif self.flying[side]:          # touched down: it stands where it landed
+            held[0], held[1] = self.offset[side]
+        self.flying[side] = flying
+        if not flying:
+            self.offset[side][0], self.offset[side][1] = held
