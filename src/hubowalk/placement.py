@@ -32,12 +32,16 @@ GRAVITY = 9.81
 
 @dataclass(frozen=True)
 class PlacementGains:
-    """Step placement: ``gain`` (m/m) on the DCM error, the filter (s) on its rate, how fast
-    the foot's offset may move (m/s), its limits in the foot's frame (m: forward and back,
-    outward, inward), and the part of the swing (0-1) after which the offset freezes."""
+    """Step placement: ``gain`` (m/m) on the DCM error beyond a dead band (m, sideways and
+    forward in the swing foot's frame: on a flat floor the walk's own rocking stays inside
+    it), the filter (s) on the error's rate, how fast the foot's offset may move (m/s), its
+    limits in the foot's frame (m: forward and back, outward, inward: the legs must not
+    cross), the part of the swing (0-1) after which the offset freezes, and the filter (s)
+    with which the pelvis follows the offsets of the feet it stands on."""
 
     gain: float = 1.5
-    deadband: float = 0.03
+    deadband: float = 0.02
+    deadband_forward: float = 0.05
     filter: float = 0.03
     shift_filter: float = 0.1
     rate: float = 0.6
@@ -106,9 +110,9 @@ class StepPlacement:
             if u < g.freeze:
                 # the target in the foot's frame, clipped, back to the world
                 c, s_ = math.cos(yaw), math.sin(yaw)
-                tx = g.gain * _dead(self.xi[0], g.deadband)
-                ty = g.gain * _dead(self.xi[1], g.deadband)
-                fx, fy = c * tx + s_ * ty, -s_ * tx + c * ty
+                x, y = self.xi
+                fx = g.gain * _dead(c * x + s_ * y, g.deadband_forward)
+                fy = g.gain * _dead(-s_ * x + c * y, g.deadband)
                 fx = min(max(fx, -g.forward), g.forward)
                 out = 1.0 if side == "left" else -1.0
                 lo, hi = (-g.inward, g.outward) if out > 0 else (-g.outward, g.inward)
