@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import click
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table as RichTable
 
 from . import __version__
@@ -718,6 +719,7 @@ def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
         table.add_column(col, no_wrap=col in ("plan", "disabled"))
     for col in ("runs", "falls", "success", "95 % interval", "errors"):
         table.add_column(col, justify="right")
+    table.add_column("falls by cause")
     for g in outcome.summary:
         n = int(g["runs"])
         rate = f"{float(g['success']) * 100:.0f} %" if n else "-"
@@ -726,7 +728,8 @@ def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
         errors = int(g["errors"])
         table.add_row(g["plan"], f"{float(g['roughness']):g}", g["disabled"],
                       *(f"{float(g[c]):g}" for c in sweep.option_columns), str(n),
-                      g["falls"], rate, ci, f"[red]{errors}[/]" if errors else "0")
+                      g["falls"], rate, ci, f"[red]{errors}[/]" if errors else "0",
+                      escape(g["fall_causes"]))
     console.print(table)
 
 

@@ -19,7 +19,8 @@ appended as runs finish, each row written whole with one ``write`` and an ``fsyn
 interrupted sweep keeps what finished, and running it again does only the runs still missing
 (a truncated last line is dropped; runs that ended in an error are run again).
 ``DIR/summary.csv`` holds per group (plan, roughness, disabled, options) the success rate
-``(runs - falls) / runs`` with its 95 % Wilson score interval (:func:`wilson`).
+``(runs - falls) / runs`` with its 95 % Wilson score interval (:func:`wilson`), and the
+falls counted by their first cause (:func:`causes_text`, the keys of :mod:`hubowalk.falls`).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import os
 import signal
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import MISSING, Field, dataclass, fields, is_dataclass, replace
 from typing import Any
@@ -53,7 +55,8 @@ KEY_COLUMNS = ("plan", "seed", "roughness", "disabled")
 METRIC_COLUMNS = ("fell", "fall_time", "fall_cause", "distance", "end_error", "max_tilt",
                   "holds", "steps", "zmp_margin_p05", "sim_time", "wall_s", "log", "error")
 GROUP_COLUMNS = ("plan", "roughness", "disabled")
-SUMMARY_COLUMNS = ("runs", "falls", "success", "success_low", "success_high", "errors")
+SUMMARY_COLUMNS = ("runs", "falls", "success", "success_low", "success_high", "errors",
+                   "fall_causes")
 RESULTS = "results.csv"
 SUMMARY = "summary.csv"
 LOCK = ".sweep.lock"
@@ -707,10 +710,13 @@ def wilson(successes: int, n: int, confidence: float = 0.95) -> tuple[float, flo
 
 def summarize(sweep: Sweep, rows: Iterable[dict[str, str]]) -> list[dict[str, str]]:
     """Per group (plan, roughness, disabled, options), in the sweep's order: runs (that ran),
-    falls, success = (runs - falls) / runs and its 95 % Wilson interval, and errors."""
+    falls, success = (runs - falls) / runs and its 95 % Wilson interval, errors, and the falls
+    by first cause (``fall_causes``, :func:`causes_text`)."""
     groups: dict[tuple[str, ...], list[int]] = {}
+    causes: dict[tuple[str, ...], Counter[str]] = {}
     for run in sweep.runs():
         groups.setdefault(run.group(), [0, 0, 0])
+        causes.setdefault(run.group(), Counter())
     for row in rows:
         k = row_key(row, sweep)
         g = groups.get((k[0], *k[2:]))
@@ -720,15 +726,33 @@ def summarize(sweep: Sweep, rows: Iterable[dict[str, str]]) -> list[dict[str, st
             g[2] += 1
         else:
             g[0] += 1
-            g[1] += row["fell"] == "1"
+            if row["fell"] == "1":
+                g[1] += 1
+                causes[(k[0], *k[2:])][fall_cause_key(row["fall_cause"])] += 1
     out = []
     names = (*GROUP_COLUMNS, *sweep.option_columns)
     for key, (n, falls, errors) in groups.items():
         lo, hi = wilson(n - falls, n)
         out.append({**dict(zip(names, key)), "runs": str(n), "falls": str(falls),
                     "success": num((n - falls) / n) if n else num(math.nan),
-                    "success_low": num(lo), "success_high": num(hi), "errors": str(errors)})
+                    "success_low": num(lo), "success_high": num(hi), "errors": str(errors),
+                    "fall_causes": causes_text(causes[key])})
     return out
+
+
+def fall_cause_key(detail: str) -> str:
+    """The cause a fall is counted under: its fall event's key, the text before the first
+    colon (``"bump landing: pitched back after ..."`` -> ``"bump landing"``, see
+    :mod:`hubowalk.falls`); ``"unknown"`` for an empty one."""
+    key = detail.split(":", 1)[0].strip()
+    return key or "unknown"
+
+
+def causes_text(counts: Counter[str]) -> str:
+    """Falls by cause, most first (ties by name): ``"pit landing 3; bump landing 2"``;
+    empty for no falls."""
+    return "; ".join(f"{k} {n}" for k, n in sorted(counts.items(), key=lambda kv: (-kv[1],
+                                                                                  kv[0])))
 
 
 def write_summary(path: str, columns: Sequence[str], rows: list[dict[str, str]]) -> None:

@@ -48,11 +48,11 @@ def read_summary(directory: str) -> SweepTable:
                              "sweep)") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise SweepPlotError(f"{path}: cannot read: {exc}") from None
-    need = (*GROUP_COLUMNS, *SUMMARY_COLUMNS)
+    need = (*GROUP_COLUMNS, *(c for c in SUMMARY_COLUMNS if c != "fall_causes"))
     missing = [c for c in need if c not in header]
     if missing:
         raise SweepPlotError(f"{path}: no column {missing[0]!r}: not a sweep's summary")
-    options = tuple(c for c in header if c not in need)
+    options = tuple(c for c in header if c not in need and c not in SUMMARY_COLUMNS)
     return SweepTable(rows, options)
 
 
