@@ -1,0 +1,148 @@
+"""Rough ground (issue 8): step placement from the measured DCM, and why the runs of a sweep
+fell, counted by cause."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hubowalk.controllers import CONTROLLERS
+from hubowalk.gait import LEFT, RIGHT
+from hubowalk.joints import gait_config
+from hubowalk.model import RobotModel
+from hubowalk.placement import GRAVITY, PlacementGains, StepPlacement
+from hubowalk.plan import load_plan
+from hubowalk.simscene import footholds, random_course
+from hubowalk.simulate import SimOptions, Simulator
+from hubowalk.sweep import causes_text, fall_cause_key, parse_sweep, summarize
+
+ROOT = Path(__file__).resolve().parent.parent
+
+PLANS_DIR = ROOT / "plans"
+
+
+# ---------------------------------------------------------------------- the DCM and the offset
+
+def test_the_dcm_error_is_the_error_plus_its_rate_over_omega():
+    """xi = e + e'/omega, omega = sqrt(g / z_c) (the capture point of the LIPM), with e' the
+    filtered rate: a steady ramp e = e0 + v t gives xi -> e + v / omega."""
+    z_c, dt = 0.6, 0.01
+    p = StepPlacement(PlacementGains(filter=0.03), z_c)
+    omega = math.sqrt(9.81 / z_c)
+    assert p.omega == pytest.approx(omega) and GRAVITY == 9.81
+    v = (0.2, -0.1)
+    for i in range(200):
+        t = i * dt
+        p.measure(0.01 + v[0] * t, -0.02 + v[1] * t, dt)
+    t = 199 * dt
+    assert p.xi[0] == pytest.approx(0.01 + v[0] * t + v[0] / omega, abs=1e-6)
+    assert p.xi[1] == pytest.approx(-0.02 + v[1] * t + v[1] / omega, abs=1e-6)
+
+
+def _fly(p: StepPlacement, side: str, yaw: float, ticks: int = 100, dt: float = 0.01) -> None:
+    for i in range(ticks):
+        p.update(side, True, 0.5 * i / ticks, yaw, dt)
+
+
+@pytest.mark.parametrize("yaw", [0.0, math.radians(90.0), math.radians(-30.0)])
+def test_a_swinging_foot_moves_by_the_gain_times_the_dcm_error_beyond_the_dead_band(yaw):
+    """In the foot's frame: dp = k (xi - band) forward and sideways, outward at most
+    ``outward``, never inward; the pelvis follows the feet it stands on."""
+    g = PlacementGains(gain=1.5, deadband=0.02, deadband_forward=0.05, rate=10.0,
+                       forward=0.06, outward=0.08, inward=0.0, freeze=0.85)
+    c, s = math.cos(yaw), math.sin(yaw)
+    for side, out in (("right", -1.0), ("left", 1.0)):
+        for fwd, lat in ((0.07, 0.03 * out), (0.0, 0.2 * out), (-0.2, -0.05 * out)):
+            p = StepPlacement(g, 0.6)
+            p.xi = [c * fwd - s * lat, s * fwd + c * lat]      # given in the foot's frame
+            _fly(p, side, yaw)
+            want_f = min(max(1.5 * (fwd - math.copysign(0.05, fwd)) if abs(fwd) > 0.05
+                             else 0.0, -0.06), 0.06)
+            want_l = 1.5 * (lat - math.copysign(0.02, lat)) if abs(lat) > 0.02 else 0.0
+            want_l = min(max(want_l * out, 0.0), 0.08) * out   # outward only, at most 80 mm
+            dx, dy = p.offset[side]
+            assert c * dx + s * dy == pytest.approx(want_f, abs=1e-9)
+            assert -s * dx + c * dy == pytest.approx(want_l, abs=1e-9)
+            # touched down: the foot stands at its offset, the other stays on the plan
+            p.update(side, False, 0.6, yaw, 0.01)
+            assert p.held[side] == pytest.approx([dx, dy])
+            other = "left" if side == "right" else "right"
+            assert p.offset[other] == [0.0, 0.0]
+            for _ in range(200):       # standing on that foot alone: the pelvis goes with it
+                p.follow(1.0 if side == "left" else 0.0, 0.01)
+            assert p.shift == pytest.approx([dx, dy], abs=1e-9)
+
+
+def test_an_offset_returns_to_the_plan_over_the_next_swing():
+    p = StepPlacement(PlacementGains(), 0.6)
+    p.held["left"] = [0.0, 0.05]
+    p.update("left", True, 0.0, 0.0, 0.01)
+    assert p.offset["left"][1] == pytest.approx(0.05)
+    p.update("left", True, 0.4, 0.0, 0.01)       # xi = 0: nothing new builds up
+    assert p.offset["left"] == pytest.approx([0.0, 0.0], abs=1e-12)
+
+
+# ---------------------------------------------------------------------- on against off
+
+def _run(name: str, seed: int, rough: float, disable: frozenset[str] = frozenset()):
+    plan = load_plan(PLANS_DIR / f"{name}.yaml")
+    model = RobotModel.load()
+    course = random_course(seed, footholds(plan, gait_config(plan, model)), rough)
+    return plan, Simulator(plan, model, SimOptions(bumps=course, settle=0.5,
+                                                   disable=disable)).run(log="none")
+
+
+@pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 1)])
+def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
+    """Seeded 10 mm courses where the body falls sideways without step placement (it stands
+    with gains from 1.2 to 1.8: not a knife edge); with it the swing feet land outward of
+    the plan's footholds and the walk ends on its feet."""
+    assert "step_placement" in CONTROLLERS
+    plan, off = _run(name, seed, 0.01, frozenset({"step_placement"}))
+    assert off.fell
+    fall = [e for e in off.events if e.kind == "fall"][-1]
+    assert "rolled" in fall.detail
+    _, on = _run(name, seed, 0.01)
+    assert not on.fell and on.steps_done == len(plan.steps)
+    # the executed references: the feet went sideways off the plan's footholds, by at most
+    # the outward limit, and never inward
+    ref, sup = on.log["ref"], on.log["support"][:, 0]
+    held = footholds(plan, gait_config(plan, RobotModel.load()))
+    ys = sorted({round(f.y, 6) for f in held})
+    moved = 0.0
+    for base, side in ((LEFT, 1.0), (RIGHT, -1.0)):
+        y = ref[:, base + 1]
+        near = np.array([min(ys, key=lambda v: abs(v - yy)) for yy in y])
+        dev = (y - near) * side                      # outward positive
+        assert dev.min() > -1e-6 and dev.max() <= 0.08 + 1e-6
+        moved = max(moved, float(dev.max()))
+    assert moved > 0.01
+    assert sup.size
+
+
+# ---------------------------------------------------------------------- falls by cause
+
+def test_the_summary_counts_falls_by_their_first_cause():
+    sweep = parse_sweep("plans: [../plans/forward_walk.yaml]\nseeds: 6\nroughness: [0.01]\n",
+                        str(ROOT / "sweeps" / "causes.yaml"))
+    plan = sweep.runs()[0].key()[0]
+    details = ["pit landing: rolled right after a landing that found no ground (a pit) at "
+               "step 7; tilt 40.5 deg", "", "bump landing: pitched back after a landing on a "
+               "bump at step 12; tilt 41 deg", "pit landing: rolled left after ...",
+               "trip: tripped: the swing foot hit the ground or a bump at step 3, then "
+               "rolled right", ""]
+    rows = []
+    for seed, d in enumerate(details):
+        rows.append({"plan": plan, "seed": str(seed), "roughness": "0.01",
+                     "disabled": "none", "fell": "1" if d else "0", "fall_cause": d,
+                     "error": ""})
+    [g] = summarize(sweep, rows)
+    assert g["falls"] == "4"
+    # by hand: pit landing twice, then bump landing and trip once each (ties by name)
+    assert g["fall_causes"] == "pit landing 2; bump landing 1; trip 1"
+    assert fall_cause_key("rolled right: rolled right; tilt 40 deg") == "rolled right"
+    assert causes_text(Counter()) == ""
