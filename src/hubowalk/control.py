@@ -30,6 +30,7 @@ from .controllers import (
     ZmpGains,
 )
 from .landing import ANKLE_CHANNEL, LandingScheduler
+from .dcm import DcmError, DcmFeedback, DcmGains
 from .placement import PlacementGains, StepPlacement
 from .sensing import Reading
 from .sides import SIDES, Side
@@ -188,6 +189,36 @@ class TorsoAttitudeControl:
             tick.ankle_pitch[s] += a.pitch
 
 
+_NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
+
+
+def _measure_dcm(tick: Tick, error: DcmError, ankle_body: dict[Side, int], pelvis: int,
+                 foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
+    """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
+    against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
+    less the loaded feet's measured ankles against their references (with ``foot_offset``),
+    weighted by their normal force. Returns that total force (N; 0: no foot loaded, nothing
+    measured)."""
+    r, ref, d = tick.reading, tick.ref, tick.d
+    w = r.wrench
+    ax = ay = tot = 0.0
+    for s in SIDES:
+        fz = w[s][2]
+        if r.touching[s] and fz > 0.0:
+            c = ANKLE_CHANNEL[s]
+            p = d.xpos[ankle_body[s]]
+            ax += fz * (p[0] - ref[c] - foot_offset[s][0])
+            ay += fz * (p[1] - ref[c + 1] - foot_offset[s][1])
+            tot += fz
+    if tot > 0.0:
+        pel, v = r.pelvis, d.qvel
+        px = ref[pelvis] + tick.pelvis_dx + pelvis_offset[0]
+        py = ref[pelvis + 1] + tick.pelvis_dy + pelvis_offset[1]
+        error.measure(pel[0] - px - ax / tot, pel[1] - py - ay / tot, float(v[0]), float(v[1]),
+                      px, py, tick.dt)
+    return tot
+
+
 class StepPlacementControl:
     """Step placement (beyond the paper) on the swing foot's reference, while it is in the
     air by its F/T sensor (lifted, not yet down again): the plan's foothold moves by the
@@ -208,23 +239,11 @@ class StepPlacementControl:
         self.place.reset()
 
     def update(self, tick: Tick) -> None:
-        r, sch, ref, d, pl = tick.reading, tick.schedule, tick.ref, tick.d, self.place
-        off = pl.offset
-        w = r.wrench
-        # the loaded feet: where they are against where they were commanded
-        ax = ay = tot = 0.0
-        for s in SIDES:
-            fz = w[s][2]
-            if r.touching[s] and fz > 0.0:
-                c = ANKLE_CHANNEL[s]
-                p = d.xpos[self.ankle_body[s]]
-                ax += fz * (p[0] - ref[c] - off[s][0])
-                ay += fz * (p[1] - ref[c + 1] - off[s][1])
-                tot += fz
+        r, sch, ref, pl = tick.reading, tick.schedule, tick.ref, self.place
+        off, sh = pl.offset, pl.shift
+        tot = _measure_dcm(tick, pl.error, self.ankle_body, self.pelvis, off, sh)
         if tot > 0.0:
-            pel, sh = r.pelvis, pl.shift
-            pl.measure(pel[0] - ref[self.pelvis] - tick.pelvis_dx - sh[0] - ax / tot,
-                       pel[1] - ref[self.pelvis + 1] - tick.pelvis_dy - sh[1] - ay / tot, tick.dt)
+            w = r.wrench
             fl = w["left"][2] if r.touching["left"] and w["left"][2] > 0.0 else 0.0
             pl.follow(fl / tot, tick.dt)
         tick.pelvis_dx += pl.shift[0]
@@ -244,3 +263,29 @@ class StepPlacementControl:
             pl.active |= flying
             ref[c] += off[s][0]
             ref[c + 1] += off[s][1]
+
+
+class DcmPelvisControl:
+    """DCM feedback (beyond the paper) on the pelvis reference while walking: the measured
+    DCM error (the pelvis against the loaded feet, after the step placement's references)
+    moves the pelvis back, ``dp = -k xi_err``; once the walk is over it lets go to the ZMP
+    controller. See :class:`~hubowalk.dcm.DcmFeedback`."""
+
+    name: ClassVar[str] = "dcm"
+    stage: ClassVar[Stage] = "pelvis"
+
+    def __init__(self, gains: DcmGains, ankle_body: dict[Side, int], height: float,
+                 pelvis: int) -> None:
+        self.dcm = DcmFeedback(gains, height)
+        self.ankle_body = ankle_body
+        self.pelvis = pelvis
+
+    def reset(self) -> None:
+        self.dcm.reset()
+
+    def update(self, tick: Tick) -> None:
+        c = self.dcm
+        _measure_dcm(tick, c.error, self.ankle_body, self.pelvis)
+        c.update(not tick.schedule.at_rest, tick.dt)
+        tick.pelvis_dx += c.dx
+        tick.pelvis_dy += c.dy

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
-               "step_placement")
+               "step_placement", "dcm")
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ foothold moved by the DCM's error::
 
 ``e`` is the pelvis's error relative to the loaded feet (the feet weighted by their measured
 normal force), so a foot that crept or a course that drifted is not an error; ``e'`` is its
-rate through a first-order filter. While a foot is in the air (it has left the ground, by its
+rate through a first-order filter (:class:`hubowalk.dcm.DcmError`). While a foot is in the air (it has left the ground, by its
 F/T sensor, and not yet touched down again) its reference moves toward ``planned + dp``, rate
 limited, and clipped in the foot's own frame (forward and back, outward, a little inward:
 the legs must not cross); at touch-down the offset freezes, the foot stands there, and over
@@ -25,9 +25,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .dcm import GRAVITY, DcmError
 from .sides import SIDES, Side
 
-GRAVITY = 9.81
+__all__ = ["GRAVITY", "PlacementGains", "StepPlacement"]
 
 
 @dataclass(frozen=True)
@@ -65,7 +66,8 @@ class StepPlacement:
 
     def __init__(self, gains: PlacementGains, height: float) -> None:
         self.g = gains
-        self.omega = math.sqrt(GRAVITY / height)
+        self.error = DcmError(height, gains.filter)
+        self.omega = self.error.omega
         self.reset()
 
     def reset(self) -> None:
@@ -73,9 +75,7 @@ class StepPlacement:
         self.adj = {s: [0.0, 0.0] for s in SIDES}        # offset built in this swing
         self.offset = {s: [0.0, 0.0] for s in SIDES}     # what the reference gets
         self.flying = {s: False for s in SIDES}
-        self.e = [math.nan, math.nan]
-        self.de = [0.0, 0.0]
-        self.xi = [0.0, 0.0]
+        self.error.reset()
         self.shift = [0.0, 0.0]
         self.active = False
 
@@ -88,17 +88,15 @@ class StepPlacement:
             want = sl * self.held["left"][i] + sr * self.held["right"][i]
             self.shift[i] += a * (want - self.shift[i])
 
-    def measure(self, ex: float, ey: float, dt: float) -> None:
-        """The pelvis's error relative to the loaded feet (m): updates its rate and the DCM
-        error ``xi``."""
-        g = self.g
-        if math.isnan(self.e[0]):
-            self.e = [ex, ey]
-        a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
-        for i, v in enumerate((ex, ey)):
-            self.de[i] += a * ((v - self.e[i]) / dt - self.de[i])
-            self.e[i] = v
-            self.xi[i] = v + self.de[i] / self.omega
+    @property
+    def xi(self) -> list[float]:
+        """The DCM error (m, world x and y; :class:`~hubowalk.dcm.DcmError`)."""
+        return self.error.xi
+
+    @xi.setter
+    def xi(self, value: list[float]) -> None:
+        self.error.xi = list(value)
+
 
     def update(self, side: Side, flying: bool, u: float, yaw: float, dt: float) -> None:
         """One foot: ``flying`` (in the air, by its sensor), ``u`` the phase of its swing

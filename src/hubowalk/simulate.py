@@ -28,6 +28,7 @@ import numpy as np
 from .control import (
     Controller,
     DampingControl,
+    DcmPelvisControl,
     StepPlacementControl,
     LandingOrientationControl,
     Tick,
@@ -50,6 +51,7 @@ from .joints import solve_joints
 from .kinematics import leg_ik_tick
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
+from .dcm import DcmGains
 from .placement import PlacementGains
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
@@ -85,6 +87,7 @@ class SimOptions:
     zmp_gains: ZmpGains = field(default_factory=ZmpGains)
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
     placement_gains: PlacementGains = field(default_factory=PlacementGains)
+    dcm_gains: DcmGains = field(default_factory=DcmGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -239,7 +242,9 @@ class Simulator:
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains),
                 "step_placement": StepPlacementControl(opt.placement_gains,
                                                        self.sensors.ankle_body,
-                                                       self.config.height, PELVIS)}
+                                                       self.config.height, PELVIS),
+                "dcm": DcmPelvisControl(opt.dcm_gains, self.sensors.ankle_body,
+                                        self.config.height, PELVIS)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
