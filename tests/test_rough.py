@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from hubowalk.controllers import CONTROLLERS
+from hubowalk.dcm import GRAVITY, DcmError, DcmFeedback, DcmGains
 from hubowalk.gait import LEFT, RIGHT
 from hubowalk.joints import gait_config
 from hubowalk.model import RobotModel
-from hubowalk.placement import GRAVITY, PlacementGains, StepPlacement
+from hubowalk.placement import PlacementGains, StepPlacement
 from hubowalk.plan import load_plan
 from hubowalk.simscene import footholds, random_course
 from hubowalk.simulate import SimOptions, Simulator
@@ -29,18 +30,35 @@ PLANS_DIR = ROOT / "plans"
 
 def test_the_dcm_error_is_the_error_plus_its_rate_over_omega():
     """xi = e + e'/omega, omega = sqrt(g / z_c) (the capture point of the LIPM), with e' the
-    filtered rate: a steady ramp e = e0 + v t gives xi -> e + v / omega."""
+    pelvis's measured velocity less its reference's rate, both filtered: a steady state gives
+    xi -> e + (v - v_ref) / omega."""
     z_c, dt = 0.6, 0.01
-    p = StepPlacement(PlacementGains(filter=0.03), z_c)
+    err = DcmError(z_c, 0.03)
     omega = math.sqrt(9.81 / z_c)
-    assert p.omega == pytest.approx(omega) and GRAVITY == 9.81
-    v = (0.2, -0.1)
-    for i in range(200):
-        t = i * dt
-        p.measure(0.01 + v[0] * t, -0.02 + v[1] * t, dt)
-    t = 199 * dt
-    assert p.xi[0] == pytest.approx(0.01 + v[0] * t + v[0] / omega, abs=1e-6)
-    assert p.xi[1] == pytest.approx(-0.02 + v[1] * t + v[1] / omega, abs=1e-6)
+    assert err.omega == pytest.approx(omega) and GRAVITY == 9.81
+    v, v_ref = (0.2, -0.1), (0.05, 0.02)
+    for i in range(300):
+        err.measure(0.01, -0.02, v[0], v[1], 1.0 + v_ref[0] * i * dt, v_ref[1] * i * dt, dt)
+    assert err.xi[0] == pytest.approx(0.01 + (v[0] - v_ref[0]) / omega, abs=1e-9)
+    assert err.xi[1] == pytest.approx(-0.02 + (v[1] - v_ref[1]) / omega, abs=1e-9)
+
+
+def test_dcm_feedback_moves_the_pelvis_against_the_error_beyond_its_band():
+    """dp = -k (xi - band) per axis, at most ``limit``, at most ``rate`` per second; after
+    the walk it returns to zero with its time constant."""
+    g = DcmGains(gain=1.0, gain_forward=0.5, deadband=0.03, deadband_forward=0.05,
+                 limit=0.03, rate=1.0, recovery=0.2)
+    for xi, want in (((0.0, 0.02), (0.0, 0.0)), ((0.07, 0.045), (-0.01, -0.015)),
+                     ((-0.2, -0.5), (0.03, 0.03))):
+        fb = DcmFeedback(g, 0.6)
+        fb.error.xi = list(xi)
+        fb.update(True, 0.01)                  # one tick: at most 10 mm
+        assert abs(fb.dx) <= 0.01 + 1e-12 and abs(fb.dy) <= 0.01 + 1e-12
+        for _ in range(20):
+            fb.update(True, 0.01)
+        assert (fb.dx, fb.dy) == pytest.approx(want, abs=1e-12)
+    fb.update(False, 0.1)
+    assert fb.dy == pytest.approx(0.03 * math.exp(-0.1 / 0.2))
 
 
 def _fly(p: StepPlacement, side: str, yaw: float, ticks: int = 100, dt: float = 0.01) -> None:
@@ -100,13 +118,14 @@ def _run(name: str, seed: int, rough: float, disable: frozenset[str] = frozenset
 def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the body falls sideways without step placement (it stands
     with gains from 1.2 to 1.8: not a knife edge); with it the swing feet land outward of
-    the plan's footholds and the walk ends on its feet."""
+    the plan's footholds and the walk ends on its feet. The DCM feedback is off in both runs
+    (on these courses it saves the robot on its own: the effect measured is the step's)."""
     assert "step_placement" in CONTROLLERS
-    plan, off = _run(name, seed, 0.01, frozenset({"step_placement"}))
+    plan, off = _run(name, seed, 0.01, frozenset({"step_placement", "dcm"}))
     assert off.fell
     fall = [e for e in off.events if e.kind == "fall"][-1]
     assert "rolled" in fall.detail
-    _, on = _run(name, seed, 0.01)
+    _, on = _run(name, seed, 0.01, frozenset({"dcm"}))
     assert not on.fell and on.steps_done == len(plan.steps)
     # the executed references: the feet went sideways off the plan's footholds, by at most
     # the outward limit, and never inward
@@ -122,6 +141,17 @@ def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
         moved = max(moved, float(dev.max()))
     assert moved > 0.01
     assert sup.size
+
+
+@pytest.mark.parametrize("name,seed", [("marking_time", 6), ("forward_walk", 4)])
+def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
+    """Seeded 10 mm courses where the robot falls without the DCM feedback (step placement
+    on; it stands with gains from 0.7 to 1.3); with it the walk ends on its feet."""
+    assert "dcm" in CONTROLLERS
+    plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
+    assert off.fell
+    _, on = _run(name, seed, 0.01)
+    assert not on.fell and on.steps_done == len(plan.steps)
 
 
 # ---------------------------------------------------------------------- falls by cause
