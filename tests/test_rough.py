@@ -71,7 +71,7 @@ def test_a_swinging_foot_moves_by_the_gain_times_the_dcm_error_beyond_the_dead_b
     """In the foot's frame: dp = k (xi - band) forward and sideways, outward at most
     ``outward``, never inward; the pelvis follows the feet it stands on."""
     g = PlacementGains(gain=1.5, deadband=0.02, deadband_forward=0.05, rate=10.0,
-                       forward=0.06, outward=0.08, inward=0.0, freeze=0.85)
+                       forward=0.06, outward=0.08, inward=0.0, freeze=0.85, smooth=0.0)
     c, s = math.cos(yaw), math.sin(yaw)
     for side, out in (("right", -1.0), ("left", 1.0)):
         for fwd, lat in ((0.07, 0.03 * out), (0.0, 0.2 * out), (-0.2, -0.05 * out)):
@@ -96,12 +96,21 @@ def test_a_swinging_foot_moves_by_the_gain_times_the_dcm_error_beyond_the_dead_b
 
 
 def test_an_offset_returns_to_the_plan_over_the_next_swing():
-    p = StepPlacement(PlacementGains(), 0.6)
+    """From where the foot lifted (late or not), over 40 % of the swing, on a cycloid; the
+    reference follows through its filter, without a jump."""
+    p = StepPlacement(PlacementGains(smooth=0.03), 0.6)
     p.held["left"] = [0.0, 0.05]
-    p.update("left", True, 0.0, 0.0, 0.01)
-    assert p.offset["left"][1] == pytest.approx(0.05)
-    p.update("left", True, 0.4, 0.0, 0.01)       # xi = 0: nothing new builds up
-    assert p.offset["left"] == pytest.approx([0.0, 0.0], abs=1e-12)
+    p.update("left", False, 0.0, 0.0, 0.01)
+    for _ in range(200):
+        p.update("left", False, 0.1, 0.0, 0.01)
+    assert p.offset["left"][1] == pytest.approx(0.05, abs=1e-9)
+    last = p.offset["left"][1]
+    p.update("left", True, 0.25, 0.0, 0.01)       # lifted late, at a quarter of the swing
+    assert abs(p.offset["left"][1] - last) < 1e-6     # no jump
+    for i in range(1, 200):                           # xi = 0: nothing new builds up
+        p.update("left", True, 0.25 + 0.4 * min(i / 40, 1.0), 0.0, 0.01)
+    assert p.raw["left"] == pytest.approx([0.0, 0.0], abs=1e-12)
+    assert p.offset["left"] == pytest.approx([0.0, 0.0], abs=1e-6)
 
 
 # ---------------------------------------------------------------------- on against off

@@ -90,7 +90,9 @@ def test_landing_orientation_lowers_the_landing_moment_on_an_uneven_landing():
 
 
 def test_landing_timing_holds_over_a_pit_and_walks_on(forward):
-    res = simulate(forward, bumps=(parse_bump_spec(PIT),))
+    # the paper's controllers (beyond them, the feet land elsewhere and the hold comes a
+    # step earlier)
+    res = simulate(forward, bumps=(parse_bump_spec(PIT),), disable=["step_placement", "dcm"])
     kinds = [e.kind for e in res.events]
     assert "landing_hold_start" in kinds and "landing_hold_end" in kinds
     hold = next(e for e in res.events if e.kind == "landing_hold_start")
@@ -100,7 +102,10 @@ def test_landing_timing_holds_over_a_pit_and_walks_on(forward):
     held = np.flatnonzero(res.log["ctrl"][:, 8] == 1)
     for run_ in np.split(held, np.flatnonzero(np.diff(held) > 1) + 1):
         assert np.ptp(res.log["sched"][run_, 0]) < 1e-9
-    without = simulate(forward, bumps=(parse_bump_spec(PIT),), disable=["landing_timing"])
+    # the paper's controllers alone (the DCM feedback and step placement walk over this pit
+    # even without the hold)
+    without = simulate(forward, bumps=(parse_bump_spec(PIT),),
+                       disable=["landing_timing", "step_placement", "dcm"])
     assert without.fell
 
 
@@ -194,7 +199,7 @@ def test_simulate_writes_every_interface_topic(run, tmp_path):
 def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
     out = tmp_path / "fall.mcap"
     res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
-              "--disable", "landing_timing")
+              "--disable", "landing_timing", "--disable", "step_placement", "--disable", "dcm")
     assert res.exit_code == 1 and "fell" in res.stderr
     events = read(out)["/sim/events"]
     assert [m["kind"] for m in events][-2:] == ["fall", "end"]

@@ -37,19 +37,21 @@ class PlacementGains:
     forward in the swing foot's frame: on a flat floor the walk's own rocking stays inside
     it), the filter (s) on the error's rate, how fast the foot's offset may move (m/s), its
     limits in the foot's frame (m: forward and back, outward, inward: the legs must not
-    cross), the part of the swing (0-1) after which the offset freezes, and the filter (s)
-    with which the pelvis follows the offsets of the feet it stands on."""
+    cross), the part of the swing (0-1) after which the offset freezes, the filter (s) that keeps the
+    reference smooth (no jump in position or velocity), and the filter (s) with which the
+    pelvis follows the offsets of the feet it stands on."""
 
     gain: float = 1.5
     deadband: float = 0.02
     deadband_forward: float = 0.05
     filter: float = 0.03
     shift_filter: float = 0.1
-    rate: float = 0.6
+    rate: float = 0.4
     forward: float = 0.06
     outward: float = 0.08
     inward: float = 0.0
     freeze: float = 0.85
+    smooth: float = 0.05
 
 
 def _dead(x: float, band: float) -> float:
@@ -73,7 +75,10 @@ class StepPlacement:
     def reset(self) -> None:
         self.held = {s: [0.0, 0.0] for s in SIDES}       # offset a foot stands at
         self.adj = {s: [0.0, 0.0] for s in SIDES}        # offset built in this swing
-        self.offset = {s: [0.0, 0.0] for s in SIDES}     # what the reference gets
+        self.raw = {s: [0.0, 0.0] for s in SIDES}        # what is wanted
+        self.mid = {s: [0.0, 0.0] for s in SIDES}        # ... after the first filter stage
+        self.offset = {s: [0.0, 0.0] for s in SIDES}     # what the reference gets (smooth)
+        self.u0 = {s: 0.0 for s in SIDES}                # the swing phase it lifted at
         self.flying = {s: False for s in SIDES}
         self.error.reset()
         self.shift = [0.0, 0.0]
@@ -98,32 +103,48 @@ class StepPlacement:
         self.error.xi = list(value)
 
 
+    def _clip(self, side: Side, yaw: float, fx: float, fy: float) -> tuple[float, float]:
+        """An offset given in the foot's frame (forward, left), clipped to the limits, in
+        the world frame."""
+        g = self.g
+        fx = min(max(fx, -g.forward), g.forward)
+        lo, hi = (-g.inward, g.outward) if side == "left" else (-g.outward, g.inward)
+        fy = min(max(fy, lo), hi)
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        return c * fx - s_ * fy, s_ * fx + c * fy
+
     def update(self, side: Side, flying: bool, u: float, yaw: float, dt: float) -> None:
         """One foot: ``flying`` (in the air, by its sensor), ``u`` the phase of its swing
-        (0-1, the schedule's), ``yaw`` its heading (rad)."""
-        g, held, adj = self.g, self.held[side], self.adj[side]
+        (0-1, the schedule's), ``yaw`` its heading (rad). The reference's offset follows
+        what is wanted through two first-order filters (``smooth`` each): it has no jump in
+        position or velocity, whenever the foot lifts, freezes or lands."""
+        g, held, adj, raw = self.g, self.held[side], self.adj[side], self.raw[side]
         if flying:
             if not self.flying[side]:
                 adj[0] = adj[1] = 0.0
+                self.u0[side] = u           # the foot left the ground here (late or not)
             if u < g.freeze:
                 # the target in the foot's frame, clipped, back to the world
                 c, s_ = math.cos(yaw), math.sin(yaw)
                 x, y = self.xi
-                fx = g.gain * _dead(c * x + s_ * y, g.deadband_forward)
-                fy = g.gain * _dead(-s_ * x + c * y, g.deadband)
-                fx = min(max(fx, -g.forward), g.forward)
-                out = 1.0 if side == "left" else -1.0
-                lo, hi = (-g.inward, g.outward) if out > 0 else (-g.outward, g.inward)
-                fy = min(max(fy, lo), hi)
-                wx, wy = c * fx - s_ * fy, s_ * fx + c * fy
+                wx, wy = self._clip(side, yaw,
+                                    g.gain * _dead(c * x + s_ * y, g.deadband_forward),
+                                    g.gain * _dead(-s_ * x + c * y, g.deadband))
                 step = g.rate * dt
                 adj[0] += min(max(wx - adj[0], -step), step)
                 adj[1] += min(max(wy - adj[1], -step), step)
-            b = _cycloid(u / 0.4)
-            self.offset[side][0] = held[0] * (1.0 - b) + adj[0]
-            self.offset[side][1] = held[1] * (1.0 - b) + adj[1]
+            # the offset it stood at goes back to the plan over the swing's first part
+            b = _cycloid((u - self.u0[side]) / 0.4)
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            x, y = held[0] * (1.0 - b) + adj[0], held[1] * (1.0 - b) + adj[1]
+            raw[0], raw[1] = self._clip(side, yaw, c * x + s_ * y, -s_ * x + c * y)
         elif self.flying[side]:          # touched down: it stands where it landed
-            held[0], held[1] = self.offset[side]
+            held[0], held[1] = raw
         self.flying[side] = flying
         if not flying:
-            self.offset[side][0], self.offset[side][1] = held
+            raw[0], raw[1] = held
+        off, mid = self.offset[side], self.mid[side]
+        a = dt / (g.smooth + dt) if g.smooth > 0.0 else 1.0
+        for i in (0, 1):              # two first-order stages: no jump in position or rate
+            mid[i] += a * (raw[i] - mid[i])
+            off[i] += a * (mid[i] - off[i])
