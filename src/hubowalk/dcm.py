@@ -80,7 +80,7 @@ class DcmGains:
 
     gain: float = 1.0
     gain_forward: float = 0.0
-    deadband: float = 0.03
+    deadband: float = 0.04
     deadband_forward: float = 0.05
     filter: float = 0.03
     limit: float = 0.03
