@@ -1,6 +1,6 @@
 # The README's robustness table: how often KHR-3 falls on seeded random courses of bumps and
 # pits, per plan and roughness, with all controllers and with each one switched off.
-# 5 plans x 3 levels x 6 controller sets x 100 seeds = 9000 runs.
+# 5 plans x 3 levels x 8 controller sets x 100 seeds = 12000 runs.
 #   hubowalk sweep sweeps/robustness.yaml -o robustness/
 name: robustness on rough ground
 plans:
@@ -11,5 +11,6 @@ plans:
   - ../plans/fast_walk.yaml
 seeds: 100
 roughness: [0.005, 0.01, 0.015]
-disable: [[], [damping], [landing_orientation], [landing_timing], [zmp], [torso_attitude]]
+disable: [[], [damping], [landing_orientation], [landing_timing], [zmp], [torso_attitude],
+          [step_placement], [dcm]]
 log: none

@@ -1,8 +1,8 @@
 # The part of the robustness table that 100 seeds per cell were run for: all controllers,
-# and without the torso attitude feedback (the controller beyond the paper's four).
-# 5 plans x 3 levels x 2 controller sets x 100 seeds = 3000 runs (about 30 CPU-minutes).
+# and without each controller beyond the paper's four (torso attitude, step placement, DCM).
+# 5 plans x 3 levels x 4 controller sets x 100 seeds = 6000 runs (about 60 CPU-minutes).
 #   hubowalk sweep sweeps/robustness_core.yaml -o robustness_core/
-name: robustness on rough ground (all controllers, and without torso attitude)
+name: robustness on rough ground (all controllers, and without each one beyond the paper)
 plans:
   - ../plans/forward_walk.yaml
   - ../plans/marking_time.yaml
@@ -11,5 +11,5 @@ plans:
   - ../plans/fast_walk.yaml
 seeds: 100
 roughness: [0.005, 0.01, 0.015]
-disable: [[], [torso_attitude]]
+disable: [[], [torso_attitude], [step_placement], [dcm]]
 log: none
