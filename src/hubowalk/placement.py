@@ -14,7 +14,7 @@ foothold moved by the DCM's error::
 normal force), so a foot that crept or a course that drifted is not an error; ``e'`` is its
 rate through a first-order filter (:class:`hubowalk.dcm.DcmError`). While a foot is in the air (it has left the ground, by its
 F/T sensor, and not yet touched down again) its reference moves toward ``planned + dp``, rate
-limited, and clipped in the foot's own frame (forward and back, outward, a little inward:
+limited, and clipped in the foot's own frame (forward and back, outward, inward (0 by default):
 the legs must not cross); at touch-down the offset freezes, the foot stands there, and over
 its next swing the offset returns to the plan's footholds (the same cycloid as the ground
 offsets, :mod:`landing`) while a new one builds up.
