@@ -91,8 +91,9 @@ def test_landing_orientation_lowers_the_landing_moment_on_an_uneven_landing():
 
 @pytest.fixture(scope="module")
 def pit_run(forward):
-    """The forward walk over the pit, with every controller."""
-    return simulate(forward, bumps=(parse_bump_spec(PIT),))
+    """The forward walk over the pit, with the paper's controllers and torso attitude
+    (beyond them, the feet land elsewhere and the hold comes a step earlier)."""
+    return simulate(forward, bumps=(parse_bump_spec(PIT),), disable=["step_placement", "dcm"])
 
 
 def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run):
@@ -106,7 +107,10 @@ def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run):
     held = np.flatnonzero(res.log["ctrl"][:, 8] == 1)
     for run_ in np.split(held, np.flatnonzero(np.diff(held) > 1) + 1):
         assert np.ptp(res.log["sched"][run_, 0]) < 1e-9
-    without = simulate(forward, bumps=(parse_bump_spec(PIT),), disable=["landing_timing"])
+    # the paper's controllers alone (the DCM feedback and step placement walk over this pit
+    # even without the hold)
+    without = simulate(forward, bumps=(parse_bump_spec(PIT),),
+                       disable=["landing_timing", "step_placement", "dcm"])
     assert without.fell
 
 
@@ -200,7 +204,7 @@ def test_simulate_writes_every_interface_topic(run, tmp_path):
 def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
     out = tmp_path / "fall.mcap"
     res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
-              "--disable", "landing_timing")
+              "--disable", "landing_timing", "--disable", "step_placement", "--disable", "dcm")
     assert res.exit_code == 1 and "fell" in res.stderr
     events = read(out, ["/sim/events"])["/sim/events"]
     assert [m["kind"] for m in events][-2:] == ["fall", "end"]
@@ -279,8 +283,8 @@ def test_the_robot_is_set_down_on_its_course():
     assert np.max(np.abs(res.log["ft_left"][:20, 2])) < 1.5 * 9.81 * MODEL.mass
 
 
-def test_a_landing_in_the_pit_is_soft_and_never_airborne(pit_run):
-    res = pit_run
+def test_a_landing_in_the_pit_is_soft_and_never_airborne(forward):
+    res = simulate(forward, bumps=(parse_bump_spec(PIT),))       # every controller
     assert not res.fell
     fz_l, fz_r = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
     assert not np.any((fz_l < 20.0) & (fz_r < 20.0))

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
-               "compliance")
+               "step_placement", "dcm", "compliance")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
 #: plan, but on seeded 10 mm courses the robot falls more often with it

@@ -30,7 +30,9 @@ from .compliance import ComplianceFeedForward, LegLoads
 from .control import (
     Controller,
     DampingControl,
+    DcmPelvisControl,
     LandingOrientationControl,
+    StepPlacementControl,
     Tick,
     TorsoAttitudeControl,
     ZmpPelvisControl,
@@ -44,6 +46,7 @@ from .controllers import (
     TimingGains,
     ZmpGains,
 )
+from .dcm import DcmGains
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
@@ -52,6 +55,7 @@ from .joints import solve_joints
 from .kinematics import leg_ik_tick
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
+from .placement import PlacementGains
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
@@ -87,6 +91,8 @@ class SimOptions:
     timing_gains: TimingGains = field(default_factory=TimingGains)
     zmp_gains: ZmpGains = field(default_factory=ZmpGains)
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
+    placement_gains: PlacementGains = field(default_factory=PlacementGains)
+    dcm_gains: DcmGains = field(default_factory=DcmGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -253,7 +259,12 @@ class Simulator:
                     com_offset=self._com_offset()),
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
-                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains)}
+                "torso_attitude": TorsoAttitudeControl(opt.attitude_gains),
+                "step_placement": StepPlacementControl(opt.placement_gains,
+                                                       self.sensors.ankle_body,
+                                                       self.config.height, PELVIS),
+                "dcm": DcmPelvisControl(opt.dcm_gains, self.sensors.ankle_body,
+                                        self.config.height, PELVIS)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
@@ -304,6 +315,7 @@ class Simulator:
         q_add = (np.zeros(12) if any(getattr(c, "adds_q", False) for c in ankle_stage)
                  else None)
         tick.q = q_add
+        reads_ref_back = any(getattr(c, "writes_ref", False) for c in pelvis_stage)
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -335,6 +347,8 @@ class Simulator:
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
+                if reads_ref_back:
+                    r = ref.tolist()            # a pelvis-stage controller moved a foot
                 yaw = r[PELVIS + 3]
                 c_, s_ = cos(yaw), sin(yaw)
                 Rz[0][0], Rz[0][1], Rz[1][0], Rz[1][1] = c_, -s_, s_, c_
