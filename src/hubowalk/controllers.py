@@ -9,7 +9,7 @@ the logs. Their timing is Fig. 12 of the paper.
   is an inverted pendulum on the compliant ankle, ``T = m g l theta - m l^2 theta'' =
   K (theta - u)`` (eq. 5), and the control ``u_m = u - k_d theta'`` (eq. 6) estimates
   ``theta'`` from the measured ankle torque ``T``. As coded in the HUBO software, per period
-  ``dt`` (MODEL-FACTS.md)::
+  ``dt`` (the KAIST control code, models/README.md "[code]")::
 
       x+ = (1 - dt pa) x + dt (pb - pa) M,      du = -pc (x+ + M)       (rad; M in N m, |M| <= 25)
 
@@ -53,7 +53,7 @@ OPT_IN = ("compliance",)
 
 @dataclass(frozen=True)
 class DampingGains:
-    """The damping controller's constants as coded in the HUBO software (MODEL-FACTS.md)."""
+    """The damping controller's constants as coded in the HUBO software (models/README.md)."""
 
     pa_roll: float = 3.939
     pb_roll: float = -4.333

@@ -1,6 +1,6 @@
 """Step plans: YAML to validated, frozen :class:`Step` and :class:`Plan` values.
 
-The plan format is fixed in INTERFACES.md; this module is the one place where its defaults
+The plan format is fixed in docs/interfaces.md; this module is the one place where its defaults
 and ranges live (:data:`STEP_KEYS`, :data:`PLAN_KEYS`). Parsing is strict: every key must be
 known, every value a number in range, and an error names the file, the line and the key
 (and suggests the nearest key for a typo).
@@ -93,7 +93,7 @@ STEP_KEYS: dict[str, KeySpec] = {
                              "6*sway/swing that keeps each half sway monotone"),
 }
 
-#: Top-level numeric keys of a plan beyond INTERFACES.md's (added, never renamed).
+#: Top-level numeric keys of a plan beyond docs/interfaces.md's fixed ones (added, never renamed).
 PLAN_NUMBERS: dict[str, KeySpec] = {
     "rate": KeySpec("Hz", 100.0, 1.0, 100000.0, "samples per second of the trajectories"),
     "start_duration": KeySpec("s", None, 0.1, 10.0,
@@ -277,7 +277,7 @@ class Step:
 
 @dataclass(frozen=True)
 class Plan:
-    """A validated step plan (see INTERFACES.md for the YAML form)."""
+    """A validated step plan (see docs/interfaces.md for the YAML form)."""
 
     steps: tuple[Step, ...]
     name: str | None = None
