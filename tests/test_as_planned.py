@@ -138,12 +138,15 @@ def test_simulate_enables_the_feed_forward_on_request_only(run, tmp_path):
     on = run("simulate", plan, "-o", tmp_path / "on.mcap", "--enable", "compliance",
              "--settle", "0.2")
     assert on.exit_code == 0, on.output
-    line = next(ln for ln in on.output.splitlines() if "controllers" in ln)
-    assert "compliance" in line
+
+    def ran(output: str) -> str:
+        # the summary's controllers row, which the table may wrap onto the next lines
+        return output[output.index(" controllers "):output.index(" fell ")]
+
+    assert "compliance" in ran(on.output)
     off = run("simulate", plan, "-o", tmp_path / "off.mcap", "--settle", "0.2")
     assert off.exit_code == 0, off.output
-    line = next(ln for ln in off.output.splitlines() if "controllers" in ln)
-    assert "compliance" not in line and "damping" in line
+    assert "compliance" not in ran(off.output) and "damping" in ran(off.output)
     bad = run("simulate", plan, "-o", tmp_path / "bad.mcap", "--enable", "damping")
     assert bad.exit_code == 2
     assert "Traceback" not in bad.output

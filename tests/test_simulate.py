@@ -240,25 +240,25 @@ def test_fast_walk_reaches_khr3s_top_speed_of_table_1():
 
 
 def test_torso_attitude_keeps_the_robot_up_on_the_same_seeded_courses():
-    """The turning plan on the same seeded 10 mm courses with and without it. Of the first
-    twelve seeds, without it 8 fell and with it 2 (seeds 4 and 5, which also fall without it);
-    these three courses are where the outcome is not a coin-flip: it is the same at 9 and at
-    11 mm (the course scaled by +-10 %). On courses 7 and 10 the robot falls without it at
-    every one of those heights (at 5-7 s) and stays up with it (largest tilt 4-6 deg); on
-    course 9 it stays up either way, and with it leans at most half as far (4-5 deg against
-    9-17 deg)."""
+    """The turning plan on the same seeded 10 mm courses with and without it, the other
+    controllers on. Of the first twenty seeds, without it 10 fell and with it 2; these three
+    courses are where the outcome is not a coin-flip. On
+    courses 5 and 10 the robot falls without it at 9, 10 and 11 mm (the course scaled by
+    +-10 %) and stays up with it at all three (largest tilt 4-9 deg); on course 0 it stays up
+    either way at 10 mm, and with it leans at most half as far (3.6 deg against 9.7 deg; at
+    9 mm 3.3 against 6.2)."""
     plan = load_plan(PLANS / "turning.yaml")
     tilt = {}
-    for seed in (7, 9, 10):
+    for seed in (5, 10, 0):
         opt = dict(seed=seed, roughness=0.01, settle=0.5)
         on = Simulator(plan, MODEL, SimOptions(**opt)).run(log="none")
         off = Simulator(plan, MODEL, SimOptions(**opt, disable=frozenset({"torso_attitude"}))
                         ).run(log="none")
         assert not on.fell, seed
-        assert off.fell == (seed != 9), seed
+        assert off.fell == (seed != 0), seed
         tilt[seed] = on.summary()["max_tilt"], off.summary()["max_tilt"]
     assert all(a < b for a, b in tilt.values()), tilt
-    assert tilt[9][0] < 0.6 * tilt[9][1], tilt[9]
+    assert tilt[0][0] < 0.5 * tilt[0][1], tilt[0]
 
 
 def test_the_seeded_course_lies_along_the_plans_own_footholds():
