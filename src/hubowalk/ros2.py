@@ -299,6 +299,19 @@ def _rgba(bag: _Bag, c: dict[str, Any]) -> Any:
                                            b=float(c.get("b", 0.0)), a=float(c.get("a", 0.0)))
 
 
+def _points(bag: _Bag, prim: dict[str, Any]) -> tuple[list[Any], list[Any]]:
+    """A line or triangle primitive's points and colours, as markers list them (the
+    primitive's ``indices``, when it has them, picked out)."""
+    pts = [bag.point(p.get("x", 0.0), p.get("y", 0.0), p.get("z", 0.0))
+           for p in prim.get("points") or []]
+    cols = [_rgba(bag, c) for c in prim.get("colors") or []]
+    index = prim.get("indices") or []
+    if index:
+        pts = [pts[i] for i in index]
+        cols = [cols[i] for i in index] if cols else cols
+    return pts, cols
+
+
 def _size(prim: dict[str, Any]) -> tuple[float, float, float]:
     s = prim.get("size") or {}
     return float(s.get("x", 0.0)), float(s.get("y", 0.0)), float(s.get("z", 0.0))
@@ -333,13 +346,7 @@ def scene_markers(bag: _Bag, update: dict[str, Any]) -> list[Any]:
             if float(prim.get("bottom_scale", 1.0)) == float(prim.get("top_scale", 1.0)) == 1.0:
                 add(_CYLINDER, prim, _size(prim))
         for prim in e.get("lines") or []:
-            pts = [bag.point(p.get("x", 0.0), p.get("y", 0.0), p.get("z", 0.0))
-                   for p in prim.get("points") or []]
-            cols = [_rgba(bag, c) for c in prim.get("colors") or []]
-            index = prim.get("indices") or []
-            if index:
-                pts = [pts[i] for i in index]
-                cols = [cols[i] for i in index] if cols else cols
+            pts, cols = _points(bag, prim)
             kind = int(prim.get("type", 0))           # 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST
             if kind == 1 and pts:
                 pts, cols = pts + pts[:1], cols + cols[:1] if cols else cols
@@ -347,13 +354,7 @@ def scene_markers(bag: _Bag, update: dict[str, Any]) -> list[Any]:
             add(_LINE_LIST if kind == 2 else _LINE_STRIP, prim, (width, 0.0, 0.0),
                 points=pts, colors=cols)
         for prim in e.get("triangles") or []:
-            pts = [bag.point(p.get("x", 0.0), p.get("y", 0.0), p.get("z", 0.0))
-                   for p in prim.get("points") or []]
-            cols = [_rgba(bag, c) for c in prim.get("colors") or []]
-            index = prim.get("indices") or []
-            if index:
-                pts = [pts[i] for i in index]
-                cols = [cols[i] for i in index] if cols else cols
+            pts, cols = _points(bag, prim)
             add(_TRIANGLES, prim, (1.0, 1.0, 1.0), points=pts, colors=cols)
         for prim in e.get("texts") or []:
             add(_TEXT, prim, (0.0, 0.0, float(prim.get("font_size", 0.0))),
