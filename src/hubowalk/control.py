@@ -199,29 +199,36 @@ _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
 
 
 def _measure_dcm(tick: Tick, error: DcmError, ankle_body: dict[Side, int], pelvis: int,
-                 foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
+                 ref: list[float], foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
     """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
     against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
     less the loaded feet's measured ankles against their references (with ``foot_offset``),
-    weighted by their normal force. Returns that total force (N; 0: no foot loaded, nothing
-    measured)."""
-    r, ref, d = tick.reading, tick.ref, tick.d
-    w = r.wrench
+    weighted by their normal force. ``ref``: ``tick.ref`` as Python floats (12,). Returns
+    that total force (N; 0: no foot loaded, nothing measured).
+
+    Python floats throughout (``tolist``): the same IEEE doubles as numpy's scalars, without
+    their per-operation cost."""
+    r, d = tick.reading, tick.d
+    w, touching = r.wrench, r.touching
     ax = ay = tot = 0.0
+    xpos = None
     for s in SIDES:
         fz = w[s][2]
-        if r.touching[s] and fz > 0.0:
+        if touching[s] and fz > 0.0:
             c = ANKLE_CHANNEL[s]
-            p = d.xpos[ankle_body[s]]
-            ax += fz * (p[0] - ref[c] - foot_offset[s][0])
-            ay += fz * (p[1] - ref[c + 1] - foot_offset[s][1])
+            if xpos is None:
+                xpos = d.xpos
+            p0, p1, _ = xpos[ankle_body[s]].tolist()
+            fo = foot_offset[s]
+            ax += fz * (p0 - ref[c] - fo[0])
+            ay += fz * (p1 - ref[c + 1] - fo[1])
             tot += fz
     if tot > 0.0:
-        pel, v = r.pelvis, d.qvel
+        pel = r.pelvis
+        v0, v1 = d.qvel[:2].tolist()
         px = ref[pelvis] + tick.pelvis_dx + pelvis_offset[0]
         py = ref[pelvis + 1] + tick.pelvis_dy + pelvis_offset[1]
-        error.measure(pel[0] - px - ax / tot, pel[1] - py - ay / tot, float(v[0]), float(v[1]),
-                      px, py, tick.dt)
+        error.measure(pel[0] - px - ax / tot, pel[1] - py - ay / tot, v0, v1, px, py, tick.dt)
     return tot
 
 
@@ -248,29 +255,32 @@ class StepPlacementControl:
 
     def update(self, tick: Tick) -> None:
         r, sch, ref, pl = tick.reading, tick.schedule, tick.ref, self.place
-        off, sh = pl.offset, pl.shift
-        tot = _measure_dcm(tick, pl.error, self.ankle_body, self.pelvis, off, sh)
+        rl = ref.tolist()                       # (12,) Python floats: see _measure_dcm
+        off, sh, dt = pl.offset, pl.shift, tick.dt
+        tot = _measure_dcm(tick, pl.error, self.ankle_body, self.pelvis, rl, off, sh)
         if tot > 0.0:
-            w = r.wrench
-            fl = w["left"][2] if r.touching["left"] and w["left"][2] > 0.0 else 0.0
-            pl.follow(fl / tot, tick.dt)
-        tick.pelvis_dx += pl.shift[0]
-        tick.pelvis_dy += pl.shift[1]
+            fl = r.wrench["left"][2]
+            pl.follow(fl / tot if r.touching["left"] and fl > 0.0 else 0.0, dt)
+        tick.pelvis_dx += sh[0]
+        tick.pelvis_dy += sh[1]
         walking = not sch.at_rest
-        pl.active = False
+        swing, k = sch.swing, sch.step
+        u = 0.0
+        if swing in off:                        # a foot swings: its phase in the swing
+            rec = sch.gen.records[k]
+            u = (sch.t_sched - rec.t1) / (rec.t2 - rec.t1)
+        lifted, landed, early, touching = sch.lifted, sch.landed, sch.early, r.touching
+        active = False
         for s in SIDES:
-            k = sch.step
-            flying = walking and sch.swing == s and sch.lifted[s] == k and \
-                sch.landed[s] != k and sch.early[s] is None and not r.touching[s]
-            u = 0.0
-            if sch.swing == s:
-                rec = sch.gen.records[k]
-                u = (sch.t_sched - rec.t1) / (rec.t2 - rec.t1)
+            flying = walking and swing == s and lifted[s] == k and \
+                landed[s] != k and early[s] is None and not touching[s]
             c = ANKLE_CHANNEL[s]
-            pl.update(s, flying, u, ref[c + 3], tick.dt)
-            pl.active |= flying
-            ref[c] += off[s][0]
-            ref[c + 1] += off[s][1]
+            pl.update(s, flying, u if swing == s else 0.0, rl[c + 3], dt)
+            active |= flying
+            o = off[s]
+            ref[c] = rl[c] + o[0]
+            ref[c + 1] = rl[c + 1] + o[1]
+        pl.active = active
 
 
 class DcmPelvisControl:
@@ -293,7 +303,7 @@ class DcmPelvisControl:
 
     def update(self, tick: Tick) -> None:
         c = self.dcm
-        _measure_dcm(tick, c.error, self.ankle_body, self.pelvis)
+        _measure_dcm(tick, c.error, self.ankle_body, self.pelvis, tick.ref.tolist())
         c.update(not tick.schedule.at_rest, tick.dt)
         tick.pelvis_dx += c.dx
         tick.pelvis_dy += c.dy
