@@ -85,15 +85,27 @@ class StepPlacement:
         self.error.reset()
         self.shift = [0.0, 0.0]
         self.active = False
+        self._dt = math.nan                              # the period the constants are for
+
+    def _constants(self, dt: float) -> None:
+        """The filters' per-period constants for ``dt`` (the same expressions, computed once
+        per period instead of every tick: the same doubles)."""
+        g = self.g
+        self._dt = dt
+        self._a_shift = dt / (g.shift_filter + dt)
+        self._a_smooth = dt / (g.smooth + dt) if g.smooth > 0.0 else 1.0
+        self._step = g.rate * dt
 
     def follow(self, share_left: float, dt: float) -> None:
         """The pelvis follows the feet it stands on: the offsets of the feet weighted by their
         share of the weight (measured), through a first-order filter."""
-        a = dt / (self.g.shift_filter + dt)
+        if dt != self._dt:
+            self._constants(dt)
+        a, sh = self._a_shift, self.shift
         sl, sr = share_left, 1.0 - share_left
-        for i in (0, 1):
-            want = sl * self.held["left"][i] + sr * self.held["right"][i]
-            self.shift[i] += a * (want - self.shift[i])
+        hl, hr = self.held["left"], self.held["right"]
+        sh[0] += a * ((sl * hl[0] + sr * hr[0]) - sh[0])
+        sh[1] += a * ((sl * hl[1] + sr * hr[1]) - sh[1])
 
     @property
     def xi(self) -> list[float]:
@@ -108,11 +120,15 @@ class StepPlacement:
     def _clip(self, side: Side, yaw: float, fx: float, fy: float) -> tuple[float, float]:
         """An offset given in the foot's frame (forward, left), clipped to the limits, in
         the world frame."""
+        return self._clip_cs(side, math.cos(yaw), math.sin(yaw), fx, fy)
+
+    def _clip_cs(self, side: Side, c: float, s_: float, fx: float,
+                 fy: float) -> tuple[float, float]:
+        """:meth:`_clip` with the heading's cosine ``c`` and sine ``s_`` given."""
         g = self.g
         fx = min(max(fx, -g.forward), g.forward)
         lo, hi = (-g.inward, g.outward) if side == "left" else (-g.outward, g.inward)
         fy = min(max(fy, lo), hi)
-        c, s_ = math.cos(yaw), math.sin(yaw)
         return c * fx - s_ * fy, s_ * fx + c * fy
 
     def update(self, side: Side, flying: bool, u: float, yaw: float, dt: float) -> None:
@@ -120,33 +136,37 @@ class StepPlacement:
         (0-1, the schedule's), ``yaw`` its heading (rad). The reference's offset follows
         what is wanted through two first-order filters (``smooth`` each): it has no jump in
         position or velocity, whenever the foot lifts, freezes or lands."""
-        g, held, adj, raw = self.g, self.held[side], self.adj[side], self.raw[side]
+        if dt != self._dt:
+            self._constants(dt)
+        g, held, raw = self.g, self.held[side], self.raw[side]
         if flying:
+            adj = self.adj[side]
             if not self.flying[side]:
                 adj[0] = adj[1] = 0.0
                 self.u0[side] = u           # the foot left the ground here (late or not)
+            c, s_ = math.cos(yaw), math.sin(yaw)
             if u < g.freeze:
                 # the target in the foot's frame, clipped, back to the world
-                c, s_ = math.cos(yaw), math.sin(yaw)
-                x, y = self.xi
-                wx, wy = self._clip(side, yaw,
-                                    g.gain * _dead(c * x + s_ * y, g.deadband_forward),
-                                    g.gain * _dead(-s_ * x + c * y, g.deadband))
-                step = g.rate * dt
+                x, y = self.error.xi
+                wx, wy = self._clip_cs(side, c, s_,
+                                       g.gain * _dead(c * x + s_ * y, g.deadband_forward),
+                                       g.gain * _dead(-s_ * x + c * y, g.deadband))
+                step = self._step
                 adj[0] += min(max(wx - adj[0], -step), step)
                 adj[1] += min(max(wy - adj[1], -step), step)
             # the offset it stood at goes back to the plan over the swing's first part
             b = _cycloid((u - self.u0[side]) / 0.4)
-            c, s_ = math.cos(yaw), math.sin(yaw)
             x, y = held[0] * (1.0 - b) + adj[0], held[1] * (1.0 - b) + adj[1]
-            raw[0], raw[1] = self._clip(side, yaw, c * x + s_ * y, -s_ * x + c * y)
+            raw[0], raw[1] = self._clip_cs(side, c, s_, c * x + s_ * y, -s_ * x + c * y)
         elif self.flying[side]:          # touched down: it stands where it landed
             held[0], held[1] = raw
         self.flying[side] = flying
         if not flying:
             raw[0], raw[1] = held
         off, mid = self.offset[side], self.mid[side]
-        a = dt / (g.smooth + dt) if g.smooth > 0.0 else 1.0
-        for i in (0, 1):              # two first-order stages: no jump in position or rate
-            mid[i] += a * (raw[i] - mid[i])
-            off[i] += a * (mid[i] - off[i])
+        a = self._a_smooth
+        # two first-order stages: no jump in position or rate
+        mid[0] += a * (raw[0] - mid[0])
+        off[0] += a * (mid[0] - off[0])
+        mid[1] += a * (raw[1] - mid[1])
+        off[1] += a * (mid[1] - off[1])
