@@ -50,6 +50,8 @@ class DcmError:
         self.de = [0.0, 0.0]
         self.xi = [0.0, 0.0]
         self._ref = [math.nan, math.nan]
+        self._dt = math.nan                  # the period the filter's constant is for
+        self._a = 1.0
 
     def measure(self, ex: float, ey: float, vx: float, vy: float, ref_x: float, ref_y: float,
                 dt: float) -> None:
@@ -59,13 +61,20 @@ class DcmError:
         if math.isnan(self.e[0]):
             self.e = [ex, ey]
             self._ref = [ref_x, ref_y]
-        a = dt / (self.filter + dt) if self.filter > 0.0 else 1.0
-        for i, (v, vel, r) in enumerate(((ex, vx, ref_x), (ey, vy, ref_y))):
-            rate = vel - (r - self._ref[i]) / dt
-            self._ref[i] = r
-            self.de[i] += a * (rate - self.de[i])
-            self.e[i] += a * (v - self.e[i])
-            self.xi[i] = self.e[i] + self.de[i] / self.omega
+        if dt != self._dt:                   # once per period: the same double every tick
+            self._dt = dt
+            self._a = dt / (self.filter + dt) if self.filter > 0.0 else 1.0
+        a, e, de, xi, rf, omega = self._a, self.e, self.de, self.xi, self._ref, self.omega
+        rate = vx - (ref_x - rf[0]) / dt
+        rf[0] = ref_x
+        de[0] += a * (rate - de[0])
+        e[0] += a * (ex - e[0])
+        xi[0] = e[0] + de[0] / omega
+        rate = vy - (ref_y - rf[1]) / dt
+        rf[1] = ref_y
+        de[1] += a * (rate - de[1])
+        e[1] += a * (ey - e[1])
+        xi[1] = e[1] + de[1] / omega
 
 
 @dataclass(frozen=True)
@@ -101,19 +110,24 @@ class DcmFeedback:
         self.error.reset()
         self.dx = self.dy = 0.0
         self.active = False
+        self._dt = math.nan                  # the period the constants are for
 
     def update(self, walking: bool, dt: float) -> None:
         g = self.g
         self.active = walking
+        if dt != self._dt:                   # the per-period constants, once per period
+            self._dt = dt
+            self._a = dt / (g.smooth + dt) if g.smooth > 0.0 else 1.0
+            self._step = g.rate * dt
+            self._k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else 0.0
         if walking:
             xi = self.error.xi
-            a = dt / (g.smooth + dt) if g.smooth > 0.0 else 1.0
-            step = g.rate * dt
+            a, step = self._a, self._step
             wx = min(max(-g.gain_forward * _dead(xi[0], g.deadband_forward), -g.limit), g.limit)
             wy = min(max(-g.gain * _dead(xi[1], g.deadband), -g.limit), g.limit)
             self.dx += min(max(a * (wx - self.dx), -step), step)
             self.dy += min(max(a * (wy - self.dy), -step), step)
         else:
-            k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else 0.0
+            k = self._k
             self.dx *= k
             self.dy *= k
