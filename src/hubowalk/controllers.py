@@ -67,8 +67,10 @@ class DampingGains:
     recovery: float = 0.08          # s: time constant of the return to zero in swing
 
 
-def _recover(value: float, dt: float, tau: float) -> float:
-    return value * math.exp(-dt / tau) if tau > 0.0 else 0.0
+def _decay(dt: float, tau: float) -> float | None:
+    """The first-order return to zero over one period ``dt``, ``x+ = x exp(-dt / tau)``: the
+    factor ``exp(-dt / tau)``, computed once per period; None for ``tau = 0`` (``x+ = 0``)."""
+    return math.exp(-dt / tau) if tau > 0.0 else None
 
 
 class Damping:
@@ -89,24 +91,42 @@ class Damping:
         self.x_roll = self.x_pitch = 0.0
         self.roll = self.pitch = 0.0
         self.active = False
+        self._dt = math.nan             # the period the constants below are for
+
+    def _constants(self, dt: float) -> None:
+        """The coded law's per-period factors for ``dt``: the same expressions (and
+        association) as written out in :meth:`update`'s formula, computed once per period."""
+        g = self.g
+        self._dt = dt
+        self._ax_roll, self._bx_roll = 1.0 - dt * g.pa_roll, dt * (g.pb_roll - g.pa_roll)
+        self._ax_pitch, self._bx_pitch = 1.0 - dt * g.pa_pitch, dt * (g.pb_pitch - g.pa_pitch)
+        self._k_roll = -self.sign * g.gain_roll * g.pc_roll
+        self._k_pitch = -self.sign * g.gain_pitch * g.pc_pitch
+        self._decay = _decay(dt, g.recovery)
 
     def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
-        """``m_roll``, ``m_pitch``: the ground's moment about the ankle axes (N m)."""
-        g = self.g
+        """``m_roll``, ``m_pitch``: the ground's moment about the ankle axes (N m)::
+
+            x+ = (1 - dt pa) x + dt (pb - pa) M,    u = -sign gain pc (x+ + M)
+        """
+        if dt != self._dt:
+            self._constants(dt)
         self.active = support
         if support:
-            mr = min(max(m_roll, -g.saturation), g.saturation)
-            mp = min(max(m_pitch, -g.saturation), g.saturation)
-            self.x_roll = (1.0 - dt * g.pa_roll) * self.x_roll + dt * (g.pb_roll - g.pa_roll) * mr
-            self.x_pitch = (1.0 - dt * g.pa_pitch) * self.x_pitch \
-                + dt * (g.pb_pitch - g.pa_pitch) * mp
-            self.roll = -self.sign * g.gain_roll * g.pc_roll * (self.x_roll + mr)
-            self.pitch = -self.sign * g.gain_pitch * g.pc_pitch * (self.x_pitch + mp)
+            sat = self.g.saturation
+            mr = min(max(m_roll, -sat), sat)
+            mp = min(max(m_pitch, -sat), sat)
+            self.x_roll = self._ax_roll * self.x_roll + self._bx_roll * mr
+            self.x_pitch = self._ax_pitch * self.x_pitch + self._bx_pitch * mp
+            self.roll = self._k_roll * (self.x_roll + mr)
+            self.pitch = self._k_pitch * (self.x_pitch + mp)
+        elif (k := self._decay) is not None:
+            self.x_roll *= k
+            self.x_pitch *= k
+            self.roll *= k
+            self.pitch *= k
         else:
-            self.x_roll = _recover(self.x_roll, dt, g.recovery)
-            self.x_pitch = _recover(self.x_pitch, dt, g.recovery)
-            self.roll = _recover(self.roll, dt, g.recovery)
-            self.pitch = _recover(self.pitch, dt, g.recovery)
+            self.x_roll = self.x_pitch = self.roll = self.pitch = 0.0
 
 
 @dataclass(frozen=True)
@@ -133,22 +153,30 @@ class LandingOrientation:
         self.roll = self.pitch = 0.0
         self.since = math.inf
         self.active = False
+        self._dt = math.nan             # the period ``_decay`` is for
 
     def touch_down(self) -> None:
         self.since = 0.0
 
+    def _recover(self) -> None:
+        if (k := self._decay) is not None:
+            self.roll *= k
+            self.pitch *= k
+        else:
+            self.roll = self.pitch = 0.0
+
     def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
         g = self.g
+        if dt != self._dt:
+            self._dt, self._decay = dt, _decay(dt, g.recovery)
         if not support:
             self.since = math.inf
             self.active = False
-            self.roll = _recover(self.roll, dt, g.recovery)
-            self.pitch = _recover(self.pitch, dt, g.recovery)
+            self._recover()
             return
         self.active = self.since < g.window
         if not self.active:     # after the short landing period: recover (Fig. 12)
-            self.roll = _recover(self.roll, dt, g.recovery)
-            self.pitch = _recover(self.pitch, dt, g.recovery)
+            self._recover()
         else:
             # C_L theta' + K_L theta = s T: the offset follows the torque through a first order lag
             self.roll += dt * (self.sign * m_roll - g.stiffness * self.roll) / g.damping
@@ -282,6 +310,7 @@ class TorsoAttitude:
         self.roll = self.pitch = 0.0
         self.engaged = 1.0
         self.active = False
+        self._dt = math.nan             # the period the filters' constants are for
 
     def update(self, torso_roll: float, torso_pitch: float, loaded: bool, dt: float,
                roll_rate: float = 0.0, pitch_rate: float = 0.0, share: float = 1.0) -> None:
@@ -289,7 +318,11 @@ class TorsoAttitude:
         scales with it, so that a lightly loaded foot (landing, lifting) is not turned on the
         ground (it would creep)."""
         g = self.g
-        a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
+        if dt != self._dt:              # once per period: the same doubles every tick
+            self._dt = dt
+            self._a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
+            self._k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else math.nan
+        a = self._a
         self.f_roll += a * (torso_roll - self.f_roll)
         self.f_pitch += a * (torso_pitch - self.f_pitch)
         self.w_roll += a * (roll_rate - self.w_roll)
@@ -298,7 +331,7 @@ class TorsoAttitude:
         self.active = loaded
         # engaged while loaded, let go when not, both over ``recovery`` (no kick either way)
         target = 1.0 if loaded else 0.0
-        self.engaged = target + (self.engaged - target) * math.exp(-dt / g.recovery) \
+        self.engaged = target + (self.engaged - target) * self._k \
             if g.recovery > 0.0 else target
         share = self.engaged * min(max(share, 0.0), 1.0)
         r = share * (g.roll * _dead(self.f_roll, g.deadband) + g.roll_rate * self.w_roll)
