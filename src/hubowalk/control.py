@@ -198,7 +198,25 @@ class TorsoAttitudeControl:
 _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
 
 
-def _measure_dcm(tick: Tick, error: DcmError, ankle_body: dict[Side, int], pelvis: int,
+class _AnkleRows:
+    """Each ankle body's ``xpos`` row (3,), a view bound once per MuJoCo data (as the sensors
+    bind theirs): no view is made per tick."""
+
+    __slots__ = ("ankle_body", "d", "rows")
+
+    def __init__(self, ankle_body: dict[Side, int]) -> None:
+        self.ankle_body = ankle_body
+        self.d = None
+        self.rows: dict[Side, np.ndarray] = {}
+
+    def of(self, d) -> dict[Side, np.ndarray]:
+        if d is not self.d:
+            self.rows = {s: d.xpos[b] for s, b in self.ankle_body.items()}
+            self.d = d
+        return self.rows
+
+
+def _measure_dcm(tick: Tick, error: DcmError, ankles: _AnkleRows, pelvis: int,
                  ref: list[float], foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
     """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
     against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
@@ -211,14 +229,12 @@ def _measure_dcm(tick: Tick, error: DcmError, ankle_body: dict[Side, int], pelvi
     r, d = tick.reading, tick.d
     w, touching = r.wrench, r.touching
     ax = ay = tot = 0.0
-    xpos = None
+    rows = ankles.of(d)
     for s in SIDES:
         fz = w[s][2]
         if touching[s] and fz > 0.0:
             c = ANKLE_CHANNEL[s]
-            if xpos is None:
-                xpos = d.xpos
-            p0, p1, _ = xpos[ankle_body[s]].tolist()
+            p0, p1, _ = rows[s].tolist()
             fo = foot_offset[s]
             ax += fz * (p0 - ref[c] - fo[0])
             ay += fz * (p1 - ref[c + 1] - fo[1])
@@ -248,6 +264,7 @@ class StepPlacementControl:
                  pelvis: int) -> None:
         self.place = StepPlacement(gains, height)
         self.ankle_body = ankle_body
+        self.ankles = _AnkleRows(ankle_body)
         self.pelvis = pelvis
 
     def reset(self) -> None:
@@ -257,7 +274,7 @@ class StepPlacementControl:
         r, sch, ref, pl = tick.reading, tick.schedule, tick.ref, self.place
         rl = ref.tolist()                       # (12,) Python floats: see _measure_dcm
         off, sh, dt = pl.offset, pl.shift, tick.dt
-        tot = _measure_dcm(tick, pl.error, self.ankle_body, self.pelvis, rl, off, sh)
+        tot = _measure_dcm(tick, pl.error, self.ankles, self.pelvis, rl, off, sh)
         if tot > 0.0:
             fl = r.wrench["left"][2]
             pl.follow(fl / tot if r.touching["left"] and fl > 0.0 else 0.0, dt)
@@ -296,6 +313,7 @@ class DcmPelvisControl:
                  pelvis: int) -> None:
         self.dcm = DcmFeedback(gains, height)
         self.ankle_body = ankle_body
+        self.ankles = _AnkleRows(ankle_body)
         self.pelvis = pelvis
 
     def reset(self) -> None:
@@ -303,7 +321,7 @@ class DcmPelvisControl:
 
     def update(self, tick: Tick) -> None:
         c = self.dcm
-        _measure_dcm(tick, c.error, self.ankle_body, self.pelvis, tick.ref.tolist())
+        _measure_dcm(tick, c.error, self.ankles, self.pelvis, tick.ref.tolist())
         c.update(not tick.schedule.at_rest, tick.dt)
         tick.pelvis_dx += c.dx
         tick.pelvis_dy += c.dy
