@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .dcm import dead_band
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
@@ -288,10 +289,6 @@ class AttitudeGains:
     recovery: float = 0.1
 
 
-def _dead(x: float, band: float) -> float:
-    """``x`` less a dead band either side of zero."""
-    return x - band if x > band else (x + band if x < -band else 0.0)
-
 
 class TorsoAttitude:
     """Torso attitude feedback on one ankle (roll and pitch): while the foot carries weight,
@@ -334,7 +331,7 @@ class TorsoAttitude:
         self.engaged = target + (self.engaged - target) * self._k \
             if g.recovery > 0.0 else target
         share = self.engaged * min(max(share, 0.0), 1.0)
-        r = share * (g.roll * _dead(self.f_roll, g.deadband) + g.roll_rate * self.w_roll)
-        p = share * (g.pitch * _dead(self.f_pitch, g.deadband) + g.pitch_rate * self.w_pitch)
+        r = share * (g.roll * dead_band(self.f_roll, g.deadband) + g.roll_rate * self.w_roll)
+        p = share * (g.pitch * dead_band(self.f_pitch, g.deadband) + g.pitch_rate * self.w_pitch)
         self.roll = min(max(r, -g.limit), g.limit)
         self.pitch = min(max(p, -g.limit), g.limit)

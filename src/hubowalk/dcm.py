@@ -28,7 +28,7 @@ from dataclasses import dataclass
 GRAVITY = 9.81
 
 
-def _dead(x: float, band: float) -> float:
+def dead_band(x: float, band: float) -> float:
     """``x`` less a dead band either side of zero."""
     return x - band if x > band else (x + band if x < -band else 0.0)
 
@@ -123,8 +123,8 @@ class DcmFeedback:
         if walking:
             xi = self.error.xi
             a, step = self._a, self._step
-            wx = min(max(-g.gain_forward * _dead(xi[0], g.deadband_forward), -g.limit), g.limit)
-            wy = min(max(-g.gain * _dead(xi[1], g.deadband), -g.limit), g.limit)
+            wx = min(max(-g.gain_forward * dead_band(xi[0], g.deadband_forward), -g.limit), g.limit)
+            wy = min(max(-g.gain * dead_band(xi[1], g.deadband), -g.limit), g.limit)
             self.dx += min(max(a * (wx - self.dx), -step), step)
             self.dy += min(max(a * (wy - self.dy), -step), step)
         else:

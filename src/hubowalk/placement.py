@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .dcm import GRAVITY, DcmError
+from .dcm import GRAVITY, DcmError, dead_band
 from .sides import SIDES, Side
 
 __all__ = ["GRAVITY", "PlacementGains", "StepPlacement"]
@@ -55,9 +55,6 @@ class PlacementGains:
     freeze: float = 0.85
     smooth: float = 0.05
 
-
-def _dead(x: float, band: float) -> float:
-    return x - band if x > band else (x + band if x < -band else 0.0)
 
 
 def _cycloid(v: float) -> float:
@@ -149,8 +146,8 @@ class StepPlacement:
                 # the target in the foot's frame, clipped, back to the world
                 x, y = self.error.xi
                 wx, wy = self._clip_cs(side, c, s_,
-                                       g.gain * _dead(c * x + s_ * y, g.deadband_forward),
-                                       g.gain * _dead(-s_ * x + c * y, g.deadband))
+                                       g.gain * dead_band(c * x + s_ * y, g.deadband_forward),
+                                       g.gain * dead_band(-s_ * x + c * y, g.deadband))
                 step = self._step
                 adj[0] += min(max(wx - adj[0], -step), step)
                 adj[1] += min(max(wy - adj[1], -step), step)
