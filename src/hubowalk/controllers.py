@@ -289,7 +289,6 @@ class AttitudeGains:
     recovery: float = 0.1
 
 
-
 class TorsoAttitude:
     """Torso attitude feedback on one ankle (roll and pitch): while the foot carries weight,
     ``u_m = u + k theta_f + k_d omega_f`` with ``theta_f`` the torso's roll or pitch (the

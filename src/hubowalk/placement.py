@@ -56,7 +56,6 @@ class PlacementGains:
     smooth: float = 0.05
 
 
-
 def _cycloid(v: float) -> float:
     v = min(max(v, 0.0), 1.0)
     return v - math.sin(2.0 * math.pi * v) / (2.0 * math.pi)
