@@ -252,42 +252,49 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
              legs: LegLimits | None = None) -> SteadyY:
     """The sway of eq. (4) of one step repeated, balanced.
 
-    Two cubics split at tm = (t1 + t2)/2, ``h = Ts/2``: from ``(e, v1)`` at t1 to
-    ``(Sy, 0)`` at tm (the paper's conditions, with ``e = v1 D/2`` the double support's
-    share of the centre line), mirrored to t2. The free ``v1`` (alpha_1) and ``Sy`` put the
-    ZMP (:class:`BalanceModel`; ``d`` half the spacing of the ankles, the swing ankle at
-    ``2 d`` from the support one) on the support ankle at t1 and at tm::
+    The paper's conditions, from ``(e, v1)`` at t1 to ``(Sy, 0)`` at tm = (t1 + t2)/2,
+    mirrored to t2, with ``e = v1 D/2`` the double support's share of the centre line (it
+    glides across it at about ``v1``). The free ``v1`` (alpha_1) and ``Sy`` are those of the
+    motion whose modelled ZMP (:class:`BalanceModel`; ``d`` half the spacing of the ankles,
+    the swing ankle at ``2 d`` from the support one) stays *on the support ankle the whole
+    swing*, not only at the knots::
 
-        gain e - tau2 P''(t1) = d (gain + 2 swing),   P''(t1) = 6 (Sy - e)/h^2 - 4 v1/h
-        gain Sy - tau2 P''(tm) = d (gain + 2 swing),  P''(tm) = -6 (Sy - e)/h^2 + 2 v1/h
+        gain P - tau2 P'' = d (gain + 2 swing)      (the ZMP on the ankle)
+        P(t) = c + A cosh(w (t - tm)),  c = d (gain + 2 swing) / gain,  w^2 = gain / tau2
 
-    two linear equations in ``(v1, Sy)``. By symmetry the pieces meet C2 at tm; the double
-    support turns the swing's end acceleration into the next one's start.
+    (the linear inverted pendulum's orbit, ``P'(tm) = 0`` by symmetry), and ``e = v1 D/2``
+    with ``e = P(t1)``, ``v1 = P'(t1) = -A w sinh(w h)``, ``h = Ts/2``::
+
+        A = -c / (cosh(w h) + w sinh(w h) D/2),   Sy = c + A
+
+    The swing's chain of cubics (:func:`zmp_spline`) then follows that orbit to within a
+    fraction of a millimetre; a steady state that only put the ZMP on the ankle at t1 and tm
+    (one cubic each half) left it up to 17 mm toward the outer edge in between.
 
     **Ankle roll** (``legs``): at tm the swing ankle is ``2 d`` across, so the swing hip is
     ``d + Sy - hip_offset`` from it and its ankle roll stays within the limit while
     ``Sy <= tan_roll (height - lift) + hip_offset - d``. A wider stance (a side step) or a
-    slower step may want more: then ``Sy`` is that cap and ``v1`` the least-squares
-    solution of the two equations (the ZMP a little off the ankle at t1 and at tm).
+    slower step may want more: then ``Sy`` is that cap and the orbit the one through it
+    whose ZMP stays at one point (a little inside the ankle) the whole swing::
+
+        A = -Sy / (cosh(w h) - 1 + w sinh(w h) D/2),   c = Sy - A
     """
     h, Dt, d = 0.5 * swing_time, dsp_time, half_spacing
     g, t2 = bm.gain_y, bm.tau2_y
-    target = d * (g + 2.0 * bm.swing_y)
-    A = ((0.5 * g * Dt + t2 * (3.0 * Dt / h ** 2 + 4.0 / h), -6.0 * t2 / h ** 2),
-         (-t2 * (3.0 * Dt / h ** 2 + 2.0 / h), g + 6.0 * t2 / h ** 2))
-    det = A[0][0] * A[1][1] - A[0][1] * A[1][0]            # Cramer: a 2 x 2 system
-    v1 = target * (A[1][1] - A[0][1]) / det
-    sway = target * (A[0][0] - A[1][0]) / det
+    w = math.sqrt(g / t2)
+    ch, sh = math.cosh(w * h), math.sinh(w * h)
+    c = d * (g + 2.0 * bm.swing_y) / g
+    A = -c / (ch + 0.5 * w * sh * Dt)
+    sway = c + A
     if legs is not None:
         cap = legs.tan_roll * (legs.height - legs.lift) + legs.hip_offset - d
         if sway > cap:
-            # the cap, and the v1 whose ZMP at t1 and at tm are nearest the ankle (least
-            # squares of the two equations, Sy given)
             sway = max(cap, 0.0)
-            r0, r1 = target - A[0][1] * sway, target - A[1][1] * sway
-            v1 = (A[0][0] * r0 + A[1][0] * r1) / (A[0][0] ** 2 + A[1][0] ** 2)
+            A = -sway / (ch - 1.0 + 0.5 * w * sh * Dt)
+            c = sway - A
+    v1 = -A * w * sh
     e = 0.5 * v1 * Dt
-    a1 = 6.0 * (sway - e) / h ** 2 - 4.0 * v1 / h
+    a1 = w * w * A * ch
     return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
 
 
