@@ -10,9 +10,10 @@
 - the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
 - what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
   online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
-- random balanced plans (:func:`random_plans`): how many stay inside, how many are
-  refused (``InfeasibleStepError``), and for the others the worst moment (step, phase,
-  axis: :func:`worst_moment`);
+- random balanced plans (:func:`random_plans`, the family of
+  :mod:`hubowalk.random_plans`): how many stay inside, how many are refused
+  (``InfeasibleStepError``), and for the others the worst moment (step, phase, axis:
+  :func:`worst_moment`);
 - the same footsteps in placo when ``import placo`` works (benchmarks/placo_walk.py), else
   placo 0.10.2's figures as the issue printed them.
 """
@@ -29,11 +30,21 @@ from pathlib import Path
 
 import numpy as np
 
-from hubowalk.gait import PELVIS, X, Y, GaitConfig, InfeasibleStepError, PieceTable, \
-    WalkGenerator, build, generate
+from hubowalk.gait import (
+    PELVIS,
+    GaitConfig,
+    InfeasibleStepError,
+    PieceTable,
+    WalkGenerator,
+    X,
+    Y,
+    build,
+    generate,
+)
 from hubowalk.joints import UnreachableError, gait_config
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan
+from hubowalk.random_plans import random_plan
 from hubowalk.zmp import PinocchioModel, margins_on_grid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -120,31 +131,17 @@ def worst_moment(plan: Plan, model: RobotModel, pm: PinocchioModel, resolution: 
     return where
 
 
-def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool, seed: int
-                 ) -> None:
-    """Balanced random plans: constant parameters (5 steps and a closing one) or every step
-    drawn anew; periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to 0.3 m, 30 % with side steps
-    to 50 mm (60 mm per step), 30 % with turns to 10 deg (15 per step). Each plan is inside
+def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool) -> None:
+    """Balanced random plans ``0 .. n-1`` of the family
+    :func:`hubowalk.random_plans.random_plan` (constant parameters, or every step drawn
+    anew; tests/test_balanced.py checks a few seeds of the same family). Each plan is inside
     the support polygon, refused (the step named), out of the legs' reach or limits, or
     outside: then where (:func:`worst_moment`)."""
     from hubowalk.zmp import planned_margins
 
-    rng = np.random.default_rng(seed)
-
-    def draw(side_max: float, turn_max: float) -> Step:
-        return Step(period=rng.uniform(0.6, 1.2), dsp_ratio=rng.uniform(0.0, 0.3),
-                    stride=rng.uniform(-0.1, 0.3),
-                    side=rng.uniform(0, side_max) if rng.random() < 0.3 else 0.0,
-                    turn=math.radians(rng.uniform(-turn_max, turn_max))
-                    if rng.random() < 0.3 else 0.0)
     inside, refused, unreachable, outside = 0, [], [], []
     for i in range(n):
-        if per_step:
-            steps = tuple(draw(0.06, 15.0) for _ in range(8)) + (Step(),)
-        else:
-            st = draw(0.05, 10.0)
-            steps = (st,) * 5 + (Step(period=st.period, dsp_ratio=st.dsp_ratio),)
-        plan = Plan(steps=steps, pelvis="balanced")
+        plan = random_plan(i, per_step)
         try:
             m = planned_margins(plan, model, 2e-3, pm=pm)
         except InfeasibleStepError as exc:
@@ -192,7 +189,7 @@ def main() -> None:
     pl = PLACO_PRINTED
     try:
         sys.path.insert(0, str(Path(__file__).parent))
-        from placo_walk import placo_steady_walk     # noqa: E402 - only where placo installs
+        from placo_walk import placo_steady_walk
         pl = placo_steady_walk(model, pm)
         label = "placo (run)"
     except ImportError:
@@ -221,8 +218,8 @@ def main() -> None:
                            f"{str(exc).split('(', 2)[2].split(',')[0]}")
         print(f"{path.name:22s} " + " | ".join(out))
     print()
-    random_plans(model, pm, 10 if args.quick else 40, per_step=False, seed=5)
-    random_plans(model, pm, 5 if args.quick else 12, per_step=True, seed=0)
+    random_plans(model, pm, 10 if args.quick else 40, per_step=False)
+    random_plans(model, pm, 5 if args.quick else 12, per_step=True)
 
 
 if __name__ == "__main__":

@@ -14,16 +14,25 @@ import re
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PLANS
 
 from hubowalk.errors import PlanError
-from hubowalk.gait import LEFT, PELVIS, RIGHT, GaitConfig, InfeasibleStepError, PieceTable, \
-    WalkGenerator, build, generate
+from hubowalk.gait import (
+    LEFT,
+    PELVIS,
+    RIGHT,
+    GaitConfig,
+    InfeasibleStepError,
+    PieceTable,
+    WalkGenerator,
+    build,
+    generate,
+)
 from hubowalk.joints import UnreachableError, gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
-from hubowalk.zmp import PinocchioModel, planned_margins, plan_zmp, support_margins
-
-from conftest import PLANS
+from hubowalk.random_plans import random_plan
+from hubowalk.zmp import PinocchioModel, plan_zmp, planned_margins, support_margins
 
 MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
@@ -78,7 +87,7 @@ def margins(table: PieceTable, gen: WalkGenerator, t: np.ndarray, k: np.ndarray,
             zmp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Margin (N,) of the ZMP inside the hull of the soles on the ground (positive inside),
     and whether each sample is in single support (N,)."""
-    from scipy.spatial import ConvexHull      # here: its import costs 0.8 s per xdist worker
+    from scipy.spatial import ConvexHull  # here: its import costs 0.8 s per xdist worker
     out = np.empty(len(t))
     single = np.zeros(len(t), bool)
     for piece in np.unique(k):
@@ -115,7 +124,8 @@ def test_shipped_plans_keep_the_zmp_inside_the_support_polygon(name):
     table, gen = walk(plan)
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
-    assert margin.min() > 0.0, f"{name}: {margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
+    assert margin.min() > 0.0, \
+        f"{name}: {margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
 
 
 def test_the_paper_mode_of_the_forward_walk_leaves_the_sole():
@@ -132,7 +142,12 @@ def steady_walk(stride: float = 0.15, period: float = 0.8, n: int = 20) -> Plan:
                 pelvis="balanced")
 
 
-def test_steady_150_mm_walk_has_a_5th_percentile_margin_of_30_mm_in_single_support():
+#: placo 0.10.2's 5th percentile margin in single support on the same footsteps (issue 12,
+#: its own whole-body solver): the balanced mode is to beat it
+PLACO_P05 = 0.0596
+
+
+def test_steady_150_mm_walk_beats_placos_5th_percentile_margin_in_single_support():
     plan = steady_walk()
     table, gen = walk(plan)
     t, k = grid(table, 2e-3)
@@ -145,20 +160,23 @@ def test_steady_150_mm_walk_has_a_5th_percentile_margin_of_30_mm_in_single_suppo
     w = np.array([(table.t_end[j] - table.t_start[j]) for j in k[sel]]) / np.bincount(k)[k[sel]]
     order = np.argsort(margin[sel])
     p05 = margin[sel][order][np.searchsorted(np.cumsum(w[order]), 0.05 * w.sum())]
-    assert p05 >= 0.030, f"p05 {p05 * 1000:.1f} mm"
+    assert p05 >= max(0.030, PLACO_P05), f"p05 {p05 * 1000:.1f} mm"
     assert margin[sel].min() > 0.02
 
 
 def accelerations_at_boundaries(table: PieceTable, h: float = 1e-4
                                 ) -> tuple[np.ndarray, np.ndarray]:
     """Left and right pelvis (x, y) accelerations (P-1, 2) at every interior boundary, by
-    second differences of each side's own piece."""
+    one-sided second differences of each side's own piece, second-order accurate
+    (``f''(0) = (2 f(0) - 5 f(h) + 4 f(2h) - f(3h)) / h^2 + O(h^2)``: the first-order one
+    reads a jerk of 10^4 m/s^3, a double support of 0.1 ms, as a jump of jerk * h)."""
     tb = table.t_start[1:]
     kl, kr = np.arange(len(tb)), np.arange(1, len(tb) + 1)
-    def second(k, t0, t1, t2):
-        p = [table.evaluate_on(k, t)[0][:, PELVIS:PELVIS + 2] for t in (t0, t1, t2)]
-        return (p[0] - 2 * p[1] + p[2]) / h ** 2
-    return second(kl, tb - 2 * h, tb - h, tb), second(kr, tb, tb + h, tb + 2 * h)
+    def second(k, ts):
+        p = [table.evaluate_on(k, t)[0][:, PELVIS:PELVIS + 2] for t in ts]
+        return (2 * p[0] - 5 * p[1] + 4 * p[2] - p[3]) / h ** 2
+    return (second(kl, [tb - j * h for j in range(4)]),
+            second(kr, [tb + j * h for j in range(4)]))
 
 
 @pytest.mark.parametrize("name", BALANCED_PLANS)
@@ -221,17 +239,62 @@ def test_online_pushes_give_the_batch_walk():
         np.testing.assert_allclose(v, traj.vel[k], rtol=0, atol=1e-12)
 
 
-def test_mixed_modes_stay_c1_and_the_paper_steps_keep_their_sway_peak():
+def test_switching_paper_to_balanced_mid_walk_keeps_the_balanced_steps_on_the_sole():
+    """Two balanced steps, two paper ones, and again: the double support before a balanced
+    step is the balanced mode's (shaped for it, C2 from the paper swing's end), so the first
+    balanced step after paper ones keeps its ZMP on the sole (before: it started from the
+    paper's glide, on the centre line and slow, and was refused, 15 mm off by the model)."""
     steps = tuple(Step(stride=0.1, pelvis="balanced" if i % 4 < 2 else "paper", sway=0.05)
                   for i in range(8)) + (Step(),)
     plan = Plan(steps=steps)
-    # the first balanced step after two paper ones starts from the paper's slow sway and
-    # cannot keep its ZMP on the sole (14 mm off, the oracle says): refused by default
-    with pytest.raises(InfeasibleStepError, match=r"^step 4 "):
-        generate(plan, rate=500)
-    traj = generate(plan, rate=500, config=without_refusal(plan))
-    pl, vl, pr_, vr = traj.pieces.evaluate_at_boundaries()
+    table, gen = walk(plan)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+    for r in gen.records:
+        if r.step.pelvis == "balanced":
+            sel = (t >= r.t1) & (t <= r.t2)
+            assert margin[sel].min() > 0.0, f"step {r.index}: {margin[sel].min() * 1000:.1f} mm"
+    # C1 everywhere, C2 into every balanced step (its double support and its lift-off)
+    pl, vl, pr_, vr = table.evaluate_at_boundaries()
     assert np.abs(pl - pr_).max() < 1e-9 and np.abs(vl - vr).max() < 1e-9
+    left, right = accelerations_at_boundaries(table)
+    jump = np.abs(right - left).max(axis=1)
+    into = [r for r in gen.records if r.step.pelvis == "balanced" and r.index > 0]
+    for r in into:
+        prev = gen.records[r.index - 1]
+        for tb in (prev.t2, r.t1):
+            j = int(np.argmin(np.abs(table.t_start[1:] - tb)))
+            assert abs(table.t_start[1 + j] - tb) < 1e-9 and jump[j] < 0.1, (r.index, tb)
+
+
+def test_a_balanced_step_after_a_paper_glide_is_refused_not_planned_off_the_sole():
+    """Online, a balanced step pushed only after the paper step before it has started finds
+    the paper's glide built: from its slow state on the centre line the ZMP cannot stay on
+    the sole, and the step is refused, named (the oracle: planned anyway, it leaves)."""
+    cfg = gait_config(Plan(steps=(Step(),)), MODEL)
+    paper, bal = Step(stride=0.1, sway=0.05, pelvis="paper"), Step(stride=0.1,
+                                                                     pelvis="balanced")
+
+    def online(config: GaitConfig) -> WalkGenerator:
+        gen = WalkGenerator(config)
+        gen.push(paper)
+        gen.sample(0.0)                              # the start
+        gen.sample(gen.end_time)                     # the paper step, nothing queued after it
+        for st in (bal, bal, Step()):
+            gen.push(st)
+            gen.sample(gen.end_time)
+        gen.finish()
+        return gen
+    with pytest.raises(InfeasibleStepError, match=r"^step 1 "):
+        online(cfg)
+    gen = online(dataclasses.replace(cfg, balance=dataclasses.replace(
+        cfg.balance, refuse_beyond=math.inf)))
+    table = PieceTable.from_pieces(gen.pieces)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+    r = gen.records[1]
+    sel = (t >= r.t1) & (t <= r.t2)
+    assert margin[sel].min() < 0.0
 
 
 def test_planned_margins_do_not_depend_on_the_rate():
@@ -265,18 +328,71 @@ def without_refusal(plan: Plan) -> GaitConfig:
 
 
 def test_side_steps_are_refused_naming_the_step():
-    """80 mm side steps: with the swing ankle's roll within KHR-3's 11 degrees the pelvis
-    cannot come over the support foot at lift-off, so the ZMP cannot stay on the sole;
-    refused, the step named, rather than planned off the sole (the paper mode plans it)."""
+    """80 mm side steps: between a swing out to the 257 mm stance and the one back, with
+    both ankles' roll within KHR-3's 11 degrees, the pelvis cannot come far enough over the
+    new support foot at lift-off, so the ZMP cannot stay on the sole; refused, the step
+    named, rather than planned off the sole (the paper mode plans it)."""
     plan = balanced(load_plan(PLANS / "side_step.yaml"))
-    with pytest.raises(InfeasibleStepError, match=r"^step 0 \(left swing, t = 1\.350 s\)"):
+    with pytest.raises(InfeasibleStepError, match=r"^step 1 \(right swing, t = 2\.250 s\)"):
         walk(plan)
     # rightly: planned anyway (the legs within their limits), its ZMP leaves the sole
     gen = build(plan.steps, without_refusal(plan))
     table = PieceTable.from_pieces(gen.pieces)
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # joints within limits
-    assert margin.min() < -0.02
+    assert margin.min() < -0.01
+
+
+def test_narrower_side_steps_are_walked_on_the_sole():
+    """The same plan with 60 mm side steps: kept, and inside the support polygon."""
+    text = (PLANS / "side_step.yaml").read_text().replace("side: 0.08", "side: 0.06")
+    plan = balanced(parse_plan(text))
+    table, gen = walk(plan)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+    assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
+
+
+#: a plan of the random family that the balanced mode once kept 3 mm off the sole, at the
+#: landing of a 289 mm stride after a -94 mm one (the swing's soft end speed won over the
+#: ZMP's bound, and the model's error there let the refusal pass it)
+LANDING_AFTER_REVERSAL = Plan(steps=tuple(
+    Step(period=T, dsp_ratio=d, stride=s_, side=y, turn=math.radians(a))
+    for T, d, s_, y, a in [(1.1565, 0.2904, -0.0941, 0.0, 0.0), (1.1743, 0.0446, 0.2891, 0.0, 0.0),
+                           (0.8880, 0.0697, 0.2208, 0.0, 1.168),
+                           (0.8657, 0.2793, -0.0838, 0.0, 0.0),
+                           (0.6170, 0.2158, -0.0936, 0.0, 0.0),
+                           (1.1575, 0.0198, 0.2365, 0.0207, 0.0),
+                           (1.1796, 0.1687, 0.0035, 0.0533, -11.26),
+                           (0.7730, 0.1758, 0.1216, 0.0, 0.0)]) + (Step(),), pelvis="balanced")
+
+
+def test_a_landing_after_a_reversal_stays_on_the_sole():
+    table, gen = walk(LANDING_AFTER_REVERSAL)
+    t, k = grid(table, 3e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+    assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
+
+
+@pytest.mark.parametrize("change", [("stride: 0.4}", "stride: 0.38}"),
+                                    ("stride: 0.4}", "stride: 0.415}"),
+                                    ("period: 0.8", "period: 0.78"),
+                                    ("period: 0.8", "period: 0.85")])
+def test_the_refusal_near_fig5_agrees_with_the_oracle(change):
+    """fig5_crossing's 400 mm strides with no double support sit near the refusal's
+    threshold; a little change either way must be judged as the oracle judges it: kept and
+    inside, or refused and, planned anyway, outside."""
+    plan = balanced(parse_plan((PLANS / "fig5_crossing.yaml").read_text().replace(*change, 1)))
+    try:
+        table, gen = walk(plan)
+        refused = False
+    except InfeasibleStepError:
+        gen = build(plan.steps, without_refusal(plan))
+        table = PieceTable.from_pieces(gen.pieces)
+        refused = True
+    t, k = grid(table, 3e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+    assert (margin.min() < 0.0) == refused, f"refused {refused}, {margin.min() * 1000:.1f} mm"
 
 
 def test_hubowalk_plan_refuses_a_balanced_plan_it_cannot_keep_on_the_sole(run, tmp_path):
@@ -287,32 +403,13 @@ def test_hubowalk_plan_refuses_a_balanced_plan_it_cannot_keep_on_the_sole(run, t
     plan.write_text(text)
     res = run("plan", plan, "-o", tmp_path / "side.mcap")
     assert res.exit_code == 2
-    assert "step 0 (left swing, t = 1.350 s)" in res.output and "Traceback" not in res.output
+    assert "step 1 (right swing, t = 2.250 s)" in res.output and "Traceback" not in res.output
     assert not (tmp_path / "side.mcap").exists()
 
 
-def random_plan(seed: int, per_step: bool) -> Plan:
-    """The issue's family of random plans: periods 0.6-1.2 s, DSP 0-30 %, strides -0.1 to
-    0.3 m, 30 % with side steps (to 50 mm; 60 mm when every step is drawn), 30 % with turns
-    (to 10 deg; 15): four steps of one draw and a closing step, or six drawn anew."""
-    rng = np.random.default_rng(seed)
-
-    def draw(side_max: float, turn_max: float) -> Step:
-        return Step(period=rng.uniform(0.6, 1.2), dsp_ratio=rng.uniform(0.0, 0.3),
-                    stride=rng.uniform(-0.1, 0.3),
-                    side=rng.uniform(0, side_max) if rng.random() < 0.3 else 0.0,
-                    turn=math.radians(rng.uniform(-turn_max, turn_max))
-                    if rng.random() < 0.3 else 0.0)
-    if per_step:
-        return Plan(steps=tuple(draw(0.06, 15.0) for _ in range(6)) + (Step(),),
-                    pelvis="balanced")
-    st = draw(0.05, 10.0)
-    return Plan(steps=(st,) * 4 + (Step(period=st.period, dsp_ratio=st.dsp_ratio),),
-                pelvis="balanced")
-
-
 #: random plans of the family the balanced mode neither keeps inside nor refuses rightly
-#: (README, "Pelvis modes"), as strict xfails naming why; none of these twelve today
+#: (README, "Pelvis modes"), as strict xfails naming why; none of these twelve today (the
+#: family: :mod:`hubowalk.random_plans`, shared with benchmarks/bench_balanced.py)
 RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
 
 
@@ -323,8 +420,8 @@ RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
 def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
     """Each plan of the family either keeps the ZMP inside the support polygon with every
     joint within its limits (the RNEA oracle, the IK strict) and its pelvis acceleration
-    continuous (finite differences), or is refused naming the step; and a refusal must be right: planned anyway, its ZMP leaves the sole (or a leg
-    goes past a limit)."""
+    continuous (finite differences), or is refused naming the step; and a refusal must be
+    right: planned anyway, its ZMP leaves the sole (or a leg goes past a limit)."""
     plan = random_plan(seed, per_step)
     try:
         table, gen = walk(plan)
@@ -342,9 +439,9 @@ def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # IK strict: in limits
     assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
-    # and C2 but where there is no double support (a 10 us step: some double supports of
-    # the family last 1 ms)
-    left, right = accelerations_at_boundaries(table, h=1e-5)
+    # and C2 but where there is no double support (a 2 us step: some double supports of
+    # the family last 0.1 ms)
+    left, right = accelerations_at_boundaries(table, h=2e-6)
     jump = np.abs(right - left).max(axis=1)
     liftoff = {r.t1 for r in gen.records if r.index == 0 and r.step.dsp_time == 0.0} | \
         {r.t2 for r in gen.records if r.step.dsp_time == 0.0}

@@ -853,6 +853,19 @@ class WalkGenerator:
                 self._p, self._v, self._a = p2b, v2b, a2b     # jumps (the ZMP changes foot)
                 self._handover = "jump"
                 self._cursor = fr.t2
+        elif fr.D > 0.0 and self._queue and \
+                (self._queue[0].pelvis or cfg.pelvis) == "balanced":
+            # a paper step handing over to a balanced one already queued: the double support
+            # between them is the balanced mode's, shaped for the step that follows (the
+            # paper's glide ends on the centre line too slow, and with no acceleration, for
+            # the pelvis to come over the next support foot: the ZMP would leave its sole)
+            last = self.pieces[-1]
+            p2b, v2b, a2b = (np.array(c) for c in zip(*(
+                pr.end_state(last.coef[PELVIS + i], last.duration, last.omega)
+                for i in (X, Y))))
+            self._pending_dsp = (fr, step, p2b, v2b, a2b)
+            self._p, self._v, self._a = p2b, v2b, a2b
+            self._cursor = fr.t2
         else:
             self._paper_dsp(fr, step, p2, v2)
         self.records.append(StepRecord(
