@@ -128,14 +128,16 @@ class SteadyY:
     """Steady swaying across y~, toward the support foot positive, from the centre line.
 
     ``e, v1, a1``: pelvis at t1 (``e`` past the centre line, ``v1`` toward the support foot,
-    ``a1`` its acceleration); ``sway``: the peak at tm (zero speed); at t2 the pelvis is back
-    at ``e`` with ``-v1`` and ``a1`` (the motion is symmetric about tm).
+    ``a1`` its acceleration); ``sway``: the peak at tm (zero speed, acceleration
+    ``a_peak``); at t2 the pelvis is back at ``e`` with ``-v1`` and ``a1`` (the motion is
+    symmetric about tm).
     """
 
     e: float
     v1: float
     a1: float
     sway: float
+    a_peak: float
 
 
 @dataclass(frozen=True)
@@ -295,7 +297,8 @@ def steady_y(half_spacing: float, swing_time: float, dsp_time: float, bm: Balanc
     v1 = -A * w * sh
     e = 0.5 * v1 * Dt
     a1 = w * w * A * ch
-    return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway))
+    return SteadyY(e=float(e), v1=float(v1), a1=float(a1), sway=float(sway),
+                   a_peak=float(w * w * A))
 
 
 def sway_limits(step_sway: float) -> tuple[float, float]:

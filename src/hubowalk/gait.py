@@ -1213,8 +1213,9 @@ class WalkGenerator:
         """The start phase of the balanced mode: from rest, the end of the steady walk in
         place of the other foot (:func:`balance.steady_y`): a shift (:func:`profiles.hermite6`)
         to the steady sway ``Sy`` over the first swing foot, arriving with the acceleration
-        of what follows; the steady second half of that sway (eq. (4)'s cubic, the ZMP on
-        that foot); the steady double support (:func:`profiles.hermite6`) to the state the
+        of what follows; the steady second half of that sway (eq. (4)'s knots, the
+        pendulum's orbit of :func:`balance.steady_y` as a :func:`profiles.hermite6` through
+        its peak and its end: the ZMP on that foot); the steady double support (:func:`profiles.hermite6`) to the state the
         first swing starts from. C2 throughout, from rest into the first swing."""
         cfg = self.config
         T = cfg.start_duration
@@ -1227,10 +1228,12 @@ class WalkGenerator:
         sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance,
                          self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
-        # the steady second half of a sway over the first swing foot (mirrored eq. (4))
-        half = pr.hermite(sg * sy.sway, sg * sy.e, 0.0, -sg * sy.v1, h)
-        a_peak = pr.end_state(half, h, u=0.0)[2]
-        a_end = pr.end_state(half, h, u=1.0)[2]
+        # the steady second half of a sway over the first swing foot (mirrored eq. (4)):
+        # the pendulum's orbit's peak, speed and accelerations (balance.steady_y)
+        half = pr.hermite6(sg * sy.sway, 0.0, sg * sy.a_peak, sg * sy.e, -sg * sy.v1,
+                           sg * sy.a1, h)
+        a_peak = pr.end_state(half, h, pr.BLEND_OMEGA, u=0.0)[2]
+        a_end = pr.end_state(half, h, pr.BLEND_OMEGA, u=1.0)[2]
         Ta = T - h - Ds
         y_pieces = [pr.hermite6(0.0, 0.0, 0.0, sg * sy.sway, 0.0, a_peak, Ta), half]
         durations = [Ta, h]
