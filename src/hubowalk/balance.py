@@ -416,6 +416,9 @@ BOUND_PASSES = 8
 #: faster, and the double support takes what it gets; without a double support the speed
 #: is imposed (the next swing starts from it at once)
 END_SPEED_WEIGHT = 3e3
+#: what the end speed's weight is multiplied by when, asked for with
+#: :data:`END_SPEED_WEIGHT`, it put the ZMP past its bound (the swing solved again)
+END_SPEED_RELAX = 0.1
 
 
 def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float | None],

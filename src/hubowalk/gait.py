@@ -1092,6 +1092,15 @@ class WalkGenerator:
                     knots_x, Ts, *args_x, lin_gain, bm.tau2_x, lin_known, bm.offset_x,
                     bounds_x, soft_end)
                 xs = np.concatenate([Px, Vx])
+                if soft_end is not None:
+                    z_ = zx[0] @ xs
+                    if max((z_ - zx[2]).max(), (zx[1] - z_).max()) > 0.0:
+                        # the end speed asked for pushed the ZMP past its bound: land
+                        # slower or faster rather (the double support takes what it gets)
+                        x_pieces, x_end, Px, Vx, _ = _zmp_pieces(
+                            knots_x, Ts, *args_x, lin_gain, bm.tau2_x, lin_known,
+                            bm.offset_x, bounds_x, soft_end * bl.END_SPEED_RELAX)
+                        xs = np.concatenate([Px, Vx])
                 x_tx = val_x @ xs
                 x_ty = x_tx if knots_y is knots_x else \
                     bl.spline_values(knots_x, Ts, Px, Vx, ty)
@@ -1215,8 +1224,9 @@ class WalkGenerator:
         to the steady sway ``Sy`` over the first swing foot, arriving with the acceleration
         of what follows; the steady second half of that sway (eq. (4)'s knots, the
         pendulum's orbit of :func:`balance.steady_y` as a :func:`profiles.hermite6` through
-        its peak and its end: the ZMP on that foot); the steady double support (:func:`profiles.hermite6`) to the state the
-        first swing starts from. C2 throughout, from rest into the first swing."""
+        its peak and its end: the ZMP on that foot); the steady double support
+        (:func:`profiles.hermite6`) to the state the first swing starts from. C2
+        throughout, from rest into the first swing."""
         cfg = self.config
         T = cfg.start_duration
         heading = 0.5 * (self._feet["left"][2] + self._feet["right"][2])
