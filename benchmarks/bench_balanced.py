@@ -115,7 +115,8 @@ def worst_moment(plan: Plan, model: RobotModel, pm: PinocchioModel, resolution: 
     j = int(np.argmin(margin))
     piece = int(k[j])
     kind, index = table.kind[piece], int(table.step[piece])
-    where = f"{margin[j] * 1000:.0f} mm at t = {t[j]:.3f} s, {kind}"
+    where = (f"{margin[j] * 1000:.0f} mm at t = {t[j]:.3f} s, {kind} "
+             f"({1000 * (table.t_end[piece] - table.t_start[piece]):.1f} ms long)")
     if index >= 0:
         r = gen.records[index]
         foot = r.support if kind == "swing" else r.landing

@@ -65,17 +65,20 @@ def grid(table: PieceTable, spacing: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rnea_zmp(table: PieceTable, t: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """ZMP (N, 2) from the floor's wrench on the root, by RNEA, at times t on pieces k."""
+    """ZMP (N, 2) from the floor's wrench on the root, by RNEA, at times t on pieces k
+    (central differences of the joints, a step of ``H`` or a quarter of the piece, so that
+    a double support of 0.1 ms is not read off its closed form's extrapolation)."""
+    h = np.minimum(H, 0.25 * (table.t_end - table.t_start)[k])            # (N,)
     qs = []
-    for dt in (-H, 0.0, H):
-        pos, _ = table.evaluate_on(k, t + dt)
-        qs.append(PM.q(solve_joints(MODEL, t + dt, pos).qpos()))
+    for sign in (-1.0, 0.0, 1.0):
+        pos, _ = table.evaluate_on(k, t + sign * h)
+        qs.append(PM.q(solve_joints(MODEL, t + sign * h, pos).qpos()))
     model, data = PM.model, PM.data
     out = np.empty((len(t), 2))
     for i in range(len(t)):
         dm = pin.difference(model, qs[0][i], qs[1][i])
         dp = pin.difference(model, qs[1][i], qs[2][i])
-        tau = pin.rnea(model, data, qs[1][i], (dm + dp) / (2 * H), (dp - dm) / H ** 2)
+        tau = pin.rnea(model, data, qs[1][i], (dm + dp) / (2 * h[i]), (dp - dm) / h[i] ** 2)
         M = pin.XYZQUATToSE3(qs[1][i][:7])             # the free flyer's frame in the world
         f = M.rotation @ tau[:3]
         n = M.rotation @ tau[3:6] + np.cross(M.translation, f)   # about the world origin
@@ -408,7 +411,7 @@ def test_hubowalk_plan_refuses_a_balanced_plan_it_cannot_keep_on_the_sole(run, t
 
 
 #: random plans of the family the balanced mode neither keeps inside nor refuses rightly
-#: (README, "Pelvis modes"), as strict xfails naming why; none of these twelve today (the
+#: (README, "Pelvis modes"), as strict xfails naming why; none of these thirteen today (the
 #: family: :mod:`hubowalk.random_plans`, shared with benchmarks/bench_balanced.py)
 RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
 
@@ -416,7 +419,8 @@ RANDOM_NOT_YET: dict[tuple[int, bool], str] = {}
 @pytest.mark.parametrize("seed,per_step", [
     pytest.param(s, p, marks=pytest.mark.xfail(strict=True, reason=RANDOM_NOT_YET[s, p]))
     if (s, p) in RANDOM_NOT_YET else (s, p)
-    for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(6)]])
+    # and plan 25: double supports of 0.1 ms, the start's included
+    for s, p in [(s, False) for s in range(6)] + [(s, True) for s in range(6)] + [(25, False)]])
 def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
     """Each plan of the family either keeps the ZMP inside the support polygon with every
     joint within its limits (the RNEA oracle, the IK strict) and its pelvis acceleration
