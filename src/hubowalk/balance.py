@@ -13,8 +13,9 @@ and the swing ankle's position and acceleration, with small quadratic terms alon
 
 **One swing** (:func:`zmp_spline`): each axis is a chain of cubics (the paper's knots and a
 few more), C2 at every knot, from the state handed over at t1 to the steady state at t2
-(:func:`steady_x`, :func:`steady_y`: one step repeated, the ZMP on the support ankle at the
-knots); of all such chains, the one whose modelled ZMP stays nearest the support ankle,
+(:func:`steady_x`, :func:`steady_y`: one step repeated; along, the ZMP on the support ankle
+at the knots; across, the pendulum's orbit that keeps it there the whole swing); of all such
+chains, the one whose modelled ZMP stays nearest the support ankle,
 within bounds held at every sample: the ZMP inside the sole, both legs within their reach and
 the ankle roll limit (:class:`LegLimits`; :func:`gait.leg_bounds`). The steady states
 themselves respect the legs: the sway capped at the swing ankle's roll limit, the speed at
