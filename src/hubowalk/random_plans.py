@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from .plan import Plan, Step
+from .plan import PelvisMode, Plan, Step
 
 #: steps of one draw in a plan of constant parameters (then a closing step)
 CONSTANT_STEPS = 5
@@ -39,7 +39,7 @@ def random_step(rng: np.random.Generator, side_max: float, turn_max_deg: float) 
                 if rng.random() < 0.3 else 0.0)
 
 
-def random_plan(seed: int, per_step: bool, pelvis: str = "balanced") -> Plan:
+def random_plan(seed: int, per_step: bool, pelvis: PelvisMode = "balanced") -> Plan:
     """Plan ``seed`` of the family: every step drawn (``per_step``) or constant parameters."""
     rng = np.random.default_rng((seed, int(per_step)))
     if per_step:
