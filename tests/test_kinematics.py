@@ -116,3 +116,45 @@ def test_online_ik_tick_equals_the_vectorized_solution(q, pose, side):
     back, _ = leg_fk(leg, P, R, out[None])
     assert np.max(np.abs(back - ank)) < 1e-9
     assert excess == pytest.approx(sol.excess[0], abs=1e-12)
+
+
+def yaw_only_poses(rng, n, leg):
+    """Planner-like poses (pelvis and ankle turned about Z only), with exact zeros and equal
+    yaws mixed in: the signs of zero angles are part of the bytes a log holds."""
+    P = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(0.6, 0.66, n)])
+    yp = rng.uniform(-3.1, 3.1, n)
+    ya = yp + rng.uniform(-0.4, 0.4, n)
+    yp[: n // 4] = 0.0
+    yp[n // 4: n // 3] = -0.0
+    ya[: n // 3: 2] = yp[: n // 3: 2]        # equal yaws: A01 is an exact zero
+    off = np.column_stack([rng.uniform(-0.15, 0.15, n), rng.uniform(-0.15, 0.15, n),
+                           np.full(n, -0.55)])
+    A = P + np.einsum("nij,nj->ni", rot_z(yp), off)
+    A[: n // 5, :2] = P[: n // 5, :2]         # ankles under the pelvis
+    # ankles right under the hip (as the IK computes the hip): r_x = r_y = 0 exactly, so the
+    # ankle roll is a zero whose sign comes from sin(-0.0)
+    k = slice(n // 5, n // 4)
+    ya[k] = yp[k]
+    cp, sp = np.cos(yp[k]), np.sin(yp[k])
+    hx, hy, _ = leg.hip
+    A[k, 0] = P[k, 0] + (cp * hx + -sp * hy)
+    A[k, 1] = P[k, 1] + (sp * hx + cp * hy)
+    return P, yp, A, ya
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_yaw_only_ik_is_the_general_solution_bit_for_bit(side):
+    from hubowalk.kinematics import leg_ik_yaw
+
+    leg = MODEL.legs[side]
+    P, yp, A, ya = yaw_only_poses(np.random.default_rng(11), 4000, leg)
+    general = leg_ik(leg, P, rot_z(yp), A, rot_z(ya))
+    fast = leg_ik_yaw(leg, P, yp, A, ya)
+    # the same float64 bits, signs of zero included
+    np.testing.assert_array_equal(fast.q.view(np.int64), general.q.view(np.int64))
+    np.testing.assert_array_equal(fast.excess.view(np.int64), general.excess.view(np.int64))
+    # and, independently, Pinocchio puts the ankle at the asked pose
+    for k in np.flatnonzero(fast.reachable)[::200]:
+        p_pin, R_pin = pinocchio_ankle(side, P[k], rot_z([yp[k]])[0], fast.q[k])
+        assert np.max(np.abs(p_pin - A[k])) < 1e-9
+        assert np.max(np.abs(R_pin - rot_z([ya[k]])[0])) < 1e-9

@@ -16,10 +16,10 @@ import numpy as np
 
 from .errors import HubowalkError
 from .gait import LEFT, PELVIS, RIGHT, GaitConfig, StepRecord, Trajectory
-from .kinematics import LegSolution, leg_ik, limit_violation
+from .kinematics import LegSolution, leg_ik_yaw, limit_violation
 from .model import LEG_JOINTS, RobotModel
 from .plan import Plan
-from .rotations import rot_z, yaw_quat_wxyz
+from .rotations import yaw_quat_wxyz
 
 _BASE = {"left": LEFT, "right": RIGHT}
 
@@ -67,9 +67,10 @@ BLOCK = 8192
 
 
 def _leg_ik_blocks(leg, pos: np.ndarray, base: int) -> LegSolution:
-    """:func:`leg_ik` of one leg for the samples ``pos`` (N, 12), :data:`BLOCK` at a time."""
-    parts = [leg_ik(leg, p[:, PELVIS:PELVIS + 3], rot_z(p[:, PELVIS + 3]), p[:, base:base + 3],
-                    rot_z(p[:, base + 3]))
+    """:func:`leg_ik` of one leg for the samples ``pos`` (N, 12), :data:`BLOCK` at a time
+    (:func:`leg_ik_yaw`: the planner's poses turn about the vertical only; the same numbers)."""
+    parts = [leg_ik_yaw(leg, p[:, PELVIS:PELVIS + 3], p[:, PELVIS + 3], p[:, base:base + 3],
+                        p[:, base + 3])
              for p in (pos[s:s + BLOCK] for s in range(0, max(len(pos), 1), BLOCK))]
     if len(parts) == 1:
         return parts[0]

@@ -75,6 +75,58 @@ def leg_ik(leg: LegGeometry, pelvis_pos: np.ndarray, pelvis_rot: np.ndarray,
     return LegSolution(np.stack([q1, q2, q3, q4, q5, q6], axis=1), excess)
 
 
+def leg_ik_yaw(leg: LegGeometry, pelvis_pos: np.ndarray, pelvis_yaw: np.ndarray,
+               ankle_pos: np.ndarray, ankle_yaw: np.ndarray) -> LegSolution:
+    """:func:`leg_ik` for a pelvis and an ankle turned about the vertical only (what the
+    planner gives: ``R_pelvis = Rz(yaw_p)``, ``R_ankle = Rz(yaw_a)``), in component
+    arithmetic.
+
+    Args:
+        pelvis_pos, ankle_pos: (N, 3) positions in the world.
+        pelvis_yaw, ankle_yaw: (N,) yaws (rad).
+
+    The same closed form, with the products by the rotations' zeros and ones left out::
+
+        hip = p_pelvis + Rz(yaw_p) hip_offset,  w = hip - p_ankle
+        r = Rz(yaw_a)^T w = (ca wx + sa wy, -sa wx + ca wy, wz)
+        A = Rz(yaw_p)^T Rz(yaw_a),  M = A Rx(-q6) Ry(-(q4 + q5)):
+        M01 = A01 cos(-q6),  M11 = A11 cos(-q6),  M21 = sin(-q6),
+        M20 = -cos(-q6) sin(b),  M22 = cos(-q6) cos(b),  b = -(q4 + q5)
+
+    Every sum left has at most two nonzero terms, added in :func:`leg_ik`'s order, so the
+    angles are the same numbers (the tests compare them); 3-4x faster, no (N, 3, 3) arrays.
+    """
+    L1, L2 = leg.thigh, leg.shank
+    hx, hy, hz = (float(v) for v in leg.hip)
+    cp, sp = np.cos(pelvis_yaw), np.sin(pelvis_yaw)                                # (N,)
+    ca, sa = np.cos(ankle_yaw), np.sin(ankle_yaw)
+    wx = pelvis_pos[:, 0] + (cp * hx + -sp * hy) - ankle_pos[:, 0]
+    wy = pelvis_pos[:, 1] + (sp * hx + cp * hy) - ankle_pos[:, 1]
+    wz = pelvis_pos[:, 2] + hz - ankle_pos[:, 2]
+    rx = ca * wx + sa * wy
+    ry = -sa * wx + ca * wy
+    rz = wz
+    C = np.sqrt(rx * rx + ry * ry + rz * rz)
+    excess = C - (L1 + L2)
+    cos4 = (C * C - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    q4 = np.arccos(np.clip(cos4, -1.0, 1.0))
+    q6 = np.arctan2(ry, rz)
+    q5 = np.arctan2(-rx, np.hypot(ry, rz)) - np.arctan2(L1 * np.sin(q4), L1 * np.cos(q4) + L2)
+    A01 = cp * -sa + sp * ca + 0.0
+    A11 = -sp * -sa + cp * ca + 0.0
+    cx, sx = np.cos(-q6), np.sin(-q6)
+    b = -(q4 + q5)
+    cb, sb = np.cos(b), np.sin(b)
+    # + 0.0: the general product adds the zeros of the rotations too, which turns a -0.0
+    # into 0.0 (the sign of a zero angle would differ otherwise)
+    M01, M11, M21 = A01 * cx + 0.0, A11 * cx + 0.0, sx + 0.0
+    M20, M22 = cx * -sb + 0.0, cx * cb + 0.0
+    q1 = np.arctan2(-M01, M11)
+    q2 = np.arctan2(M21, np.hypot(M01, M11))
+    q3 = np.arctan2(-M20, M22)
+    return LegSolution(np.stack([q1, q2, q3, q4, q5, q6], axis=1), excess)
+
+
 def leg_fk(leg: LegGeometry, pelvis_pos: np.ndarray, pelvis_rot: np.ndarray,
            q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Ankle point position (N, 3) and orientation (N, 3, 3) from N sets of six joint angles."""
