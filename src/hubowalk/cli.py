@@ -245,7 +245,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     """
     from .gait import generate
     from .joints import gait_config, plan_joints
-    from .mcaplog import LogWriter
+    from .mcaplog import FAST_COMPRESSION, LogWriter
     from .plan import load_plan
     from .planlog import (
         attach_plan_source,
@@ -276,7 +276,8 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             raise InputError(f"{plan_file}: {exc}") from None
         zmp = _zmp_with_progress(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
-        with _stage(f"writing {output}"), LogWriter(output) as log:
+        with _stage(f"writing {output}"), \
+                LogWriter(output, compression_level=FAST_COMPRESSION) as log:
             log.metadata("hubowalk", plan_metadata(plan, rate, model.path))
             attach_plan_source(log, plan)
             write_robot(log, model)

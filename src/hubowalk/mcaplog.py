@@ -117,6 +117,11 @@ def to_ns(t: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
 
 
+#: the zstd level of files written in one go (a plan): 0.2 s less for a 2-minute plan at
+#: 1 kHz (616,000 messages), 31.0 MB instead of 29.7 MB (benchmarks/bench_logs.py)
+FAST_COMPRESSION = 1
+
+
 class LogWriter:
     """An MCAP file being written; published under ``path`` only when closed with keep.
 
@@ -127,7 +132,10 @@ class LogWriter:
     """
 
     def __init__(self, path: str | os.PathLike, profile: str = "",
-                 partial: str | None = None, stale: str = "replace") -> None:
+                 partial: str | None = None, stale: str = "replace",
+                 compression_level: int = 0) -> None:
+        """``compression_level``: zstd's level for the chunks (0: zstd's default, 3; 1:
+        ~2x faster to compress, files ~4% larger: :data:`FAST_COMPRESSION`)."""
         import foxglove
         from foxglove.mcap import MCAPWriteOptions
 
@@ -145,7 +153,8 @@ class LogWriter:
         try:
             self._writer = foxglove.open_mcap(
                 self._tmp, allow_overwrite=True, context=self._ctx,
-                writer_options=MCAPWriteOptions(profile=profile, compression_threads=0))
+                writer_options=MCAPWriteOptions(profile=profile, compression_threads=0,
+                                                compression_level=compression_level))
         except Exception as exc:  # the SDK raises its own error type for I/O failures
             self._release(remove=True)
             raise LogError(f"{self.path}: cannot write: {exc}") from None
@@ -209,8 +218,9 @@ class LogWriter:
             else:
                 rest = order[:0]
             logs = self._log
-            for i, c, t in zip(order.tolist(), chans[order].tolist(), times[order].tolist()):
-                logs[c](payloads[i], t)
+            for p, c, t in zip([payloads[i] for i in order.tolist()], chans[order].tolist(),
+                               times[order].tolist()):
+                logs[c](p, t)
             self.count += len(order)
             self._pending = [(times[rest[chans[rest] == c]], int(c),
                               [payloads[i] for i in rest[chans[rest] == c].tolist()])
