@@ -141,7 +141,8 @@ class RowEncoder:
         group = ls * 16 + ln
         out: list[bytes] = [b""] * n
         vbytes = values.view(np.uint8).reshape(n, -1)                    # (N, 8 C)
-        for g in np.unique(group):
+        # the groups: at most 10 x 10 lengths (np.unique sorts; this counts)
+        for g in np.flatnonzero(np.bincount(group)):
             rows = np.nonzero(group == g)[0]
             tpl = self._template(int(g) // 16, int(g) % 16)
             width = len(tpl.data)
@@ -161,8 +162,12 @@ class RowEncoder:
                 for o in offsets:
                     buf[:, o:o + length] = digits
             raw = buf.tobytes()
-            if len(rows) == n:              # one group (the usual case): rows in order
+            if len(rows) == n:              # one group: rows in order
                 return [raw[k:k + width] for k in range(0, n * width, width)]
+            a, m = int(rows[0]), len(rows)
+            if int(rows[-1]) - a + 1 == m:  # a run of rows (times in order: the usual case)
+                out[a:a + m] = [raw[k:k + width] for k in range(0, m * width, width)]
+                continue
             for j, i in enumerate(rows.tolist()):
                 out[i] = raw[j * width:(j + 1) * width]
         return out
