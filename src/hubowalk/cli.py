@@ -256,7 +256,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
         write_trajectory,
         write_zmp,
     )
-    from .robotviz import write_robot, write_tf
+    from .robotviz import sample_rate, write_robot, write_tf
     from .zmp import support_margins
 
     _check_output(output)
@@ -284,7 +284,10 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             write_trajectory(log, traj)
             write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
             write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            write_tf(log, model, traj.t, joints.qpos(), rate=tf_rate)
+            # the configurations of /tf's samples only (the whole walk's at 1 kHz: 30 MB)
+            tf = sample_rate(traj.t, tf_rate)
+            write_tf(log, model, traj.t[tf], np.concatenate(
+                [joints.root_pos[tf], joints.root_quat[tf], joints.q[tf]], axis=1))
     except HubowalkError as exc:
         raise _blame(exc, plan_file, output) from None
     s = summary(traj)

@@ -132,7 +132,14 @@ def plan_zmp(model: RobotModel, traj: Trajectory, joints: JointTrajectory | None
     """ZMP (N, 2) of a sampled plan at its sample times."""
     joints = joints or solve_joints(model, traj.t, traj.pos, traj.steps)
     return zmp_on_pieces(model, traj.pieces, traj.t, piece_index(traj.pieces, traj.t), pm=pm,
-                         h=h, q0=joints.qpos())
+                         h=h, joints=joints)
+
+
+def _qpos_rows(joints: JointTrajectory, s: int, e: int) -> np.ndarray:
+    """MuJoCo qpos (e - s, nq) of the samples s:e of ``joints`` (a block at a time: the
+    whole walk's qpos at once is 30 MB of fresh memory to fault in, 0.06 s at 1 kHz)."""
+    return np.concatenate([joints.root_pos[s:e], joints.root_quat[s:e], joints.q[s:e]],
+                          axis=1)
 
 
 def piece_index(table: PieceTable, t: np.ndarray) -> np.ndarray:
@@ -143,26 +150,34 @@ def piece_index(table: PieceTable, t: np.ndarray) -> np.ndarray:
 
 def zmp_on_pieces(model: RobotModel, table: PieceTable, t: np.ndarray, k: np.ndarray,
                   pm: PinocchioModel | None = None, h: float = DIFF_STEP,
-                  q0: np.ndarray | None = None) -> np.ndarray:
+                  q0: np.ndarray | None = None, joints: JointTrajectory | None = None
+                  ) -> np.ndarray:
     """ZMP (N, 2) at times ``t`` (N,), each on piece ``k`` (N,): the configurations at
     ``t - h``, ``t``, ``t + h`` all from that piece's closed form (``q0``: MuJoCo qpos at
-    ``t`` when already solved). With ``pm`` Pinocchio computes it (once per sample), else
-    the batched dynamics (:func:`batched_dynamics`) do.
+    ``t`` when already solved, or ``joints``: the solved joints at ``t``). With ``pm``
+    Pinocchio computes it (once per sample), else the batched dynamics
+    (:func:`batched_dynamics`) do.
 
     Long inputs are computed in blocks of :data:`BLOCK` samples (their arrays stay in the
     CPU's cache: the trajectory and the kinematics run 1.5-3x faster), which gives the same
     numbers, each sample's being its own; a pose out of reach is reported as in one go (the
     worst of all samples)."""
     n = len(t)
+
+    def rows(s: int, e: int) -> np.ndarray | None:
+        if joints is not None:
+            return _qpos_rows(joints, s, e)
+        return None if q0 is None else q0[s:e]
+
     if n > BLOCK:
         try:
             return np.concatenate([
                 _zmp_on_pieces(model, table, t[s:s + BLOCK], k[s:s + BLOCK], pm, h,
-                               None if q0 is None else q0[s:s + BLOCK])
+                               rows(s, s + BLOCK))
                 for s in range(0, n, BLOCK)])
         except UnreachableError:
             pass                        # raised again below, naming the worst of them all
-    return _zmp_on_pieces(model, table, t, k, pm, h, q0)
+    return _zmp_on_pieces(model, table, t, k, pm, h, rows(0, n))
 
 
 #: samples of :func:`zmp_on_pieces` computed together
