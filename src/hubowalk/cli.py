@@ -247,16 +247,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     from .joints import gait_config, plan_joints
     from .mcaplog import FAST_COMPRESSION, LogWriter
     from .plan import load_plan
-    from .planlog import (
-        attach_plan_source,
-        pelvis_reversal,
-        plan_metadata,
-        summary,
-        write_joints,
-        write_trajectory,
-        write_zmp,
-    )
-    from .robotviz import sample_rate, write_robot, write_tf
+    from .planlog import attach_plan_source, pelvis_reversal, plan_metadata, summary, write_plan
     from .zmp import support_margins
 
     _check_output(output)
@@ -280,14 +271,7 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
                 LogWriter(output, compression_level=FAST_COMPRESSION) as log:
             log.metadata("hubowalk", plan_metadata(plan, rate, model.path))
             attach_plan_source(log, plan)
-            write_robot(log, model)
-            write_trajectory(log, traj)
-            write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
-            write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            # the configurations of /tf's samples only (the whole walk's at 1 kHz: 30 MB)
-            tf = sample_rate(traj.t, tf_rate)
-            write_tf(log, model, traj.t[tf], np.concatenate(
-                [joints.root_pos[tf], joints.root_quat[tf], joints.q[tf]], axis=1))
+            write_plan(log, model, traj, joints, zmp, margin, tf_rate)
     except HubowalkError as exc:
         raise _blame(exc, plan_file, output) from None
     s = summary(traj)

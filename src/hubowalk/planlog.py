@@ -9,16 +9,19 @@ from typing import Any
 import numpy as np
 
 from .gait import LEFT, PELVIS, RIGHT, StepRecord, Trajectory
+from .joints import JointTrajectory
 from .mcaplog import (
     _TIME,
     LogWriter,
     json_schema,
     seconds_to_ns,
     stamp,
+    to_ns,
     write_joint_states,
     write_poses,
     write_rows,
 )
+from .model import RobotModel
 from .plan import Plan
 
 STEP_SCHEMA = json_schema("hubowalk.Step", {
@@ -62,6 +65,55 @@ def write_trajectory(log: LogWriter, traj: Trajectory, prefix: str = "/plan") ->
     cid = log.channel(f"{prefix}/steps", STEP_SCHEMA)
     for r in traj.steps:
         log.write_json(cid, seconds_to_ns(r.t1), step_message(r))
+
+
+#: samples a plan's topics are encoded and written together (:func:`write_plan`)
+WINDOW = 8192
+
+
+def write_plan(log: LogWriter, model: RobotModel, traj: Trajectory, joints: JointTrajectory,
+               zmp: np.ndarray, margin: np.ndarray, tf_rate: float | None) -> None:
+    """Every topic of a plan file: ``/robot_description`` and ``/scene``, the ``/plan/*``
+    topics at every sample (``zmp`` (N, 2), ``margin`` (N,)), ``/tf`` at ``tf_rate`` Hz.
+
+    The same messages as :func:`write_trajectory`, :func:`write_joints`, :func:`write_zmp`
+    and :func:`hubowalk.robotviz.write_tf` of the whole walk, in the same order, but encoded
+    and handed to the writer :data:`WINDOW` samples at a time (each window flushed before
+    the next is encoded): the encoded messages of a 2-minute walk at 1 kHz are 104 MB, and
+    holding them all until the end costs more in fresh memory (page faults) than encoding
+    them does.
+    """
+    from .robotviz import BodyFrames, sample_rate, write_robot, write_tf
+
+    write_robot(log, model)
+    t = traj.t
+    n = len(t)
+    tf = sample_rate(t, tf_rate)                               # (K,) indices of /tf's samples
+    frames = BodyFrames(model)
+    steps_t = np.array([seconds_to_ns(r.t1) for r in traj.steps], dtype=np.int64)
+    ns = to_ns(t)
+    steps_cid = None
+    for s in range(0, max(n, 1), WINDOW):
+        e = min(n, s + WINDOW)
+        last = e >= n
+        for topic, base in (("/plan/pelvis", PELVIS), ("/plan/ankle/left", LEFT),
+                            ("/plan/ankle/right", RIGHT)):
+            write_poses(log, topic, t[s:e], traj.pos[s:e, base:base + 3],
+                        traj.pos[s:e, base + 3])
+        if steps_cid is None:
+            steps_cid = log.channel("/plan/steps", STEP_SCHEMA)
+        # the steps that start before the next window's first sample (all of them: the last)
+        lo = 0 if s == 0 else ns[s]
+        mine = (steps_t >= lo) & (steps_t < ns[e]) if not last else steps_t >= lo
+        for r in (traj.steps[i] for i in np.flatnonzero(mine).tolist()):
+            log.write_json(steps_cid, seconds_to_ns(r.t1), step_message(r))
+        write_joints(log, "/plan/joints", t[s:e], joints.names, joints.q[s:e])
+        write_zmp(log, "/plan/zmp", t[s:e], zmp[s:e], margin[s:e])
+        k = tf[(tf >= s) & (tf < e)] if not last else tf[tf >= s]
+        write_tf(log, model, t[k], np.concatenate(
+            [joints.root_pos[k], joints.root_quat[k], joints.q[k]], axis=1), frames=frames)
+        if not last:
+            log.flush(before_ns=int(ns[e]))
 
 
 def write_joints(log: LogWriter, topic: str, t: np.ndarray, names, q: np.ndarray) -> None:
