@@ -353,7 +353,10 @@ def number_format(digits: int | None) -> str:
     return "%r" if digits is None else f"%.{digits}g"
 
 
+#: encoders kept between calls (their templates are built once: a plan written a window at
+#: a time calls the writers 15 times)
 _POSE_ENCODERS: dict[str, RowEncoder] = {}
+_JOINT_ENCODERS: dict[tuple[tuple[str, ...], int], RowEncoder] = {}
 
 
 def write_poses(log: LogWriter, topic: str, t: np.ndarray, xyz: np.ndarray, yaw: np.ndarray,
@@ -379,7 +382,10 @@ def write_joint_states(log: LogWriter, topic: str, t: np.ndarray, names: list[st
     if (velocity is None) != (effort is None):
         raise ValueError(f"{topic}: velocity and effort are given together or not at all")
     parts = [position] if velocity is None or effort is None else [position, velocity, effort]
-    enc = RowEncoder(joint_states(list(names), len(parts)))
+    key = (tuple(names), len(parts))
+    enc = _JOINT_ENCODERS.get(key)
+    if enc is None:
+        enc = _JOINT_ENCODERS[key] = RowEncoder(joint_states(list(names), len(parts)))
     ns = to_ns(t)
     log.add(cid, ns, enc.encode(ns, np.concatenate(parts, axis=1)))
 

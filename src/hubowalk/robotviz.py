@@ -82,6 +82,9 @@ def sample_rate(t: np.ndarray, rate: float | None) -> np.ndarray:
     return idx
 
 
+_TF_ENCODERS: dict[tuple[tuple[str, str], ...], RowEncoder] = {}
+
+
 def write_tf(log: LogWriter, model: RobotModel, t: np.ndarray, qpos: np.ndarray,
              frames: BodyFrames | None = None, topic: str = "/tf",
              rate: float | None = None) -> None:
@@ -94,7 +97,10 @@ def write_tf(log: LogWriter, model: RobotModel, t: np.ndarray, qpos: np.ndarray,
     rel = frames.relative(qpos)
     values = np.concatenate([np.column_stack([pos, quat[:, 1:], quat[:, :1]])
                              for pos, quat in rel], axis=1)                # (N, 7 B)
-    enc = RowEncoder(frame_transforms(list(zip(frames.parents[1:], frames.names[1:]))))
+    pairs = tuple(zip(frames.parents[1:], frames.names[1:]))
+    enc = _TF_ENCODERS.get(pairs)
+    if enc is None:                 # kept: its templates are built once
+        enc = _TF_ENCODERS[pairs] = RowEncoder(frame_transforms(list(pairs)))
     ns = to_ns(t)
     log.add(cid, ns, enc.encode(ns, values))
 
