@@ -252,14 +252,16 @@ def signed_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     a = polygon
     b = np.roll(polygon, -1, axis=0)
     e = b - a                                              # (M, 2)
-    length = np.linalg.norm(e, axis=1)
-    normal = np.stack([-e[:, 1], e[:, 0]], axis=1) / length[:, None]   # inward for CCW
-    rel = points[:, None, :] - a[None, :, :]               # (N, M, 2)
-    side = np.einsum("nmk,mk->nm", rel, normal)            # (N, M)
+    length = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+    nx, ny = -e[:, 1] / length, e[:, 0] / length           # inward normals for CCW (M,)
+    # in components, (N, M) each: side = rel . normal, s = clip(rel . e / |e|^2, 0, 1)
+    px, py = points[:, :1], points[:, 1:2]                 # (N, 1)
+    rx, ry = px - a[:, 0], py - a[:, 1]                    # (N, M)
+    side = rx * nx + ry * ny
     inside = np.all(side >= 0.0, axis=1)
-    s = np.clip(np.einsum("nmk,mk->nm", rel, e) / (length ** 2)[None, :], 0.0, 1.0)
-    nearest = a[None] + s[..., None] * e[None]
-    dist = np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+    s = np.clip((rx * e[:, 0] + ry * e[:, 1]) / (length ** 2), 0.0, 1.0)
+    dx, dy = px - (a[:, 0] + s * e[:, 0]), py - (a[:, 1] + s * e[:, 1])
+    dist = np.sqrt(dx * dx + dy * dy).min(axis=1)
     return np.where(inside, side.min(axis=1), -dist)
 
 
