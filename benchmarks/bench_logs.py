@@ -1,7 +1,8 @@
 """Writing logs: `hubowalk plan` of a two-minute walk at 1 kHz against bare MuJoCo physics of
 the same walk, and the bulk protobuf encoder against foxglove-sdk's typed messages.
 
-Runs, side by side in this run (CPU time of each process, user + system, best of 3):
+Runs, side by side in this run (CPU time of each process, user + system, best of 3, the
+three kinds interleaved):
 1. ``hubowalk plan`` of a 2-minute walk (148 steps of 0.8 s) at ``--rate 1000``, the whole
    process: start-up, generator, kinematics, ZMP (batched multibody dynamics), writing the
    MCAP (/tf at the default 100 Hz);
@@ -14,7 +15,8 @@ and prints the ratios (the aims: at most 0.5x the physics, at most 1x placo). Th
 process, where `plan`'s time goes (library to numpy arrays, then the file; the ZMP split into
 the trajectory and inverse kinematics at t +- h and the dynamics, the batched numpy dynamics
 against Pinocchio called per sample on the same configurations, interleaved, least of 3),
-and 120,000 ``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against
+the file's messages written again by foxglove-sdk's writer at several compressions and by the
+`mcap` package's writer, and 120,000 ``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against
 foxglove-sdk's message objects.
 
 Each child may write its bytecode cache (``PYTHONDONTWRITEBYTECODE`` is dropped for them), so
@@ -25,6 +27,7 @@ Run: [PLACO_PYTHON=V/bin/python] python benchmarks/bench_logs.py
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import resource
@@ -60,6 +63,64 @@ def cpu(cmd: list[str]) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+def writers(path: str) -> None:
+    """CPU time of writing the messages of the file ``path`` again (in its order, bytes as
+    they are) with foxglove-sdk (zstd at its default level 3 and at level 1, lz4, none) and
+    with the `mcap` package's writer (zstd), least of 2; the size of each file."""
+    import foxglove
+    from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    with open(path, "rb") as fh:
+        rows = [(c.topic, m.log_time, m.data)
+                for _, c, m in make_reader(fh).iter_messages(log_time_order=False)]
+    topics = sorted({r[0] for r in rows})
+    index = {t: i for i, t in enumerate(topics)}
+    chans = [index[r[0]] for r in rows]
+    target = path + ".again"
+
+    def fox(**options) -> None:
+        ctx = foxglove.Context()
+        w = foxglove.open_mcap(target, allow_overwrite=True, context=ctx,
+                               writer_options=MCAPWriteOptions(compression_threads=0, **options))
+        schema = foxglove.Schema(name="x", encoding="jsonschema", data=b"{}")
+        keep = [foxglove.Channel(t, schema=schema, message_encoding="json", context=ctx)
+                for t in topics]
+        logs = [ch.base.log for ch in keep]
+        for c, (_, t, d) in zip(chans, rows):
+            logs[c](d, t)
+        w.close()
+
+    def mcap_package() -> None:
+        with open(target, "wb") as fh:
+            w = Writer(fh, compression=CompressionType.ZSTD)
+            w.start()
+            sid = w.register_schema("x", "jsonschema", b"{}")
+            ids = [w.register_channel(t, "json", sid) for t in topics]
+            for c, (_, t, d) in zip(chans, rows):
+                w.add_message(ids[c], t, d, t)
+            w.finish()
+
+    cases = {"foxglove-sdk zstd level 3 (default)": lambda: fox(),
+             "foxglove-sdk zstd level 1 (plan's)": lambda: fox(compression_level=1),
+             "foxglove-sdk lz4": lambda: fox(compression=MCAPCompression.Lz4),
+             "foxglove-sdk uncompressed": lambda: fox(compression=None),
+             "mcap package zstd": mcap_package}
+    best: dict[str, float] = {}
+    size: dict[str, int] = {}
+    for _ in range(2):
+        for name, run in cases.items():
+            c0 = time.process_time()
+            run()
+            best[name] = min(best.get(name, math.inf), time.process_time() - c0)
+            size[name] = os.path.getsize(target)
+    os.unlink(target)
+    print(f"  the writer, {len(rows)} messages of {sum(len(r[2]) for r in rows) / 1e6:.0f} MB "
+          "(least of 2): " + "; ".join(f"{k} {v:.2f} s, {size[k] / 1e6:.1f} MB"
+                                        for k, v in best.items()))
+
+
 def main() -> None:
     import numpy as np
 
@@ -71,18 +132,8 @@ def main() -> None:
             fh.write(PLAN)
         out = os.path.join(tmp, "walk.mcap")
         duration = 1.2 + 148 * 0.8 + 1.2
-        hw = min(cpu([sys.executable, "-m", "hubowalk.cli", "plan", plan, "-o", out,
-                      "--rate", "1000"]) for _ in range(3))
-        size = os.path.getsize(out)
-        bare = min(cpu([sys.executable, "-c", BARE, str(duration)]) for _ in range(3))
-        startup = min(cpu([sys.executable, "-c", STARTUP]) for _ in range(3))
-        print(f"walk: {duration:.1f} s, {int(duration * 1000) + 1} samples at 1 kHz")
-        print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU (file {size / 1e6:.1f} MB)")
-        print(f"bare mj_step, whole process:              {bare:6.2f} s CPU")
-        print(f"ratio: {hw / bare:.2f}x (aim <= 0.5x)")
-        print(f"  of which start-up (interpreter, the modules plan imports, the model): "
-              f"{startup:.2f} s = {startup / bare:.2f}x the physics")
         placo_python = os.environ.get("PLACO_PYTHON")
+        placo_cmd = None
         if placo_python:
             from hubowalk.model import RobotModel
             from hubowalk.robotviz import urdf
@@ -93,8 +144,28 @@ def main() -> None:
             with open(robot, "w") as fh:
                 fh.write(urdf(RobotModel.load()).replace("</robot>", trunk + "</robot>"))
             script = os.path.join(os.path.dirname(__file__), "placo_cpu.py")
-            pl = min(cpu([placo_python, script, robot, "148", "0.07", "0.8", "1000"])
-                     for _ in range(3))
+            placo_cmd = [placo_python, script, robot, "148", "0.07", "0.8", "1000"]
+        # interleaved: the machine's load moves all of them alike
+        runs: dict[str, list[float]] = {"plan": [], "bare": [], "startup": [], "placo": []}
+        for _ in range(3):
+            runs["plan"].append(cpu([sys.executable, "-m", "hubowalk.cli", "plan", plan, "-o",
+                                     out, "--rate", "1000"]))
+            runs["bare"].append(cpu([sys.executable, "-c", BARE, str(duration)]))
+            runs["startup"].append(cpu([sys.executable, "-c", STARTUP]))
+            if placo_cmd:
+                runs["placo"].append(cpu(placo_cmd))
+        hw, bare, startup = min(runs["plan"]), min(runs["bare"]), min(runs["startup"])
+        size = os.path.getsize(out)
+        print(f"walk: {duration:.1f} s, {int(duration * 1000) + 1} samples at 1 kHz")
+        print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU (file {size / 1e6:.1f} MB)")
+        print(f"bare mj_step, whole process:              {bare:6.2f} s CPU")
+        print(f"ratio: {hw / bare:.2f}x (aim <= 0.5x)")
+        print(f"  of which start-up (interpreter, the modules plan imports, the model): "
+              f"{startup:.2f} s = {startup / bare:.2f}x the physics")
+        print("  each run: plan " + " ".join(f"{x:.2f}" for x in runs["plan"]) + ", bare "
+              + " ".join(f"{x:.2f}" for x in runs["bare"]) + " s")
+        if placo_cmd:
+            pl = min(runs["placo"])
             print(f"placo walk pattern generator + solver, 148 steps at 1 kHz, whole process: "
                   f"{pl:6.2f} s CPU")
             print(f"ratio hubowalk plan / placo: {hw / pl:.2f}x (aim <= 1x)")
@@ -107,8 +178,8 @@ def main() -> None:
         from hubowalk.mcaplog import LogWriter, list_topics
         from hubowalk.model import RobotModel
         from hubowalk.plan import load_plan
-        from hubowalk.planlog import write_joints, write_trajectory, write_zmp
-        from hubowalk.robotviz import write_robot, write_tf
+        from hubowalk.mcaplog import FAST_COMPRESSION
+        from hubowalk.planlog import write_plan
         from hubowalk.zmp import plan_zmp, support_margins
 
         p = load_plan(plan)
@@ -122,21 +193,20 @@ def main() -> None:
         c2b = time.process_time()
         margin, _ = support_margins(model, traj, zmp)
         c3 = time.process_time()
-        with LogWriter(out) as log:
-            write_robot(log, model)
-            write_trajectory(log, traj)
-            write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
-            write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            write_tf(log, model, traj.t, joints.qpos(), rate=100.0)
-            c4 = time.process_time()
-        c5 = time.process_time()
+        with LogWriter(out, compression_level=FAST_COMPRESSION) as log:
+            write_plan(log, model, traj, joints, zmp, margin, 100.0)
+        c4 = time.process_time()
         print(f"  generator {c1 - c0:.2f} s, kinematics {c2 - c1:.2f} s, ZMP {c2b - c2:.2f} s, "
-              f"support margins {c3 - c2b:.2f} s, encoding {c4 - c3:.2f} s, writing in time "
-              f"order {c5 - c4:.2f} s ({log.count} messages)")
+              f"support margins {c3 - c2b:.2f} s, encoding and writing in time order (a "
+              f"window of samples at a time) {c4 - c3:.2f} s ({log.count} messages)")
         counts = {}
         for topic, (_, k) in list_topics(out).items():
             counts[topic] = k
         print("  messages per topic: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+
+        # the writer: the same messages (pre-encoded bytes, in log-time order) through
+        # foxglove-sdk's writer at several compressions, and through the `mcap` package's
+        writers(out)
 
         # the ZMP: its inputs, and the batched dynamics against Pinocchio on the same inputs
         from hubowalk.joints import solve_joints
