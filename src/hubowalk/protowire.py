@@ -144,15 +144,18 @@ class RowEncoder:
         # the groups: at most 10 x 10 lengths (np.unique sorts; this counts)
         for g in np.flatnonzero(np.bincount(group)):
             rows = np.nonzero(group == g)[0]
+            a, m = int(rows[0]), len(rows)
+            # a run of rows (times in order: the usual case) is a slice, not a copy
+            pick: slice | np.ndarray = slice(a, a + m) if int(rows[-1]) - a + 1 == m else rows
             tpl = self._template(int(g) // 16, int(g) % 16)
             width = len(tpl.data)
-            buf = np.empty((len(rows), width), dtype=np.uint8)
+            buf = np.empty((m, width), dtype=np.uint8)
             buf[:] = np.frombuffer(tpl.data, dtype=np.uint8)
-            vb = vbytes if len(rows) == n else vbytes[rows]
+            vb = vbytes[pick]
             for o, c in tpl.doubles:          # slices, not fancy indexing: 3x faster
                 buf[:, o:o + 8] = vb[:, 8 * c:8 * c + 8]
-            for offsets, v, length in ((tpl.secs, sec[rows], tpl.ls),
-                                       (tpl.nanos, nsec[rows], tpl.ln)):
+            for offsets, v, length in ((tpl.secs, sec[pick], tpl.ls),
+                                       (tpl.nanos, nsec[pick], tpl.ln)):
                 if not offsets:
                     continue
                 digits = np.empty((len(rows), length), dtype=np.uint8)
@@ -162,11 +165,10 @@ class RowEncoder:
                 for o in offsets:
                     buf[:, o:o + length] = digits
             raw = buf.tobytes()
-            if len(rows) == n:              # one group: rows in order
+            if m == n:                      # one group: rows in order
                 return [raw[k:k + width] for k in range(0, n * width, width)]
-            a, m = int(rows[0]), len(rows)
-            if int(rows[-1]) - a + 1 == m:  # a run of rows (times in order: the usual case)
-                out[a:a + m] = [raw[k:k + width] for k in range(0, m * width, width)]
+            if isinstance(pick, slice):
+                out[pick] = [raw[k:k + width] for k in range(0, m * width, width)]
                 continue
             for j, i in enumerate(rows.tolist()):
                 out[i] = raw[j * width:(j + 1) * width]
