@@ -16,8 +16,8 @@ process, where `plan`'s time goes (library to numpy arrays, then the file; the Z
 the trajectory and inverse kinematics at t +- h and the dynamics, the batched numpy dynamics
 against Pinocchio called per sample on the same configurations, interleaved, least of 3),
 the file's messages written again by foxglove-sdk's writer at several compressions and by the
-`mcap` package's writer, and 120,000 ``foxglove.PoseInFrame`` rows encoded by :mod:`hubowalk.protowire` against
-foxglove-sdk's message objects.
+`mcap` package's writer, and 120,000 ``foxglove.PoseInFrame`` rows encoded by
+:mod:`hubowalk.protowire` against foxglove-sdk's message objects.
 
 Each child may write its bytecode cache (``PYTHONDONTWRITEBYTECODE`` is dropped for them), so
 the least of 3 measures an installed package, not a compilation of its sources.
@@ -37,7 +37,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from bench_simulate import BARE  # noqa: E402
+from bench_simulate import BARE
 
 PLAN = ("name: two minutes\nstart_duration: 1.2\nstop_duration: 1.2\n"
         "defaults: {period: 0.8}\nsteps:\n  - {stride: 0.07, repeat: 147}\n  - {stride: 0.0}\n")
@@ -175,10 +175,9 @@ def main() -> None:
         # where the time goes, in this process
         from hubowalk.gait import generate
         from hubowalk.joints import gait_config, plan_joints
-        from hubowalk.mcaplog import LogWriter, list_topics
+        from hubowalk.mcaplog import FAST_COMPRESSION, LogWriter, list_topics
         from hubowalk.model import RobotModel
         from hubowalk.plan import load_plan
-        from hubowalk.mcaplog import FAST_COMPRESSION
         from hubowalk.planlog import write_plan
         from hubowalk.zmp import plan_zmp, support_margins
 
