@@ -117,7 +117,7 @@ def to_ns(t: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
 
 
-#: the zstd level of files written in one go (a plan): 0.2 s less for a 2-minute plan at
+#: the zstd level of files written in one go (a plan): 0.06-0.2 s less for a 2-minute plan at
 #: 1 kHz (616,000 messages), 31.0 MB instead of 29.7 MB (benchmarks/bench_logs.py)
 FAST_COMPRESSION = 1
 
