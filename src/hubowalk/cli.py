@@ -245,18 +245,9 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
     """
     from .gait import generate
     from .joints import gait_config, plan_joints
-    from .mcaplog import LogWriter
+    from .mcaplog import FAST_COMPRESSION, LogWriter
     from .plan import load_plan
-    from .planlog import (
-        attach_plan_source,
-        pelvis_reversal,
-        plan_metadata,
-        summary,
-        write_joints,
-        write_trajectory,
-        write_zmp,
-    )
-    from .robotviz import write_robot, write_tf
+    from .planlog import attach_plan_source, pelvis_reversal, plan_metadata, summary, write_plan
     from .zmp import support_margins
 
     _check_output(output)
@@ -276,14 +267,11 @@ def plan_cmd(plan_file: str, output: str, rate: float | None, model_spec: str | 
             raise InputError(f"{plan_file}: {exc}") from None
         zmp = _zmp_with_progress(model, traj, joints)
         margin, phases = support_margins(model, traj, zmp)
-        with _stage(f"writing {output}"), LogWriter(output) as log:
+        with _stage(f"writing {output}"), \
+                LogWriter(output, compression_level=FAST_COMPRESSION) as log:
             log.metadata("hubowalk", plan_metadata(plan, rate, model.path))
             attach_plan_source(log, plan)
-            write_robot(log, model)
-            write_trajectory(log, traj)
-            write_joints(log, "/plan/joints", traj.t, joints.names, joints.q)
-            write_zmp(log, "/plan/zmp", traj.t, zmp, margin)
-            write_tf(log, model, traj.t, joints.qpos(), rate=tf_rate)
+            write_plan(log, model, traj, joints, zmp, margin, tf_rate)
     except HubowalkError as exc:
         raise _blame(exc, plan_file, output) from None
     s = summary(traj)
