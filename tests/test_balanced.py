@@ -32,7 +32,13 @@ from hubowalk.joints import UnreachableError, gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
 from hubowalk.random_plans import random_plan
-from hubowalk.zmp import PinocchioModel, plan_zmp, planned_margins, support_margins
+from hubowalk.zmp import (
+    PinocchioModel,
+    plan_zmp,
+    planned_margins,
+    support_margins,
+    zmp_on_pieces,
+)
 
 MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
@@ -451,3 +457,19 @@ def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
         {r.t2 for r in gen.records if r.step.dsp_time == 0.0}
     allowed = np.array([any(abs(tb - x) < 1e-9 for x in liftoff) for tb in table.t_start[1:]])
     assert jump[~allowed].max() < 0.1, f"{jump[~allowed].max():.3f} m/s^2"
+
+
+def test_planned_zmp_is_right_on_pieces_of_a_tenth_of_a_millisecond():
+    """``hubowalk.zmp`` (what `plan` reports) agrees with the RNEA oracle on random plan 25,
+    whose double supports last 0.1 ms: a fixed 0.1 ms difference step read those pieces'
+    closed forms outside them and put the ZMP 316 mm off the sole there."""
+    plan = random_plan(25, False)
+    table, gen = walk(plan)
+    short = np.flatnonzero(table.t_end - table.t_start < 4 * H)
+    assert short.size, "plan 25 no longer has pieces shorter than 0.4 ms"
+    t, k = grid(table, 6e-3)
+    pick = np.isin(k, short) | (np.arange(len(t)) % 7 == 0)
+    t, k = t[pick], k[pick]
+    library = zmp_on_pieces(MODEL, table, t, k)
+    np.testing.assert_allclose(library, rnea_zmp(table, t, k), rtol=0, atol=1e-9)
+    assert planned_margins(plan, MODEL).worst > 0.0

@@ -186,6 +186,27 @@ BLOCK = 8192
 
 def _zmp_on_pieces(model: RobotModel, table: PieceTable, t: np.ndarray, k: np.ndarray,
                    pm: PinocchioModel | None, h: float, q0: np.ndarray | None) -> np.ndarray:
+    """The ZMP of :func:`zmp_on_pieces`; a sample on a piece shorter than ``4 h`` (a 0.1 ms
+    double support) is differentiated with a quarter of its piece as the step, so that
+    ``t +- h`` stay near the piece whose closed form is read there."""
+    d = table.t_end[k] - table.t_start[k]                              # (N,)
+    short = d < 4.0 * h
+    if short.any():
+        out = np.empty((len(t), 2))
+        long_ = ~short
+        if long_.any():
+            out[long_] = _zmp_fixed_step(model, table, t[long_], k[long_], pm, h,
+                                        None if q0 is None else q0[long_])
+        for dk in np.unique(d[short]):
+            m = short & (d == dk)
+            out[m] = _zmp_fixed_step(model, table, t[m], k[m], pm, 0.25 * float(dk),
+                                     None if q0 is None else q0[m])
+        return out
+    return _zmp_fixed_step(model, table, t, k, pm, h, q0)
+
+
+def _zmp_fixed_step(model: RobotModel, table: PieceTable, t: np.ndarray, k: np.ndarray,
+                    pm: PinocchioModel | None, h: float, q0: np.ndarray | None) -> np.ndarray:
     pos_m, _ = table.evaluate_on(k, t - h)
     pos_p, _ = table.evaluate_on(k, t + h)
     if q0 is None:
