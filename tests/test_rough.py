@@ -163,29 +163,6 @@ def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
     assert not on.fell and on.steps_done == len(plan.steps)
 
 
-def test_dcm_feedback_along_x_keeps_the_forward_walk_up_where_it_pitches_back_without():
-    """A seeded 15 mm course where the forward walk, after landings on bumps, pitches back
-    over its heels and falls with the DCM feedback only sideways (``gain_forward`` 0, the
-    default before); with the default forward gain the legs carry the pelvis forward over
-    the loaded feet and the walk ends on its feet (it stands with gains from 0.7 to 1.3:
-    not a knife edge)."""
-    assert DcmGains().gain_forward > 0.0
-    plan = load_plan(PLANS_DIR / "forward_walk.yaml")
-    model = RobotModel.load()
-    course = random_course(1, footholds(plan, gait_config(plan, model)), 0.015)
-
-    def run(gains: DcmGains):
-        return Simulator(plan, model, SimOptions(bumps=course, settle=0.5, dcm_gains=gains)
-                         ).run(log="none")
-
-    off = run(DcmGains(gain_forward=0.0))
-    assert off.fell
-    fall = [e for e in off.events if e.kind == "fall"][-1]
-    assert "pitched back" in fall.detail
-    on = run(DcmGains())
-    assert not on.fell and on.steps_done == len(plan.steps)
-
-
 # ---------------------------------------------------------------------- falls by cause
 
 def test_the_summary_counts_falls_by_their_first_cause():

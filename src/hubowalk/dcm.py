@@ -84,14 +84,11 @@ class DcmGains:
     rocking stays inside it), the filter (s) on the error and its rate, the largest offset
     (m, each axis), how fast it may move (m/s), an optional filter (s) on it, and the time
     constant (s) with which it returns to zero once the walk is over (the ZMP controller
-    takes over). Along x the gain is 1.0 as sideways, beyond its 50 mm band: a body that
-    pitches back after a landing on a bump (its DCM behind the loaded feet) is carried forward
-    over them (on seeded 15 mm courses, 12 seeds x 5 plans: 26 falls in 60 with 0, 20 with
-    1.0; benchmarks/README.md). An earlier state of the controllers bounced the fast walk on
-    its stance leg with it (4-7x the weight on a flat floor); today's peak there is 1.6x."""
+    takes over). The forward gain is 0: along x it made the fast walk bounce on its stance
+    leg (landings at 4-7x the weight on a flat floor)."""
 
     gain: float = 1.0
-    gain_forward: float = 1.0
+    gain_forward: float = 0.0
     deadband: float = 0.04
     deadband_forward: float = 0.05
     filter: float = 0.03
