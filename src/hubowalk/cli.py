@@ -722,8 +722,9 @@ def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
     table = RichTable(title=f"{sweep.name or os.path.basename(sweep.source or 'sweep')} -> "
                             f"{out_dir}: success rate (95 % Wilson interval)",
                       title_justify="left")
-    for col in ("plan", "roughness (m)", "disabled", *sweep.option_columns):
-        table.add_column(col, no_wrap=col in ("plan", "disabled"))
+    on = ("enabled",) if sweep.enable is not None else ()
+    for col in ("plan", "roughness (m)", "disabled", *on, *sweep.option_columns):
+        table.add_column(col, no_wrap=col in ("plan", "disabled", "enabled"))
     for col in ("runs", "falls", "success", "95 % interval", "errors"):
         table.add_column(col, justify="right")
     table.add_column("falls by cause")
@@ -734,6 +735,7 @@ def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
               if n else "-")
         errors = int(g["errors"])
         table.add_row(g["plan"], f"{float(g['roughness']):g}", g["disabled"],
+                      *(g[c] for c in on),
                       *(f"{float(g[c]):g}" for c in sweep.option_columns), str(n),
                       g["falls"], rate, ci, f"[red]{errors}[/]" if errors else "0",
                       escape(g["fall_causes"]))

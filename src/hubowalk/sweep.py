@@ -8,12 +8,14 @@ A sweep file (YAML, validated as strictly as a plan: file, line, key, nearest ke
     seeds: 100                      # N (seeds 0..N-1) or a list
     roughness: [0.005, 0.01]        # metres, the random course's largest bump or pit
     disable: [[], [damping]]        # controller sets switched off, one run each
+    enable: [[], [compliance]]      # opt-in controller sets switched on, one run each
     options:                        # SimOptions fields; a list value is a grid axis
       control_period: 0.01
       damping_gains.gain_roll: [0.5, 1.0]   # or nested: damping_gains: {gain_roll: [...]}
     log: none                       # none | full (each run's MCAP in DIR/runs/)
 
-The runs are the product plans x roughness x disable x options x seeds. ``DIR/results.csv``
+The runs are the product plans x roughness x disable x enable x options x seeds (a sweep with
+an ``enable:`` key gets an ``enabled`` column after ``disabled``; without one, none). ``DIR/results.csv``
 gets one row per run (:data:`KEY_COLUMNS`, one column per option axis, :data:`METRIC_COLUMNS`)
 appended as runs finish, each row written whole with one ``write`` and an ``fsync``: an
 interrupted sweep keeps what finished, and running it again does only the runs still missing
@@ -42,12 +44,12 @@ from typing import Any
 import yaml
 
 from .atomic import atomic_open
-from .controllers import CONTROLLERS
+from .controllers import CONTROLLERS, OPT_IN
 from .errors import HubowalkError, PlanError
 from .plan import _Loader, _suggest
 from .simulate import SimOptions
 
-SWEEP_KEYS = ("name", "plans", "seeds", "roughness", "disable", "options", "log")
+SWEEP_KEYS = ("name", "plans", "seeds", "roughness", "disable", "enable", "options", "log")
 LOG_MODES = ("none", "full")
 #: the columns that name a run (with the option axes after them)
 KEY_COLUMNS = ("plan", "seed", "roughness", "disabled")
@@ -61,7 +63,7 @@ RESULTS = "results.csv"
 SUMMARY = "summary.csv"
 LOCK = ".sweep.lock"
 #: SimOptions fields a sweep sets from its own keys, not from ``options:``
-_OWN_KEYS = ("disable", "bumps", "seed", "roughness")
+_OWN_KEYS = ("disable", "enable", "bumps", "seed", "roughness")
 #: options given in degrees in the sweep file (radians in SimOptions)
 DEGREE_OPTIONS = ("fall_tilt", "landing_gains.limit")
 MAX_SEED = 2**63 - 1
@@ -130,14 +132,21 @@ class Run:
     roughness: float            # 0: flat ground (no random course)
     disabled: tuple[str, ...]
     options: tuple[tuple[str, float], ...] = ()
+    #: the opt-in controllers switched on; None: the sweep has no ``enable:`` (no column)
+    enabled: tuple[str, ...] | None = None
 
     @property
     def disabled_text(self) -> str:
         return "+".join(self.disabled) if self.disabled else "none"
 
+    @property
+    def enabled_text(self) -> str:
+        return "+".join(self.enabled) if self.enabled else "none"
+
     def key(self) -> tuple[str, ...]:
         """The run's identity as its row in results.csv spells it."""
-        return (self.plan, str(self.seed), num(self.roughness), self.disabled_text,
+        on = () if self.enabled is None else (self.enabled_text,)
+        return (self.plan, str(self.seed), num(self.roughness), self.disabled_text, *on,
                 *(num(v) for _, v in self.options))
 
     def group(self) -> tuple[str, ...]:
@@ -149,6 +158,8 @@ class Run:
         """The run's MCAP under DIR/runs/ (``log: full``): its key, readable."""
         parts = [self.plan, f"seed{self.seed}", f"rough{num(self.roughness)}",
                  f"off-{self.disabled_text}"]
+        if self.enabled is not None:
+            parts.append(f"on-{self.enabled_text}")
         parts += [f"{k}={num(v)}" for k, v in self.options]   # exact: one file per run
         return "_".join(p.replace(os.sep, "-") for p in parts) + ".mcap"
 
@@ -171,7 +182,8 @@ class Run:
             top[group] = replace(_field_default(SimOptions.__dataclass_fields__[group]),
                                  **values)
         seeded = self.roughness > 0.0
-        return SimOptions(disable=frozenset(self.disabled), seed=self.seed if seeded else None,
+        return SimOptions(disable=frozenset(self.disabled), enable=frozenset(self.enabled or ()),
+                          seed=self.seed if seeded else None,
                           roughness=self.roughness if seeded else 0.0, **top)
 
 
@@ -188,21 +200,34 @@ class Sweep:
     name: str | None = None
     source: str | None = None
     text: str = ""
+    #: opt-in controller sets switched on, one run each; None: no ``enable:`` key
+    enable: tuple[tuple[str, ...], ...] | None = None
 
     @property
     def option_columns(self) -> tuple[str, ...]:
         return tuple(k for k, _ in self.options)
 
     @property
+    def key_columns(self) -> tuple[str, ...]:
+        """:data:`KEY_COLUMNS`, then ``enabled`` when the sweep has an ``enable:`` key."""
+        return KEY_COLUMNS if self.enable is None else (*KEY_COLUMNS, "enabled")
+
+    @property
+    def group_columns(self) -> tuple[str, ...]:
+        """:data:`GROUP_COLUMNS`, then ``enabled`` when the sweep has an ``enable:`` key."""
+        return GROUP_COLUMNS if self.enable is None else (*GROUP_COLUMNS, "enabled")
+
+    @property
     def result_columns(self) -> tuple[str, ...]:
-        return (*KEY_COLUMNS, *self.option_columns, *METRIC_COLUMNS)
+        return (*self.key_columns, *self.option_columns, *METRIC_COLUMNS)
 
     @property
     def summary_columns(self) -> tuple[str, ...]:
-        return (*GROUP_COLUMNS, *self.option_columns, *SUMMARY_COLUMNS)
+        return (*self.group_columns, *self.option_columns, *SUMMARY_COLUMNS)
 
     def __len__(self) -> int:
         n = len(self.plans) * len(self.seeds) * len(self.roughness) * len(self.disable)
+        n *= 1 if self.enable is None else len(self.enable)
         for _, values in self.options:
             n *= len(values)
         return n
@@ -214,13 +239,17 @@ class Sweep:
         return iter(combos)
 
     def runs(self) -> list[Run]:
-        """Every run, in a fixed order: plan, roughness, disabled set, options, seed."""
+        """Every run, in a fixed order: plan, roughness, disabled set, enabled set, options,
+        seed."""
         out = []
+        enable: tuple[tuple[str, ...] | None, ...] = (None,) if self.enable is None \
+            else self.enable
         for name, path in self.plans:
             for r in self.roughness:
                 for off in self.disable:
-                    for opts in self._option_grid():
-                        out += [Run(name, path, s, r, off, opts) for s in self.seeds]
+                    for on in enable:
+                        for opts in self._option_grid():
+                            out += [Run(name, path, s, r, off, opts, on) for s in self.seeds]
         return out
 
 
@@ -273,18 +302,24 @@ def _seeds(ld: _SweepLoader, node: yaml.Node) -> tuple[int, ...]:
     return tuple(range(n))
 
 
-def _disable(ld: _SweepLoader, node: yaml.Node) -> tuple[tuple[str, ...], ...]:
+def _disable(ld: _SweepLoader, node: yaml.Node, key: str = "disable",
+             names_ok: tuple[str, ...] = CONTROLLERS) -> tuple[tuple[str, ...], ...]:
+    """The controller sets of ``disable:`` (any controller) or of ``enable:`` (``key``,
+    ``names_ok``: the opt-in ones), each in the registry's order."""
     sets: list[tuple[str, ...]] = []
-    for i, entry in enumerate(_items(ld, node, "disable")):
-        where = f"disable[{i}]"
+    for i, entry in enumerate(_items(ld, node, key)):
+        where = f"{key}[{i}]"
         names: set[str] = set()
         members = entry.value if isinstance(entry, yaml.SequenceNode) else [entry]
         for j, n in enumerate(members):
             w = f"{where}[{j}]" if isinstance(entry, yaml.SequenceNode) else where
             value = ld.scalar(n, w)
-            if value not in CONTROLLERS:
-                close = _suggest(str(value), CONTROLLERS).replace("unknown key",
-                                                                  "unknown controller")
+            if value not in names_ok:
+                if value in CONTROLLERS:
+                    raise ld.error(f"{value!r} is not an opt-in controller (opt-in: "
+                                   f"{', '.join(names_ok) or 'none'})", n, w)
+                close = _suggest(str(value), names_ok).replace("unknown key",
+                                                               "unknown controller")
                 raise ld.error(f"{value!r}: {close}", n, w)
             names.add(value)
         off = tuple(c for c in CONTROLLERS if c in names)
@@ -308,7 +343,7 @@ def _options(ld: _SweepLoader, node: yaml.Node) -> tuple[tuple[str, tuple[float,
         elif key in OPTION_PATHS:
             flat.append((key, knode, vnode))
         elif key in _OWN_KEYS:
-            own = {"disable": "disable:", "seed": "seeds:", "roughness": "roughness:",
+            own = {"disable": "disable:", "enable": "enable:", "seed": "seeds:", "roughness": "roughness:",
                    "bumps": "the plans' terrain:"}[key]
             raise ld.error(f"is set by the sweep's {own}, not an option", knode, where)
         else:
@@ -392,6 +427,8 @@ def parse_sweep(text: str, path: str | None = None) -> Sweep:
         kwargs["roughness"] = tuple(levels)
     if "disable" in top:
         kwargs["disable"] = _disable(ld, top["disable"][1])
+    if "enable" in top:
+        kwargs["enable"] = _disable(ld, top["enable"][1], "enable", OPT_IN)
     if "options" in top:
         kwargs["options"] = _options(ld, top["options"][1])
     if "log" in top:
@@ -507,7 +544,10 @@ def _plan(path: str, text: str):
 
 
 def _empty_row(run: Run) -> dict[str, str]:
-    row = dict(zip(KEY_COLUMNS, run.key()[:4]))
+    k = run.key()
+    row = dict(zip(KEY_COLUMNS, k[:4]))
+    if run.enabled is not None:
+        row["enabled"] = k[4]
     row.update({k: num(v) for k, v in run.options})
     row.update({c: "" for c in METRIC_COLUMNS})
     return row
@@ -663,7 +703,7 @@ class ResultsFile:
 
 
 def row_key(row: dict[str, str], sweep: Sweep) -> tuple[str, ...]:
-    return tuple(row[c] for c in (*KEY_COLUMNS, *sweep.option_columns))
+    return tuple(row[c] for c in (*sweep.key_columns, *sweep.option_columns))
 
 
 class DirLock:
@@ -730,7 +770,7 @@ def summarize(sweep: Sweep, rows: Iterable[dict[str, str]]) -> list[dict[str, st
                 g[1] += 1
                 causes[(k[0],) + tuple(k[2:])][fall_cause_key(row["fall_cause"])] += 1
     out = []
-    names = (*GROUP_COLUMNS, *sweep.option_columns)
+    names = (*sweep.group_columns, *sweep.option_columns)
     for key, (n, falls, errors) in groups.items():
         lo, hi = wilson(n - falls, n)
         out.append({**dict(zip(names, key)), "runs": str(n), "falls": str(falls),

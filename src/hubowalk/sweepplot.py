@@ -52,7 +52,8 @@ def read_summary(directory: str) -> SweepTable:
     missing = [c for c in need if c not in header]
     if missing:
         raise SweepPlotError(f"{path}: no column {missing[0]!r}: not a sweep's summary")
-    options = tuple(c for c in header if c not in need and c not in SUMMARY_COLUMNS)
+    options = tuple(c for c in header if c not in need and c not in SUMMARY_COLUMNS
+                    and c != "enabled")
     return SweepTable(rows, options)
 
 
@@ -68,7 +69,9 @@ def roughness_series(table: SweepTable) -> dict[tuple[str, str], list[tuple[floa
     """(plan, disabled) -> [(roughness, runs, falls)] by roughness, summed over the options."""
     acc: dict[tuple[str, str], dict[float, list[int]]] = {}
     for r in table.rows:
-        cell = acc.setdefault((r["plan"], r["disabled"]), {}).setdefault(
+        on = r.get("enabled", "none")      # a sweep with enable: (opt-in controllers on)
+        off = r["disabled"] if on == "none" else f"{r['disabled']}, on: {on}"
+        cell = acc.setdefault((r["plan"], off), {}).setdefault(
             float(r["roughness"]), [0, 0])
         cell[0] += int(r["runs"])
         cell[1] += int(r["falls"])

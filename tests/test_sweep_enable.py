@@ -1,0 +1,119 @@
+"""A sweep's ``enable:`` key: opt-in controller sets switched on, one run each, validated like
+``disable:``. Each row must be the simulation the Simulator gives with those controllers on
+(run here directly, as the second opinion), the set must show in an ``enabled`` column after
+``disabled``, ``disable:`` must still switch an enabled controller off, and a bad ``enable:``
+must be refused naming the file, line and key, with exit status 2."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from hubowalk.controllers import OPT_IN
+from hubowalk.model import RobotModel
+from hubowalk.plan import load_plan
+from hubowalk.simulate import SimOptions, Simulator
+
+#: a short walk with a side step: the load feed-forward changes where the pelvis ends
+WALK = """name: four steps
+defaults: {period: 0.6}
+steps:
+  - {stride: 0.0}
+  - {stride: 0.15, side: 0.04, repeat: 2}
+  - {stride: 0.0}
+"""
+
+
+
+@pytest.fixture
+def here(run):
+    """``hubowalk ARGS`` in this process."""
+    def _here(*args):
+        res = run(*args)
+        return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
+
+    return _here
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def rows_and_header(directory: Path) -> tuple[list[str], list[dict[str, str]]]:
+    with open(directory / "results.csv", newline="") as fh:
+        header = next(csv.reader(fh))
+    with open(directory / "results.csv", newline="") as fh:
+        return header, list(csv.DictReader(fh))
+
+
+def direct(plan_path: Path, **options) -> dict[str, float]:
+    """The Simulator's own summary of the run, with ``options``."""
+    res = Simulator(load_plan(plan_path), RobotModel.load(),
+                    SimOptions(settle=0.3, **options)).run(log="none")
+    return res.summary()
+
+
+def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path, here):
+    name = OPT_IN[0]
+    walk = write(tmp_path / "walk.yaml", WALK)
+    sweep = write(tmp_path / "sweep.yaml",
+                  f"plans: [walk.yaml]\nseeds: 1\ndisable: [[], [{name}]]\n"
+                  f"enable: [[], [{name}]]\noptions: {{settle: 0.3}}\n")
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    header, rows = rows_and_header(tmp_path / "out")
+    assert header[header.index("disabled") + 1] == "enabled"
+    by = {(r["disabled"], r["enabled"]): r for r in rows}
+    assert set(by) == {(off, on) for off in ("none", name) for on in ("none", name)}
+    assert all(r["error"] == "" for r in rows)
+    on = direct(walk, enable=frozenset({name}))
+    off = direct(walk)
+    # the two simulations differ where the pelvis goes: the controller does something here
+    assert abs(on["distance"] - off["distance"]) > 1e-4
+    for (dis, ena), r in by.items():
+        want = on if (ena == name and dis == "none") else off
+        assert math.isclose(float(r["distance"]), want["distance"], rel_tol=0, abs_tol=1e-9), \
+            (dis, ena)
+    # the summary groups by the enabled set too: four groups of one run
+    with open(tmp_path / "out" / "summary.csv", newline="") as fh:
+        groups = list(csv.DictReader(fh))
+    assert sorted((g["disabled"], g["enabled"], g["runs"]) for g in groups) == \
+        sorted((dis, ena, "1") for dis, ena in by)
+
+
+def test_a_sweep_without_enable_has_no_enabled_column(tmp_path, here):
+    write(tmp_path / "walk.yaml", WALK)
+    sweep = write(tmp_path / "sweep.yaml",
+                  "plans: [walk.yaml]\nseeds: 1\noptions: {settle: 0.3}\n")
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    header, _ = rows_and_header(tmp_path / "out")
+    assert "enabled" not in header
+
+
+@pytest.mark.parametrize("text, where", [
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[damping]]\n",
+     ":3: enable[0][0]: 'damping' is not an opt-in controller (opt-in: "),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[complianc]]\n",
+     ":3: enable[0][0]: 'complianc': unknown controller (did you mean 'compliance'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[], []]\n",
+     ":3: enable[1]: this set of controllers is given twice"),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: []\n", ":3: enable: must not be an empty list"),
+    ("plans: [walk.yaml]\nseeds: 3\noptions: {enable: 1}\n",
+     ":3: options.enable: is set by the sweep's enable:, not an option"),
+    ("plans: [walk.yaml]\nseeds: 3\nenabled: [[]]\n",
+     ":3: enabled: unknown key (did you mean 'enable'?)"),
+])
+def test_a_bad_enable_is_refused_naming_file_line_and_key(here, tmp_path, text, where):
+    write(tmp_path / "walk.yaml", WALK)
+    bad = write(tmp_path / "bad.yaml", text)
+    res = here("sweep", bad, "-o", tmp_path / "out")
+    assert res.returncode == 2, res.stderr
+    assert f"{bad}" in res.stderr and where in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (tmp_path / "out").exists()
