@@ -150,3 +150,52 @@ def test_simulate_enables_the_feed_forward_on_request_only(run, tmp_path):
     bad = run("simulate", plan, "-o", tmp_path / "bad.mcap", "--enable", "damping")
     assert bad.exit_code == 2
     assert "Traceback" not in bad.output
+
+
+def _standing_offsets(fz_left: float, fz_right: float, ticks: int = 60) -> np.ndarray:
+    """(12,) rad: what the feed-forward adds to the leg joints of the robot standing in its
+    first pose (double support, the plan's ZMP between the feet), with the ankle F/T sensors
+    reading ``fz_left`` and ``fz_right`` (N), after its filters have settled."""
+    from types import SimpleNamespace
+
+    from hubowalk.control import Tick
+    from hubowalk.gait import WalkGenerator
+    from hubowalk.sensing import Reading
+
+    plan = Plan(steps=(Step(period=0.8),) * 2)
+    sim = Simulator(plan, MODEL, SimOptions(enable=frozenset({"compliance"})))
+    sim._initial_state()
+    ff = sim.controllers()["compliance"]
+    gen = WalkGenerator(sim.config)
+    gen.push(plan.steps[0])
+    reading = Reading()
+    reading.wrench = {"left": (0.0, 0.0, fz_left, 0.0, 0.0, 0.0),
+                      "right": (0.0, 0.0, fz_right, 0.0, 0.0, 0.0)}
+    reading.touching = {"left": fz_left > 60.0, "right": fz_right > 60.0}
+    tick = Tick(sim.data, reading, SimpleNamespace(holding=False, swing=None),
+                gen.sample(0.0), 0.01)
+    for _ in range(ticks):
+        tick.q = np.zeros(12)
+        ff.update(tick)
+    return tick.q.copy()
+
+
+def test_a_foot_is_compensated_only_for_the_load_it_carries():
+    """Standing, the plan puts half the weight on each foot. A foot whose F/T says it carries
+    15 % of the weight (a sole on a bump's edge, one just landed in a pit) gets the load part
+    of the feed-forward of 15 % over CARRIED of the weight, not of half of it: the joint
+    torques ``J^T F`` are linear in the force, so the load part of each joint's offset (the
+    offset less the one with no load, the links' own weight) scales by that ratio. A foot
+    carrying its planned half in full gets its planned half."""
+    from hubowalk.compliance import CARRIED
+
+    half = 0.5 * WEIGHT
+    full = _standing_offsets(half, half)
+    unloaded = _standing_offsets(0.0, half)        # the left foot in the air: no load part
+    light = _standing_offsets(0.15 * WEIGHT, half)
+    load_full = full[:6] - unloaded[:6]
+    load_light = light[:6] - unloaded[:6]
+    assert np.abs(load_full).max() > 2e-3           # the planned half bends the left leg
+    np.testing.assert_allclose(load_light, load_full * (0.15 / CARRIED) / 0.5, atol=2e-5)
+    # the right foot carries its half either way: its offsets do not depend on the left's
+    np.testing.assert_allclose(light[6:], full[6:], atol=1e-9)

@@ -69,6 +69,12 @@ LIMIT = 0.08
 DYNAMIC = 0.5
 #: the time constant of the offsets' filter (s)
 FILTER = 0.01
+#: the part of the robot's weight a foot must measurably carry (F/T Fz, filtered) to get its
+#: whole planned share; below it the share is capped at ``Fz / (CARRIED m g)`` (measured on
+#: the seeded courses and the shipped plans: benchmarks/README.md, walk_as_planned.py)
+CARRIED = float(__import__("os").environ.get("HUBO_CFF_LATCH", "0.85"))
+#: the time constant of the measured normal force's filter (s)
+LOAD_FILTER = 0.02
 #: each ankle's first channel in the generator's 12
 _ANKLE = {"left": LEFT, "right": RIGHT}
 
@@ -163,6 +169,7 @@ class ComplianceFeedForward:
             self.off[s][:] = 0.0
         self.zmp = (math.nan, math.nan)
         self.active = False
+        self.fz = {s: 0.0 for s in SIDES}
 
     def gravity(self, d, side: Side) -> np.ndarray:
         """(6 + compliance,) N m: the generalised gravity force each leg joint's servo (or
@@ -230,6 +237,16 @@ class ComplianceFeedForward:
         total = sum(share[s] for s in SIDES if touching[s])
         for s in SIDES:
             share[s] = share[s] / total if touching[s] and total > 0.0 else 0.0
+        # ... and no foot is compensated for more than it measurably carries: its share at
+        # most its filtered normal force over CARRIED of the weight (a foot on a bump's edge,
+        # one just landed in a pit, one the body rocks off)
+        wr = tick.reading.wrench
+        fz = self.fz
+        a_f = dt / (LOAD_FILTER + dt)
+        full = CARRIED * self.mass * G
+        for s in SIDES:
+            fz[s] += (max(float(wr[s][2]), 0.0) - fz[s]) * a_f
+            share[s] = min(share[s], fz[s] / full)
         m = self.mass
         loads = self.loads
         gravity = self.gravity
