@@ -13,7 +13,12 @@ the plan's steps, the pelvis sway at mid-swing against the planned sway, travel 
   under 20 N.
 
 Run: python benchmarks/walk_as_planned.py [--disable NAME,...] [--enable NAME,...] [--lift M]
-[PLAN.yaml ...]
+[--unseen] [PLAN.yaml ...]
+
+``--unseen`` walks instead seven plans that are not shipped (:data:`UNSEEN`: forward 120 mm
+steps at 0.6 s, 150 mm at 1.2 s, backward 100 mm at 1.0 s, marking time at 1.1 s with 30 %
+double support, side steps of 60 mm left at 0.9 s and 50 mm right at 1.0 s, 15 deg turns at
+0.7 s), written to a temporary directory.
 
 With ``--courses A-B [--roughness M]`` it counts instead the falls on the seeded courses A..B
 (default roughness 0.01 m) of each plan, with those controllers, side by side with and
@@ -34,6 +39,34 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+
+#: plans not shipped, for ``--unseen`` (name: plan file text; turns in degrees)
+UNSEEN = {
+    "fwd_p06": "defaults: {period: 0.6}\nsteps:\n  - {stride: 0.12, repeat: 10}\n"
+               "  - {stride: 0.0}\n",
+    "fwd_p12": "defaults: {period: 1.2}\nsteps:\n  - {stride: 0.15, repeat: 6}\n"
+               "  - {stride: 0.0}\n",
+    "back_p10": "defaults: {period: 1.0}\nsteps:\n  - {stride: -0.1, repeat: 6}\n"
+                "  - {stride: 0.0}\n",
+    "mark_p11_dsp": "defaults: {period: 1.1, dsp_ratio: 0.3}\nsteps:\n"
+                    "  - {stride: 0.0, repeat: 8}\n",
+    "side_left_p09": "first_swing: left\ndefaults: {period: 0.9}\nsteps:\n"
+                     + "  - {side: 0.06}\n  - {side: 0.0}\n" * 4,
+    "side_right_p10": "first_swing: right\ndefaults: {period: 1.0}\nsteps:\n"
+                      + "  - {side: 0.05}\n  - {side: 0.0}\n" * 3,
+    "turn_p07": "first_swing: left\ndefaults: {period: 0.7}\nsteps:\n"
+                "  - {turn: 15, repeat: 8}\n  - {turn: 0}\n",
+}
+
+
+def unseen_plans() -> list[str]:
+    """:data:`UNSEEN` written as plan files into a temporary directory (their paths)."""
+    import tempfile
+
+    d = Path(tempfile.mkdtemp(prefix="unseen_plans_"))
+    for name, text in UNSEEN.items():
+        (d / f"{name}.yaml").write_text(f"name: {name}\n" + text)
+    return [str(d / f"{name}.yaml") for name in sorted(UNSEEN)]
 
 
 def _unloaded(t: np.ndarray, fz: np.ndarray, weight: float) -> list[tuple[float, float]]:
@@ -146,7 +179,7 @@ def courses(plans: list[str], seeds: range, roughness: float, enable: frozenset[
 
 def main() -> None:
     argv, disable, enable, lift = sys.argv[1:], frozenset(), frozenset(), None
-    seeds, roughness = None, 0.01
+    seeds, roughness, unseen = None, 0.01, False
     while argv and argv[0].startswith("--"):
         opt = argv.pop(0)
         if opt == "--disable":
@@ -160,9 +193,12 @@ def main() -> None:
             roughness = float(argv.pop(0))
         elif opt == "--lift":
             lift = float(argv.pop(0))
+        elif opt == "--unseen":
+            unseen = True
         else:
             sys.exit(f"unknown option {opt}")
-    plans = argv or sorted(str(p) for p in (ROOT / "plans").glob("*.yaml"))
+    plans = argv or (unseen_plans() if unseen else
+                     sorted(str(p) for p in (ROOT / "plans").glob("*.yaml")))
     if seeds is not None:
         courses(plans, seeds, roughness, enable)
         return

@@ -72,7 +72,7 @@ FILTER = 0.01
 #: the part of the robot's weight a foot must measurably carry (F/T Fz, filtered) to get its
 #: whole planned share; below it the share is capped at ``Fz / (CARRIED m g)`` (measured on
 #: the seeded courses and the shipped plans: benchmarks/README.md, walk_as_planned.py)
-CARRIED = float(__import__("os").environ.get("HUBO_CFF_LATCH", "0.85"))
+CARRIED = 0.7
 #: the time constant of the measured normal force's filter (s)
 LOAD_FILTER = 0.02
 #: each ankle's first channel in the generator's 12
