@@ -21,8 +21,18 @@ where the ZMP lies between the planned ankles, ``w_left = clip((p - a_R).(a_L - 
 |a_L - a_R|^2, 0, 1)`` (a lever rule), each foot's share acting at its ankle plus the ZMP's
 offset across the line between the ankles (in single support: at the ZMP). A foot that does
 not touch the ground (its F/T under the contact threshold: over a pit, beside a bump)
-carries nothing whatever the plan says, and the feet that touch carry the whole force. A
-foot's force ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot
+carries nothing whatever the plan says, and the feet that touch carry the whole force. And
+no foot is compensated for more than it measurably carries (the controllers act on the
+measured contact state): with ``F_z,i`` its F/T normal force, low-pass filtered
+(:data:`LOAD_FILTER`), its share is capped::
+
+    w_i <= F_z,i / (CARRIED m g)
+
+so a sole on a bump's edge, a foot just landed in a pit or one the body rocks off is not bent
+for the planned load it does not carry, while a foot carrying :data:`CARRIED` of the weight
+gets its whole planned share (the plan's anticipation of the load, which puts lift-offs and
+touch-downs near the plan, stays; ``CARRIED = 1`` loses it and the Fig. 5 crossing falls on a
+flat floor, as with 0.95; measured, ``benchmarks/README.md``). A foot's force ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot
 stands) loads the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the
 foot), and the links below each joint load it by their weight (the gravity part of
 ``qfrc_bias``, see :meth:`ComplianceFeedForward.gravity`). In statics the servo of joint
@@ -43,8 +53,11 @@ plan's does) and limited to :data:`LIMIT`. The robot is not changed: the servo g
 springs are read from the model (:class:`LegLoads`).
 
 Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
-the lift-offs and touch-downs of the shipped plans from 40-185 ms to 0-70 ms off the plan,
-but on the seeded rough courses the robot falls more often with it (benchmarks/README.md).
+the lift-offs and touch-downs of the shipped plans from 40-220 ms to 0-70 ms off the plan,
+but it has not been shown to keep the robot up as well on the seeded rough courses, and the
+forward walk over a 40 mm pit falls with it (benchmarks/README.md). Its touch-downs are late
+because the body rolls ~0.5 deg toward the stance foot late in the swing, which keeps the
+swing foot ~2 mm high at its planned landing: every landing becomes a 30 ms landing hold.
 """
 
 from __future__ import annotations
