@@ -86,6 +86,24 @@ def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path
         sorted((dis, ena, "1") for dis, ena in by)
 
 
+def test_the_sweep_plot_keeps_the_enabled_sets_apart(tmp_path):
+    """A summary with an ``enabled`` column: its runs with and without the opt-in controller
+    are two series (summed separately), and ``enabled`` is not taken for an option axis."""
+    from hubowalk.sweepplot import read_summary, roughness_series
+
+    cols = "plan,roughness,disabled,enabled,runs,falls,success,success_low,success_high," \
+           "errors,fall_causes\n"
+    rows = ["walk,0.01,none,none,10,3,0.7,0.4,0.9,0,",
+            "walk,0.01,none,compliance,10,1,0.9,0.6,1,0,",
+            "walk,0.02,none,compliance,10,5,0.5,0.2,0.8,0,"]
+    (tmp_path / "summary.csv").write_text(cols + "\n".join(rows) + "\n")
+    table = read_summary(str(tmp_path))
+    assert "enabled" not in table.axes
+    series = roughness_series(table)
+    assert series == {("walk", "none"): [(0.01, 10, 3)],
+                      ("walk", "none, on: compliance"): [(0.01, 10, 1), (0.02, 10, 5)]}
+
+
 def test_a_sweep_without_enable_has_no_enabled_column(tmp_path, here):
     write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml",

@@ -32,7 +32,8 @@ so a sole on a bump's edge, a foot just landed in a pit or one the body rocks of
 for the planned load it does not carry, while a foot carrying :data:`CARRIED` of the weight
 gets its whole planned share (the plan's anticipation of the load, which puts lift-offs and
 touch-downs near the plan, stays; ``CARRIED = 1`` loses it and the Fig. 5 crossing falls on a
-flat floor, as with 0.95; measured, ``benchmarks/README.md``). A foot's force ``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot
+flat floor, as with 0.95; measured, ``benchmarks/README.md``). A foot's force
+``F_i = w_i F`` at its point ``p_i`` (on the sole, carried to where the foot
 stands) loads the leg's joints by ``tau_i = J(p_i)^T F_i`` (MuJoCo's point Jacobian on the
 foot), and the links below each joint load it by their weight (the gravity part of
 ``qfrc_bias``, see :meth:`ComplianceFeedForward.gravity`). In statics the servo of joint

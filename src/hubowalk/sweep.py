@@ -15,7 +15,8 @@ A sweep file (YAML, validated as strictly as a plan: file, line, key, nearest ke
     log: none                       # none | full (each run's MCAP in DIR/runs/)
 
 The runs are the product plans x roughness x disable x enable x options x seeds (a sweep with
-an ``enable:`` key gets an ``enabled`` column after ``disabled``; without one, none). ``DIR/results.csv``
+an ``enable:`` key gets an ``enabled`` column after ``disabled``; without one, none).
+``DIR/results.csv``
 gets one row per run (:data:`KEY_COLUMNS`, one column per option axis, :data:`METRIC_COLUMNS`)
 appended as runs finish, each row written whole with one ``write`` and an ``fsync``: an
 interrupted sweep keeps what finished, and running it again does only the runs still missing
@@ -343,7 +344,8 @@ def _options(ld: _SweepLoader, node: yaml.Node) -> tuple[tuple[str, tuple[float,
         elif key in OPTION_PATHS:
             flat.append((key, knode, vnode))
         elif key in _OWN_KEYS:
-            own = {"disable": "disable:", "enable": "enable:", "seed": "seeds:", "roughness": "roughness:",
+            own = {"disable": "disable:", "enable": "enable:", "seed": "seeds:",
+                   "roughness": "roughness:",
                    "bumps": "the plans' terrain:"}[key]
             raise ld.error(f"is set by the sweep's {own}, not an option", knode, where)
         else:
