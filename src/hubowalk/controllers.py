@@ -47,8 +47,8 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
                "step_placement", "dcm", "compliance")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
-#: plan, but on seeded 10 mm courses the robot falls more often with it
-#: (benchmarks/README.md, walk_as_planned.py)
+#: plan and, capped by the measured load, falls less on seeded 10 mm courses, but the forward
+#: walk over a 40 mm pit falls with it (benchmarks/README.md, walk_as_planned.py)
 OPT_IN = ("compliance",)
 
 
