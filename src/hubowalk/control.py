@@ -28,6 +28,7 @@ from .controllers import (
     LandingGains,
     LandingOrientation,
     TorsoAttitude,
+    TorsoFilter,
     ZmpControl,
     ZmpGains,
 )
@@ -174,23 +175,25 @@ class TorsoAttitudeControl:
     stage: ClassVar[Stage] = "ankle"
 
     def __init__(self, gains: AttitudeGains) -> None:
+        self.torso = TorsoFilter(gains)
         self.ankles = {s: TorsoAttitude(gains) for s in SIDES}
 
     def reset(self) -> None:
+        self.torso.reset()
         for a in self.ankles.values():
             a.reset()
 
     def update(self, tick: Tick) -> None:
-        r = tick.reading
-        roll, pitch = r.roll, r.pitch
+        r, dt, torso = tick.reading, tick.dt, self.torso
         gx, gy, _ = r.gyro
+        torso.update(r.roll, r.pitch, dt, gx, gy)     # once: both ankles read the same
         holding = tick.schedule.holding       # the foot searches the ground: let the body go
         w = r.wrench
         total = max(w["left"][2], 0.0) + max(w["right"][2], 0.0)
         for s in SIDES:
             a = self.ankles[s]
             share = max(w[s][2], 0.0) / total if total > 0.0 else 0.0
-            a.update(roll, pitch, r.touching[s] and not holding, tick.dt, gx, gy, share)
+            a.update(torso, r.touching[s] and not holding, dt, share)
             tick.ankle_roll[s] += a.roll
             tick.ankle_pitch[s] += a.pitch
 

@@ -289,13 +289,11 @@ class AttitudeGains:
     recovery: float = 0.1
 
 
-class TorsoAttitude:
-    """Torso attitude feedback on one ankle (roll and pitch): while the foot carries weight,
-    ``u_m = u + k theta_f + k_d omega_f`` with ``theta_f`` the torso's roll or pitch (the
-    inclination sensor) and ``omega_f`` its rate (the gyro), each through a first-order
-    filter (unfiltered, the gyro's landing impacts make the loaded ankles chatter); the
-    sign turns the ankle so that the floor's reaction rights the torso. The offset scales
-    with the foot's share of the weight and engages or lets go smoothly."""
+class TorsoFilter:
+    """The torso's roll and pitch (the inclination sensor) and their rates (the gyro), each
+    through a first-order filter, ``x_f += a (x - x_f)`` with ``a = dt / (filter + dt)``
+    (unfiltered, the gyro's landing impacts make the loaded ankles chatter). One per run:
+    every ankle's :class:`TorsoAttitude` reads the same filtered signals."""
 
     def __init__(self, gains: AttitudeGains | None = None) -> None:
         self.g = gains or AttitudeGains()
@@ -303,34 +301,55 @@ class TorsoAttitude:
 
     def reset(self) -> None:
         self.f_roll = self.f_pitch = self.w_roll = self.w_pitch = 0.0
-        self.roll = self.pitch = 0.0
-        self.engaged = 1.0
-        self.active = False
-        self._dt = math.nan             # the period the filters' constants are for
+        self._dt = math.nan             # the period the filter's constant is for
 
-    def update(self, torso_roll: float, torso_pitch: float, loaded: bool, dt: float,
-               roll_rate: float = 0.0, pitch_rate: float = 0.0, share: float = 1.0) -> None:
-        """``share``: the part of the robot's weight this foot carries (0..1); the offset
-        scales with it, so that a lightly loaded foot (landing, lifting) is not turned on the
-        ground (it would creep)."""
-        g = self.g
+    def update(self, torso_roll: float, torso_pitch: float, dt: float,
+               roll_rate: float = 0.0, pitch_rate: float = 0.0) -> None:
         if dt != self._dt:              # once per period: the same doubles every tick
+            g = self.g
             self._dt = dt
             self._a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
-            self._k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else math.nan
         a = self._a
         self.f_roll += a * (torso_roll - self.f_roll)
         self.f_pitch += a * (torso_pitch - self.f_pitch)
         self.w_roll += a * (roll_rate - self.w_roll)
         self.w_pitch += a * (pitch_rate - self.w_pitch)
 
+
+class TorsoAttitude:
+    """Torso attitude feedback on one ankle (roll and pitch): while the foot carries weight,
+    ``u_m = u + k theta_f + k_d omega_f`` with ``theta_f`` the torso's roll or pitch (the
+    inclination sensor) and ``omega_f`` its rate (the gyro), each through a first-order
+    filter (:class:`TorsoFilter`); the sign turns the ankle so that the floor's reaction
+    rights the torso. The offset scales with the foot's share of the weight and engages or
+    lets go smoothly."""
+
+    def __init__(self, gains: AttitudeGains | None = None) -> None:
+        self.g = gains or AttitudeGains()
+        self.reset()
+
+    def reset(self) -> None:
+        self.roll = self.pitch = 0.0
+        self.engaged = 1.0
+        self.active = False
+        self._dt = math.nan             # the period the engagement's constant is for
+
+    def update(self, torso: TorsoFilter, loaded: bool, dt: float, share: float = 1.0) -> None:
+        """``torso``: the filtered torso signals, updated for this tick; ``share``: the part
+        of the robot's weight this foot carries (0..1); the offset scales with it, so that a
+        lightly loaded foot (landing, lifting) is not turned on the ground (it would creep)."""
+        g = self.g
+        if dt != self._dt:              # once per period: the same double every tick
+            self._dt = dt
+            self._k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else math.nan
         self.active = loaded
         # engaged while loaded, let go when not, both over ``recovery`` (no kick either way)
         target = 1.0 if loaded else 0.0
         self.engaged = target + (self.engaged - target) * self._k \
             if g.recovery > 0.0 else target
         share = self.engaged * min(max(share, 0.0), 1.0)
-        r = share * (g.roll * dead_band(self.f_roll, g.deadband) + g.roll_rate * self.w_roll)
-        p = share * (g.pitch * dead_band(self.f_pitch, g.deadband) + g.pitch_rate * self.w_pitch)
+        r = share * (g.roll * dead_band(torso.f_roll, g.deadband) + g.roll_rate * torso.w_roll)
+        p = share * (g.pitch * dead_band(torso.f_pitch, g.deadband)
+                     + g.pitch_rate * torso.w_pitch)
         self.roll = min(max(r, -g.limit), g.limit)
         self.pitch = min(max(p, -g.limit), g.limit)
