@@ -152,8 +152,8 @@ class ZmpPelvisControl:
     def update(self, tick: Tick) -> None:
         z = self.zmp
         if tick.schedule.at_rest:
-            d, ref = tick.d, tick.ref
-            la, ra = d.xpos[self.ankle_body["left"]], d.xpos[self.ankle_body["right"]]
+            ref, ankle = tick.ref, tick.reading.ankle
+            la, ra = ankle["left"], ankle["right"]
             yaw = 0.5 * (ref[self.left_yaw] + ref[self.right_yaw])
             want_x = 0.5 * (la[0] + ra[0]) + self.forward * math.cos(yaw)
             want_y = 0.5 * (la[1] + ra[1]) + self.forward * math.sin(yaw)
@@ -201,26 +201,8 @@ class TorsoAttitudeControl:
 _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
 
 
-class _AnkleRows:
-    """Each ankle body's ``xpos`` row (3,), a view bound once per MuJoCo data (as the sensors
-    bind theirs): no view is made per tick."""
-
-    __slots__ = ("ankle_body", "d", "rows")
-
-    def __init__(self, ankle_body: dict[Side, int]) -> None:
-        self.ankle_body = ankle_body
-        self.d = None
-        self.rows: dict[Side, np.ndarray] = {}
-
-    def of(self, d) -> dict[Side, np.ndarray]:
-        if d is not self.d:
-            self.rows = {s: d.xpos[b] for s, b in self.ankle_body.items()}
-            self.d = d
-        return self.rows
-
-
-def _measure_dcm(tick: Tick, error: DcmError, ankles: _AnkleRows, pelvis: int,
-                 ref: list[float], foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
+def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
+                 foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
     """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
     against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
     less the loaded feet's measured ankles against their references (with ``foot_offset``),
@@ -229,22 +211,21 @@ def _measure_dcm(tick: Tick, error: DcmError, ankles: _AnkleRows, pelvis: int,
 
     Python floats throughout (``tolist``): the same IEEE doubles as numpy's scalars, without
     their per-operation cost."""
-    r, d = tick.reading, tick.d
-    w, touching = r.wrench, r.touching
+    r = tick.reading
+    w, touching, ankle = r.wrench, r.touching, r.ankle
     ax = ay = tot = 0.0
-    rows = ankles.of(d)
     for s in SIDES:
         fz = w[s][2]
         if touching[s] and fz > 0.0:
             c = ANKLE_CHANNEL[s]
-            p0, p1, _ = rows[s].tolist()
+            p0, p1, _ = ankle[s]
             fo = foot_offset[s]
             ax += fz * (p0 - ref[c] - fo[0])
             ay += fz * (p1 - ref[c + 1] - fo[1])
             tot += fz
     if tot > 0.0:
         pel = r.pelvis
-        v0, v1 = d.qvel[:2].tolist()
+        v0, v1, _ = r.velocity
         px = ref[pelvis] + tick.pelvis_dx + pelvis_offset[0]
         py = ref[pelvis + 1] + tick.pelvis_dy + pelvis_offset[1]
         error.measure(pel[0] - px - ax / tot, pel[1] - py - ay / tot, v0, v1, px, py, tick.dt)
@@ -267,7 +248,6 @@ class StepPlacementControl:
                  pelvis: int) -> None:
         self.place = StepPlacement(gains, height)
         self.ankle_body = ankle_body
-        self.ankles = _AnkleRows(ankle_body)
         self.pelvis = pelvis
 
     def reset(self) -> None:
@@ -277,7 +257,7 @@ class StepPlacementControl:
         r, sch, ref, pl = tick.reading, tick.schedule, tick.ref, self.place
         rl = ref.tolist()                       # (12,) Python floats: see _measure_dcm
         off, sh, dt = pl.offset, pl.shift, tick.dt
-        tot = _measure_dcm(tick, pl.error, self.ankles, self.pelvis, rl, off, sh)
+        tot = _measure_dcm(tick, pl.error, self.pelvis, rl, off, sh)
         if tot > 0.0:
             fl = r.wrench["left"][2]
             pl.follow(fl / tot if r.touching["left"] and fl > 0.0 else 0.0, dt)
@@ -316,7 +296,6 @@ class DcmPelvisControl:
                  pelvis: int) -> None:
         self.dcm = DcmFeedback(gains, height)
         self.ankle_body = ankle_body
-        self.ankles = _AnkleRows(ankle_body)
         self.pelvis = pelvis
 
     def reset(self) -> None:
@@ -324,7 +303,7 @@ class DcmPelvisControl:
 
     def update(self, tick: Tick) -> None:
         c = self.dcm
-        _measure_dcm(tick, c.error, self.ankles, self.pelvis, tick.ref.tolist())
+        _measure_dcm(tick, c.error, self.pelvis, tick.ref.tolist())
         c.update(not tick.schedule.at_rest, tick.dt)
         tick.pelvis_dx += c.dx
         tick.pelvis_dy += c.dy

@@ -103,19 +103,15 @@ class Recorder:
         self.log = SimLog()
         self.log.allocate(cap, {k: widths[k] for k in keys}, joined=SUMMARY)
         self.sim = sim
-        self.ankle_left, self.ankle_right = (sim.sensors.ankle_body[s] for s in ("left", "right"))
         self.gyro, self.accel = sim.sensors.gyro, sim.sensors.accel
         self.damping = controllers["damping"].ankles
         self.landing = controllers["landing_orientation"].ankles
         self.zmp = controllers["zmp"].zmp
         self.tilt = 0.0
-        self._d = None                  # the MjData whose views are kept
 
     def record(self, d, reading, schedule, ref) -> float:
         """Append the row of this control period (``ref``: the 12 references, a sequence);
         returns the torso tilt (rad)."""
-        if d is not self._d:            # views of the ankles' positions (3,) each
-            self._d, self._al, self._ar = d, d.xpos[self.ankle_left], d.xpos[self.ankle_right]
         log = self.log
         r = log.row()
         self.tilt = tilt = reading.tilt
@@ -129,7 +125,7 @@ class Recorder:
         w = reading.wrench
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
         log.block[r] = (d.time, schedule.t_sched, x, y, z, *att, tilt,
-                        *self._al.tolist(), *self._ar.tolist(),
+                        *reading.ankle["left"], *reading.ankle["right"],
                         *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
                         0 if swing is None else (1 if swing == "right" else 2))
         if not self.full:

@@ -41,11 +41,13 @@ class Reading:
     ``(fx, fy, fz, tx, ty, tz)`` in N and N m; ``touching[side]``: its normal force is over
     the contact threshold; ``zmp_x``, ``zmp_y``: the measured ZMP (world, m; NaN when no foot
     carries load). The torso (the root body): ``roll``, ``pitch``, ``yaw`` and ``tilt`` (rad,
-    the inclination sensor), ``gyro`` (rad/s, body frame), and its position ``pelvis``
-    (x, y, z in m)."""
+    the inclination sensor), ``gyro`` (rad/s, body frame), its position ``pelvis``
+    (x, y, z in m) and linear velocity ``velocity`` (x, y, z in m/s, world). ``ankle[side]``:
+    each ankle point's position (x, y, z in m, world), read once here for every controller
+    and the recorder."""
 
     __slots__ = ("wrench", "touching", "zmp_x", "zmp_y", "roll", "pitch", "yaw", "tilt",
-                 "gyro", "pelvis")
+                 "gyro", "pelvis", "velocity", "ankle")
 
     def __init__(self) -> None:
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -56,6 +58,8 @@ class Reading:
         self.roll = self.pitch = self.yaw = self.tilt = 0.0
         self.gyro: list[float] = [0.0, 0.0, 0.0]
         self.pelvis: list[float] = [0.0, 0.0, 0.0]
+        self.velocity: list[float] = [0.0, 0.0, 0.0]
+        self.ankle: dict[str, list[float]] = {s: [0.0, 0.0, 0.0] for s in SIDES}
 
 
 class Sensors:
@@ -106,7 +110,9 @@ class Sensors:
         """Keep views of ``d``'s arrays: they share its memory for as long as it lives, and
         taking them anew costs more than the reading itself."""
         self._d = d
-        self._sd, self._base = d.sensordata, d.qpos[:7]
+        self._sd, self._base, self._vel = d.sensordata, d.qpos[:7], d.qvel[:3]
+        # each ankle body's position (3,), a view
+        self._ankles = tuple((s, d.xpos[self.ankle_body[s]]) for s in SIDES)
         # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
         # position (3,) (views), the sensor's depth above the sole
         self._bound = tuple((s, a, b, d.site_xmat[sid], d.site_xpos[sid], dd)
@@ -142,6 +148,10 @@ class Sensors:
             r.zmp_x = r.zmp_y = math.nan
         q = self._base.tolist()
         r.pelvis = q[:3]
+        r.velocity = self._vel.tolist()
+        ankle = r.ankle
+        for s, row in self._ankles:
+            ankle[s] = row.tolist()
         r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
         r.tilt = quat_tilt(q[4], q[5])
         g = self.gyro
