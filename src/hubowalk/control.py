@@ -46,14 +46,16 @@ class Tick:
 
     Read: ``d`` (the MuJoCo data), ``reading`` (:class:`~hubowalk.sensing.Reading`),
     ``schedule`` (:class:`~hubowalk.landing.LandingScheduler`: support legs, at rest),
-    ``ref`` (12,) the generator's references with the ground offsets, ``dt`` (s).
+    ``ref`` (12,) the generator's references with the ground offsets, and ``r`` the same 12
+    values as Python floats (a list: the arithmetic is done on them), ``dt`` (s). A
+    controller that moves a reference (``writes_ref``) writes it into both.
     Written: ``pelvis_dx``, ``pelvis_dy`` (m); ``ankle_roll[side]``, ``ankle_pitch[side]``
     (rad), cleared at the start of the stage that writes them; in the ankle stage ``q``
     (12,) the leg joints' references (left leg, then right, in the order of
     :data:`~hubowalk.model.LEG_JOINTS`), the inverse kinematics' until a controller adds to
     them (the feed-forward controllers, which run first)."""
 
-    __slots__ = ("d", "reading", "schedule", "ref", "dt", "pelvis_dx", "pelvis_dy",
+    __slots__ = ("d", "reading", "schedule", "ref", "r", "dt", "pelvis_dx", "pelvis_dy",
                  "ankle_roll", "ankle_pitch", "q")
 
     def __init__(self, d, reading: Reading, schedule: LandingScheduler, ref, dt: float) -> None:
@@ -61,6 +63,7 @@ class Tick:
         self.reading = reading
         self.schedule = schedule
         self.ref = ref
+        self.r: list[float] = ref.tolist()
         self.dt = dt
         self.pelvis_dx = self.pelvis_dy = 0.0
         self.ankle_roll = {s: 0.0 for s in SIDES}
@@ -206,7 +209,7 @@ def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
     """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
     against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
     less the loaded feet's measured ankles against their references (with ``foot_offset``),
-    weighted by their normal force. ``ref``: ``tick.ref`` as Python floats (12,). Returns
+    weighted by their normal force. ``ref``: ``tick.r``, the references as Python floats (12,). Returns
     that total force (N; 0: no foot loaded, nothing measured).
 
     Python floats throughout (``tolist``): the same IEEE doubles as numpy's scalars, without
@@ -241,7 +244,7 @@ class StepPlacementControl:
 
     name: ClassVar[str] = "step_placement"
     stage: ClassVar[Stage] = "pelvis"
-    #: it moves the swing ankle's reference (``tick.ref``), which the loop then reads back
+    #: it moves the swing ankle's reference (``tick.ref`` and ``tick.r``)
     writes_ref: ClassVar[bool] = True
 
     def __init__(self, gains: PlacementGains, ankle_body: dict[Side, int], height: float,
@@ -254,8 +257,7 @@ class StepPlacementControl:
         self.place.reset()
 
     def update(self, tick: Tick) -> None:
-        r, sch, ref, pl = tick.reading, tick.schedule, tick.ref, self.place
-        rl = ref.tolist()                       # (12,) Python floats: see _measure_dcm
+        r, sch, ref, rl, pl = tick.reading, tick.schedule, tick.ref, tick.r, self.place
         off, sh, dt = pl.offset, pl.shift, tick.dt
         tot = _measure_dcm(tick, pl.error, self.pelvis, rl, off, sh)
         if tot > 0.0:
@@ -278,8 +280,8 @@ class StepPlacementControl:
             pl.update(s, flying, u if swing == s else 0.0, rl[c + 3], dt)
             active |= flying
             o = off[s]
-            ref[c] = rl[c] + o[0]
-            ref[c + 1] = rl[c + 1] + o[1]
+            ref[c] = rl[c] = rl[c] + o[0]
+            ref[c + 1] = rl[c + 1] = rl[c + 1] + o[1]
         pl.active = active
 
 
@@ -303,7 +305,7 @@ class DcmPelvisControl:
 
     def update(self, tick: Tick) -> None:
         c = self.dcm
-        _measure_dcm(tick, c.error, self.pelvis, tick.ref.tolist())
+        _measure_dcm(tick, c.error, self.pelvis, tick.r)
         c.update(not tick.schedule.at_rest, tick.dt)
         tick.pelvis_dx += c.dx
         tick.pelvis_dy += c.dy

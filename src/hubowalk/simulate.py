@@ -315,7 +315,6 @@ class Simulator:
         q_add = (np.zeros(12) if any(getattr(c, "adds_q", False) for c in ankle_stage)
                  else None)
         tick.q = q_add
-        reads_ref_back = any(getattr(c, "writes_ref", False) for c in pelvis_stage)
         Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -342,13 +341,13 @@ class Simulator:
         try:
             while True:
                 sensors.read(d, reading)
-                r = schedule.update(d, reading, ref)     # ref (12,), and as Python floats
+                # ref (12,), and the same as Python floats (which a controller that moves a
+                # reference writes too)
+                tick.r = r = schedule.update(d, reading, ref)
                 # pelvis stage, inverse kinematics, ankle stage
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
-                if reads_ref_back:
-                    r = ref.tolist()            # a pelvis-stage controller moved a foot
                 yaw = r[PELVIS + 3]
                 c_, s_ = cos(yaw), sin(yaw)
                 Rz[0][0], Rz[0][1], Rz[1][0], Rz[1][1] = c_, -s_, s_, c_
