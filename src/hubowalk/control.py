@@ -89,19 +89,20 @@ class DampingControl:
 
     def __init__(self, gains: DampingGains) -> None:
         self.ankles = {s: Damping(gains) for s in SIDES}
+        self._ankles = tuple(self.ankles.items())       # (side, ankle), in SIDES order
 
     def reset(self) -> None:
         for a in self.ankles.values():
             a.reset()
 
     def update(self, tick: Tick) -> None:
-        r, sch = tick.reading, tick.schedule
-        for s in SIDES:
-            a = self.ankles[s]
-            _, _, _, tx, ty, _ = r.wrench[s]
-            a.update(tx, ty, sch.support(s) and r.touching[s], tick.dt)
-            tick.ankle_roll[s] += a.roll
-            tick.ankle_pitch[s] += a.pitch
+        r, sch, dt = tick.reading, tick.schedule, tick.dt
+        w, touching, roll, pitch = r.wrench, r.touching, tick.ankle_roll, tick.ankle_pitch
+        for s, a in self._ankles:
+            _, _, _, tx, ty, _ = w[s]
+            a.update(tx, ty, sch.support(s) and touching[s], dt)
+            roll[s] += a.roll
+            pitch[s] += a.pitch
 
 
 class LandingOrientationControl:
@@ -113,6 +114,7 @@ class LandingOrientationControl:
 
     def __init__(self, gains: LandingGains) -> None:
         self.ankles = {s: LandingOrientation(gains) for s in SIDES}
+        self._ankles = tuple(self.ankles.items())       # (side, ankle), in SIDES order
         self.was_touching = {s: True for s in SIDES}
 
     def reset(self) -> None:
@@ -121,17 +123,17 @@ class LandingOrientationControl:
         self.was_touching = {s: True for s in SIDES}
 
     def update(self, tick: Tick) -> None:
-        r, sch = tick.reading, tick.schedule
-        for s in SIDES:
-            a = self.ankles[s]
+        r, sch, dt, was = tick.reading, tick.schedule, tick.dt, self.was_touching
+        w, roll, pitch = r.wrench, tick.ankle_roll, tick.ankle_pitch
+        for s, a in self._ankles:
             touching = r.touching[s]
-            if touching and not self.was_touching[s]:
+            if touching and not was[s]:
                 a.touch_down()
-            self.was_touching[s] = touching
-            _, _, _, tx, ty, _ = r.wrench[s]
-            a.update(tx, ty, sch.support(s) and touching, tick.dt)
-            tick.ankle_roll[s] += a.roll
-            tick.ankle_pitch[s] += a.pitch
+            was[s] = touching
+            _, _, _, tx, ty, _ = w[s]
+            a.update(tx, ty, sch.support(s) and touching, dt)
+            roll[s] += a.roll
+            pitch[s] += a.pitch
 
 
 class ZmpPelvisControl:
@@ -180,6 +182,7 @@ class TorsoAttitudeControl:
     def __init__(self, gains: AttitudeGains) -> None:
         self.torso = TorsoFilter(gains)
         self.ankles = {s: TorsoAttitude(gains) for s in SIDES}
+        self._ankles = tuple(self.ankles.items())       # (side, ankle), in SIDES order
 
     def reset(self) -> None:
         self.torso.reset()
@@ -191,14 +194,13 @@ class TorsoAttitudeControl:
         gx, gy, _ = r.gyro
         torso.update(r.roll, r.pitch, dt, gx, gy)     # once: both ankles read the same
         holding = tick.schedule.holding       # the foot searches the ground: let the body go
-        w = r.wrench
+        w, touching, roll, pitch = r.wrench, r.touching, tick.ankle_roll, tick.ankle_pitch
         total = max(w["left"][2], 0.0) + max(w["right"][2], 0.0)
-        for s in SIDES:
-            a = self.ankles[s]
+        for s, a in self._ankles:
             share = max(w[s][2], 0.0) / total if total > 0.0 else 0.0
-            a.update(torso, r.touching[s] and not holding, dt, share)
-            tick.ankle_roll[s] += a.roll
-            tick.ankle_pitch[s] += a.pitch
+            a.update(torso, touching[s] and not holding, dt, share)
+            roll[s] += a.roll
+            pitch[s] += a.pitch
 
 
 _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}

@@ -304,10 +304,17 @@ class Simulator:
         tick = Tick(d, reading, schedule, ref, dt)
         # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
         q_l, q_r = [0.0] * 6, [0.0] * 6
-        legs_ik = (("left", LEFT, q_l), ("right", RIGHT, q_r))
-        # the 12 commands (left leg, then right) in the actuators' order
-        act_order = operator.itemgetter(*[(0 if s == "left" else 6) + k
-                                          for s, k in self.act_map])
+        # each leg's geometry, the indices of its ankle's x, y, z, yaw in the references,
+        # its commands
+        legs_ik = tuple((self.legs[s], b, b + 1, b + 2, b + 3, q)
+                        for s, b, q in (("left", LEFT, q_l), ("right", RIGHT, q_r)))
+        i_x, i_y, i_z, i_yaw = PELVIS, PELVIS + 1, PELVIS + 2, PELVIS + 3
+        z_row = (0.0, 0.0, 1.0)         # the last row of a rotation about Z
+        # the 12 commands (left leg, then right) in the actuators' order: the right leg's
+        # then the left's (KHR-3), or any order
+        order = [(0 if s == "left" else 6) + k for s, k in self.act_map]
+        right_left = order == list(range(6, 12)) + list(range(6))
+        act_order = operator.itemgetter(*order)
         ankle_roll, ankle_pitch = tick.ankle_roll, tick.ankle_pitch
         sensors, cos, sin = self.sensors, math.cos, math.sin
         # what a controller adds to any leg joint (compliance), (12,) left leg then right,
@@ -315,10 +322,7 @@ class Simulator:
         q_add = (np.zeros(12) if any(getattr(c, "adds_q", False) for c in ankle_stage)
                  else None)
         tick.q = q_add
-        Rz = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-        Ra = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-        p_pel, p_ank = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        ctrl, legs = d.ctrl, self.legs
+        ctrl = d.ctrl
         end_extra = opt.settle
         fell = interrupted = False
         complete = steps_done = 0
@@ -348,18 +352,16 @@ class Simulator:
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
-                yaw = r[PELVIS + 3]
+                # the pelvis and each ankle: its position, its rotation Rz(yaw)
+                yaw = r[i_yaw]
                 c_, s_ = cos(yaw), sin(yaw)
-                Rz[0][0], Rz[0][1], Rz[1][0], Rz[1][1] = c_, -s_, s_, c_
-                p_pel[0] = r[PELVIS] + tick.pelvis_dx
-                p_pel[1] = r[PELVIS + 1] + tick.pelvis_dy
-                p_pel[2] = r[PELVIS + 2]
-                for s, base, q_s in legs_ik:
-                    ya = r[base + 3]
+                Rz = ((c_, -s_, 0.0), (s_, c_, 0.0), z_row)
+                p_pel = (r[i_x] + tick.pelvis_dx, r[i_y] + tick.pelvis_dy, r[i_z])
+                for leg, a_x, a_y, a_z, a_yaw, q_s in legs_ik:
+                    ya = r[a_yaw]
                     ca, sa = cos(ya), sin(ya)
-                    Ra[0][0], Ra[0][1], Ra[1][0], Ra[1][1] = ca, -sa, sa, ca
-                    p_ank[0], p_ank[1], p_ank[2] = r[base], r[base + 1], r[base + 2]
-                    leg_ik_tick(legs[s], p_pel, Rz, p_ank, Ra, q_s)
+                    leg_ik_tick(leg, p_pel, Rz, (r[a_x], r[a_y], r[a_z]),
+                                ((ca, -sa, 0.0), (sa, ca, 0.0), z_row), q_s)
                 ankle_roll["left"] = ankle_pitch["left"] = 0.0
                 ankle_roll["right"] = ankle_pitch["right"] = 0.0
                 if q_add is not None:
@@ -375,7 +377,7 @@ class Simulator:
                 q_l[4] += ankle_pitch["left"]
                 q_r[5] += ankle_roll["right"]
                 q_r[4] += ankle_pitch["right"]
-                ctrl[:] = act_order(q_l + q_r)
+                ctrl[:] = q_r + q_l if right_left else act_order(q_l + q_r)
 
                 tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
