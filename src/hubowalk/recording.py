@@ -108,24 +108,26 @@ class Recorder:
         self.landing = controllers["landing_orientation"].ankles
         self.zmp = controllers["zmp"].zmp
         self.tilt = 0.0
+        self._no_att = (math.nan, math.nan, math.nan)   # the summary needs no attitude
 
     def record(self, d, reading, schedule, ref) -> float:
         """Append the row of this control period (``ref``: the 12 references, a sequence);
         returns the torso tilt (rad)."""
         log = self.log
-        r = log.row()
+        r = log.n
+        if r < log.cap:                 # SimLog.row without the call (it grows the arrays)
+            log.n = r + 1
+        else:
+            r = log.row()
         self.tilt = tilt = reading.tilt
         swing = schedule.swing
-        nan = math.nan
         x, y, z = reading.pelvis
-        if self.full:
-            att = (reading.roll, reading.pitch, reading.yaw)
-        else:
-            att = (nan, nan, nan)       # the summary needs no attitude but the tilt
-        w = reading.wrench
+        att = (reading.roll, reading.pitch, reading.yaw) if self.full else self._no_att
+        w, ankle = reading.wrench, reading.ankle
+        nan = math.nan
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
         log.block[r] = (d.time, schedule.t_sched, x, y, z, *att, tilt,
-                        *reading.ankle["left"], *reading.ankle["right"],
+                        *ankle["left"], *ankle["right"],
                         *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
                         0 if swing is None else (1 if swing == "right" else 2))
         if not self.full:
