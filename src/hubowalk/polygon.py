@@ -28,6 +28,15 @@ def hull_margin(points: np.ndarray, clouds: np.ndarray,
     rel = clouds[:, None, :, :] - a[:, :, None, :]             # (S, E, K, 2)
     cross = e[..., None, 0] * rel[..., 1] - e[..., None, 1] * rel[..., 0]   # (S, E, K)
     edge = (length > EPS) & np.all(cross >= -EPS * np.maximum(length, 1.0)[..., None], axis=2)
+    # only the pairs that are edges of some hull matter: each cloud's edges first, as many
+    # columns as the most edges any cloud has (E' <= E; the rest masked as before)
+    m = max(int(edge.sum(axis=1).max(initial=0)), 1)
+    if m < edge.shape[1]:
+        first = np.argsort(~edge, axis=1, kind="stable")[:, :m]               # (S, E')
+        a = np.take_along_axis(a, first[..., None], axis=1)
+        e = np.take_along_axis(e, first[..., None], axis=1)
+        length = np.take_along_axis(length, first, axis=1)
+        edge = np.take_along_axis(edge, first, axis=1)
     if which is not None:
         a, e, length, edge = a[which], e[which], length[which], edge[which]   # (N, E, ...)
     rp = points[:, None, :] - a                                # (N, E, 2)
