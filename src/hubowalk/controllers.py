@@ -292,8 +292,9 @@ class AttitudeGains:
 class TorsoFilter:
     """The torso's roll and pitch (the inclination sensor) and their rates (the gyro), each
     through a first-order filter, ``x_f += a (x - x_f)`` with ``a = dt / (filter + dt)``
-    (unfiltered, the gyro's landing impacts make the loaded ankles chatter). One per run:
-    every ankle's :class:`TorsoAttitude` reads the same filtered signals."""
+    (unfiltered, the gyro's landing impacts make the loaded ankles chatter), and the offset
+    they ask of a foot that carries all the weight, ``u = k theta_f + k_d omega_f`` (beyond
+    the dead band). One per run: every ankle's :class:`TorsoAttitude` reads the same."""
 
     def __init__(self, gains: AttitudeGains | None = None) -> None:
         self.g = gains or AttitudeGains()
@@ -301,6 +302,7 @@ class TorsoFilter:
 
     def reset(self) -> None:
         self.f_roll = self.f_pitch = self.w_roll = self.w_pitch = 0.0
+        self.u_roll = self.u_pitch = 0.0
         self._dt = math.nan             # the period the filter's constant is for
 
     def update(self, torso_roll: float, torso_pitch: float, dt: float,
@@ -314,6 +316,10 @@ class TorsoFilter:
         self.f_pitch += a * (torso_pitch - self.f_pitch)
         self.w_roll += a * (roll_rate - self.w_roll)
         self.w_pitch += a * (pitch_rate - self.w_pitch)
+        g = self.g
+        self.u_roll = g.roll * dead_band(self.f_roll, g.deadband) + g.roll_rate * self.w_roll
+        self.u_pitch = g.pitch * dead_band(self.f_pitch, g.deadband) \
+            + g.pitch_rate * self.w_pitch
 
 
 class TorsoAttitude:
@@ -348,8 +354,6 @@ class TorsoAttitude:
         self.engaged = target + (self.engaged - target) * self._k \
             if g.recovery > 0.0 else target
         share = self.engaged * min(max(share, 0.0), 1.0)
-        r = share * (g.roll * dead_band(torso.f_roll, g.deadband) + g.roll_rate * torso.w_roll)
-        p = share * (g.pitch * dead_band(torso.f_pitch, g.deadband)
-                     + g.pitch_rate * torso.w_pitch)
-        self.roll = min(max(r, -g.limit), g.limit)
-        self.pitch = min(max(p, -g.limit), g.limit)
+        lim = g.limit
+        self.roll = min(max(share * torso.u_roll, -lim), lim)
+        self.pitch = min(max(share * torso.u_pitch, -lim), lim)
