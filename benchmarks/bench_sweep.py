@@ -7,7 +7,9 @@
 2. starting a worker process and loading the model in it (spawn, imports, the MJCF, the
    first scene), as a share of one forward-walk run (aim: at most 5 %);
 3. the throughput of a real sweep of forward walks on 2 local worker processes against 1
-   worker process (aim: at least 1.8x on 2 cores).
+   worker process (aim: at least 1.8x on 2 cores);
+4. where the CPU time of a ``log: none`` run goes, stage by stage (thread CPU time of each
+   stage's calls, timed by wrappers: what they cost is printed too).
 
 Run: python benchmarks/bench_sweep.py [--runs N]   (N forward walks per sweep, default 8)
 """
@@ -69,6 +71,88 @@ def bare_cost(plan, model, sim_time: float) -> tuple[float, float]:
     t0, c0 = time.perf_counter(), time.process_time()
     mujoco.mj_step(m, d, n)
     return time.perf_counter() - t0, time.process_time() - c0
+
+
+STAGES = (("sensing", "hubowalk.sensing", "Sensors", "read"),
+          ("scheduler", "hubowalk.landing", "LandingScheduler", "update"),
+          ("  of which the generator's sample", "hubowalk.gait", "WalkGenerator", "sample"),
+          ("scheduler clock", "hubowalk.landing", "LandingScheduler", "advance"),
+          ("step placement", "hubowalk.control", "StepPlacementControl", "update"),
+          ("DCM feedback", "hubowalk.control", "DcmPelvisControl", "update"),
+          ("ZMP", "hubowalk.control", "ZmpPelvisControl", "update"),
+          ("leg IK (both legs)", "hubowalk.simulate", None, "leg_ik_tick"),
+          ("damping", "hubowalk.control", "DampingControl", "update"),
+          ("landing orientation", "hubowalk.control", "LandingOrientationControl", "update"),
+          ("torso attitude", "hubowalk.control", "TorsoAttitudeControl", "update"),
+          ("recording", "hubowalk.recording", "Recorder", "record"),
+          ("falls", "hubowalk.falls", "FallDetector", "check"),
+          ("measured margins (at the end)", "hubowalk.recording", "MarginMeter", "update"))
+
+
+def stages(plan, model, repeat: int) -> tuple[dict[str, float], float, float, float, int]:
+    """CPU time (thread clock) of each of :data:`STAGES` in one ``log: none`` forward walk,
+    least of ``repeat`` runs, in us a control tick; and the physics (``mj_step``), the whole
+    run, a wrapper's own cost (us a call) and the ticks. The wrappers are removed after."""
+    import importlib
+
+    tn = time.thread_time_ns
+    acc: dict[str, int] = {}
+    undo = []
+
+    def wrap(label: str, owner, name: str) -> None:
+        f = getattr(owner, name)
+
+        def timed(*a, **k):
+            t = tn()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[label] += tn() - t
+
+        setattr(owner, name, timed)
+        undo.append((owner, name, f))
+
+    for label, mod, cls, name in STAGES:
+        m = importlib.import_module(mod)
+        wrap(label, getattr(m, cls) if cls else m, name)
+
+    class Physics:                  # mujoco, with mj_step timed
+        t = 0
+
+        def __getattr__(self, k):
+            return getattr(mujoco, k)
+
+        def mj_step(self, m, d, n=1):
+            t = tn()
+            mujoco.mj_step(m, d, n)
+            Physics.t += tn() - t
+
+    runs = []
+    try:
+        for i in range(repeat + 1):             # the first one warms up
+            sim = Simulator(plan, model, SimOptions(seed=SEED, roughness=ROUGHNESS))
+            sim.mujoco = Physics()
+            acc.update({label: 0 for label, *_ in STAGES})
+            Physics.t = 0
+            t0 = tn()
+            res = sim.run(log="none")
+            total = tn() - t0
+            ticks = res.log.n
+            now = {k: v / ticks / 1e3 for k, v in acc.items()}
+            now["physics"], now["run"] = Physics.t / ticks / 1e3, total / ticks / 1e3
+            if i:
+                runs.append(now)
+        holder = type("Holder", (), {"f": staticmethod(lambda: None)})
+        wrap("empty", holder, "f")
+        acc["empty"] = 0
+        for _ in range(10_000):
+            holder.f()
+        empty = acc.pop("empty") / 10_000 / 1e3
+    finally:
+        for owner, name, f in reversed(undo):
+            setattr(owner, name, f)
+    best = min(runs, key=lambda x: x["run"])
+    return best, best.pop("physics"), best.pop("run"), empty, ticks
 
 
 def _cpu() -> float:
@@ -180,6 +264,16 @@ def main() -> None:
     print(f"   control, pure Python on 2 processes / 1, before and after each pair: "
           f"{', '.join(f'{x:.2f}x' for x in control)} (2.0x: two free cores)")
     print(f"   load average during the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    per, physics, run, empty, ticks = stages(plan, model, args.repeat)
+    print(f"4. where a log: none forward walk's CPU goes (thread CPU time, the run with the "
+          f"least total of {args.repeat}), us a control tick ({ticks} ticks):")
+    print(f"   the whole run {run:.1f}: physics (mj_step) {physics:.1f}, the rest "
+          f"{run - physics:.1f} (1.2x allows {0.2 * physics:.1f})")
+    for label, v in per.items():
+        print(f"   {label:34s} {v:6.1f}")
+    inner = sum(v for k, v in per.items() if not k.startswith(" "))
+    print(f"   {'the rest (the loop, the start pose)':34s} {run - physics - inner:6.1f}"
+          f"   (each timed call costs about {empty:.2f} us more, included above)")
     sys.stdout.flush()
 
 

@@ -211,8 +211,8 @@ def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
     """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
     against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
     less the loaded feet's measured ankles against their references (with ``foot_offset``),
-    weighted by their normal force. ``ref``: ``tick.r``, the references as Python floats (12,). Returns
-    that total force (N; 0: no foot loaded, nothing measured).
+    weighted by their normal force. ``ref``: ``tick.r``, the references as Python floats
+    (12,). Returns that total force (N; 0: no foot loaded, nothing measured).
 
     Python floats throughout (``tolist``): the same IEEE doubles as numpy's scalars, without
     their per-operation cost."""
