@@ -254,6 +254,8 @@ class StepPlacementControl:
         self.place = StepPlacement(gains, height)
         self.ankle_body = ankle_body
         self.pelvis = pelvis
+        #: (side, its ankle's first channel in the references), in SIDES order
+        self._channels = tuple((s, ANKLE_CHANNEL[s]) for s in SIDES)
 
     def reset(self) -> None:
         self.place.reset()
@@ -275,10 +277,9 @@ class StepPlacementControl:
             u = (sch.t_sched - rec.t1) / (rec.t2 - rec.t1)
         lifted, landed, early, touching = sch.lifted, sch.landed, sch.early, r.touching
         active = False
-        for s in SIDES:
+        for s, c in self._channels:
             flying = walking and swing == s and lifted[s] == k and \
                 landed[s] != k and early[s] is None and not touching[s]
-            c = ANKLE_CHANNEL[s]
             pl.update(s, flying, u if swing == s else 0.0, rl[c + 3], dt)
             active |= flying
             o = off[s]

@@ -126,7 +126,7 @@ class Recorder:
         w, ankle = reading.wrench, reading.ankle
         nan = math.nan
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
-        log.block[r] = (d.time, schedule.t_sched, x, y, z, *att, tilt,
+        log.block[r] = (reading.time, schedule.t_sched, x, y, z, *att, tilt,
                         *ankle["left"], *ankle["right"],
                         *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
                         0 if swing is None else (1 if swing == "right" else 2))

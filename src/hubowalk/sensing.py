@@ -44,13 +44,14 @@ class Reading:
     the inclination sensor), ``gyro`` (rad/s, body frame), its position ``pelvis``
     (x, y, z in m) and linear velocity ``velocity`` (x, y, z in m/s, world). ``ankle[side]``:
     each ankle point's position (x, y, z in m, world), read once here for every controller
-    and the recorder."""
+    and the recorder; ``time``: the simulation time of the reading (s)."""
 
-    __slots__ = ("wrench", "touching", "zmp_x", "zmp_y", "roll", "pitch", "yaw", "tilt",
-                 "gyro", "pelvis", "velocity", "ankle")
+    __slots__ = ("time", "wrench", "touching", "zmp_x", "zmp_y", "roll", "pitch", "yaw",
+                 "tilt", "gyro", "pelvis", "velocity", "ankle")
 
     def __init__(self) -> None:
         zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.time = 0.0
         self.wrench: dict[str, tuple[float, float, float, float, float, float]] = {
             s: zero for s in SIDES}
         self.touching: dict[str, bool] = {s: True for s in SIDES}
@@ -122,6 +123,7 @@ class Sensors:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
         if d is not self._d:
             self._bind(d)
+        r.time = d.time
         zx = zy = 0.0
         fz_total = 0.0
         # Python floats from here on: the arithmetic is the same IEEE double, 3x faster

@@ -382,7 +382,7 @@ class Simulator:
                 tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
                 steps_done = schedule.checked
-                fall = falls.check(d.time, tilt, reading.pelvis[2], schedule.step)
+                fall = falls.check(reading.time, tilt, reading.pelvis[2], schedule.step)
                 if fall is not None:
                     fell = True
                     cause = fall_cause(events, d.time, reading.roll, reading.pitch)
