@@ -48,7 +48,8 @@ class Tick:
     ``schedule`` (:class:`~hubowalk.landing.LandingScheduler`: support legs, at rest),
     ``ref`` (12,) the generator's references with the ground offsets, and ``r`` the same 12
     values as Python floats (a list: the arithmetic is done on them), ``dt`` (s). A
-    controller that moves a reference (``writes_ref``) writes it into both.
+    pelvis-stage controller that moves a reference says so (``writes_ref``); it writes it
+    into both (and says ``keeps_r``), or the loop reads ``ref`` back into ``r`` after it.
     Written: ``pelvis_dx``, ``pelvis_dy`` (m); ``ankle_roll[side]``, ``ankle_pitch[side]``
     (rad), cleared at the start of the stage that writes them; in the ankle stage ``q``
     (12,) the leg joints' references (left leg, then right, in the order of
@@ -246,8 +247,9 @@ class StepPlacementControl:
 
     name: ClassVar[str] = "step_placement"
     stage: ClassVar[Stage] = "pelvis"
-    #: it moves the swing ankle's reference (``tick.ref`` and ``tick.r``)
+    #: it moves the swing ankle's reference, in ``tick.ref`` and ``tick.r`` both
     writes_ref: ClassVar[bool] = True
+    keeps_r: ClassVar[bool] = True
 
     def __init__(self, gains: PlacementGains, ankle_body: dict[Side, int], height: float,
                  pelvis: int) -> None:

@@ -165,6 +165,23 @@ class SimResult:
 
 
 
+class _ReadBack:
+    """A pelvis-stage controller that moves references in ``tick.ref`` only (``writes_ref``
+    without ``keeps_r``), followed by bringing ``tick.r`` (the same as Python floats) up to
+    date for the controllers and the loop after it."""
+
+    def __init__(self, controller: Controller) -> None:
+        self.controller = controller
+        self.name, self.stage = controller.name, controller.stage
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def update(self, tick: Tick) -> None:
+        self.controller.update(tick)
+        tick.r = tick.ref.tolist()
+
+
 def _scene_for(model: RobotModel) -> str:
     return builtin_scene() if model.path == builtin_path() else model.path
 
@@ -322,6 +339,9 @@ class Simulator:
         q_add = (np.zeros(12) if any(getattr(c, "adds_q", False) for c in ankle_stage)
                  else None)
         tick.q = q_add
+        # a pelvis-stage controller that moves a reference in tick.ref only: tick.r follows
+        pelvis_stage = [_ReadBack(c) if getattr(c, "writes_ref", False)
+                        and not getattr(c, "keeps_r", False) else c for c in pelvis_stage]
         ctrl = d.ctrl
         end_extra = opt.settle
         fell = interrupted = False
@@ -352,6 +372,7 @@ class Simulator:
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
                 for c in pelvis_stage:
                     c.update(tick)
+                r = tick.r
                 # the pelvis and each ankle: its position, its rotation Rz(yaw)
                 yaw = r[i_yaw]
                 c_, s_ = cos(yaw), sin(yaw)
