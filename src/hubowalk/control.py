@@ -28,6 +28,7 @@ from .controllers import (
     LandingGains,
     LandingOrientation,
     TorsoAttitude,
+    TorsoFilter,
     ZmpControl,
     ZmpGains,
 )
@@ -45,14 +46,17 @@ class Tick:
 
     Read: ``d`` (the MuJoCo data), ``reading`` (:class:`~hubowalk.sensing.Reading`),
     ``schedule`` (:class:`~hubowalk.landing.LandingScheduler`: support legs, at rest),
-    ``ref`` (12,) the generator's references with the ground offsets, ``dt`` (s).
+    ``ref`` (12,) the generator's references with the ground offsets, and ``r`` the same 12
+    values as Python floats (a list: the arithmetic is done on them), ``dt`` (s). A
+    pelvis-stage controller that moves a reference says so (``writes_ref``); it writes it
+    into both (and says ``keeps_r``), or the loop reads ``ref`` back into ``r`` after it.
     Written: ``pelvis_dx``, ``pelvis_dy`` (m); ``ankle_roll[side]``, ``ankle_pitch[side]``
     (rad), cleared at the start of the stage that writes them; in the ankle stage ``q``
     (12,) the leg joints' references (left leg, then right, in the order of
     :data:`~hubowalk.model.LEG_JOINTS`), the inverse kinematics' until a controller adds to
     them (the feed-forward controllers, which run first)."""
 
-    __slots__ = ("d", "reading", "schedule", "ref", "dt", "pelvis_dx", "pelvis_dy",
+    __slots__ = ("d", "reading", "schedule", "ref", "r", "dt", "pelvis_dx", "pelvis_dy",
                  "ankle_roll", "ankle_pitch", "q")
 
     def __init__(self, d, reading: Reading, schedule: LandingScheduler, ref, dt: float) -> None:
@@ -60,6 +64,7 @@ class Tick:
         self.reading = reading
         self.schedule = schedule
         self.ref = ref
+        self.r: list[float] = ref.tolist()
         self.dt = dt
         self.pelvis_dx = self.pelvis_dy = 0.0
         self.ankle_roll = {s: 0.0 for s in SIDES}
@@ -85,19 +90,20 @@ class DampingControl:
 
     def __init__(self, gains: DampingGains) -> None:
         self.ankles = {s: Damping(gains) for s in SIDES}
+        self._ankles = tuple(self.ankles.items())       # (side, ankle), in SIDES order
 
     def reset(self) -> None:
         for a in self.ankles.values():
             a.reset()
 
     def update(self, tick: Tick) -> None:
-        r, sch = tick.reading, tick.schedule
-        for s in SIDES:
-            a = self.ankles[s]
-            _, _, _, tx, ty, _ = r.wrench[s]
-            a.update(tx, ty, sch.support(s) and r.touching[s], tick.dt)
-            tick.ankle_roll[s] += a.roll
-            tick.ankle_pitch[s] += a.pitch
+        r, sch, dt = tick.reading, tick.schedule, tick.dt
+        w, touching, roll, pitch = r.wrench, r.touching, tick.ankle_roll, tick.ankle_pitch
+        for s, a in self._ankles:
+            _, _, _, tx, ty, _ = w[s]
+            a.update(tx, ty, sch.support(s) and touching[s], dt)
+            roll[s] += a.roll
+            pitch[s] += a.pitch
 
 
 class LandingOrientationControl:
@@ -109,6 +115,7 @@ class LandingOrientationControl:
 
     def __init__(self, gains: LandingGains) -> None:
         self.ankles = {s: LandingOrientation(gains) for s in SIDES}
+        self._ankles = tuple(self.ankles.items())       # (side, ankle), in SIDES order
         self.was_touching = {s: True for s in SIDES}
 
     def reset(self) -> None:
@@ -117,17 +124,17 @@ class LandingOrientationControl:
         self.was_touching = {s: True for s in SIDES}
 
     def update(self, tick: Tick) -> None:
-        r, sch = tick.reading, tick.schedule
-        for s in SIDES:
-            a = self.ankles[s]
+        r, sch, dt, was = tick.reading, tick.schedule, tick.dt, self.was_touching
+        w, roll, pitch = r.wrench, tick.ankle_roll, tick.ankle_pitch
+        for s, a in self._ankles:
             touching = r.touching[s]
-            if touching and not self.was_touching[s]:
+            if touching and not was[s]:
                 a.touch_down()
-            self.was_touching[s] = touching
-            _, _, _, tx, ty, _ = r.wrench[s]
-            a.update(tx, ty, sch.support(s) and touching, tick.dt)
-            tick.ankle_roll[s] += a.roll
-            tick.ankle_pitch[s] += a.pitch
+            was[s] = touching
+            _, _, _, tx, ty, _ = w[s]
+            a.update(tx, ty, sch.support(s) and touching, dt)
+            roll[s] += a.roll
+            pitch[s] += a.pitch
 
 
 class ZmpPelvisControl:
@@ -151,8 +158,8 @@ class ZmpPelvisControl:
     def update(self, tick: Tick) -> None:
         z = self.zmp
         if tick.schedule.at_rest:
-            d, ref = tick.d, tick.ref
-            la, ra = d.xpos[self.ankle_body["left"]], d.xpos[self.ankle_body["right"]]
+            ref, ankle = tick.ref, tick.reading.ankle
+            la, ra = ankle["left"], ankle["right"]
             yaw = 0.5 * (ref[self.left_yaw] + ref[self.right_yaw])
             want_x = 0.5 * (la[0] + ra[0]) + self.forward * math.cos(yaw)
             want_y = 0.5 * (la[1] + ra[1]) + self.forward * math.sin(yaw)
@@ -174,74 +181,57 @@ class TorsoAttitudeControl:
     stage: ClassVar[Stage] = "ankle"
 
     def __init__(self, gains: AttitudeGains) -> None:
+        self.torso = TorsoFilter(gains)
         self.ankles = {s: TorsoAttitude(gains) for s in SIDES}
+        self._ankles = tuple(self.ankles.items())       # (side, ankle), in SIDES order
 
     def reset(self) -> None:
+        self.torso.reset()
         for a in self.ankles.values():
             a.reset()
 
     def update(self, tick: Tick) -> None:
-        r = tick.reading
-        roll, pitch = r.roll, r.pitch
+        r, dt, torso = tick.reading, tick.dt, self.torso
         gx, gy, _ = r.gyro
+        torso.update(r.roll, r.pitch, dt, gx, gy)     # once: both ankles read the same
         holding = tick.schedule.holding       # the foot searches the ground: let the body go
-        w = r.wrench
+        w, touching, roll, pitch = r.wrench, r.touching, tick.ankle_roll, tick.ankle_pitch
         total = max(w["left"][2], 0.0) + max(w["right"][2], 0.0)
-        for s in SIDES:
-            a = self.ankles[s]
+        for s, a in self._ankles:
             share = max(w[s][2], 0.0) / total if total > 0.0 else 0.0
-            a.update(roll, pitch, r.touching[s] and not holding, tick.dt, gx, gy, share)
-            tick.ankle_roll[s] += a.roll
-            tick.ankle_pitch[s] += a.pitch
+            a.update(torso, touching[s] and not holding, dt, share)
+            roll[s] += a.roll
+            pitch[s] += a.pitch
 
 
 _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
 
 
-class _AnkleRows:
-    """Each ankle body's ``xpos`` row (3,), a view bound once per MuJoCo data (as the sensors
-    bind theirs): no view is made per tick."""
-
-    __slots__ = ("ankle_body", "d", "rows")
-
-    def __init__(self, ankle_body: dict[Side, int]) -> None:
-        self.ankle_body = ankle_body
-        self.d = None
-        self.rows: dict[Side, np.ndarray] = {}
-
-    def of(self, d) -> dict[Side, np.ndarray]:
-        if d is not self.d:
-            self.rows = {s: d.xpos[b] for s, b in self.ankle_body.items()}
-            self.d = d
-        return self.rows
-
-
-def _measure_dcm(tick: Tick, error: DcmError, ankles: _AnkleRows, pelvis: int,
-                 ref: list[float], foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
+def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
+                 foot_offset=_NO_OFFSET, pelvis_offset=(0.0, 0.0)) -> float:
     """Feed ``error`` the pelvis's error relative to the loaded feet: the measured pelvis
     against its reference (with the pelvis stage's offsets so far and ``pelvis_offset``),
     less the loaded feet's measured ankles against their references (with ``foot_offset``),
-    weighted by their normal force. ``ref``: ``tick.ref`` as Python floats (12,). Returns
-    that total force (N; 0: no foot loaded, nothing measured).
+    weighted by their normal force. ``ref``: ``tick.r``, the references as Python floats
+    (12,). Returns that total force (N; 0: no foot loaded, nothing measured).
 
     Python floats throughout (``tolist``): the same IEEE doubles as numpy's scalars, without
     their per-operation cost."""
-    r, d = tick.reading, tick.d
-    w, touching = r.wrench, r.touching
+    r = tick.reading
+    w, touching, ankle = r.wrench, r.touching, r.ankle
     ax = ay = tot = 0.0
-    rows = ankles.of(d)
     for s in SIDES:
         fz = w[s][2]
         if touching[s] and fz > 0.0:
             c = ANKLE_CHANNEL[s]
-            p0, p1, _ = rows[s].tolist()
+            p0, p1, _ = ankle[s]
             fo = foot_offset[s]
             ax += fz * (p0 - ref[c] - fo[0])
             ay += fz * (p1 - ref[c + 1] - fo[1])
             tot += fz
     if tot > 0.0:
         pel = r.pelvis
-        v0, v1 = d.qvel[:2].tolist()
+        v0, v1, _ = r.velocity
         px = ref[pelvis] + tick.pelvis_dx + pelvis_offset[0]
         py = ref[pelvis + 1] + tick.pelvis_dy + pelvis_offset[1]
         error.measure(pel[0] - px - ax / tot, pel[1] - py - ay / tot, v0, v1, px, py, tick.dt)
@@ -257,24 +247,25 @@ class StepPlacementControl:
 
     name: ClassVar[str] = "step_placement"
     stage: ClassVar[Stage] = "pelvis"
-    #: it moves the swing ankle's reference (``tick.ref``), which the loop then reads back
+    #: it moves the swing ankle's reference, in ``tick.ref`` and ``tick.r`` both
     writes_ref: ClassVar[bool] = True
+    keeps_r: ClassVar[bool] = True
 
     def __init__(self, gains: PlacementGains, ankle_body: dict[Side, int], height: float,
                  pelvis: int) -> None:
         self.place = StepPlacement(gains, height)
         self.ankle_body = ankle_body
-        self.ankles = _AnkleRows(ankle_body)
         self.pelvis = pelvis
+        #: (side, its ankle's first channel in the references), in SIDES order
+        self._channels = tuple((s, ANKLE_CHANNEL[s]) for s in SIDES)
 
     def reset(self) -> None:
         self.place.reset()
 
     def update(self, tick: Tick) -> None:
-        r, sch, ref, pl = tick.reading, tick.schedule, tick.ref, self.place
-        rl = ref.tolist()                       # (12,) Python floats: see _measure_dcm
+        r, sch, ref, rl, pl = tick.reading, tick.schedule, tick.ref, tick.r, self.place
         off, sh, dt = pl.offset, pl.shift, tick.dt
-        tot = _measure_dcm(tick, pl.error, self.ankles, self.pelvis, rl, off, sh)
+        tot = _measure_dcm(tick, pl.error, self.pelvis, rl, off, sh)
         if tot > 0.0:
             fl = r.wrench["left"][2]
             pl.follow(fl / tot if r.touching["left"] and fl > 0.0 else 0.0, dt)
@@ -288,15 +279,14 @@ class StepPlacementControl:
             u = (sch.t_sched - rec.t1) / (rec.t2 - rec.t1)
         lifted, landed, early, touching = sch.lifted, sch.landed, sch.early, r.touching
         active = False
-        for s in SIDES:
+        for s, c in self._channels:
             flying = walking and swing == s and lifted[s] == k and \
                 landed[s] != k and early[s] is None and not touching[s]
-            c = ANKLE_CHANNEL[s]
             pl.update(s, flying, u if swing == s else 0.0, rl[c + 3], dt)
             active |= flying
             o = off[s]
-            ref[c] = rl[c] + o[0]
-            ref[c + 1] = rl[c + 1] + o[1]
+            ref[c] = rl[c] = rl[c] + o[0]
+            ref[c + 1] = rl[c + 1] = rl[c + 1] + o[1]
         pl.active = active
 
 
@@ -313,7 +303,6 @@ class DcmPelvisControl:
                  pelvis: int) -> None:
         self.dcm = DcmFeedback(gains, height)
         self.ankle_body = ankle_body
-        self.ankles = _AnkleRows(ankle_body)
         self.pelvis = pelvis
 
     def reset(self) -> None:
@@ -321,7 +310,7 @@ class DcmPelvisControl:
 
     def update(self, tick: Tick) -> None:
         c = self.dcm
-        _measure_dcm(tick, c.error, self.ankles, self.pelvis, tick.ref.tolist())
+        _measure_dcm(tick, c.error, self.pelvis, tick.r)
         c.update(not tick.schedule.at_rest, tick.dt)
         tick.pelvis_dx += c.dx
         tick.pelvis_dy += c.dy

@@ -103,33 +103,31 @@ class Recorder:
         self.log = SimLog()
         self.log.allocate(cap, {k: widths[k] for k in keys}, joined=SUMMARY)
         self.sim = sim
-        self.ankle_left, self.ankle_right = (sim.sensors.ankle_body[s] for s in ("left", "right"))
         self.gyro, self.accel = sim.sensors.gyro, sim.sensors.accel
         self.damping = controllers["damping"].ankles
         self.landing = controllers["landing_orientation"].ankles
         self.zmp = controllers["zmp"].zmp
         self.tilt = 0.0
-        self._d = None                  # the MjData whose views are kept
+        self._no_att = (math.nan, math.nan, math.nan)   # the summary needs no attitude
 
     def record(self, d, reading, schedule, ref) -> float:
         """Append the row of this control period (``ref``: the 12 references, a sequence);
         returns the torso tilt (rad)."""
-        if d is not self._d:            # views of the ankles' positions (3,) each
-            self._d, self._al, self._ar = d, d.xpos[self.ankle_left], d.xpos[self.ankle_right]
         log = self.log
-        r = log.row()
+        r = log.n
+        if r < log.cap:                 # SimLog.row without the call (it grows the arrays)
+            log.n = r + 1
+        else:
+            r = log.row()
         self.tilt = tilt = reading.tilt
         swing = schedule.swing
-        nan = math.nan
         x, y, z = reading.pelvis
-        if self.full:
-            att = (reading.roll, reading.pitch, reading.yaw)
-        else:
-            att = (nan, nan, nan)       # the summary needs no attitude but the tilt
-        w = reading.wrench
+        att = (reading.roll, reading.pitch, reading.yaw) if self.full else self._no_att
+        w, ankle = reading.wrench, reading.ankle
+        nan = math.nan
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
-        log.block[r] = (d.time, schedule.t_sched, x, y, z, *att, tilt,
-                        *self._al.tolist(), *self._ar.tolist(),
+        log.block[r] = (reading.time, schedule.t_sched, x, y, z, *att, tilt,
+                        *ankle["left"], *ankle["right"],
                         *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
                         0 if swing is None else (1 if swing == "right" else 2))
         if not self.full:
