@@ -340,8 +340,9 @@ class Simulator:
                  else None)
         tick.q = q_add
         # a pelvis-stage controller that moves a reference in tick.ref only: tick.r follows
-        pelvis_stage = [_ReadBack(c) if getattr(c, "writes_ref", False)
-                        and not getattr(c, "keeps_r", False) else c for c in pelvis_stage]
+        pelvis_run: list[Controller | _ReadBack] = [
+            _ReadBack(c) if getattr(c, "writes_ref", False)
+            and not getattr(c, "keeps_r", False) else c for c in pelvis_stage]
         ctrl = d.ctrl
         end_extra = opt.settle
         fell = interrupted = False
@@ -370,7 +371,7 @@ class Simulator:
                 tick.r = r = schedule.update(d, reading, ref)
                 # pelvis stage, inverse kinematics, ankle stage
                 tick.pelvis_dx = tick.pelvis_dy = 0.0
-                for c in pelvis_stage:
+                for c in pelvis_run:
                     c.update(tick)
                 r = tick.r
                 # the pelvis and each ankle: its position, its rotation Rz(yaw)
