@@ -172,7 +172,12 @@ def test_a_sway_far_from_the_periods_is_warned_about():
     ("start_duration: 5e-324\nsteps:\n  - {stride: 0.1}\n", 1, "start_duration", "out of range"),
     ("# a\x00b\nsteps:\n  - {stride: 0.1}\n", 1, None, "U+0000"),
     ("steps:\n  - {stride: 0.1}\n# \x07\n", 3, None, "U+0007"),
-    ("steps: " + "[" * 1000 + "]" * 1000 + "\n", None, None, "nested too deeply"),
+    ("steps: " + "[" * 1000 + "]" * 1000 + "\n", 1, None, "nested too deeply"),
+    # refused as it is scanned, at the line of the first bracket too many (PyYAML's scanner
+    # would take minutes over 30000 of them)
+    ("steps:\n  - {stride: 0.1}\nx: " + "{a: " * 30000 + "\n", 3, None, "nested too deeply"),
+    # as deep as a YAML file may nest here: read, then refused for what it says
+    ("x: " + "[" * 100 + "]" * 100 + "\nsteps:\n  - {stride: 0.1}\n", 1, "x", "unknown key"),
     ("terrain:\n  - {x: " + "9" * 400 + ", height: 0.1}\nsteps:\n  - {stride: 0.1}\n", 2,
      "terrain[0].x", "too large"),
     ("steps:\n  - {stride: '0.1'}\n", 2, "steps[0].stride", "must be a number"),

@@ -351,6 +351,28 @@ def _suggest(key: str, known: tuple[str, ...]) -> str:
     return f"unknown key (known keys: {', '.join(known)})"
 
 
+#: flow collections (``[`` ``{``) nested deeper than this are refused as they are scanned: a
+#: plan needs four levels, and PyYAML's scanner costs O(depth^2) (3000 ``[``: 0.7 s, 30000: 70)
+MAX_FLOW_DEPTH = 100
+
+
+class _NestedTooDeep(Exception):
+    """A flow collection nested deeper than :data:`MAX_FLOW_DEPTH`, at ``line`` (from 1)."""
+
+    def __init__(self, line: int) -> None:
+        super().__init__(line)
+        self.line = line
+
+
+class _SafeLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing flow collections deeper than :data:`MAX_FLOW_DEPTH`."""
+
+    def fetch_flow_collection_start(self, TokenClass: Any) -> None:
+        if self.flow_level >= MAX_FLOW_DEPTH:
+            raise _NestedTooDeep(self.line + 1)
+        super().fetch_flow_collection_start(TokenClass)
+
+
 class _Loader:
     """Walks a composed YAML node tree so that every error can name its line."""
 
@@ -358,7 +380,7 @@ class _Loader:
         self.path = path
         self._text = text
         try:
-            self._yaml = yaml.SafeLoader(text)
+            self._yaml = _SafeLoader(text)
         except yaml.reader.ReaderError as exc:  # a character YAML forbids (NUL, controls)
             raise _reader_error(exc, text, path) from None
 
@@ -368,6 +390,9 @@ class _Loader:
     def root(self) -> yaml.Node | None:
         try:
             return self._yaml.get_single_node()
+        except _NestedTooDeep as exc:
+            raise PlanError("invalid YAML: nested too deeply (a plan needs four levels)",
+                            self.path, exc.line) from None
         except RecursionError:
             raise PlanError("invalid YAML: nested too deeply (a plan needs four levels)",
                             self.path) from None
