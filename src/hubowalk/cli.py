@@ -24,10 +24,11 @@ from rich.table import Table as RichTable
 from . import __version__
 from .controllers import CONTROLLERS, OPT_IN
 from .errors import HubowalkError
-from .sweep import Reporter
 
 if TYPE_CHECKING:
     from rich.progress import Progress
+
+    from .sweep import Reporter
 
 console = Console(highlight=False, width=max(100, Console().width))
 err_console = Console(stderr=True, highlight=False)
@@ -653,7 +654,7 @@ def sweep_cmd(sweep_file: str, out_dir: str, workers: int | None,
     try:
         sweep = load_sweep(sweep_file)
         outcome = run_sweep(sweep, out_dir, workers=workers, ray=ray_address,
-                            reporter=_SweepProgress())
+                            reporter=_sweep_progress())
     except SweepAborted as exc:
         raise Verdict(str(exc)) from None
     except HubowalkError as exc:
@@ -671,51 +672,58 @@ def sweep_cmd(sweep_file: str, out_dir: str, workers: int | None,
                       f" {first['error']}")
 
 
-class _SweepProgress(Reporter):
-    """The sweep's progress bar on stderr: runs done, falls so far, errors, time left."""
+def _sweep_progress() -> Reporter:
+    """The sweep's progress bar on stderr (:mod:`hubowalk.sweep`, with the simulator, is
+    imported here, by the one command that needs it)."""
+    from .sweep import Reporter
 
-    def __init__(self) -> None:
-        self.bar: Progress | None = None
-        self.falls = self.errors = self.todo = 0
+    class _SweepProgress(Reporter):
+        """The sweep's progress bar on stderr: runs done, falls so far, errors, time left."""
 
-    def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
-        if skipped:
-            err_console.print(f"skipping {skipped} of {total} runs already in results.csv")
-        if retried:
-            err_console.print(f"running {retried} runs again that had an error")
-        err_console.print(f"{todo} runs to do on {where}")
-        self.todo = todo
+        def __init__(self) -> None:
+            self.bar: Progress | None = None
+            self.falls = self.errors = self.todo = 0
 
-    def begin(self) -> None:
-        if not self.todo or not err_console.is_terminal:
-            return
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        def start(self, total: int, skipped: int, retried: int, todo: int, where: str) -> None:
+            if skipped:
+                err_console.print(f"skipping {skipped} of {total} runs already in results.csv")
+            if retried:
+                err_console.print(f"running {retried} runs again that had an error")
+            err_console.print(f"{todo} runs to do on {where}")
+            self.todo = todo
 
-        self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                            TextColumn("runs, {task.fields[falls]} falls, "
-                                       "{task.fields[errors]} errors"),
-                            TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("left"),
-                            console=err_console, transient=True)
-        self.bar.start()
-        self.task = self.bar.add_task("sweep", total=self.todo, falls=0, errors=0)
+        def begin(self) -> None:
+            if not self.todo or not err_console.is_terminal:
+                return
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
-    def done(self, row: dict) -> None:
-        self.falls += row["fell"] == "1"
-        self.errors += bool(row["error"])
-        if self.bar is not None:
-            self.bar.update(self.task, advance=1, falls=self.falls, errors=self.errors)
+            self.bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                                TextColumn("runs, {task.fields[falls]} falls, "
+                                           "{task.fields[errors]} errors"),
+                                TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("left"),
+                                console=err_console, transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task("sweep", total=self.todo, falls=0, errors=0)
 
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
-            self.bar = None
+        def done(self, row: dict) -> None:
+            self.falls += row["fell"] == "1"
+            self.errors += bool(row["error"])
+            if self.bar is not None:
+                self.bar.update(self.task, advance=1, falls=self.falls, errors=self.errors)
+
+        def close(self) -> None:
+            if self.bar is not None:
+                self.bar.stop()
+                self.bar = None
+
+    return _SweepProgress()
 
 
 def _print_sweep_summary(sweep, outcome, out_dir: str) -> None:
