@@ -189,9 +189,11 @@ def test_summary_rates_and_wilson_intervals_computed_independently(serial):
 
 
 @SERIAL
-def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, tmp_path):
+def test_two_worker_processes_give_the_rows_of_the_serial_sweep(course, serial, tmp_path, here):
+    """The two workers are processes forked from this one (a process of its own for the
+    command is tested by the Ctrl-C and kill -9 tests below)."""
     _, rows, _ = serial
-    res = cli("sweep", course, "-o", tmp_path / "out", "--workers", "2")
+    res = here("sweep", course, "-o", tmp_path / "out", "--workers", "2")
     assert res.returncode == 0, res.stderr
     assert "2 worker processes" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
@@ -233,14 +235,17 @@ def ray_course(tmp_path_factory):
 
 
 @RAY_AUTO
-def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path):
+def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path, here):
     """`--ray auto` starts a Ray of its own, of one CPU here (the cluster of the next test has
-    two: runs on two Ray workers at once)."""
-    pytest.importorskip("ray")
+    two: runs on two Ray workers at once), run in this process (the Ray's own processes run
+    the tasks), and shuts it down at the end."""
+    ray = pytest.importorskip("ray")
     sweep, rows = ray_course
-    res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", "auto", "--workers", "1")
+    assert not ray.is_initialized()
+    res = here("sweep", sweep, "-o", tmp_path / "out", "--ray", "auto", "--workers", "1")
     assert res.returncode == 0, res.stderr
     assert "Ray (auto)" in res.stderr
+    assert not ray.is_initialized()              # the Ray it started is shut down
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
