@@ -72,14 +72,13 @@ def test_a_streamed_log_holds_the_same_messages_as_one_written_at_the_end(result
     assert all(b0 >= a1 for (_, a1), (b0, _) in zip(spans, spans[1:]))
 
 
+#: the run of PLAN (the ``result`` fixture, pickled: simulated once) streamed, then kill -9
 KILLED = textwrap.dedent("""
-    import os, signal, sys
+    import os, pickle, signal, sys
     import numpy as np
-    from hubowalk.model import RobotModel
-    from hubowalk.plan import load_plan
-    from hubowalk.simulate import Simulator
     from hubowalk.simlog import SimStream
-    res = Simulator(load_plan(sys.argv[1]), RobotModel.load()).run()
+    with open(sys.argv[1], "rb") as fh:
+        res = pickle.load(fh)
     stream = SimStream(sys.argv[2])
     t = res.t
     start = 0
@@ -94,11 +93,15 @@ KILLED = textwrap.dedent("""
 """)
 
 
-def test_kill_9_loses_at_most_the_last_second_and_recover_completes_it(tmp_path, run):
+def test_kill_9_loses_at_most_the_last_second_and_recover_completes_it(result, tmp_path, run):
+    import pickle
+
     plan = tmp_path / "p.yaml"
     plan.write_text(PLAN)
+    pickled = tmp_path / "result.pickle"
+    pickled.write_bytes(pickle.dumps(result))
     out = tmp_path / "run.mcap"
-    proc = subprocess.run([sys.executable, "-c", KILLED, str(plan), str(out)],
+    proc = subprocess.run([sys.executable, "-c", KILLED, str(pickled), str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == -9, proc.stderr
     rows = int(proc.stdout.split()[0])
