@@ -1008,7 +1008,9 @@ def check_continuity(input_file: str) -> None:
             from .tables import table as topic_table
 
             with _reading(input_file), _stage(f"reading {input_file}"):
-                data = read_topics(input_file, None)
+                # what is judged, and the steps and events that say where (the other
+                # topics, /tf and /sim/* the most, are not decoded: a third of the time)
+                data = read_topics(input_file, (*CHECKED_TOPICS, "/plan/steps", "/sim/events"))
             topics = [t for t in CHECKED_TOPICS if t in data]
             exclude = []
             if "/sim/events" in data:
