@@ -9,7 +9,6 @@ import math
 
 import mujoco
 import pytest
-from conftest import PLANS
 from readers import read_raw
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -64,7 +63,8 @@ def exported(tmp_path_factory):
     plan = d / "p.yaml"
     plan.write_text("name: short\nsteps:\n  - {stride: 0.05, repeat: 2}\n  - {}\n")
     runner = CliRunner()
-    for args in (["plan", PLANS / "forward_walk.yaml", "-o", d / "plan.mcap"],
+    # the scene is the robot's, whatever the walk: the same short walk planned and simulated
+    for args in (["plan", plan, "-o", d / "plan.mcap"],
                  ["simulate", plan, "-o", d / "sim.mcap", "--bump",
                   "x=0.3,y=1.0,height=0.01,length=0.2,width=0.3", "--bump",
                   "x=0.6,y=-1.0,height=-0.02"],
@@ -79,7 +79,7 @@ def test_the_robot_scene_is_a_latched_marker_array_of_every_primitive(exported):
     msgtype, qos, msgs = ros_messages(exported / "plan.ros2.mcap", "/scene")
     assert msgtype == "visualization_msgs/msg/MarkerArray"
     assert qos and qos[0].durability.name == "TRANSIENT_LOCAL"     # written once: latched
-    src = read_raw(exported / "plan.mcap")["/scene"]
+    src = read_raw(exported / "plan.mcap", ["/scene"])["/scene"]
     assert len(msgs) == len(src) == 1
     assert msgs[0][0] == src[0][1]
     markers = msgs[0][1].markers
@@ -137,7 +137,7 @@ def test_the_terrain_is_a_marker_array_of_its_bumps_and_pits(exported):
     # the pit: 20 mm deep, below the ground
     assert pit.scale.z == pytest.approx(0.02) and pit.pose.position.z == pytest.approx(-0.01)
     assert pit.pose.position.x == 0.6
-    src = read_raw(exported / "sim.mcap")["/terrain"][0][2]
+    src = read_raw(exported / "sim.mcap", ["/terrain"])["/terrain"][0][2]
     got = as_tuples(markers)
     for g, w in zip(got, expected_markers(src)):
         assert g[:8] == w[:8]
