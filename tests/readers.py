@@ -3,6 +3,8 @@
 - :func:`read_raw`: the ``mcap`` reader with chunk CRCs checked; JSON with ``json.loads``;
   protobuf with the descriptors embedded in the file (mcap-protobuf-support, Google's
   protobuf runtime), turned into plain dicts here (timestamps as ``sec``/``nsec``).
+- :func:`message_counts`: the messages of each topic, counted by the same reader as it reads
+  them (CRCs checked), not decoded.
 """
 
 from __future__ import annotations
@@ -60,6 +62,17 @@ def read_raw(path, topics=None):
                 value = proto_dict(decoders[channel.id](message.data))
             out.setdefault(channel.topic, []).append((schema.name, message.log_time, value))
     return out
+
+
+def message_counts(path) -> dict[str, int]:
+    """topic -> the number of its messages in the file, as the ``mcap`` reader reads them
+    (every chunk's CRC checked; the messages are not decoded)."""
+    counts: dict[str, int] = {}
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        for _, channel, _ in reader.iter_messages(log_time_order=False):
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts
 
 
 def joint_positions(msg):

@@ -176,7 +176,8 @@ def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(turning_m
 
     from hubowalk.model import builtin_path
 
-    raw = read_raw(turning_mcap)
+    raw = read_raw(turning_mcap, ["/plan/joints", "/plan/pelvis", "/plan/ankle/left",
+                                  "/plan/ankle/right"])
     assert all(s == "foxglove.JointStates" for s, _, _ in raw["/plan/joints"])
     joints = [joint_positions(m) for _, _, m in raw["/plan/joints"]]
     assert {"RHY", "RHR", "RHP", "RKN", "RAP", "RAR", "LHY", "LHR", "LHP", "LKN", "LAP",
@@ -203,7 +204,7 @@ def test_plan_carries_the_robot_for_foxglove(run, tmp_path, fig5_mcap):
     import xml.etree.ElementTree as ET
 
     out = fig5_mcap
-    raw = read_raw(out)
+    raw = read_raw(out, ["/tf", "/plan/pelvis", "/robot_description", "/scene"])
     tf = raw["/tf"]
     assert len(tf) == len(raw["/plan/pelvis"])
     frames = {t["child_frame_id"]: t["parent_frame_id"] for t in tf[0][2]["transforms"]}

@@ -116,19 +116,27 @@ def _resolve(msg, path):
 
 
 def test_the_foxglove_layout_shows_fields_the_files_have(run, tmp_path, run_file, fig5_mcap):
-    from readers import read_raw
+    from readers import message_counts, read_raw
 
     layout = json.loads((ROOT / "layouts" / "hubowalk.json").read_text())
     plan_file = fig5_mcap
-    raw = read_raw(plan_file) | read_raw(run_file)       # the run's topics where both have one
-    topics = set(raw)
+    # the topics that have messages in either file
+    topics = {t for path in (plan_file, run_file) for t, n in message_counts(path).items() if n}
     cfgs = layout["configById"]
+
+    def topic_of(value: str) -> str:
+        return next(t for t in sorted(topics, key=len, reverse=True)
+                    if value.startswith(t + "."))
+
+    plotted_topics = sorted({topic_of(p["value"]) for c in cfgs.values()
+                             for p in c.get("paths", [])})
+    # decoded: the run's topics where both have one
+    raw = read_raw(plan_file, plotted_topics) | read_raw(run_file, plotted_topics)
     three_d = [c for k, c in cfgs.items() if k.startswith("3D!")]
     assert three_d and all(three_d[0]["topics"][t]["visible"] for t in ("/scene", "/tf"))
     for key, cfg in cfgs.items():
         for p in cfg.get("paths", []):
-            topic = next(t for t in sorted(topics, key=len, reverse=True)
-                         if p["value"].startswith(t + "."))
+            topic = topic_of(p["value"])
             field = p["value"][len(topic) + 1:]
             # every path names a number the messages have
             values = [_resolve(m, field) for _, _, m in raw[topic][1:50]]

@@ -69,7 +69,8 @@ def test_a_signal_ends_the_run_with_a_valid_file_of_what_was_simulated(tmp_path,
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err.decode()
     assert b"Traceback" not in err and b"interrupted" in err
-    topics = {t: [m for _, _, m in v] for t, v in read_raw(out).items()}
+    topics = {t: [m for _, _, m in v] for t, v in read_raw(out, ["/sim/events",
+                                                                 "/sim/pelvis"]).items()}
     assert [m["kind"] for m in topics["/sim/events"]][-2:] == ["interrupted", "end"]
     assert 0 < len(topics["/sim/pelvis"]) < 400 * 80
     assert not os.path.exists(str(out) + ".partial")

@@ -178,14 +178,16 @@ def test_simulate_writes_every_interface_topic(run, tmp_path):
     res = run("simulate", plan, "-o", out, "--seed", "1")
     assert res.exit_code == 0, res.output
     assert "landing holds" in res.stdout and "fell" in res.stdout
-    topics = read(out)
+    from readers import message_counts
+
+    counts = message_counts(out)      # the messages of every topic (their decoding: test_logs)
     for topic in ("/sim/pelvis", "/sim/ankle/left", "/sim/ankle/right", "/sim/joints",
                   "/sim/command", "/sim/ft/left", "/sim/ft/right", "/sim/zmp", "/sim/events",
                   "/tf", "/plan/pelvis", "/plan/steps", "/robot_description", "/terrain"):
-        assert topic in topics, topic
-    n = len(topics["/sim/pelvis"])
-    assert len(topics["/sim/joints"]) == n and len(topics["/tf"]) == n
-    joints = topics["/sim/joints"][0]["joints"]
+        assert counts.get(topic, 0) > 0, topic
+    n = counts["/sim/pelvis"]
+    assert counts["/sim/joints"] == n and counts["/tf"] == n
+    joints = read(out, ["/sim/joints"])["/sim/joints"][0]["joints"]
     assert {j["name"] for j in joints} >= {"RHY", "LAR", "LAR_comp"}
     assert all(j["velocity"] is not None and j["effort"] is not None for j in joints)
     res = run("export", "csv", out, "-o", tmp_path / "c")
