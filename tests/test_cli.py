@@ -224,7 +224,10 @@ def test_plan_summary_reports_zmp_margins_and_exports_joints(run, tmp_path):
     out = tmp_path / "m.mcap"
     res = run("plan", PLANS / "marking_time.yaml", "-o", out)
     assert res.exit_code == 0 and "ZMP margin" in res.stdout and "step 12" in res.stdout
-    run("export", "csv", out, "-o", tmp_path / "c")
+    # the two topics judged here (every topic's export: test_export_csv_*, test_logs)
+    res = run("export", "csv", out, "-o", tmp_path / "c", "--topic", "/plan/joints", "--topic",
+              "/plan/zmp")
+    assert res.exit_code == 0, res.output
     with open(tmp_path / "c" / "plan.joints.csv") as fh:
         header = next(csv.reader(fh))
     assert header[0] == "time" and header[1:7] == ["RHY", "RHR", "RHP", "RKN", "RAP", "RAR"]
