@@ -17,8 +17,6 @@ from hypothesis import settings
 settings.register_profile("hubowalk", derandomize=True, deadline=None)
 settings.load_profile("hubowalk")
 
-from hubowalk.cli import main
-
 ROOT = Path(__file__).resolve().parent.parent
 PLANS = ROOT / "plans"
 SHIPPED_PLANS = sorted(PLANS.glob("*.yaml"))
@@ -28,6 +26,8 @@ SHIPPED_PLANS = sorted(PLANS.glob("*.yaml"))
 def run():
     """Run ``hubowalk ARGS...`` in-process; returns the click Result (exit_code, stdout,
     stderr)."""
+    from hubowalk.cli import main
+
     runner = CliRunner()
 
     def _run(*args: str):
@@ -40,6 +40,8 @@ def run():
 def fig5_mcap(tmp_path_factory) -> Path:
     """`hubowalk plan plans/fig5_crossing.yaml`, planned once for the tests that only read it
     (do not change the file)."""
+    from hubowalk.cli import main
+
     out = tmp_path_factory.mktemp("fig5") / "fig5.mcap"
     res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / "fig5_crossing.yaml"), "-o",
                                     os.fspath(out)], catch_exceptions=False)
@@ -51,6 +53,8 @@ def fig5_mcap(tmp_path_factory) -> Path:
 def turning_mcap(tmp_path_factory) -> Path:
     """`hubowalk plan plans/turning.yaml` (100 Hz), planned once for the tests that only read
     it (do not change the file)."""
+    from hubowalk.cli import main
+
     out = tmp_path_factory.mktemp("turning") / "turning.mcap"
     res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / "turning.yaml"), "-o",
                                     os.fspath(out)], catch_exceptions=False)
