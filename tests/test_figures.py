@@ -52,9 +52,10 @@ def test_run_figures(run, tmp_path, run_file, kind):
 
 
 def test_svg_and_pdf(run, tmp_path):
+    # the file formats, of a short walk (the 25-step walk drew the same figure, longer)
     for ext, magic in ((".svg", b"<?xml"), (".pdf", b"%PDF")):
         out = tmp_path / f"f{ext}"
-        assert run("plot", PLANS / "forward_walk.yaml", "-o", out, "--kind",
+        assert run("plot", PLANS / "fig5_crossing.yaml", "-o", out, "--kind",
                    "forward").exit_code == 0
         assert out.read_bytes().startswith(magic)
 
