@@ -166,6 +166,8 @@ class RobotModel:
                              f"{msg[0] if msg else exc}") from None
         self._check()
         self.legs = {side: self._leg(side) for side in ("right", "left")}
+        #: :meth:`sole_polygon` by side, computed once (the model does not change)
+        self._soles: dict[str, np.ndarray] = {}
 
     @classmethod
     def load(cls, spec: str | None = None, base_dir: str | None = None) -> "RobotModel":
@@ -314,7 +316,13 @@ class RobotModel:
 
     def sole_polygon(self, side: str) -> np.ndarray:
         """Corners (M, 2) of the sole's contact area, x and y in the ankle frame (the
-        footprint of the foot's contact geoms, as a convex polygon's vertices)."""
+        footprint of the foot's contact geoms, as a convex polygon's vertices); a copy of
+        the one computed at the first call."""
+        if side not in self._soles:
+            self._soles[side] = self._sole_polygon(side)
+        return self._soles[side].copy()
+
+    def _sole_polygon(self, side: str) -> np.ndarray:
         import mujoco
 
         m = self.mj
