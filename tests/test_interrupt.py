@@ -16,7 +16,7 @@ from mcap.stream_reader import StreamReader
 
 from readers import read_raw
 
-LONG = "steps:\n  - {repeat: 400}\n"     # 320 s of marking time: never done in a test
+LONG = "steps:\n  - {repeat: 100}\n"     # 80 s of marking time: never done in a test
 
 
 def _start(tmp_path):
@@ -72,7 +72,7 @@ def test_a_signal_ends_the_run_with_a_valid_file_of_what_was_simulated(tmp_path,
     topics = {t: [m for _, _, m in v] for t, v in read_raw(out, ["/sim/events",
                                                                  "/sim/pelvis"]).items()}
     assert [m["kind"] for m in topics["/sim/events"]][-2:] == ["interrupted", "end"]
-    assert 0 < len(topics["/sim/pelvis"]) < 400 * 80
+    assert 0 < len(topics["/sim/pelvis"]) < 100 * 80      # fewer than the walk has
     assert not os.path.exists(str(out) + ".partial")
 
 
