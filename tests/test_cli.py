@@ -176,7 +176,8 @@ def test_plan_joints_put_through_pinocchio_land_the_ankles_of_the_file(turning_m
 
     from hubowalk.model import builtin_path
 
-    raw = read_raw(turning_mcap)
+    raw = read_raw(turning_mcap, ["/plan/joints", "/plan/pelvis", "/plan/ankle/left",
+                                  "/plan/ankle/right"])
     assert all(s == "foxglove.JointStates" for s, _, _ in raw["/plan/joints"])
     joints = [joint_positions(m) for _, _, m in raw["/plan/joints"]]
     assert {"RHY", "RHR", "RHP", "RKN", "RAP", "RAR", "LHY", "LHR", "LHP", "LKN", "LAP",
@@ -203,7 +204,7 @@ def test_plan_carries_the_robot_for_foxglove(run, tmp_path, fig5_mcap):
     import xml.etree.ElementTree as ET
 
     out = fig5_mcap
-    raw = read_raw(out)
+    raw = read_raw(out, ["/tf", "/plan/pelvis", "/robot_description", "/scene"])
     tf = raw["/tf"]
     assert len(tf) == len(raw["/plan/pelvis"])
     frames = {t["child_frame_id"]: t["parent_frame_id"] for t in tf[0][2]["transforms"]}
@@ -223,7 +224,10 @@ def test_plan_summary_reports_zmp_margins_and_exports_joints(run, tmp_path):
     out = tmp_path / "m.mcap"
     res = run("plan", PLANS / "marking_time.yaml", "-o", out)
     assert res.exit_code == 0 and "ZMP margin" in res.stdout and "step 12" in res.stdout
-    run("export", "csv", out, "-o", tmp_path / "c")
+    # the two topics judged here (every topic's export: test_export_csv_*, test_logs)
+    res = run("export", "csv", out, "-o", tmp_path / "c", "--topic", "/plan/joints", "--topic",
+              "/plan/zmp")
+    assert res.exit_code == 0, res.output
     with open(tmp_path / "c" / "plan.joints.csv") as fh:
         header = next(csv.reader(fh))
     assert header[0] == "time" and header[1:7] == ["RHY", "RHR", "RHP", "RKN", "RAP", "RAR"]

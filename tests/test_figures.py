@@ -52,9 +52,10 @@ def test_run_figures(run, tmp_path, run_file, kind):
 
 
 def test_svg_and_pdf(run, tmp_path):
+    # the file formats, of a short walk (the 25-step walk drew the same figure, longer)
     for ext, magic in ((".svg", b"<?xml"), (".pdf", b"%PDF")):
         out = tmp_path / f"f{ext}"
-        assert run("plot", PLANS / "forward_walk.yaml", "-o", out, "--kind",
+        assert run("plot", PLANS / "fig5_crossing.yaml", "-o", out, "--kind",
                    "forward").exit_code == 0
         assert out.read_bytes().startswith(magic)
 
@@ -116,19 +117,27 @@ def _resolve(msg, path):
 
 
 def test_the_foxglove_layout_shows_fields_the_files_have(run, tmp_path, run_file, fig5_mcap):
-    from readers import read_raw
+    from readers import message_counts, read_raw
 
     layout = json.loads((ROOT / "layouts" / "hubowalk.json").read_text())
     plan_file = fig5_mcap
-    raw = read_raw(plan_file) | read_raw(run_file)       # the run's topics where both have one
-    topics = set(raw)
+    # the topics that have messages in either file
+    topics = {t for path in (plan_file, run_file) for t, n in message_counts(path).items() if n}
     cfgs = layout["configById"]
+
+    def topic_of(value: str) -> str:
+        return next(t for t in sorted(topics, key=len, reverse=True)
+                    if value.startswith(t + "."))
+
+    plotted_topics = sorted({topic_of(p["value"]) for c in cfgs.values()
+                             for p in c.get("paths", [])})
+    # decoded: the run's topics where both have one
+    raw = read_raw(plan_file, plotted_topics) | read_raw(run_file, plotted_topics)
     three_d = [c for k, c in cfgs.items() if k.startswith("3D!")]
     assert three_d and all(three_d[0]["topics"][t]["visible"] for t in ("/scene", "/tf"))
     for key, cfg in cfgs.items():
         for p in cfg.get("paths", []):
-            topic = next(t for t in sorted(topics, key=len, reverse=True)
-                         if p["value"].startswith(t + "."))
+            topic = topic_of(p["value"])
             field = p["value"][len(topic) + 1:]
             # every path names a number the messages have
             values = [_resolve(m, field) for _, _, m in raw[topic][1:50]]
