@@ -36,6 +36,19 @@ def run():
     return _run
 
 
+@pytest.fixture
+def here(run):
+    """``hubowalk ARGS`` in this process, as a process's result: ``returncode``, ``stdout``,
+    ``stderr`` (for tests written against :func:`subprocess.run`'s result)."""
+    from types import SimpleNamespace
+
+    def _here(*args):
+        res = run(*args)
+        return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
+
+    return _here
+
+
 @pytest.fixture(scope="session")
 def fig5_mcap(tmp_path_factory) -> Path:
     """`hubowalk plan plans/fig5_crossing.yaml`, planned once for the tests that only read it

@@ -79,16 +79,6 @@ def cli(*args, timeout=300) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.fixture
-def here(run):
-    """``hubowalk ARGS`` in this process (quicker, for sweeps that run serially)."""
-    def _here(*args):
-        res = run(*args)
-        return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
-
-    return _here
-
-
 def sweep_here(*args) -> SimpleNamespace:
     """``hubowalk ARGS`` in this process, for a module's fixture (``here`` is per test)."""
     from click.testing import CliRunner

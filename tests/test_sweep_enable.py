@@ -9,7 +9,6 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
 
@@ -27,16 +26,6 @@ steps:
   - {stride: 0.0}
 """
 
-
-
-@pytest.fixture
-def here(run):
-    """``hubowalk ARGS`` in this process."""
-    def _here(*args):
-        res = run(*args)
-        return SimpleNamespace(returncode=res.exit_code, stdout=res.stdout, stderr=res.stderr)
-
-    return _here
 
 
 def write(path: Path, text: str) -> Path:
