@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hubowalk.controllers import CONTROLLERS
+from hubowalk.controllers import CONTROLLERS, OPT_IN
 from hubowalk.dcm import GRAVITY, DcmError, DcmFeedback, DcmGains
 from hubowalk.gait import LEFT, RIGHT
 from hubowalk.joints import gait_config
@@ -115,12 +115,13 @@ def test_an_offset_returns_to_the_plan_over_the_next_swing():
 
 # ---------------------------------------------------------------------- on against off
 
-def _run(name: str, seed: int, rough: float, disable: frozenset[str] = frozenset()):
+def _run(name: str, seed: int, rough: float, disable: frozenset[str] = frozenset(),
+         enable: frozenset[str] = frozenset()):
     plan = load_plan(PLANS_DIR / f"{name}.yaml")
     model = RobotModel.load()
     course = random_course(seed, footholds(plan, gait_config(plan, model)), rough)
-    return plan, Simulator(plan, model, SimOptions(bumps=course, settle=0.5,
-                                                   disable=disable)).run(log="none")
+    return plan, Simulator(plan, model, SimOptions(bumps=course, settle=0.5, disable=disable,
+                                                   enable=enable)).run(log="none")
 
 
 @pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 1)])
@@ -128,13 +129,14 @@ def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the body falls sideways without step placement (it stands
     with gains from 1.2 to 1.8: not a knife edge); with it the swing feet land outward of
     the plan's footholds and the walk ends on its feet. The DCM feedback is off in both runs
-    (on these courses it saves the robot on its own: the effect measured is the step's)."""
-    assert "step_placement" in CONTROLLERS
-    plan, off = _run(name, seed, 0.01, frozenset({"step_placement", "dcm"}))
+    (on these courses it saves the robot on its own: the effect measured is the step's).
+    Step placement is opt-in (``enable``): beside the DCM feedback it changes no fall rate."""
+    assert "step_placement" in CONTROLLERS and "step_placement" in OPT_IN
+    plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
     assert off.fell
     fall = [e for e in off.events if e.kind == "fall"][-1]
     assert "rolled" in fall.detail
-    _, on = _run(name, seed, 0.01, frozenset({"dcm"}))
+    _, on = _run(name, seed, 0.01, frozenset({"dcm"}), frozenset({"step_placement"}))
     assert not on.fell and on.steps_done == len(plan.steps)
     # the executed references: the feet went sideways off the plan's footholds, by at most
     # the outward limit, and never inward
@@ -152,10 +154,12 @@ def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
     assert sup.size
 
 
-@pytest.mark.parametrize("name,seed", [("marking_time", 6), ("forward_walk", 4)])
+@pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 0)])
 def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
-    """Seeded 10 mm courses where the robot falls without the DCM feedback (step placement
-    on; it stands with gains from 0.7 to 1.3); with it the walk ends on its feet."""
+    """Seeded 10 mm courses where the robot falls without the DCM feedback (the default
+    controllers otherwise); with it the walk ends on its feet. Not a coin-flip: on these two
+    courses the outcome is the same with the course scaled to 9 and 11 mm (of the first 20
+    courses of each plan, the only others like it are marking time 8 and forward walk 16)."""
     assert "dcm" in CONTROLLERS
     plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
     assert off.fell

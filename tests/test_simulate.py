@@ -243,24 +243,22 @@ def test_fast_walk_reaches_khr3s_top_speed_of_table_1():
 
 def test_torso_attitude_keeps_the_robot_up_on_the_same_seeded_courses():
     """The turning plan on the same seeded 10 mm courses with and without it, the other
-    controllers on. Of the first twenty seeds, without it 10 fell and with it 2; these three
-    courses are where the outcome is not a coin-flip. On
-    courses 5 and 10 the robot falls without it at 9, 10 and 11 mm (the course scaled by
-    +-10 %) and stays up with it at all three (largest tilt 4-9 deg); on course 0 it stays up
-    either way at 10 mm, and with it leans at most half as far (3.6 deg against 9.7 deg; at
-    9 mm 3.3 against 6.2)."""
+    default controllers on. Of the first twenty seeds, without it 14 fell and with it 1;
+    these three courses are where the outcome is not a coin-flip: the robot falls without
+    it at 9, 10 and 11 mm (the course scaled by +-10 %) and stays up with it at all three
+    (largest tilt 6-9 deg; of the twenty, courses 12, 13 and 14 are like them too)."""
     plan = load_plan(PLANS / "turning.yaml")
     tilt = {}
-    for seed in (5, 10, 0):
+    for seed in (3, 5, 10):
         opt = dict(seed=seed, roughness=0.01, settle=0.5)
         on = Simulator(plan, MODEL, SimOptions(**opt)).run(log="none")
         off = Simulator(plan, MODEL, SimOptions(**opt, disable=frozenset({"torso_attitude"}))
                         ).run(log="none")
         assert not on.fell, seed
-        assert off.fell == (seed != 0), seed
+        assert off.fell, seed
         tilt[seed] = on.summary()["max_tilt"], off.summary()["max_tilt"]
-    assert all(a < b for a, b in tilt.values()), tilt
-    assert tilt[0][0] < 0.5 * tilt[0][1], tilt[0]
+    # upright with it (under 11.5 deg), down without it (past 34 deg)
+    assert all(a < 0.2 and b > 0.6 for a, b in tilt.values()), tilt
 
 
 def test_the_seeded_course_lies_along_the_plans_own_footholds():
