@@ -1,7 +1,9 @@
 # The README's ablation table, quick: each controller switched off in turn, 20 seeds per cell
 # (the all-on row has 100 seeds: robustness_all_on.yaml; the full 100-seed ablation is
 # robustness.yaml, 12000 runs). 5 plans x 3 levels x 7 controller sets x 20 seeds = 2100 runs
-# (about 15 CPU-minutes). Read a difference of a few falls in 20 as noise.
+# (about 15 CPU-minutes). Read a difference of a few falls in 20 as noise. Run when step
+# placement was on by default: `enable: [[step_placement]]` keeps it on in every set, as then
+# (its "no step_placement" set is today's default).
 #   hubowalk sweep sweeps/robustness_ablation.yaml -o robustness_ablation/
 name: robustness on rough ground, each controller off in turn (20 seeds)
 plans:
@@ -14,4 +16,5 @@ seeds: 20
 roughness: [0.005, 0.01, 0.015]
 disable: [[damping], [landing_orientation], [landing_timing], [zmp], [torso_attitude],
           [step_placement], [dcm]]
+enable: [[step_placement]]
 log: none

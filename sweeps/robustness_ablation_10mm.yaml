@@ -1,6 +1,8 @@
 # Each controller off in turn at 100 seeds per cell, at the 10 mm roughness (the issue's 95 %
 # target): 5 plans x 8 controller sets x 100 seeds = 4000 runs (~40 CPU-minutes). The full
-# grid over 5/10/15 mm is sweeps/robustness.yaml (12000 runs).
+# grid over 5/10/15 mm is sweeps/robustness.yaml. Run when step placement was on by default:
+# `enable: [[step_placement]]` keeps it on in every set, as then (its "no step_placement" set
+# is today's default).
 #   hubowalk sweep sweeps/robustness_ablation_10mm.yaml -o robustness_ablation_10mm/
 name: robustness at 10 mm, each controller off in turn
 plans:
@@ -13,4 +15,5 @@ seeds: 100
 roughness: [0.01]
 disable: [[], [damping], [landing_orientation], [landing_timing], [zmp], [torso_attitude],
           [step_placement], [dcm]]
+enable: [[step_placement]]
 log: none
