@@ -393,6 +393,18 @@ def test_a_second_sweep_into_a_locked_directory_is_refused(course, tmp_path, her
      ":3: options.settle[1]: must be a number"),
     ("seeds: 3\n", ":1: plans: the sweep has no plans: key"),
     ("plans: [walk.yaml\n", "invalid YAML"),
+    # the opt-in controllers' key
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[damping]]\n",
+     ":3: enable[0][0]: 'damping' is not an opt-in controller (opt-in: "),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[complianc]]\n",
+     ":3: enable[0][0]: 'complianc': unknown controller (did you mean 'compliance'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[], []]\n",
+     ":3: enable[1]: this set of controllers is given twice"),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: []\n", ":3: enable: must not be an empty list"),
+    ("plans: [walk.yaml]\nseeds: 3\noptions: {enable: 1}\n",
+     ":3: options.enable: is set by the sweep's enable:, not an option"),
+    ("plans: [walk.yaml]\nseeds: 3\nenabled: [[]]\n",
+     ":3: enabled: unknown key (did you mean 'enable'?)"),
 ])
 def test_a_bad_sweep_file_is_refused_naming_file_line_and_key(here, tmp_path, text, where):
     write(tmp_path / "walk.yaml", WALK)

@@ -1,16 +1,14 @@
 """A sweep's ``enable:`` key: opt-in controller sets switched on, one run each, validated like
 ``disable:``. Each row must be the simulation the Simulator gives with those controllers on
 (run here directly, as the second opinion), the set must show in an ``enabled`` column after
-``disabled``, ``disable:`` must still switch an enabled controller off, and a bad ``enable:``
-must be refused naming the file, line and key, with exit status 2."""
+``disabled``, and ``disable:`` must still switch an enabled controller off (a bad ``enable:``
+is refused naming the file, line and key: tests/test_sweep.py, with the other bad keys)."""
 
 from __future__ import annotations
 
 import csv
 import math
 from pathlib import Path
-
-import pytest
 
 from hubowalk.controllers import OPT_IN
 from hubowalk.model import RobotModel
@@ -48,7 +46,8 @@ def direct(plan_path: Path, **options) -> dict[str, float]:
 
 
 def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path, here):
-    name = OPT_IN[0]
+    name = "compliance"                 # the walk below is one it changes
+    assert name in OPT_IN
     walk = write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml",
                   f"plans: [walk.yaml]\nseeds: 1\ndisable: [[], [{name}]]\n"
@@ -101,26 +100,3 @@ def test_a_sweep_without_enable_has_no_enabled_column(tmp_path, here):
     assert res.returncode == 0, res.stderr
     header, _ = rows_and_header(tmp_path / "out")
     assert "enabled" not in header
-
-
-@pytest.mark.parametrize("text, where", [
-    ("plans: [walk.yaml]\nseeds: 3\nenable: [[damping]]\n",
-     ":3: enable[0][0]: 'damping' is not an opt-in controller (opt-in: "),
-    ("plans: [walk.yaml]\nseeds: 3\nenable: [[complianc]]\n",
-     ":3: enable[0][0]: 'complianc': unknown controller (did you mean 'compliance'?)"),
-    ("plans: [walk.yaml]\nseeds: 3\nenable: [[], []]\n",
-     ":3: enable[1]: this set of controllers is given twice"),
-    ("plans: [walk.yaml]\nseeds: 3\nenable: []\n", ":3: enable: must not be an empty list"),
-    ("plans: [walk.yaml]\nseeds: 3\noptions: {enable: 1}\n",
-     ":3: options.enable: is set by the sweep's enable:, not an option"),
-    ("plans: [walk.yaml]\nseeds: 3\nenabled: [[]]\n",
-     ":3: enabled: unknown key (did you mean 'enable'?)"),
-])
-def test_a_bad_enable_is_refused_naming_file_line_and_key(here, tmp_path, text, where):
-    write(tmp_path / "walk.yaml", WALK)
-    bad = write(tmp_path / "bad.yaml", text)
-    res = here("sweep", bad, "-o", tmp_path / "out")
-    assert res.returncode == 2, res.stderr
-    assert f"{bad}" in res.stderr and where in res.stderr, res.stderr
-    assert "Traceback" not in res.stderr
-    assert not (tmp_path / "out").exists()
