@@ -73,8 +73,10 @@ class LandingScheduler:
 
     def __init__(self, gen: WalkGenerator, steps: list[Step], sensors: Sensors,
                  ankle_height: float, gains: TimingGains, use_timing: bool, dt: float,
-                 events: list[Event]) -> None:
+                 events: list[Event], transfer_weight: float | None = None) -> None:
         self.gen = gen
+        #: the robot's weight (N) for the load transfer (None: the fixed soft landing)
+        self.transfer_weight = transfer_weight
         self.pending = list(steps)
         self.sensors = sensors
         self.ankle_height = ankle_height
@@ -97,6 +99,7 @@ class LandingScheduler:
         self.tripped = {"left": -1, "right": -1}
         self.swing: str | None = None   # the swinging leg at this tick (None: both support)
         self.step = -1                  # the step at this tick
+        self.kind: str | None = None    # the schedule's phase at this tick (gait.PhaseKind)
         self.at_rest = False            # the walk is over: the robot stands
 
     def stand_on(self, ground: dict[str, float]) -> None:
@@ -172,9 +175,11 @@ class LandingScheduler:
                 else:
                     self.events.append(Event(d.time, "landing_hold_end", self.last_checked,
                                              text))
-        _, k, swing = gen.swing_at(t)
-        self.swing, self.step = swing, k
+        kind, k, swing = gen.swing_at(t)
+        self.swing, self.step, self.kind = swing, k, kind
         offset, offset_from, softs = self.offset, self.offset_from, self.soft
+        transfer = self.transfer_weight
+        blend = 0.0
         for s, z in _ANKLE_Z:
             lifted = swing == s and k >= self.checked     # lifted, not yet landed
             if lifted:
@@ -213,8 +218,23 @@ class LandingScheduler:
             soft = softs[s]
             if soft is not None:
                 v = min(soft[1] / SOFT_LANDING, 1.0)
-                r[z] += soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
-                soft[1] += self.dt
+                rest = soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
+                if lifted and transfer is not None:
+                    # the foot lifts again where its load stopped it: that is its ground now,
+                    # and it goes back to the plan's over the swing's first part
+                    offset_from[s] += rest
+                    offset[s] += rest * (1.0 - blend)
+                    r[z] += rest * (1.0 - blend)
+                    softs[s] = None
+                    continue
+                r[z] += rest
+                if transfer is None:
+                    soft[1] += self.dt
+                else:
+                    # load transfer: the cycloid advances only while the foot carries less than
+                    # the weight (full speed under half of it)
+                    gate = (transfer - reading.wrench[s][2]) / (0.5 * transfer)
+                    soft[1] += self.dt * (0.0 if gate < 0.0 else (1.0 if gate > 1.0 else gate))
                 if v >= 1.0:
                     softs[s] = None
         if timing.holding:

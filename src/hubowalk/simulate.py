@@ -50,6 +50,7 @@ from .dcm import DcmGains
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
+from .force_difference import ForceDifferenceControl, ForceDifferenceGains
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick
@@ -93,6 +94,7 @@ class SimOptions:
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
     placement_gains: PlacementGains = field(default_factory=PlacementGains)
     dcm_gains: DcmGains = field(default_factory=DcmGains)
+    force_difference_gains: ForceDifferenceGains = field(default_factory=ForceDifferenceGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -281,7 +283,8 @@ class Simulator:
                                                        self.sensors.ankle_body,
                                                        self.config.height, PELVIS),
                 "dcm": DcmPelvisControl(opt.dcm_gains, self.sensors.ankle_body,
-                                        self.config.height, PELVIS)}
+                                        self.config.height, PELVIS),
+                "force_difference": ForceDifferenceControl(opt.force_difference_gains)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
@@ -306,7 +309,9 @@ class Simulator:
         events: list[Event] = []
         dt = opt.control_period
         schedule = LandingScheduler(gen, steps[1:], self.sensors, self.config.ankle_height,
-                                    opt.timing_gains, opt.enabled("landing_timing"), dt, events)
+                                    opt.timing_gains, opt.enabled("landing_timing"), dt, events,
+                                    9.81 * self.model.mass if opt.enabled("load_transfer")
+                                    else None)
         schedule.stand_on(self.start_ground)
         controllers = self.controllers()
         pelvis_stage = [c for c in controllers.values()
