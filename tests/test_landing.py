@@ -246,3 +246,113 @@ def test_a_swing_foot_that_touches_early_in_its_swing_has_tripped():
     w.step()
     assert [e.kind for e in w.events][-1] == "swing_contact"
     assert w.events[-1].step == rec.index
+
+
+# --------------------------------------------------------------------- load transfer
+def _hold_then_ground(w: Walk, ground: float = -0.012) -> str:
+    """Walk into a hold, reach down 30 mm, then let the swing foot find ``ground``; returns
+    the side (the step after the contact is not taken)."""
+    w.until(lambda: w.sched.swing is not None)
+    side = w.sched.swing
+    found = {"now": False}
+    w.contact = lambda s, sched: s != side or found["now"]
+    w.until(lambda: w.sched.holding)
+    for _ in range(30):
+        w.step()
+    w.sensors.ground[side] = ground
+    found["now"] = True
+    return side
+
+
+def _soft_landing(transfer_weight: float | None, force: float, ticks: int) -> list[float]:
+    w = Walk()
+    w.sched.transfer_weight = transfer_weight
+    side = _hold_then_ground(w)
+    w.reading.wrench[side] = (0.0, 0.0, force, 0.0, 0.0, 0.0)
+    zs = []
+    for _ in range(ticks):
+        w.step()
+        zs.append(float(w.ref[Z[side]]))
+    return zs
+
+
+def test_load_transfer_off_is_the_papers_fixed_soft_landing_and_unloaded_the_same():
+    """Without the load transfer the soft landing is the fixed cycloid over SOFT_LANDING (the
+    test above); with it, a foot that carries nothing yet follows exactly the same path."""
+    from hubowalk.landing import SOFT_LANDING
+
+    n = int(SOFT_LANDING / DT) + 3
+    paper = _soft_landing(None, 0.0, n)
+    assert _soft_landing(500.0, 0.0, n) == paper
+    assert paper[-1] == pytest.approx(GaitConfig().ankle_height - 0.012, abs=1e-6)
+    # the paper's path does not look at the load: a loaded foot lands the same way
+    assert _soft_landing(None, 800.0, n) == paper
+
+
+def test_load_transfer_stops_the_descent_of_a_foot_that_carries_the_weight():
+    """With the load transfer the cycloid advances at the rate
+    ``clip((W - F) / (W / 2), 0, 1) / SOFT_LANDING``: not at all while the foot carries the
+    whole weight ``W`` or more, at half speed at three quarters of it."""
+    from hubowalk.landing import SOFT_LANDING
+
+    n = int(SOFT_LANDING / DT) + 3
+    paper = _soft_landing(None, 0.0, 2 * n)
+    loaded = _soft_landing(500.0, 600.0, n)
+    # the first tick is where the hold had reached (the same start); then it stays
+    assert loaded[0] == paper[0]
+    assert max(loaded) - min(loaded) < 1e-12
+    half = _soft_landing(500.0, 375.0, 2 * n)
+    # at half speed the cycloid at tick i is the paper's at tick i / 2
+    for i in range(2, 2 * n - 2, 2):
+        assert half[i] == pytest.approx(paper[i // 2], abs=1e-9)
+
+
+def test_a_landing_stopped_by_its_load_becomes_the_feet_ground_until_the_next_swing():
+    """The foot lifts again from where its load stopped it (no jump) and comes back to the
+    plan's height over the first OFFSET_BLEND of its next swing."""
+    w = Walk()
+    w.sched.transfer_weight = 500.0
+    side = _hold_then_ground(w)
+    w.reading.wrench[side] = (0.0, 0.0, 600.0, 0.0, 0.0, 0.0)
+    w.step()
+    stood = float(w.ref[Z[side]])
+    # stopped where the hold had reached (31 mm down), not on the ground found (12 mm down)
+    assert abs(stood - (w.config.ankle_height - 0.012)) > 0.01
+    zs = []
+    w.until(lambda: w.sched.swing == side)
+    rec = w.gen.records[w.sched.step]
+    while w.sched.t_sched < rec.t1 + OFFSET_BLEND * (rec.t2 - rec.t1) + DT:
+        t = w.sched.t_sched
+        w.step()                        # the references at schedule time t
+        zs.append(float(w.ref[Z[side]]) - planned_z(w, side, t))
+    assert abs(zs[0] - (stood - w.config.ankle_height)) < 1e-3    # no jump at the lift
+    assert np.max(np.abs(np.diff(zs))) < 0.003
+    assert abs(zs[-1]) < 1e-6                                     # back on the plan
+
+
+def _pit_run(depth: float, enable: frozenset[str]) -> tuple[float, int]:
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import load_plan
+    from hubowalk.simulate import SimOptions, Simulator
+    from hubowalk.terrain import Bump
+
+    from pathlib import Path
+
+    plan = load_plan(Path(__file__).resolve().parent.parent / "plans" / "forward_walk.yaml")
+    model = RobotModel.load()
+    pit = Bump(x=1.27, y=0.1, length=0.4, width=0.18, height=-depth)
+    res = Simulator(plan, model, SimOptions(bumps=(pit,), enable=enable)).run(log="none")
+    fl, fr = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
+    assert not res.fell
+    return float(max(fl.max(), fr.max()) / (9.81 * model.mass)), int(((fl < 20) & (fr < 20)).sum())
+
+
+def test_load_transfer_lands_in_the_readmes_40mm_pit_under_2_5_weights():
+    """Item 3 of the walking issue on the README's 40 mm pit: the foot that finds the pit's
+    floor on its toe no longer has its leg extended under the whole weight (the pelvis rose
+    23 mm and came down at 3.1x): with the load transfer the largest normal force is under
+    2.5x the weight and both feet are never off the ground; without it, over."""
+    on = _pit_run(0.04, frozenset({"load_transfer"}))
+    off = _pit_run(0.04, frozenset())
+    assert on[0] < 2.5 and on[1] == 0
+    assert off[0] > 2.5
