@@ -151,7 +151,7 @@ class LandingScheduler:
                 gap = self._last_z[rec.swing] - (r[ANKLE_CHANNEL[rec.swing] + 2]
                                                  + self.offset[rec.swing])
                 if math.isfinite(gap) and gap != 0.0:
-                    self.soft[rec.swing] = [gap, 0.0]
+                    self.soft[rec.swing] = [gap, 0.0, 0.0]
             elif self.use_timing:
                 timing.start()
                 self.events.append(Event(d.time, "landing_hold_start", rec.index,
@@ -164,7 +164,8 @@ class LandingScheduler:
                 self._settle(side, self._ground(d, side) if touching[side] else -timing.reach)
                 if touching[side]:
                     # from there to the ground it found, not in one jump
-                    self.soft[side] = [before - self.offset[side], 0.0]
+                    # (with the load transfer: as the foot takes its load, see update)
+                    self.soft[side] = [before - self.offset[side], 0.0, 1.0]
                 self.hold_times.append(timing.waited)
                 text = f"waited {timing.waited:.3f} s, reached {timing.reach * 1000:.1f} mm lower"
                 if timing.timed_out:
@@ -219,7 +220,7 @@ class LandingScheduler:
             if soft is not None:
                 v = min(soft[1] / SOFT_LANDING, 1.0)
                 rest = soft[0] * (1.0 - (v - math.sin(2 * math.pi * v) / (2 * math.pi)))
-                if lifted and transfer is not None:
+                if lifted and soft[2] and transfer is not None:
                     # the foot lifts again where its load stopped it: that is its ground now,
                     # and it goes back to the plan's over the swing's first part
                     offset_from[s] += rest
@@ -228,7 +229,7 @@ class LandingScheduler:
                     softs[s] = None
                     continue
                 r[z] += rest
-                if transfer is None:
+                if transfer is None or not soft[2]:
                     soft[1] += self.dt
                 else:
                     # load transfer: the cycloid advances only while the foot carries less than
