@@ -99,7 +99,6 @@ class LandingScheduler:
         self.tripped = {"left": -1, "right": -1}
         self.swing: str | None = None   # the swinging leg at this tick (None: both support)
         self.step = -1                  # the step at this tick
-        self.kind: str | None = None    # the schedule's phase at this tick (gait.PhaseKind)
         self.at_rest = False            # the walk is over: the robot stands
 
     def stand_on(self, ground: dict[str, float]) -> None:
@@ -176,8 +175,8 @@ class LandingScheduler:
                 else:
                     self.events.append(Event(d.time, "landing_hold_end", self.last_checked,
                                              text))
-        kind, k, swing = gen.swing_at(t)
-        self.swing, self.step, self.kind = swing, k, kind
+        _, k, swing = gen.swing_at(t)
+        self.swing, self.step = swing, k
         offset, offset_from, softs = self.offset, self.offset_from, self.soft
         transfer = self.transfer_weight
         blend = 0.0

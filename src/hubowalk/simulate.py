@@ -50,7 +50,6 @@ from .dcm import DcmGains
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
-from .force_difference import ForceDifferenceControl, ForceDifferenceGains
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick
@@ -94,7 +93,6 @@ class SimOptions:
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
     placement_gains: PlacementGains = field(default_factory=PlacementGains)
     dcm_gains: DcmGains = field(default_factory=DcmGains)
-    force_difference_gains: ForceDifferenceGains = field(default_factory=ForceDifferenceGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -283,8 +281,7 @@ class Simulator:
                                                        self.sensors.ankle_body,
                                                        self.config.height, PELVIS),
                 "dcm": DcmPelvisControl(opt.dcm_gains, self.sensors.ankle_body,
-                                        self.config.height, PELVIS),
-                "force_difference": ForceDifferenceControl(opt.force_difference_gains)}
+                                        self.config.height, PELVIS)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
