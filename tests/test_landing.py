@@ -331,12 +331,12 @@ def test_a_landing_stopped_by_its_load_becomes_the_feet_ground_until_the_next_sw
 
 
 def _pit_run(depth: float, enable: frozenset[str]) -> tuple[float, int]:
+    from pathlib import Path
+
     from hubowalk.model import RobotModel
     from hubowalk.plan import load_plan
     from hubowalk.simulate import SimOptions, Simulator
     from hubowalk.terrain import Bump
-
-    from pathlib import Path
 
     plan = load_plan(Path(__file__).resolve().parent.parent / "plans" / "forward_walk.yaml")
     model = RobotModel.load()

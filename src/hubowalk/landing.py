@@ -15,6 +15,15 @@ The paper's time scheduler runs the walking pattern on its own clock (the *sched
 - When a hold ends on contact the foot's reference does not jump to the ground it found: it
   starts from where the hold had reached and comes to the ground over :data:`SOFT_LANDING`
   seconds on a cycloid (a soft landing instead of a slam).
+- The *load transfer* (beyond the paper, the opt-in ``load_transfer``): that soft landing
+  advances only as the foot's measured normal force ``F`` leaves room under the weight
+  ``W``, its cycloid's phase at the rate
+  ``clip((TRANSFER_STOP W - F) / (TRANSFER_BAND W), 0, 1) / SOFT_LANDING``. A foot that
+  found the pit's floor on its toe and already carries the weight is not pushed further down
+  (the leg would extend under the whole body and throw it up: the README's 40 mm pit landed
+  at 3.1x the weight that way); the height where its load stopped it is its ground until it
+  lifts, then it returns to the plan's as any offset does (below). Without it the paper's
+  fixed soft landing runs as it always did, whatever the load.
 - Contact, not only the schedule, says which foot supports: a foot that has not left the
   ground since its lift-off time (its F/T under :data:`LIFT_FORCE`) still supports. A swing
   foot that touches in the first part of its swing, after it left the ground, has hit
@@ -53,6 +62,10 @@ SOFT_LANDING = 0.15
 EARLY_SMOOTH = 0.002
 #: a swing foot touching before this fraction of its swing has tripped
 TRIP_PHASE = 0.6
+#: load transfer: a landing hold's soft landing stops at this load (times the weight) ...
+TRANSFER_STOP = 1.0
+#: ... and goes at full speed under ``TRANSFER_STOP - TRANSFER_BAND`` times the weight
+TRANSFER_BAND = 0.5
 
 
 def _soft_max(a: float, b: float, eps: float) -> float:
@@ -233,7 +246,8 @@ class LandingScheduler:
                 else:
                     # load transfer: the cycloid advances only while the foot carries less than
                     # the weight (full speed under half of it)
-                    gate = (transfer - reading.wrench[s][2]) / (0.5 * transfer)
+                    gate = (TRANSFER_STOP * transfer - reading.wrench[s][2]) \
+                        / (TRANSFER_BAND * transfer)
                     soft[1] += self.dt * (0.0 if gate < 0.0 else (1.0 if gate > 1.0 else gate))
                 if v >= 1.0:
                     softs[s] = None
