@@ -51,7 +51,9 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: walk over a 40 mm pit falls with it (benchmarks/README.md, walk_as_planned.py); step
 #: placement, beside the DCM feedback, changes no fall rate that 100 paired courses per plan
 #: can tell (79 falls in 500 at 10 mm without it, 83 with), costs a quarter of a control
-#: tick's Python and shortens the side step on a flat floor
+#: tick's Python and shortens the side step on a flat floor; the load transfer (the landing
+#: scheduler's, :mod:`landing`) lands the README's 40 mm pit at 1.7x the weight instead of 3.1x
+#: but changes no fall rate on seeded courses (84 against 79 falls in 500 at 10 mm, p = 0.52)
 OPT_IN = ("compliance", "step_placement", "load_transfer")
 
 
