@@ -1,5 +1,6 @@
 # The landing controllers on rough ground, the tuning set: seeds 100-139 (not the 0-99 of the
-# claim), paired with the default controllers' runs of the same courses.
+# claim), paired with the default controllers' runs of the same courses (this sweep without
+# its enable: line).
 # 5 plans x 2 levels x 40 seeds = 400 runs.
 #   hubowalk sweep sweeps/landing_tune.yaml -o landing_tune/
 name: landing controllers on rough ground, tuning seeds
