@@ -542,3 +542,210 @@ def _sample_fractions(knots: tuple[float, ...]) -> np.ndarray:
     u = np.arange(ZMP_SAMPLES) / ZMP_SAMPLES
     return np.concatenate([a + (b - a) * u for a, b in zip(knots[:-1], knots[1:])]
                           + [np.array([knots[-1]])])
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One swing's across axis as :func:`zmp_spline_pair` takes it (what :func:`zmp_spline`
+    takes as arguments): the ``knots`` (fractions of ``Ts``), the state at the start
+    ``start`` (``(P, P', P'')``, an acceleration None free; ``start`` None: all free, set
+    by the double support before), the end position ``end_p`` and the end speed ``end_v``
+    (asked for with ``end_speed_weight``; None: imposed), the fixed knot values and speeds,
+    the ZMP model (``gain``, ``tau2``, ``known`` (M,), ``target``) and ``bounds``
+    (:func:`zmp_spline`'s ``(R, lo, hi, w)``)."""
+
+    knots: tuple[float, ...]
+    Ts: float
+    start: "tuple[float, float, float | None] | None"
+    end_p: float
+    end_v: float
+    end_speed_weight: float | None
+    positions: dict[int, float]
+    velocities: dict[int, float]
+    gain: float
+    tau2: float
+    known: np.ndarray
+    target: float
+    bounds: "tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]"
+
+
+#: weight of the steady end of this swing (position and speed over half a swing, in
+#: metres; relative to the ZMP's, per sample) when :func:`zmp_spline_pair` chooses it with
+#: the next swing: asked for, so that the pair moves it only where the next swing needs it
+PAIR_END_WEIGHT = 1.0
+
+_DEBUG = False
+PAIR_PASSES = 20
+B_END_SOFT = False
+PAIR_NEXT_WEIGHT = 1.0
+
+#: samples of the double support at which :func:`zmp_spline_pair` bounds its ZMP
+DSP_SAMPLES = 6
+
+
+def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
+                    dsp_model: tuple[float, float, float], dsp_bounds: tuple[float, float],
+                    end_weight: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """Two swings chosen together (the two-step horizon of :mod:`gait`): the chain of
+    cubics of swing ``a`` (this step) and of swing ``b`` (the next one, in its own frame:
+    ``b``'s coordinate is ``a``'s less ``offset``), joined by the double support between
+    them, one :func:`profiles.hermite6` piece of ``dsp_time`` s from ``a``'s end
+    (value, speed, acceleration) to ``b``'s start. ``a``'s end is free (only asked for,
+    ``end_weight`` on its position and speed, relative to the ZMP's, per sample: the steady
+    state it would otherwise end in); ``b`` starts where the double support ends. The
+    objective is :func:`zmp_spline`'s for both chains (the sum), the bounds both chains'
+    and the double support's ZMP (``dsp_model = (gain, tau2, known)``: ``gain P - tau2 P''
+    + known`` in ``a``'s frame, within ``dsp_bounds``: the two soles), held by the same
+    one-sided penalties (:data:`ZMP_WEIGHT`) and semismooth Newton passes. The hermite6
+    piece is linear in its six end values, which are linear in the knots: one KKT system of
+    both chains' unknowns.
+
+    Returns ``a``'s knot values and speeds, ``b``'s (in ``b``'s frame), the excess of the
+    worst bound of ``a`` (with the double support's) and of ``b``'s.
+
+    Raises:
+        numpy.linalg.LinAlgError: the conditions clash.
+    """
+    from . import profiles as pr
+    parts = []
+    for c in (a, b):
+        knots = tuple(c.knots)
+        n = len(knots) - 1
+        val, acc, c2, acc0, acc1 = _chain_rows(knots, c.Ts)
+        parts.append((n, 2 * (n + 1), val, acc, c2, acc0, acc1))
+    (na, Na, va, aa, c2a, a0a, a1a), (nb, Nb, vb, ab, c2b, a0b, a1b) = parts
+    N = Na + Nb
+    H = np.zeros((N, N))
+    g = np.zeros(N)
+    rows: list[np.ndarray] = []
+    rhs: list[float] = []
+
+    def eq(row: np.ndarray, value: float) -> None:
+        rows.append(row)
+        rhs.append(value)
+
+    def unit(i: int) -> np.ndarray:
+        r = np.zeros(N)
+        r[i] = 1.0
+        return r
+
+    for c, (n, Nc, val, acc, c2, acc0, acc1), base in ((a, parts[0], 0), (b, parts[1], Na)):
+        A = c.gain * val - c.tau2 * acc
+        bb = c.target - c.known
+        sl = slice(base, base + Nc)
+        H[sl, sl] += 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
+        g[sl] += 2.0 * A.T @ bb
+        for r in c2:
+            row = np.zeros(N)
+            row[sl] = r
+            eq(row, 0.0)
+        for k, v in c.positions.items():
+            eq(unit(base + k), v)
+        for k, v in c.velocities.items():
+            eq(unit(base + n + 1 + k), v)
+        if c.start is not None:
+            eq(unit(base), c.start[0])
+            eq(unit(base + n + 1), c.start[1])
+            if c.start[2] is not None:
+                row = np.zeros(N)
+                row[sl] = acc0
+                eq(row, c.start[2])
+    # a's end asked for (position and speed), b's end position imposed, its speed asked for
+    sv2 = (0.5 * a.Ts) ** 2
+    for i, value, wt in ((na, a.end_p, end_weight), (2 * na + 1, a.end_v, end_weight * sv2)):
+        H[i, i] += 2.0 * wt
+        g[i] += 2.0 * wt * value
+    if B_END_SOFT:
+        H[Na + nb, Na + nb] += 2.0 * end_weight
+        g[Na + nb] += 2.0 * end_weight * b.end_p
+    else:
+        eq(unit(Na + nb), b.end_p)
+    if b.end_speed_weight is None:
+        eq(unit(Na + 2 * nb + 1), b.end_v)
+    else:
+        i = Na + 2 * nb + 1
+        wt = b.end_speed_weight * (0.5 * b.Ts) ** 2
+        H[i, i] += 2.0 * wt
+        g[i] += 2.0 * wt * b.end_v
+    # the double support: hermite6 from a's end to b's start (+ offset), at its samples
+    D = dsp_time
+    ends = np.zeros((6, N))     # rows: p_a, v_a, a_a, p_b, v_b, a_b in a's frame
+    ends[0, na] = 1.0
+    ends[1, 2 * na + 1] = 1.0
+    ends[2, :Na] = a1a
+    ends[3, Na] = 1.0
+    ends[4, Na + nb + 1] = 1.0
+    ends[5, Na:] = a0b
+    # hermite6's coefficients, relative to p_a: INV @ (0, v_a D, a_a D^2, p_b - p_a, ...)
+    rel = np.array([ends[0] * 0.0, ends[1] * D, ends[2] * D * D, ends[3] - ends[0],
+                    ends[4] * D, ends[5] * D * D])
+    coef = pr._BLEND_INV @ rel                                   # (6, N)
+    coef_c = pr._BLEND_INV @ np.array([0.0, 0.0, 0.0, offset, 0.0, 0.0])
+    u = (np.arange(DSP_SAMPLES) + 0.5) / DSP_SAMPLES
+    Bv = pr.basis(u, pr.BLEND_OMEGA)
+    Ba = pr.basis_accel(u, pr.BLEND_OMEGA) / (D * D)
+    dsp_val = Bv @ coef + ends[0]                                # (S, N), + Bv @ coef_c
+    dsp_acc = Ba @ coef
+    gd, td, kd = dsp_model
+    R_d = gd * dsp_val - td * dsp_acc
+    c_d = gd * (Bv @ coef_c) - td * (Ba @ coef_c) + kd
+    lo_d = np.full(DSP_SAMPLES, dsp_bounds[0]) - c_d
+    hi_d = np.full(DSP_SAMPLES, dsp_bounds[1]) - c_d
+    Ra, loa, hia, wa = a.bounds
+    Rb, lob, hib, wb = b.bounds
+    R = np.vstack([np.hstack([Ra, np.zeros((len(Ra), Nb))]), R_d,
+                   np.hstack([np.zeros((len(Rb), Na)), Rb])])
+    lo = np.concatenate([loa, lo_d, lob])
+    hi = np.concatenate([hia, hi_d, hib])
+    weight = np.concatenate([wa, np.full(DSP_SAMPLES, ZMP_WEIGHT), wb])
+    E = np.array(rows)
+    e = np.array(rhs)
+    m = len(E)
+    K = np.zeros((N + m, N + m))
+    K[N:, :N] = E
+    K[:N, N:] = E.T
+
+    def solve(Hh: np.ndarray, gg: np.ndarray) -> np.ndarray:
+        K[:N, :N] = Hh
+        x = np.linalg.solve(K, np.concatenate([gg, e]))[:N]
+        if np.abs(E @ x - e).max() > 1e-9:
+            raise np.linalg.LinAlgError("the chains' conditions clash")
+        return x
+
+    def cost(x: np.ndarray) -> float:
+        r = R @ x
+        over = np.maximum(0.0, r - hi + BOUND_SLACK) + np.maximum(0.0, lo + BOUND_SLACK - r)
+        return float(0.5 * x @ H @ x - g @ x + weight @ (over * over))
+
+    # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
+    # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
+    # so that the set cannot cycle
+    x = solve(H, g)
+    f = cost(x)
+    held = np.zeros(2 * len(lo), dtype=bool)
+    for _ in range(PAIR_PASSES):
+        r = R @ x
+        now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
+        if np.array_equal(now, held):
+            break
+        held = now
+        on = held[:len(lo)] | held[len(lo):]
+        Rh, wh = R[on], weight[on]
+        aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
+        step = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim) - x
+        t = 1.0
+        while t > 1e-3:
+            f_new = cost(x + t * step)
+            if f_new <= f:
+                break
+            t *= 0.5
+        else:
+            break
+        x, f = x + t * step, f_new
+        if _DEBUG: print('      pass', _, int(now.sum()), f, t)
+    r = R @ x
+    over = np.maximum(r - hi, lo - r)
+    ia = len(loa) + DSP_SAMPLES
+    return (x[:na + 1], x[na + 1:Na], x[Na:Na + nb + 1], x[Na + nb + 1:],
+            float(over[:ia].max()), float(over[ia:].max()))

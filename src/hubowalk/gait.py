@@ -560,6 +560,9 @@ class WalkGenerator:
         # swing's (frame, step, p2, v2, a2) wait here for it
         self._pending_dsp: tuple[StepFrame, Step, np.ndarray, np.ndarray, np.ndarray] | None \
             = None
+        # the state across the next double support is to hand over, chosen with the swing
+        # before it (the two-step horizon): (the next step, position, speed, acceleration)
+        self._planned: tuple[Step, float, float, float] | None = None
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
         self._cursor = 0.0      # end of the pieces built so far
@@ -1076,6 +1079,8 @@ class WalkGenerator:
         soft_end = bl.END_SPEED_WEIGHT if D > 0.0 else None
         legs_x = legs_at(fr, step, self.config, tx)
         legs_y = legs_x if knots_y is knots_x else legs_at(fr, step, self.config, ty)
+        ahead = self._ahead(fr, step)
+        self._planned = None
         for _ in range(2):
             if at_rest:
                 # in place and at rest along: the pelvis stays (the swing leg's lift moves
@@ -1108,9 +1113,20 @@ class WalkGenerator:
             # their ankle roll limits (the pelvis along as just chosen), at the samples
             lo_y, hi_y = leg_bounds(legs_y, x_ty, 1)
             bounds_y = _stack(zy, zs, _band(val_y, lo_y, hi_y, bl.LEG_WEIGHT))
-            y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
-                                                     bm.gain_y, bm.tau2_y, known_y, 0.0,
-                                                     bounds_y, soft_end)
+            pair = None if ahead is None else self._across_pair(
+                fr, step, ahead, knots_y, args, km, known_y, bounds_y, x_end, Ts)
+            if pair is not None:
+                Py, Vy, self._planned = pair
+                d_y = [(b_ - a_) * Ts for a_, b_ in zip(knots_y[:-1], knots_y[1:])]
+                y_pieces = [(knots_y[k], knots_y[k + 1],
+                             pr.hermite(Py[k], Py[k + 1], Vy[k], Vy[k + 1], d_y[k]))
+                            for k in range(len(d_y))]
+                y_end = (float(Py[-1]), float(Vy[-1]),
+                         bl.end_acceleration(Py[-2], Vy[-2], Py[-1], Vy[-1], d_y[-1]))
+            else:
+                y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
+                                                         bm.gain_y, bm.tau2_y, known_y, 0.0,
+                                                         bounds_y, soft_end)
             ys = np.concatenate([Py, Vy])
             if at_rest or np.minimum(hi_x - x_tx, x_tx - lo_x).min() > 0.02:
                 break
@@ -1150,6 +1166,86 @@ class WalkGenerator:
         v2 = R @ np.array([x_end[1], y_end[1]])
         a2 = R @ np.array([x_end[2], y_end[2]])
         return x_pieces, y_pieces, t0, (p2, v2, a2)
+
+    def _ahead(self, fr: "StepFrame", step: Step) -> "StepFrame | None":
+        """The frame of the next step when this one's across axis is chosen with it (the
+        two-step horizon, :meth:`_across_pair`): the next step queued, balanced, neither
+        turning (the two support frames then differ by a translation), a double support
+        between them, and the stance width changing (a side step begun or closed; in
+        steady walking the steady state is the one the next step needs)."""
+        if not self._queue or fr.D <= 0.0 or step.turn != 0.0:
+            return None
+        nxt = self._queue[0]
+        if (nxt.pelvis or self.config.pelvis) != "balanced" or nxt.turn != 0.0 \
+                or nxt.side == step.side or abs(fr.a_yaw - fr.s_yaw) > 1e-12:
+            return None
+        feet = {k: v.copy() for k, v in self._feet.items()}
+        feet[fr.swing] = np.array([fr.l_xy[0], fr.l_xy[1], fr.l_yaw])
+        return step_frame(feet, fr.support, nxt, fr.t2 + fr.D, self.config.foot_spacing,
+                          fr.index + 1)
+
+    def _across_pair(self, fr: "StepFrame", step: Step, nf: "StepFrame",
+                     knots_y: list[float], args: tuple, km: int, known_y: np.ndarray,
+                     bounds_y: Band, x_end: tuple[float, float, float], Ts: float
+                     ) -> tuple[np.ndarray, np.ndarray, tuple[Step, float, float, float]] \
+            | None:
+        """This swing's across axis chosen together with the next one's (a two-step
+        horizon, :func:`balance.zmp_spline_pair`), the double support between them
+        included: where this swing ends and how the double support hands over are what the
+        next swing needs, not this step's steady state (a side step: the swing out must end
+        moving fast enough toward the wide foot for the closing step to come over it).
+        The next swing is set up as :meth:`_balanced_pelvis` will set it up (its steady end,
+        its ZMP and leg bounds, the pelvis along guessed: the cubic from this swing's end
+        to its steady one). Returns this swing's knot values and speeds and the state
+        across (support frame of this step) the double support is to hand over, for the
+        next step; None when the pair cannot be solved (this swing is then chosen alone)."""
+        bm, cfg = self.config.balance, self.config
+        nxt = nf_step = self._queue[0]
+        Tn, Dn = nxt.swing_time, nxt.dsp_time
+        legs = self._legs(nxt)
+        sx = bl.steady_x(nf.f, Tn, Dn, bm, legs)
+        sy = bl.steady_y(0.5 * abs(nf.l_loc[1]), Tn, Dn, bm, legs)
+        R_b = _rot(nf.th_b)
+        m = 0.5 * (nf.s_xy + nf.l_xy)
+        p_end = nf.R.T @ (m + R_b @ np.array([-(0.5 * nf.f + sx.p1), nf.sigma_s * sy.e])
+                          - nf.s_xy)
+        v_end = nf.R.T @ R_b @ np.array([sx.v1, -nf.sigma_s * sy.v1])
+        ty = bl.sample_fractions(_SWAY_KNOTS)
+        wy = pr.TWO_PI * ty
+        dy = float(nf.l_loc[1] - nf.a_loc[1])
+        known = (bm.swing_y * (nf.a_loc[1] + dy * (ty - np.sin(wy) / pr.TWO_PI))
+                 + bm.swing_acc_y * dy * pr.TWO_PI * np.sin(wy) / Tn ** 2)
+        val, acc = bl.chain_rows(_SWAY_KNOTS, Tn)
+        hw = bm.sole_half_width - bm.zmp_margin
+        zy = _band(bm.gain_y * val - bm.tau2_y * acc, np.full(len(ty), -hw),
+                   np.full(len(ty), hw), bl.ZMP_WEIGHT * bl.PAIR_NEXT_WEIGHT, known)
+        lo, hi = bl.sway_limits(0.0)
+        d_m = 0.5 * (0.5 * abs(nf.a_loc[1]) + 0.5 * abs(nf.l_loc[1]))
+        row = np.zeros((1, len(val[0])))
+        row[0, _SWAY_KNOTS.index(0.5)] = nf.sigma_s
+        zs = _band(row, np.array([lo - d_m]), np.array([hi - d_m]), bl.ZMP_WEIGHT)
+        # the pelvis along, guessed: from this swing's end (in the next frame) to its end
+        x_start = x_end[0] - fr.f + x_end[1] * fr.D
+        x_ty = _cubic(x_start, x_end[1], float(p_end[0]), float(v_end[0]), Tn, ty)
+        lo_y, hi_y = leg_bounds(legs_at(nf, nxt, cfg, ty), x_ty, 1)
+        b_bounds = _stack(zy, zs, _band(val, lo_y, hi_y, bl.LEG_WEIGHT))
+        start, end = args
+        a_chain = bl.Chain(tuple(knots_y), Ts, start, end[0], end[1], None, {}, {km: 0.0},
+                           bm.gain_y, bm.tau2_y, known_y, 0.0, bounds_y)
+        b_chain = bl.Chain(tuple(_SWAY_KNOTS), Tn, None, float(p_end[1]), float(v_end[1]),
+                           bl.END_SPEED_WEIGHT if Dn > 0.0 else None, {},
+                           {_SWAY_KNOTS.index(0.5): 0.0}, bm.gain_y, bm.tau2_y, known, 0.0,
+                           b_bounds)
+        l_y = float(fr.l_loc[1])
+        try:
+            Pa, Va, Pb, Vb, _, _ = bl.zmp_spline_pair(
+                a_chain, b_chain, fr.D, l_y, (bm.gain_y, bm.tau2_y, bm.swing_y * l_y),
+                (min(0.0, l_y) - hw, max(0.0, l_y) + hw), bl.PAIR_END_WEIGHT)
+        except np.linalg.LinAlgError:
+            return None
+        _, acc_b, _, acc0, _ = bl._chain_rows(tuple(_SWAY_KNOTS), Tn)
+        a3 = float(acc0 @ np.concatenate([Pb, Vb]))
+        return Pa, Va, (nf_step, float(Pb[0]) + l_y, float(Vb[0]), a3)
 
     def _balanced_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray,
                       a2: np.ndarray, following: Step | None) -> None:
@@ -1206,6 +1302,14 @@ class WalkGenerator:
         p3 = m + R_l @ (q3 * np.array([1.0, toward]))
         v3 = R_l @ (w3 * np.array([1.0, toward]))
         a3 = R_l @ np.array([ax, toward * ay])
+        planned = self._planned
+        if planned is not None and following is planned[0]:
+            # chosen with the swing before it (the two-step horizon, _across_pair): across
+            # (the swing's support frame), the state the pair chose for the next swing
+            loc_p, loc_v, loc_a = fr.R.T @ (p3 - fr.s_xy), fr.R.T @ v3, fr.R.T @ a3
+            loc_p[1], loc_v[1], loc_a[1] = planned[1], planned[2], planned[3]
+            p3, v3, a3 = fr.s_xy + fr.R @ loc_p, fr.R @ loc_v, fr.R @ loc_a
+        self._planned = None
         coef = np.zeros((NCH, pr.NBASIS))
         self._feet_coef(coef)
         coef[PELVIS + X] = pr.hermite6(p2[0], v2[0], a2[0], p3[0], v3[0], a3[0], D)
