@@ -103,6 +103,11 @@ class BalanceModel:
     #: (m) past the sole's edge is refused (gait.InfeasibleStepError): the model's worst
     #: error (11 mm) and more, so that a plan it cannot tell is not refused
     refuse_beyond: float = 0.011
+    #: the same across, for a swing where the stance changes width (a side step begun or
+    #: closed): there the legs are at their ankle roll limits, outside the walks the model
+    #: was fitted on, so a ZMP past the edge at all is refused (a 1.2 s step out to a
+    #: 257 mm stance modelled 3.7 mm past the edge is 3.0 mm off the sole for Pinocchio)
+    refuse_beyond_across: float = 0.0
 
     @property
     def omega2(self) -> float:
@@ -574,10 +579,9 @@ class Chain:
 #: the next swing: asked for, so that the pair moves it only where the next swing needs it
 PAIR_END_WEIGHT = 1.0
 
-_DEBUG = False
+#: at most this many Newton passes of :func:`zmp_spline_pair` (each cut back until its
+#: objective falls)
 PAIR_PASSES = 20
-B_END_SOFT = False
-PAIR_NEXT_WEIGHT = 1.0
 
 #: samples of the double support at which :func:`zmp_spline_pair` bounds its ZMP
 DSP_SAMPLES = 6
@@ -656,11 +660,7 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     for i, value, wt in ((na, a.end_p, end_weight), (2 * na + 1, a.end_v, end_weight * sv2)):
         H[i, i] += 2.0 * wt
         g[i] += 2.0 * wt * value
-    if B_END_SOFT:
-        H[Na + nb, Na + nb] += 2.0 * end_weight
-        g[Na + nb] += 2.0 * end_weight * b.end_p
-    else:
-        eq(unit(Na + nb), b.end_p)
+    eq(unit(Na + nb), b.end_p)
     if b.end_speed_weight is None:
         eq(unit(Na + 2 * nb + 1), b.end_v)
     else:
@@ -743,7 +743,6 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
         else:
             break
         x, f = x + t * step, f_new
-        if _DEBUG: print('      pass', _, int(now.sum()), f, t)
     r = R @ x
     over = np.maximum(r - hi, lo - r)
     ia = len(loa) + DSP_SAMPLES

@@ -563,6 +563,8 @@ class WalkGenerator:
         # the state across the next double support is to hand over, chosen with the swing
         # before it (the two-step horizon): (the next step, position, speed, acceleration)
         self._planned: tuple[Step, float, float, float] | None = None
+        # the last balanced step was chosen with no step queued after it (no horizon)
+        self._blind = False
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
         self._cursor = 0.0      # end of the pieces built so far
@@ -1152,7 +1154,18 @@ class WalkGenerator:
                 beyond, axis = bx_, "along"
         beyond -= bm.zmp_margin
         self.worst_beyond = max(self.worst_beyond, beyond)
-        if beyond > bm.refuse_beyond:
+        # where the stance changes width (a side step begun or closed) the legs work at
+        # their roll limits, away from the walks the model was fitted on: no benefit of
+        # its doubt across (refuse_beyond_across)
+        before = self.records[-1].step.side if self.records else 0.0
+        limit = bm.refuse_beyond_across if axis == "across" and step.side != before \
+            else bm.refuse_beyond
+        if beyond > limit:
+            why = ""
+            if self._blind and step.side != before:
+                why = (f"; step {fr.index - 1} was chosen before this one was pushed: "
+                       "push each step before the swing ahead of it starts, so that the "
+                       "two are chosen together")
             raise InfeasibleStepError(
                 f"step {fr.index} ({fr.swing} swing, t = {fr.t1:.3f} s): the balanced pelvis "
                 f"cannot keep the ZMP on the support sole ({axis} it would be "
@@ -1160,7 +1173,9 @@ class WalkGenerator:
                 f"a {step.period:.3g} s step of stride {step.stride:.3g} m, side "
                 f"{step.side:.3g} m after a stride of {fr.b:.3g} m; shorten the stride or the "
                 "side step, or "
-                "bring the period nearer the steps around it")
+                f"bring the period nearer the steps around it{why}")
+        # whether the next step was unknown when this one was chosen
+        self._blind = not self._queue
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
@@ -1218,7 +1233,7 @@ class WalkGenerator:
         val, acc = bl.chain_rows(_SWAY_KNOTS, Tn)
         hw = bm.sole_half_width - bm.zmp_margin
         zy = _band(bm.gain_y * val - bm.tau2_y * acc, np.full(len(ty), -hw),
-                   np.full(len(ty), hw), bl.ZMP_WEIGHT * bl.PAIR_NEXT_WEIGHT, known)
+                   np.full(len(ty), hw), bl.ZMP_WEIGHT, known)
         lo, hi = bl.sway_limits(0.0)
         d_m = 0.5 * (0.5 * abs(nf.a_loc[1]) + 0.5 * abs(nf.l_loc[1]))
         row = np.zeros((1, len(val[0])))
@@ -1339,8 +1354,10 @@ class WalkGenerator:
         D = first.dsp_time
         Ds = min(D, T / 3.0)                 # a short start shortens its parts
         h = min(0.5 * first.swing_time, 0.5 * (T - Ds))
-        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance,
-                         self._legs(first))
+        # the steady sway of the stance the first swing lands in (a side step's wider one:
+        # the first swing then starts with the energy its own steady end has)
+        sy = bl.steady_y(0.5 * abs(cfg.foot_spacing + first.side), first.swing_time, D,
+                         cfg.balance, self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4)):
         # the pendulum's orbit's peak, speed and accelerations (balance.steady_y)
