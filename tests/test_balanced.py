@@ -332,8 +332,8 @@ def test_planned_margins_find_at_least_what_any_sampling_finds():
 
 def without_refusal(plan: Plan) -> GaitConfig:
     cfg = gait_config(plan, MODEL)
-    return dataclasses.replace(cfg, balance=dataclasses.replace(cfg.balance,
-                                                                refuse_beyond=math.inf))
+    return dataclasses.replace(cfg, balance=dataclasses.replace(
+        cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
 
 
 def test_side_steps_are_refused_naming_the_step():

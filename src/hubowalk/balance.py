@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -588,7 +589,8 @@ DSP_SAMPLES = 6
 
 
 def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
-                    dsp_model: tuple[float, float, float], dsp_bounds: tuple[float, float],
+                    dsp_model: tuple[float, float, float],
+                    dsp_bounds: "tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]",
                     end_weight: float
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
     """Two swings chosen together (the two-step horizon of :mod:`gait`): the chain of
@@ -600,7 +602,8 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     state it would otherwise end in); ``b`` starts where the double support ends. The
     objective is :func:`zmp_spline`'s for both chains (the sum), the bounds both chains'
     and the double support's ZMP (``dsp_model = (gain, tau2, known)``: ``gain P - tau2 P''
-    + known`` in ``a``'s frame, within ``dsp_bounds``: the two soles), held by the same
+    + known`` in ``a``'s frame, within ``dsp_bounds``: the two soles, lower and upper bound
+    as functions of the double support's fraction u (S,)), held by the same
     one-sided penalties (:data:`ZMP_WEIGHT`) and semismooth Newton passes. The hermite6
     piece is linear in its six end values, which are linear in the knots: one KKT system of
     both chains' unknowns.
@@ -690,8 +693,8 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     gd, td, kd = dsp_model
     R_d = gd * dsp_val - td * dsp_acc
     c_d = gd * (Bv @ coef_c) - td * (Ba @ coef_c) + kd
-    lo_d = np.full(DSP_SAMPLES, dsp_bounds[0]) - c_d
-    hi_d = np.full(DSP_SAMPLES, dsp_bounds[1]) - c_d
+    lo_d = dsp_bounds[0](u) - c_d
+    hi_d = dsp_bounds[1](u) - c_d
     Ra, loa, hia, wa = a.bounds
     Rb, lob, hib, wb = b.bounds
     R = np.vstack([np.hstack([Ra, np.zeros((len(Ra), Nb))]), R_d,

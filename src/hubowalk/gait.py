@@ -1252,10 +1252,22 @@ class WalkGenerator:
                            {_SWAY_KNOTS.index(0.5): 0.0}, bm.gain_y, bm.tau2_y, known, 0.0,
                            b_bounds)
         l_y = float(fr.l_loc[1])
+        # the two soles across, at the double support's fraction u: the ZMP goes from one
+        # ankle to the other, so with the feet apart along (a stride longer than a sole)
+        # the hull is the band u l_y +- hw; with them side by side, the whole width
+        # between the soles' outer edges; in between, a share k of the latter
+        k = max(0.0, 1.0 - abs(fr.f) / (bm.sole_back + bm.sole_front))
+
+        def lo_d(u: np.ndarray) -> np.ndarray:
+            return u * l_y - hw - k * (u * l_y - min(0.0, l_y))
+
+        def hi_d(u: np.ndarray) -> np.ndarray:
+            return u * l_y + hw + k * (max(0.0, l_y) - u * l_y)
+
         try:
             Pa, Va, Pb, Vb, _, _ = bl.zmp_spline_pair(
                 a_chain, b_chain, fr.D, l_y, (bm.gain_y, bm.tau2_y, bm.swing_y * l_y),
-                (min(0.0, l_y) - hw, max(0.0, l_y) + hw), bl.PAIR_END_WEIGHT)
+                (lo_d, hi_d), bl.PAIR_END_WEIGHT)
         except np.linalg.LinAlgError:
             return None
         _, acc_b, _, acc0, _ = bl._chain_rows(tuple(_SWAY_KNOTS), Tn)
