@@ -44,8 +44,8 @@ MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
 H = 1e-4
 
-#: shipped plans the balanced mode keeps inside the support polygon; side_step.yaml it
-#: refuses (test_side_steps_are_refused_naming_the_step)
+#: shipped plans the balanced mode keeps inside the support polygon: every one of them,
+#: side_step.yaml in test_side_steps_are_walked_on_the_sole_with_the_two_step_horizon
 BALANCED_PLANS = ["forward_walk.yaml", "backward_walk.yaml", "marking_time.yaml",
                   "long_dsp.yaml", "turning.yaml", "fig6_noncrossing.yaml", "fast_walk.yaml",
                   "fig5_crossing.yaml"]
@@ -336,26 +336,71 @@ def without_refusal(plan: Plan) -> GaitConfig:
         cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
 
 
-def test_side_steps_are_refused_naming_the_step():
-    """80 mm side steps: between a swing out to the 257 mm stance and the one back, with
-    both ankles' roll within KHR-3's 11 degrees, the pelvis cannot come far enough over the
-    new support foot at lift-off, so the ZMP cannot stay on the sole; refused, the step
-    named, rather than planned off the sole (the paper mode plans it)."""
-    plan = balanced(load_plan(PLANS / "side_step.yaml"))
-    with pytest.raises(InfeasibleStepError, match=r"^step 1 \(right swing, t = 2\.250 s\)"):
+def side_steps(period: float = 0.9, side: float = 0.08) -> Plan:
+    text = (PLANS / "side_step.yaml").read_text().replace("side: 0.08", f"side: {side}")
+    return balanced(parse_plan(text.replace("period: 0.9", f"period: {period}")))
+
+
+def test_side_steps_are_walked_on_the_sole_with_the_two_step_horizon():
+    """side_step.yaml's 80 mm side steps: each swing's across axis chosen with the next
+    one's (the swing out ends moving fast enough toward the wide foot for the closing step
+    to come over it): inside the support polygon by the RNEA oracle, every step. The
+    closing steps, once 14 mm past the sole's edge, are now well inside it."""
+    plan = side_steps()
+    table, gen = walk(plan)
+    t, k = grid(table, 6e-3)
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # joints within limits
+    assert margin.min() > 0.0, f"{margin.min() * 1000:.1f} mm at t = {t[margin.argmin()]:.3f}"
+    closing = np.isin(table.step[k], [1, 3, 5])
+    assert margin[closing].min() > 0.01
+    left, right = accelerations_at_boundaries(table)     # and C2 (a double support each)
+    assert np.abs(right - left).max() < 0.1
+
+
+def test_side_steps_the_model_puts_past_the_edge_are_refused_rightly():
+    """The same side steps at 1.2 s: the first swing out, modelled past the sole's edge
+    (a few mm, under the 11 mm the model may err elsewhere: where the stance changes width
+    nothing past the edge is kept), is refused naming it; rightly: planned anyway, its ZMP
+    leaves the sole."""
+    plan = side_steps(period=1.2)
+    with pytest.raises(InfeasibleStepError, match=r"^step 0 \(left swing, t = 1\.800 s\).*across"):
         walk(plan)
-    # rightly: planned anyway (the legs within their limits), its ZMP leaves the sole
     gen = build(plan.steps, without_refusal(plan))
     table = PieceTable.from_pieces(gen.pieces)
     t, k = grid(table, 6e-3)
-    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))   # joints within limits
-    assert margin.min() < -0.01
+    margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
+    assert margin.min() < 0.0
+
+
+def test_a_side_step_chosen_before_the_next_is_known_names_why_it_is_refused():
+    """Online, the two-step horizon needs the next step queued when a step is chosen (at
+    the end of the swing before it). Pushed one at a time, each only when the queue is
+    empty, the swing out is chosen alone (its steady state), the closing step cannot come
+    over the wide foot, and its refusal says what to do; kept one step ahead, the online
+    walk is the batch walk."""
+    plan = side_steps()
+    gen = WalkGenerator(gait_config(plan, MODEL))
+    pending = list(plan.steps)
+    gen.push(pending.pop(0))
+    with pytest.raises(InfeasibleStepError, match=r"^step 1 .*step 0 was chosen before this "
+                                                  r"one was pushed: push each step before"):
+        for t in np.arange(0.0, 10.0, 0.01):
+            if pending and gen.queued == 0:
+                gen.push(pending.pop(0))
+            gen.sample(float(t))
+    traj = generate(plan, rate=100, config=gait_config(plan, MODEL))
+    gen = WalkGenerator(gait_config(plan, MODEL))
+    pending = list(plan.steps)
+    gen.push(pending.pop(0))
+    for k, t in enumerate(traj.t):
+        while pending and gen.queued < 2:    # the next step and the one after it
+            gen.push(pending.pop(0))
+        np.testing.assert_allclose(gen.sample(float(t)), traj.pos[k], rtol=0, atol=1e-12)
 
 
 def test_narrower_side_steps_are_walked_on_the_sole():
     """The same plan with 60 mm side steps: kept, and inside the support polygon."""
-    text = (PLANS / "side_step.yaml").read_text().replace("side: 0.08", "side: 0.06")
-    plan = balanced(parse_plan(text))
+    plan = side_steps(side=0.06)
     table, gen = walk(plan)
     t, k = grid(table, 6e-3)
     margin, _ = margins(table, gen, t, k, rnea_zmp(table, t, k))
@@ -409,10 +454,10 @@ def test_hubowalk_plan_refuses_a_balanced_plan_it_cannot_keep_on_the_sole(run, t
     text = (PLANS / "side_step.yaml").read_text().replace("first_swing: left",
                                                             "first_swing: left\npelvis: balanced")
     plan = tmp_path / "side.yaml"
-    plan.write_text(text)
+    plan.write_text(text.replace("period: 0.9", "period: 1.2"))
     res = run("plan", plan, "-o", tmp_path / "side.mcap")
     assert res.exit_code == 2
-    assert "step 1 (right swing, t = 2.250 s)" in res.output and "Traceback" not in res.output
+    assert "step 0 (left swing, t = 1.800 s)" in res.output and "Traceback" not in res.output
     assert not (tmp_path / "side.mcap").exists()
 
 
