@@ -102,6 +102,11 @@ STOP_DECEL = 4.0
 #: a balanced double support shorter than this (s) ends where its end accelerations put it
 SHORT_DSP = 0.05
 
+#: the two-step horizon (:meth:`WalkGenerator._across_pair`) takes the next swing's
+#: frame as this one's moved across (rad): for turns up to this, either step's or between
+#: the feet
+PAIR_TURN = math.radians(10)
+
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
 HEIGHT_FRACTION = 0.9283
@@ -1188,11 +1193,11 @@ class WalkGenerator:
         turning (the two support frames then differ by a translation), a double support
         between them, and the stance width changing (a side step begun or closed; in
         steady walking the steady state is the one the next step needs)."""
-        if not self._queue or fr.D <= 0.0 or step.turn != 0.0:
+        if not self._queue or fr.D <= 0.0 or abs(step.turn) > PAIR_TURN:
             return None
         nxt = self._queue[0]
-        if (nxt.pelvis or self.config.pelvis) != "balanced" or nxt.turn != 0.0 \
-                or nxt.side == step.side or abs(fr.a_yaw - fr.s_yaw) > 1e-12:
+        if (nxt.pelvis or self.config.pelvis) != "balanced" or abs(nxt.turn) > PAIR_TURN \
+                or nxt.side == step.side or abs(fr.a_yaw - fr.s_yaw) > PAIR_TURN:
             return None
         feet = {k: v.copy() for k, v in self._feet.items()}
         feet[fr.swing] = np.array([fr.l_xy[0], fr.l_xy[1], fr.l_yaw])
