@@ -79,16 +79,18 @@ def margins(plan: Plan, model: RobotModel, pm: PinocchioModel, steady_only: bool
             "ss_worst": 1000 * ss.min(), "p05": 1000 * p05, "jump": float(jumps.max())}
 
 
-def per_step_cost(plan: Plan, repeats: int) -> tuple[float, float]:
-    """Median and 95th percentile (ms) of pushing one step and building it online."""
+def per_step_cost(plan: Plan, repeats: int, ahead: int = 0) -> tuple[float, float]:
+    """Median and 95th percentile (ms) of pushing one step and building it online
+    (``ahead``: steps queued beyond the one built, 1 for the two-step horizon)."""
     cfg = GaitConfig.from_plan(plan)
-    best = np.full(len(plan.steps) - 1, np.inf)
+    best = np.full(len(plan.steps) - 1 - ahead, np.inf)
     for _ in range(repeats):
         gen = WalkGenerator(cfg)
-        gen.push(plan.steps[0])
+        for step in plan.steps[:1 + ahead]:
+            gen.push(step)
         gen.sample(0.0)
         gen.sample(gen.end_time)                         # the start and the first step
-        for i, step in enumerate(plan.steps[1:]):
+        for i, step in enumerate(plan.steps[1 + ahead:]):
             t0 = time.perf_counter()
             gen.push(step)
             gen.sample(gen.end_time)                     # builds exactly the next phase
@@ -202,6 +204,12 @@ def main() -> None:
     b, p = rows["balanced"], rows["paper"]
     print(f"balanced / paper per step: {b[2] / p[2]:.1f}x; balanced / placo replan: "
           f"{b[2] / pl['replan_ms']:.3f}x")
+
+    side = dataclasses.replace(load_plan(ROOT / "plans" / "side_step.yaml"), pelvis="balanced")
+    sm, sp = per_step_cost(side, repeats, ahead=1)
+    fm, fp = per_step_cost(steady_walk("balanced"), repeats, ahead=1)
+    print(f"one step queued ahead: side_step.yaml (every swing chosen with the next, the "
+          f"two-step horizon) {sm:.3f}/{sp:.3f} ms a step; the 150 mm walk {fm:.3f}/{fp:.3f} ms")
 
     print("\nshipped plans (worst anywhere; single support: worst and p05; time outside):")
     for path in sorted((ROOT / "plans").glob("*.yaml")):

@@ -705,47 +705,51 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     E = np.array(rows)
     e = np.array(rhs)
     m = len(E)
-    K = np.zeros((N + m, N + m))
-    K[N:, :N] = E
-    K[:N, N:] = E.T
+    # the equalities eliminated once: x = x_p + Z z, Z (N, N - m) a basis of E's null space
+    # (a QR of E^T), so that each pass solves a small system in z alone
+    Q, T = np.linalg.qr(E.T, mode="complete")
+    if np.abs(np.diag(T[:m])).min() < 1e-12:
+        raise np.linalg.LinAlgError("the chains' conditions clash")
+    Z = Q[:, m:]
+    x_p = Q[:, :m] @ np.linalg.solve(T[:m].T, e)
+    Hz = Z.T @ H @ Z
+    gz = Z.T @ (g - H @ x_p)
+    RZ = R @ Z
+    r_p = R @ x_p
+    lo_z, hi_z = lo - r_p, hi - r_p
 
-    def solve(Hh: np.ndarray, gg: np.ndarray) -> np.ndarray:
-        K[:N, :N] = Hh
-        x = np.linalg.solve(K, np.concatenate([gg, e]))[:N]
-        if np.abs(E @ x - e).max() > 1e-9:
-            raise np.linalg.LinAlgError("the chains' conditions clash")
-        return x
-
-    def cost(x: np.ndarray) -> float:
-        r = R @ x
-        over = np.maximum(0.0, r - hi + BOUND_SLACK) + np.maximum(0.0, lo + BOUND_SLACK - r)
-        return float(0.5 * x @ H @ x - g @ x + weight @ (over * over))
+    def cost(z: np.ndarray) -> float:
+        r = RZ @ z
+        over = np.maximum(0.0, r - hi_z + BOUND_SLACK) + np.maximum(0.0, lo_z + BOUND_SLACK - r)
+        return float(0.5 * z @ Hz @ z - gz @ z + weight @ (over * over))
 
     # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
     # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
     # so that the set cannot cycle
-    x = solve(H, g)
-    f = cost(x)
+    z = np.linalg.solve(Hz, gz)
+    f = cost(z)
     held = np.zeros(2 * len(lo), dtype=bool)
     for _ in range(PAIR_PASSES):
-        r = R @ x
-        now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
+        r = RZ @ z
+        now = np.concatenate([r - hi_z, lo_z - r]) + BOUND_SLACK > BOUND_TOLERANCE
         if np.array_equal(now, held):
             break
         held = now
         on = held[:len(lo)] | held[len(lo):]
-        Rh, wh = R[on], weight[on]
-        aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
-        step = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim) - x
+        Rh, wh = RZ[on], weight[on]
+        aim = np.where(held[:len(lo)], hi_z - BOUND_SLACK, lo_z + BOUND_SLACK)[on]
+        RhW = Rh.T * wh
+        step = np.linalg.solve(Hz + 2.0 * RhW @ Rh, gz + 2.0 * RhW @ aim) - z
         t = 1.0
         while t > 1e-3:
-            f_new = cost(x + t * step)
+            f_new = cost(z + t * step)
             if f_new <= f:
                 break
             t *= 0.5
         else:
             break
-        x, f = x + t * step, f_new
+        z, f = z + t * step, f_new
+    x = x_p + Z @ z
     r = R @ x
     over = np.maximum(r - hi, lo - r)
     ia = len(loa) + DSP_SAMPLES

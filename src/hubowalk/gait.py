@@ -1371,10 +1371,12 @@ class WalkGenerator:
         D = first.dsp_time
         Ds = min(D, T / 3.0)                 # a short start shortens its parts
         h = min(0.5 * first.swing_time, 0.5 * (T - Ds))
-        # the steady sway of the stance the first swing lands in (a side step's wider one:
-        # the first swing then starts with the energy its own steady end has)
-        sy = bl.steady_y(0.5 * abs(cfg.foot_spacing + first.side), first.swing_time, D,
-                         cfg.balance, self._legs(first))
+        # the steady sway of the standing stance; when the first swing begins a side step
+        # the next one changes (it is chosen with the next, the two-step horizon), of the
+        # stance it lands in: that swing must end with the wide stance's energy
+        wide = len(self._queue) > 1 and self._queue[1].side != first.side
+        half = 0.5 * abs(cfg.foot_spacing + first.side) if wide else 0.5 * cfg.foot_spacing
+        sy = bl.steady_y(half, first.swing_time, D, cfg.balance, self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4)):
         # the pendulum's orbit's peak, speed and accelerations (balance.steady_y)
