@@ -374,16 +374,16 @@ def test_side_steps_the_model_puts_past_the_edge_are_refused_rightly():
 
 def test_a_side_step_chosen_before_the_next_is_known_names_why_it_is_refused():
     """Online, the two-step horizon needs the next step queued when a step is chosen (at
-    the end of the swing before it). Pushed one at a time, each only when the queue is
-    empty, the swing out is chosen alone (its steady state), the closing step cannot come
-    over the wide foot, and its refusal says what to do; kept one step ahead, the online
-    walk is the batch walk."""
+    the end of the swing before it; the start with the first step). Pushed one at a time,
+    each only when the queue is empty, the start prepares the standing stance, not the wide
+    one the first swing lands in, which cannot keep its ZMP on the sole: refused, and the
+    refusal says what to do; kept one step ahead, the online walk is the batch walk."""
     plan = side_steps()
     gen = WalkGenerator(gait_config(plan, MODEL))
     pending = list(plan.steps)
     gen.push(pending.pop(0))
-    with pytest.raises(InfeasibleStepError, match=r"^step 1 .*step 0 was chosen before this "
-                                                  r"one was pushed: push each step before"):
+    with pytest.raises(InfeasibleStepError, match=r"^step 0 .*the start was chosen before "
+                                                  r"step 1 was pushed: push each step before"):
         for t in np.arange(0.0, 10.0, 0.01):
             if pending and gen.queued == 0:
                 gen.push(pending.pop(0))

@@ -568,7 +568,8 @@ class WalkGenerator:
         # the state across the next double support is to hand over, chosen with the swing
         # before it (the two-step horizon): (the next step, position, speed, acceleration)
         self._planned: tuple[Step, float, float, float] | None = None
-        # the last balanced step was chosen with no step queued after it (no horizon)
+        # the last balanced step (or the start) was chosen with no step queued after it
+        # (no two-step horizon)
         self._blind = False
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
@@ -1168,9 +1169,10 @@ class WalkGenerator:
         if beyond > limit:
             why = ""
             if self._blind and step.side != before:
-                why = (f"; step {fr.index - 1} was chosen before this one was pushed: "
-                       "push each step before the swing ahead of it starts, so that the "
-                       "two are chosen together")
+                what = f"step {fr.index - 1}" if fr.index else "the start"
+                nxt = "this one" if fr.index else "step 1"
+                why = (f"; {what} was chosen before {nxt} was pushed: push each step before "
+                       "the swing ahead of it starts, so that the two are chosen together")
             raise InfeasibleStepError(
                 f"step {fr.index} ({fr.swing} swing, t = {fr.t1:.3f} s): the balanced pelvis "
                 f"cannot keep the ZMP on the support sole ({axis} it would be "
@@ -1375,6 +1377,7 @@ class WalkGenerator:
         # the next one changes (it is chosen with the next, the two-step horizon), of the
         # stance it lands in: that swing must end with the wide stance's energy
         wide = len(self._queue) > 1 and self._queue[1].side != first.side
+        self._blind = len(self._queue) < 2
         half = 0.5 * abs(cfg.foot_spacing + first.side) if wide else 0.5 * cfg.foot_spacing
         sy = bl.steady_y(half, first.swing_time, D, cfg.balance, self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
