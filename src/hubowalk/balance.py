@@ -718,37 +718,38 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     r_p = R @ x_p
     lo_z, hi_z = lo - r_p, hi - r_p
 
-    def cost(z: np.ndarray) -> float:
+    def cost(z: np.ndarray) -> tuple[float, np.ndarray]:
         r = RZ @ z
         over = np.maximum(0.0, r - hi_z + BOUND_SLACK) + np.maximum(0.0, lo_z + BOUND_SLACK - r)
-        return float(0.5 * z @ Hz @ z - gz @ z + weight @ (over * over))
+        return float(0.5 * z @ Hz @ z - gz @ z + weight @ (over * over)), r
 
     # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
     # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
     # so that the set cannot cycle
     z = np.linalg.solve(Hz, gz)
-    f = cost(z)
-    held = np.zeros(2 * len(lo), dtype=bool)
+    f, r = cost(z)
+    held_hi = np.zeros(len(lo), dtype=bool)
+    held_lo = held_hi
     for _ in range(PAIR_PASSES):
-        r = RZ @ z
-        now = np.concatenate([r - hi_z, lo_z - r]) + BOUND_SLACK > BOUND_TOLERANCE
-        if np.array_equal(now, held):
+        now_hi = r - hi_z + BOUND_SLACK > BOUND_TOLERANCE
+        now_lo = lo_z - r + BOUND_SLACK > BOUND_TOLERANCE
+        if np.array_equal(now_hi, held_hi) and np.array_equal(now_lo, held_lo):
             break
-        held = now
-        on = held[:len(lo)] | held[len(lo):]
+        held_hi, held_lo = now_hi, now_lo
+        on = held_hi | held_lo
         Rh, wh = RZ[on], weight[on]
-        aim = np.where(held[:len(lo)], hi_z - BOUND_SLACK, lo_z + BOUND_SLACK)[on]
+        aim = np.where(held_hi, hi_z - BOUND_SLACK, lo_z + BOUND_SLACK)[on]
         RhW = Rh.T * wh
         step = np.linalg.solve(Hz + 2.0 * RhW @ Rh, gz + 2.0 * RhW @ aim) - z
         t = 1.0
         while t > 1e-3:
-            f_new = cost(z + t * step)
+            f_new, r_new = cost(z + t * step)
             if f_new <= f:
                 break
             t *= 0.5
         else:
             break
-        z, f = z + t * step, f_new
+        z, f, r = z + t * step, f_new, r_new
     x = x_p + Z @ z
     r = R @ x
     over = np.maximum(r - hi, lo - r)
