@@ -10,6 +10,10 @@
 - the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
 - what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
   online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
+  and with one step queued ahead (the two-step horizon of side steps, on side_step.yaml);
+- side_step.yaml varied (periods, double supports, widths: :func:`side_step_grid`): the
+  balanced mode's verdict, kept or refused, against Pinocchio's ZMP of the same plan
+  generated with the refusal off;
 - random balanced plans (:func:`random_plans`, the family of
   :mod:`hubowalk.random_plans`): how many stay inside, how many are refused
   (``InfeasibleStepError``), and for the others the worst moment (step, phase, axis:
@@ -43,7 +47,7 @@ from hubowalk.gait import (
 )
 from hubowalk.joints import UnreachableError, gait_config
 from hubowalk.model import RobotModel
-from hubowalk.plan import Plan, Step, load_plan
+from hubowalk.plan import Plan, Step, load_plan, parse_plan
 from hubowalk.random_plans import random_plan
 from hubowalk.zmp import PinocchioModel, margins_on_grid
 
@@ -165,6 +169,43 @@ def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool) 
         print(line[:300])
 
 
+def side_step_grid(model: RobotModel, pm: PinocchioModel, resolution: float,
+                   quick: bool) -> None:
+    """side_step.yaml's side steps over periods, double supports and widths: the balanced
+    mode's verdict (kept, or refused naming the step) against the planned whole-body ZMP
+    (Pinocchio) of the same plan generated with the refusal off: a kept plan must be
+    inside the support polygon, a refused one outside."""
+    text0 = (ROOT / "plans" / "side_step.yaml").read_text()
+    periods, dsps, sides = ((0.9, 1.2), (0.1,), (0.06, 0.08)) if quick else \
+        ((0.7, 0.9, 1.2), (0.1, 0.2, 0.3), (0.02, 0.04, 0.06, 0.08, 0.10))
+    agree = total = 0
+    print("side steps (side_step.yaml varied; verdict, worst margin with the refusal off):")
+    for period in periods:
+        for dsp in dsps:
+            row = []
+            for side in sides:
+                text = (text0.replace("side: 0.08", f"side: {side}")
+                        .replace("period: 0.9", f"period: {period}")
+                        .replace("dsp_ratio: 0.1", f"dsp_ratio: {dsp}"))
+                plan = dataclasses.replace(parse_plan(text), pelvis="balanced")
+                cfg = gait_config(plan, model)
+                try:
+                    build(plan.steps, cfg)
+                    verdict = "kept"
+                except InfeasibleStepError as exc:
+                    verdict = "refused " + str(exc).split(" (")[0]
+                off = dataclasses.replace(cfg, balance=dataclasses.replace(
+                    cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
+                gen = build(plan.steps, off)
+                table = PieceTable.from_pieces(gen.pieces)
+                worst = margins_on_grid(model, table, tuple(gen.records), resolution, pm)[3].min()
+                total += 1
+                agree += (worst > 0.0) == (verdict == "kept")
+                row.append(f"{1000 * side:3.0f} mm {verdict:14s} {1000 * worst:+5.0f}")
+            print(f"  T {period:.1f} s dsp {dsp:.1f}: " + " | ".join(row))
+    print(f"  the verdict agrees with Pinocchio on {agree} of {total}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repeats, coarser grid")
@@ -226,6 +267,8 @@ def main() -> None:
                 out.append(f"{mode} refused: {str(exc).split(': ', 1)[0]}: "
                            f"{str(exc).split('(', 2)[2].split(',')[0]}")
         print(f"{path.name:22s} " + " | ".join(out))
+    print()
+    side_step_grid(model, pm, 2e-3, args.quick)
     print()
     random_plans(model, pm, 10 if args.quick else 40, per_step=False)
     random_plans(model, pm, 5 if args.quick else 12, per_step=True)

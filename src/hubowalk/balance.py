@@ -34,8 +34,8 @@ lift-off, so the pelvis acceleration jumps there: the one boundary that cannot b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -575,6 +575,9 @@ class Chain:
     bounds: "tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]"
 
 
+#: a bound as a function of the double support's fraction u (S,) -> (S,)
+Bound = Callable[[np.ndarray], np.ndarray]
+
 #: weight of the steady end of this swing (position and speed over half a swing, in
 #: metres; relative to the ZMP's, per sample) when :func:`zmp_spline_pair` chooses it with
 #: the next swing: asked for, so that the pair moves it only where the next swing needs it
@@ -590,7 +593,7 @@ DSP_SAMPLES = 6
 
 def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
                     dsp_model: tuple[float, float, float],
-                    dsp_bounds: "tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]",
+                    dsp_bounds: "tuple[Bound, Bound]",
                     end_weight: float
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
     """Two swings chosen together (the two-step horizon of :mod:`gait`): the chain of
@@ -637,7 +640,7 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
         r[i] = 1.0
         return r
 
-    for c, (n, Nc, val, acc, c2, acc0, acc1), base in ((a, parts[0], 0), (b, parts[1], Na)):
+    for c, (n, Nc, val, acc, c2, acc0, _), base in ((a, parts[0], 0), (b, parts[1], Na)):
         A = c.gain * val - c.tau2 * acc
         bb = c.target - c.known
         sl = slice(base, base + Nc)

@@ -1378,8 +1378,8 @@ class WalkGenerator:
         # stance it lands in: that swing must end with the wide stance's energy
         wide = len(self._queue) > 1 and self._queue[1].side != first.side
         self._blind = len(self._queue) < 2
-        half = 0.5 * abs(cfg.foot_spacing + first.side) if wide else 0.5 * cfg.foot_spacing
-        sy = bl.steady_y(half, first.swing_time, D, cfg.balance, self._legs(first))
+        stance = abs(cfg.foot_spacing + first.side) if wide else cfg.foot_spacing
+        sy = bl.steady_y(0.5 * stance, first.swing_time, D, cfg.balance, self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4)):
         # the pendulum's orbit's peak, speed and accelerations (balance.steady_y)
