@@ -345,7 +345,7 @@ def end_acceleration(p_a: float, v_a: float, p_b: float, v_b: float, d: float) -
 __all__ = ["BalanceModel", "LegLimits", "SteadyX", "SteadyY", "steady_x", "steady_y",
            "sway_limits", "liftoff_acceleration", "end_acceleration", "zmp_spline",
            "sample_fractions", "spline_values", "chain_rows", "ADAPT_TIME",
-           "MIN_KNOT_FRACTION"]
+           "MIN_KNOT_FRACTION", "Chain", "zmp_spline_pair", "PAIR_END_WEIGHT", "PAIR_PASSES"]
 
 
 #: samples per cubic piece at which :func:`zmp_spline` weighs the ZMP's distance to its target
