@@ -18,6 +18,8 @@
   :mod:`hubowalk.random_plans`): how many stay inside, how many are refused
   (``InfeasibleStepError``), and for the others the worst moment (step, phase, axis:
   :func:`worst_moment`);
+- random side walks (:func:`hubowalk.random_plans.random_side_walk`): kept or refused,
+  against Pinocchio's ZMP with the refusal off;
 - the same footsteps in placo when ``import placo`` works (benchmarks/placo_walk.py), else
   placo 0.10.2's figures as the issue printed them.
 """
@@ -48,7 +50,7 @@ from hubowalk.gait import (
 from hubowalk.joints import UnreachableError, gait_config
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
-from hubowalk.random_plans import random_plan
+from hubowalk.random_plans import random_plan, random_side_walk
 from hubowalk.zmp import PinocchioModel, margins_on_grid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -136,6 +138,46 @@ def worst_moment(plan: Plan, model: RobotModel, pm: PinocchioModel, resolution: 
                   f"{1000 * (c * d[0] + s_ * d[1]):+.0f} along, "
                   f"{1000 * (-s_ * d[0] + c * d[1]):+.0f} across mm")
     return where
+
+
+def random_side_walks(model: RobotModel, pm: PinocchioModel, n: int) -> None:
+    """Side walks ``0 .. n-1`` (:func:`hubowalk.random_plans.random_side_walk`): kept or
+    refused, against Pinocchio's ZMP of the same walk generated with the refusal off."""
+    kept, refused, wrong = [], [], []
+    for i in range(n):
+        plan = random_side_walk(i)
+        cfg = gait_config(plan, model)
+        try:
+            build(plan.steps, cfg)
+            verdict = None
+        except InfeasibleStepError as exc:
+            verdict = str(exc)
+        off = dataclasses.replace(cfg, balance=dataclasses.replace(
+            cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
+        gen = build(plan.steps, off)
+        table = PieceTable.from_pieces(gen.pieces)
+        try:
+            worst = margins_on_grid(model, table, tuple(gen.records), 2e-3, pm)[3].min()
+        except UnreachableError:
+            worst = -math.inf
+        st = plan.steps[0]
+        what = (f"  walk {i} (T {st.period:.2f} s, dsp {st.dsp_ratio:.2f}, side "
+                f"{1000 * st.side:.0f} mm, stride {1000 * st.stride:+.0f} mm, turn "
+                f"{math.degrees(st.turn):+.1f} deg): ")
+        if verdict is None:
+            kept.append(1000 * worst)
+            if worst <= 0.0:
+                wrong.append(what + f"kept, {1000 * worst:+.1f} mm")
+        else:
+            refused.append(what + f"{verdict.split(': ')[0]}, {1000 * worst:+.0f} mm "
+                           "planned anyway")
+            if worst > 0.0:
+                wrong.append(refused[-1])
+    print(f"random side walks: {len(kept)} of {n} kept (worst margin "
+          f"{min(kept, default=math.nan):+.1f} to {max(kept, default=math.nan):+.1f} mm), "
+          f"{len(refused)} refused, {len(wrong)} judged wrongly")
+    for line in refused + [w + " WRONG" for w in wrong]:
+        print(line[:300])
 
 
 def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool) -> None:
@@ -272,6 +314,7 @@ def main() -> None:
     print()
     random_plans(model, pm, 10 if args.quick else 40, per_step=False)
     random_plans(model, pm, 5 if args.quick else 12, per_step=True)
+    random_side_walks(model, pm, 6 if args.quick else 40)
 
 
 if __name__ == "__main__":

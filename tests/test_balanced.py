@@ -31,7 +31,7 @@ from hubowalk.gait import (
 from hubowalk.joints import UnreachableError, gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan, parse_plan
-from hubowalk.random_plans import random_plan
+from hubowalk.random_plans import random_plan, random_side_walk
 from hubowalk.zmp import (
     PinocchioModel,
     plan_zmp,
@@ -477,7 +477,21 @@ def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
     joint within its limits (the RNEA oracle, the IK strict) and its pelvis acceleration
     continuous (finite differences), or is refused naming the step; and a refusal must be
     right: planned anyway, its ZMP leaves the sole (or a leg goes past a limit)."""
-    plan = random_plan(seed, per_step)
+    inside_or_refused_rightly(random_plan(seed, per_step))
+
+
+@pytest.mark.parametrize("seed", [0, 3, 5, 9, 18, 26])
+def test_random_side_walks_are_inside_or_refused_rightly(seed):
+    """Side walks like side_step.yaml (:func:`hubowalk.random_plans.random_side_walk`: a
+    foot out, the other in, at random periods, double supports, widths, some walking along
+    or turning): the same judgement. Of these six, four kept (0: +23 mm, 9: 73 mm out, +18
+    mm, 18: 61 mm out and 71 mm along, +4 mm, 26: +1 mm, the thinnest of 30) and two
+    refused at their first swing out (3: 69 mm at 0.62 s, 46 mm off the sole planned
+    anyway; 5: 55 mm at 0.74 s, 3 mm off)."""
+    inside_or_refused_rightly(random_side_walk(seed))
+
+
+def inside_or_refused_rightly(plan: Plan) -> None:
     try:
         table, gen = walk(plan)
     except InfeasibleStepError as exc:

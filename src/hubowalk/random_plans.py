@@ -7,7 +7,12 @@ steps with side steps (to 50 mm; 60 mm when every step is drawn), 30 % with turn
 - *constant parameters*: :data:`CONSTANT_STEPS` steps of one draw and a closing step of the
   same period and double support (steady walking of every kind);
 - *every step drawn*: :data:`DRAWN_STEPS` steps drawn anew (reversals, speed changes) and a
-  default closing step.
+  default closing step;
+- *side walks* (:func:`random_side_walk`, like ``plans/side_step.yaml``): one foot steps
+  out, the other closes up, :data:`SIDE_WALK_STEPS` times, at one period (0.6-1.2 s),
+  double support (0-30 %, at least 1 %: the horizon that walks them needs one) and width
+  (20-80 mm), either foot first, a third of them also walking along (strides -50 to 100
+  mm) and a third turning (to 5 deg a step).
 
 Plan ``seed`` of a kind is drawn from its own generator, ``numpy.random.default_rng((seed,
 kind))``, so that a plan is named by its seed alone, whatever else is drawn. The one
@@ -27,6 +32,8 @@ from .plan import PelvisMode, Plan, Step
 CONSTANT_STEPS = 5
 #: steps drawn anew in a plan whose every step is drawn (then a closing step)
 DRAWN_STEPS = 8
+#: steps out and back in a side walk (then a closing step in place)
+SIDE_WALK_STEPS = 4
 
 
 def random_step(rng: np.random.Generator, side_max: float, turn_max_deg: float) -> Step:
@@ -51,4 +58,20 @@ def random_plan(seed: int, per_step: bool, pelvis: PelvisMode = "balanced") -> P
     return Plan(steps=steps, pelvis=pelvis, name=f"random plan {seed} ({kind})")
 
 
-__all__ = ["CONSTANT_STEPS", "DRAWN_STEPS", "random_step", "random_plan"]
+def random_side_walk(seed: int, pelvis: PelvisMode = "balanced") -> Plan:
+    """Side walk ``seed`` (:mod:`hubowalk.random_plans`: its own generator, kind 2)."""
+    rng = np.random.default_rng((seed, 2))
+    period, dsp = rng.uniform(0.6, 1.2), rng.uniform(0.01, 0.3)
+    side = rng.uniform(0.02, 0.08)
+    stride = rng.uniform(-0.05, 0.1) if rng.random() < 1.0 / 3.0 else 0.0
+    turn = math.radians(rng.uniform(-5.0, 5.0)) if rng.random() < 1.0 / 3.0 else 0.0
+    first = "left" if rng.random() < 0.5 else "right"
+    out = Step(period=period, dsp_ratio=dsp, stride=stride, side=side, turn=turn)
+    back = Step(period=period, dsp_ratio=dsp, stride=stride, side=0.0, turn=turn)
+    steps = (out, back) * SIDE_WALK_STEPS + (Step(period=period, dsp_ratio=dsp),)
+    return Plan(steps=steps, pelvis=pelvis, first_swing=first,
+                name=f"random side walk {seed}")
+
+
+__all__ = ["CONSTANT_STEPS", "DRAWN_STEPS", "SIDE_WALK_STEPS", "random_step", "random_plan",
+           "random_side_walk"]
