@@ -588,7 +588,9 @@ PAIR_END_WEIGHT = 1.0
 PAIR_PASSES = 20
 
 #: samples of the double support at which :func:`zmp_spline_pair` bounds its ZMP
-DSP_SAMPLES = 6
+#: (12: with 6, a double support swung its ZMP 300 mm across in 70 ms, 2 mm past the
+#: soles between two samples)
+DSP_SAMPLES = 12
 
 
 def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
