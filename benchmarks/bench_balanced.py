@@ -240,7 +240,11 @@ def side_step_grid(model: RobotModel, pm: PinocchioModel, resolution: float,
                     cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
                 gen = build(plan.steps, off)
                 table = PieceTable.from_pieces(gen.pieces)
-                worst = margins_on_grid(model, table, tuple(gen.records), resolution, pm)[3].min()
+                try:
+                    worst = margins_on_grid(model, table, tuple(gen.records), resolution,
+                                            pm)[3].min()
+                except UnreachableError:       # a joint past its limit: no plan either
+                    worst = -math.inf
                 total += 1
                 agree += (worst > 0.0) == (verdict == "kept")
                 row.append(f"{1000 * side:3.0f} mm {verdict:14s} {1000 * worst:+5.0f}")

@@ -520,9 +520,47 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
             Rh, wh = R[on], weight[on]
             aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
             x = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim)
+        else:
+            # the set of bounds still changing (it may cycle: a swing after a side step was
+            # left 227 mm off): go on with each pass cut back until the objective falls
+            x = _cut_back(x, H, g, R, lo, hi, weight, solve)
         r = R @ x
         excess = float(max((r - hi).max(), (lo - r).max()))
     return x[:n + 1], x[n + 1:N], excess
+
+
+def _cut_back(x: np.ndarray, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
+              hi: np.ndarray, weight: np.ndarray,
+              solve: "Callable[[np.ndarray, np.ndarray], np.ndarray]") -> np.ndarray:
+    """:func:`zmp_spline`'s penalised objective (convex, piecewise quadratic) minimised from
+    ``x`` by at most :data:`PAIR_PASSES` Newton passes on the bounds the iterate exceeds,
+    each step halved until the objective falls (so that the set cannot cycle)."""
+    def cost(x: np.ndarray) -> tuple[float, np.ndarray]:
+        r = R @ x
+        over = np.maximum(0.0, r - hi + BOUND_SLACK) + np.maximum(0.0, lo + BOUND_SLACK - r)
+        return float(0.5 * x @ H @ x - g @ x + weight @ (over * over)), r
+
+    f, r = cost(x)
+    held = np.zeros(2 * len(lo), dtype=bool)
+    for _ in range(PAIR_PASSES):
+        now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
+        if np.array_equal(now, held):
+            break
+        held = now
+        on = held[:len(lo)] | held[len(lo):]
+        Rh, wh = R[on], weight[on]
+        aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
+        step = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim) - x
+        t = 1.0
+        while t > 1e-3:
+            f_new, r_new = cost(x + t * step)
+            if f_new <= f:
+                break
+            t *= 0.5
+        else:
+            break
+        x, f, r = x + t * step, f_new, r_new
+    return x
 
 
 def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
