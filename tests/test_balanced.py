@@ -484,10 +484,10 @@ def test_random_plans_are_inside_or_refused_rightly(seed, per_step):
 def test_random_side_walks_are_inside_or_refused_rightly(seed):
     """Side walks like side_step.yaml (:func:`hubowalk.random_plans.random_side_walk`: a
     foot out, the other in, at random periods, double supports, widths, some walking along
-    or turning): the same judgement. Of these six, four kept (0: +23 mm, 9: 73 mm out, +18
-    mm, 18: 61 mm out and 71 mm along, +4 mm, 26: +1 mm, the thinnest of 30) and two
-    refused at their first swing out (3: 69 mm at 0.62 s, 46 mm off the sole planned
-    anyway; 5: 55 mm at 0.74 s, 3 mm off)."""
+    or turning): the same judgement. Of these six, four kept (0: turning, +27 mm; 9: 73 mm
+    out, +14 mm; 18: 61 mm out and 71 mm along, +3 mm; 26: once kept 1 mm off between two
+    samples of its double support, now +23 mm) and two refused at their first swing out
+    (3: 69 mm at 0.62 s, 46 mm off the sole planned anyway; 5: 55 mm at 0.74 s, 3 mm off)."""
     inside_or_refused_rightly(random_side_walk(seed))
 
 
