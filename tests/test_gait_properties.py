@@ -91,9 +91,12 @@ def test_online_ticks_equal_the_batch_path(plan, rate):
     gen.push(pending.pop(0))
     pos = np.empty_like(traj.pos)
     vel = np.empty_like(traj.vel)
+    # the balanced mode chooses a step that changes the stance width with its successor,
+    # when that is queued (README.md, "Pelvis modes"): there, one step more is queued ahead
+    ahead = 2 if plan.pelvis == "balanced" and len({s.side for s in plan.steps}) > 1 else 1
     for k, t in enumerate(traj.t):
         # hand over the next step only now, while walking, before it starts
-        if pending and gen.queued == 0:
+        while pending and gen.queued < ahead:
             gen.push(pending.pop(0))
         p, v = gen.sample_with_velocity(float(t))
         pos[k], vel[k] = p, v
