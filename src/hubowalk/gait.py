@@ -1192,9 +1192,10 @@ class WalkGenerator:
     def _ahead(self, fr: "StepFrame", step: Step) -> "StepFrame | None":
         """The frame of the next step when this one's across axis is chosen with it (the
         two-step horizon, :meth:`_across_pair`): the next step queued, balanced, neither
-        turning (the two support frames then differ by a translation), a double support
-        between them, and the stance width changing (a side step begun or closed; in
-        steady walking the steady state is the one the next step needs)."""
+        turning by more than :data:`PAIR_TURN` (the next support frame is then taken as
+        this one moved), a double support between them, and the stance width changing (a
+        side step begun or closed; in steady walking the steady state is the one the next
+        step needs). Otherwise None: this swing is chosen alone."""
         if not self._queue or fr.D <= 0.0 or abs(step.turn) > PAIR_TURN:
             return None
         nxt = self._queue[0]
@@ -1222,7 +1223,7 @@ class WalkGenerator:
         across (support frame of this step) the double support is to hand over, for the
         next step; None when the pair cannot be solved (this swing is then chosen alone)."""
         bm, cfg = self.config.balance, self.config
-        nxt = nf_step = self._queue[0]
+        nxt = self._queue[0]
         Tn, Dn = nxt.swing_time, nxt.dsp_time
         legs = self._legs(nxt)
         sx = bl.steady_x(nf.f, Tn, Dn, bm, legs)
@@ -1277,9 +1278,9 @@ class WalkGenerator:
                 (lo_d, hi_d), bl.PAIR_END_WEIGHT)
         except np.linalg.LinAlgError:
             return None
-        _, acc_b, _, acc0, _ = bl._chain_rows(tuple(_SWAY_KNOTS), Tn)
+        acc0 = bl._chain_rows(tuple(_SWAY_KNOTS), Tn)[3]   # the start acceleration row
         a3 = float(acc0 @ np.concatenate([Pb, Vb]))
-        return Pa, Va, (nf_step, float(Pb[0]) + l_y, float(Vb[0]), a3)
+        return Pa, Va, (nxt, float(Pb[0]) + l_y, float(Vb[0]), a3)
 
     def _balanced_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray,
                       a2: np.ndarray, following: Step | None) -> None:
