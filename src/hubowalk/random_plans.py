@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .plan import PelvisMode, Plan, Step
+from .plan import PelvisMode, Plan, Side, Step
 
 #: steps of one draw in a plan of constant parameters (then a closing step)
 CONSTANT_STEPS = 5
@@ -65,7 +65,7 @@ def random_side_walk(seed: int, pelvis: PelvisMode = "balanced") -> Plan:
     side = rng.uniform(0.02, 0.08)
     stride = rng.uniform(-0.05, 0.1) if rng.random() < 1.0 / 3.0 else 0.0
     turn = math.radians(rng.uniform(-5.0, 5.0)) if rng.random() < 1.0 / 3.0 else 0.0
-    first = "left" if rng.random() < 0.5 else "right"
+    first: Side = "left" if rng.random() < 0.5 else "right"
     out = Step(period=period, dsp_ratio=dsp, stride=stride, side=side, turn=turn)
     back = Step(period=period, dsp_ratio=dsp, stride=stride, side=0.0, turn=turn)
     steps = (out, back) * SIDE_WALK_STEPS + (Step(period=period, dsp_ratio=dsp),)
