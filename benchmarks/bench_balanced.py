@@ -10,10 +10,16 @@
 - the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
 - what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
   online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
+  and with one step queued ahead (the two-step horizon of side steps, on side_step.yaml);
+- side_step.yaml varied (periods, double supports, widths: :func:`side_step_grid`): the
+  balanced mode's verdict, kept or refused, against Pinocchio's ZMP of the same plan
+  generated with the refusal off;
 - random balanced plans (:func:`random_plans`, the family of
   :mod:`hubowalk.random_plans`): how many stay inside, how many are refused
   (``InfeasibleStepError``), and for the others the worst moment (step, phase, axis:
   :func:`worst_moment`);
+- random side walks (:func:`hubowalk.random_plans.random_side_walk`): kept or refused,
+  against Pinocchio's ZMP with the refusal off;
 - the same footsteps in placo when ``import placo`` works (benchmarks/placo_walk.py), else
   placo 0.10.2's figures as the issue printed them.
 """
@@ -43,8 +49,8 @@ from hubowalk.gait import (
 )
 from hubowalk.joints import UnreachableError, gait_config
 from hubowalk.model import RobotModel
-from hubowalk.plan import Plan, Step, load_plan
-from hubowalk.random_plans import random_plan
+from hubowalk.plan import Plan, Step, load_plan, parse_plan
+from hubowalk.random_plans import random_plan, random_side_walk
 from hubowalk.zmp import PinocchioModel, margins_on_grid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,16 +85,18 @@ def margins(plan: Plan, model: RobotModel, pm: PinocchioModel, steady_only: bool
             "ss_worst": 1000 * ss.min(), "p05": 1000 * p05, "jump": float(jumps.max())}
 
 
-def per_step_cost(plan: Plan, repeats: int) -> tuple[float, float]:
-    """Median and 95th percentile (ms) of pushing one step and building it online."""
+def per_step_cost(plan: Plan, repeats: int, ahead: int = 0) -> tuple[float, float]:
+    """Median and 95th percentile (ms) of pushing one step and building it online
+    (``ahead``: steps queued beyond the one built, 1 for the two-step horizon)."""
     cfg = GaitConfig.from_plan(plan)
-    best = np.full(len(plan.steps) - 1, np.inf)
+    best = np.full(len(plan.steps) - 1 - ahead, np.inf)
     for _ in range(repeats):
         gen = WalkGenerator(cfg)
-        gen.push(plan.steps[0])
+        for step in plan.steps[:1 + ahead]:
+            gen.push(step)
         gen.sample(0.0)
         gen.sample(gen.end_time)                         # the start and the first step
-        for i, step in enumerate(plan.steps[1:]):
+        for i, step in enumerate(plan.steps[1 + ahead:]):
             t0 = time.perf_counter()
             gen.push(step)
             gen.sample(gen.end_time)                     # builds exactly the next phase
@@ -132,6 +140,46 @@ def worst_moment(plan: Plan, model: RobotModel, pm: PinocchioModel, resolution: 
     return where
 
 
+def random_side_walks(model: RobotModel, pm: PinocchioModel, n: int) -> None:
+    """Side walks ``0 .. n-1`` (:func:`hubowalk.random_plans.random_side_walk`): kept or
+    refused, against Pinocchio's ZMP of the same walk generated with the refusal off."""
+    kept, refused, wrong = [], [], []
+    for i in range(n):
+        plan = random_side_walk(i)
+        cfg = gait_config(plan, model)
+        try:
+            build(plan.steps, cfg)
+            verdict = None
+        except InfeasibleStepError as exc:
+            verdict = str(exc)
+        off = dataclasses.replace(cfg, balance=dataclasses.replace(
+            cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
+        gen = build(plan.steps, off)
+        table = PieceTable.from_pieces(gen.pieces)
+        try:
+            worst = margins_on_grid(model, table, tuple(gen.records), 2e-3, pm)[3].min()
+        except UnreachableError:
+            worst = -math.inf
+        st = plan.steps[0]
+        what = (f"  walk {i} (T {st.period:.2f} s, dsp {st.dsp_ratio:.2f}, side "
+                f"{1000 * st.side:.0f} mm, stride {1000 * st.stride:+.0f} mm, turn "
+                f"{math.degrees(st.turn):+.1f} deg): ")
+        if verdict is None:
+            kept.append(1000 * worst)
+            if worst <= 0.0:
+                wrong.append(what + f"kept, {1000 * worst:+.1f} mm")
+        else:
+            refused.append(what + f"{verdict.split(': ')[0]}, {1000 * worst:+.0f} mm "
+                           "planned anyway")
+            if worst > 0.0:
+                wrong.append(refused[-1])
+    print(f"random side walks: {len(kept)} of {n} kept (worst margin "
+          f"{min(kept, default=math.nan):+.1f} to {max(kept, default=math.nan):+.1f} mm), "
+          f"{len(refused)} refused, {len(wrong)} judged wrongly")
+    for line in refused + [w + " WRONG" for w in wrong]:
+        print(line[:300])
+
+
 def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool) -> None:
     """Balanced random plans ``0 .. n-1`` of the family
     :func:`hubowalk.random_plans.random_plan` (constant parameters, or every step drawn
@@ -161,6 +209,47 @@ def random_plans(model: RobotModel, pm: PinocchioModel, n: int, per_step: bool) 
           f"{len(outside)} outside")
     for line in refused + unreachable + outside:
         print(line[:300])
+
+
+def side_step_grid(model: RobotModel, pm: PinocchioModel, resolution: float,
+                   quick: bool) -> None:
+    """side_step.yaml's side steps over periods, double supports and widths: the balanced
+    mode's verdict (kept, or refused naming the step) against the planned whole-body ZMP
+    (Pinocchio) of the same plan generated with the refusal off: a kept plan must be
+    inside the support polygon, a refused one outside."""
+    text0 = (ROOT / "plans" / "side_step.yaml").read_text()
+    periods, dsps, sides = ((0.9, 1.2), (0.1,), (0.06, 0.08)) if quick else \
+        ((0.7, 0.9, 1.2), (0.1, 0.2, 0.3), (0.02, 0.04, 0.06, 0.08, 0.10))
+    agree = total = 0
+    print("side steps (side_step.yaml varied; verdict, worst margin with the refusal off):")
+    for period in periods:
+        for dsp in dsps:
+            row = []
+            for side in sides:
+                text = (text0.replace("side: 0.08", f"side: {side}")
+                        .replace("period: 0.9", f"period: {period}")
+                        .replace("dsp_ratio: 0.1", f"dsp_ratio: {dsp}"))
+                plan = dataclasses.replace(parse_plan(text), pelvis="balanced")
+                cfg = gait_config(plan, model)
+                try:
+                    build(plan.steps, cfg)
+                    verdict = "kept"
+                except InfeasibleStepError as exc:
+                    verdict = "refused " + str(exc).split(" (")[0]
+                off = dataclasses.replace(cfg, balance=dataclasses.replace(
+                    cfg.balance, refuse_beyond=math.inf, refuse_beyond_across=math.inf))
+                gen = build(plan.steps, off)
+                table = PieceTable.from_pieces(gen.pieces)
+                try:
+                    worst = margins_on_grid(model, table, tuple(gen.records), resolution,
+                                            pm)[3].min()
+                except UnreachableError:       # a joint past its limit: no plan either
+                    worst = -math.inf
+                total += 1
+                agree += (worst > 0.0) == (verdict == "kept")
+                row.append(f"{1000 * side:3.0f} mm {verdict:14s} {1000 * worst:+5.0f}")
+            print(f"  T {period:.1f} s dsp {dsp:.1f}: " + " | ".join(row))
+    print(f"  the verdict agrees with Pinocchio on {agree} of {total}")
 
 
 def main() -> None:
@@ -203,6 +292,12 @@ def main() -> None:
     print(f"balanced / paper per step: {b[2] / p[2]:.1f}x; balanced / placo replan: "
           f"{b[2] / pl['replan_ms']:.3f}x")
 
+    side = dataclasses.replace(load_plan(ROOT / "plans" / "side_step.yaml"), pelvis="balanced")
+    sm, sp = per_step_cost(side, repeats, ahead=1)
+    fm, fp = per_step_cost(steady_walk("balanced"), repeats, ahead=1)
+    print(f"one step queued ahead: side_step.yaml (every swing chosen with the next, the "
+          f"two-step horizon) {sm:.3f}/{sp:.3f} ms a step; the 150 mm walk {fm:.3f}/{fp:.3f} ms")
+
     print("\nshipped plans (worst anywhere; single support: worst and p05; time outside):")
     for path in sorted((ROOT / "plans").glob("*.yaml")):
         base = load_plan(path)
@@ -219,8 +314,11 @@ def main() -> None:
                            f"{str(exc).split('(', 2)[2].split(',')[0]}")
         print(f"{path.name:22s} " + " | ".join(out))
     print()
+    side_step_grid(model, pm, 2e-3, args.quick)
+    print()
     random_plans(model, pm, 10 if args.quick else 40, per_step=False)
     random_plans(model, pm, 5 if args.quick else 12, per_step=True)
+    random_side_walks(model, pm, 6 if args.quick else 40)
 
 
 if __name__ == "__main__":

@@ -102,6 +102,11 @@ STOP_DECEL = 4.0
 #: a balanced double support shorter than this (s) ends where its end accelerations put it
 SHORT_DSP = 0.05
 
+#: the two-step horizon (:meth:`WalkGenerator._across_pair`) takes the next swing's
+#: frame as this one's moved across (rad): for turns up to this, either step's or between
+#: the feet
+PAIR_TURN = math.radians(10)
+
 #: the default pelvis height puts the hip-ankle distance at this fraction of the leg's reach
 #: (knees bent by about 44 degrees), which for KHR-3 is 0.083 + 0.928 * 0.6 = 0.640 m
 HEIGHT_FRACTION = 0.9283
@@ -560,6 +565,12 @@ class WalkGenerator:
         # swing's (frame, step, p2, v2, a2) wait here for it
         self._pending_dsp: tuple[StepFrame, Step, np.ndarray, np.ndarray, np.ndarray] | None \
             = None
+        # the state across the next double support is to hand over, chosen with the swing
+        # before it (the two-step horizon): (the next step, position, speed, acceleration)
+        self._planned: tuple[Step, float, float, float] | None = None
+        # the last balanced step (or the start) was chosen with no step queued after it
+        # (no two-step horizon)
+        self._blind = False
         self._next_swing: Side = cfg.first_swing
         self._queue: deque[Step] = deque()
         self._cursor = 0.0      # end of the pieces built so far
@@ -1076,6 +1087,8 @@ class WalkGenerator:
         soft_end = bl.END_SPEED_WEIGHT if D > 0.0 else None
         legs_x = legs_at(fr, step, self.config, tx)
         legs_y = legs_x if knots_y is knots_x else legs_at(fr, step, self.config, ty)
+        ahead = self._ahead(fr, step)
+        self._planned = None
         for _ in range(2):
             if at_rest:
                 # in place and at rest along: the pelvis stays (the swing leg's lift moves
@@ -1108,9 +1121,20 @@ class WalkGenerator:
             # their ankle roll limits (the pelvis along as just chosen), at the samples
             lo_y, hi_y = leg_bounds(legs_y, x_ty, 1)
             bounds_y = _stack(zy, zs, _band(val_y, lo_y, hi_y, bl.LEG_WEIGHT))
-            y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
-                                                     bm.gain_y, bm.tau2_y, known_y, 0.0,
-                                                     bounds_y, soft_end)
+            pair = None if ahead is None else self._across_pair(
+                fr, step, ahead, knots_y, args, km, known_y, bounds_y, x_end, Ts)
+            if pair is not None:
+                Py, Vy, self._planned = pair
+                d_y = [(b_ - a_) * Ts for a_, b_ in zip(knots_y[:-1], knots_y[1:])]
+                y_pieces = [(knots_y[k], knots_y[k + 1],
+                             pr.hermite(Py[k], Py[k + 1], Vy[k], Vy[k + 1], d_y[k]))
+                            for k in range(len(d_y))]
+                y_end = (float(Py[-1]), float(Vy[-1]),
+                         bl.end_acceleration(Py[-2], Vy[-2], Py[-1], Vy[-1], d_y[-1]))
+            else:
+                y_pieces, y_end, Py, Vy, _ = _zmp_pieces(knots_y, Ts, *args, {}, {km: 0.0},
+                                                         bm.gain_y, bm.tau2_y, known_y, 0.0,
+                                                         bounds_y, soft_end)
             ys = np.concatenate([Py, Vy])
             if at_rest or np.minimum(hi_x - x_tx, x_tx - lo_x).min() > 0.02:
                 break
@@ -1136,7 +1160,19 @@ class WalkGenerator:
                 beyond, axis = bx_, "along"
         beyond -= bm.zmp_margin
         self.worst_beyond = max(self.worst_beyond, beyond)
-        if beyond > bm.refuse_beyond:
+        # where the stance changes width (a side step begun or closed) the legs work at
+        # their roll limits, away from the walks the model was fitted on: no benefit of
+        # its doubt across (refuse_beyond_across)
+        before = self.records[-1].step.side if self.records else 0.0
+        limit = bm.refuse_beyond_across if axis == "across" and step.side != before \
+            else bm.refuse_beyond
+        if beyond > limit:
+            why = ""
+            if self._blind and step.side != before:
+                what = f"step {fr.index - 1}" if fr.index else "the start"
+                nxt = "this one" if fr.index else "step 1"
+                why = (f"; {what} was chosen before {nxt} was pushed: push each step before "
+                       "the swing ahead of it starts, so that the two are chosen together")
             raise InfeasibleStepError(
                 f"step {fr.index} ({fr.swing} swing, t = {fr.t1:.3f} s): the balanced pelvis "
                 f"cannot keep the ZMP on the support sole ({axis} it would be "
@@ -1144,12 +1180,107 @@ class WalkGenerator:
                 f"a {step.period:.3g} s step of stride {step.stride:.3g} m, side "
                 f"{step.side:.3g} m after a stride of {fr.b:.3g} m; shorten the stride or the "
                 "side step, or "
-                "bring the period nearer the steps around it")
+                f"bring the period nearer the steps around it{why}")
+        # whether the next step was unknown when this one was chosen
+        self._blind = not self._queue
         R = fr.R
         p2 = fr.s_xy + R @ np.array([x_end[0], y_end[0]])
         v2 = R @ np.array([x_end[1], y_end[1]])
         a2 = R @ np.array([x_end[2], y_end[2]])
         return x_pieces, y_pieces, t0, (p2, v2, a2)
+
+    def _ahead(self, fr: "StepFrame", step: Step) -> "StepFrame | None":
+        """The frame of the next step when this one's across axis is chosen with it (the
+        two-step horizon, :meth:`_across_pair`): the next step queued, balanced, neither
+        turning by more than :data:`PAIR_TURN` (the next support frame is then taken as
+        this one moved), a double support between them, and the stance width changing (a
+        side step begun or closed; in steady walking the steady state is the one the next
+        step needs). Otherwise None: this swing is chosen alone."""
+        if not self._queue or fr.D <= 0.0 or abs(step.turn) > PAIR_TURN:
+            return None
+        nxt = self._queue[0]
+        if (nxt.pelvis or self.config.pelvis) != "balanced" or abs(nxt.turn) > PAIR_TURN \
+                or nxt.side == step.side or abs(fr.a_yaw - fr.s_yaw) > PAIR_TURN:
+            return None
+        feet = {k: v.copy() for k, v in self._feet.items()}
+        feet[fr.swing] = np.array([fr.l_xy[0], fr.l_xy[1], fr.l_yaw])
+        return step_frame(feet, fr.support, nxt, fr.t2 + fr.D, self.config.foot_spacing,
+                          fr.index + 1)
+
+    def _across_pair(self, fr: "StepFrame", step: Step, nf: "StepFrame",
+                     knots_y: list[float], args: tuple, km: int, known_y: np.ndarray,
+                     bounds_y: Band, x_end: tuple[float, float, float], Ts: float
+                     ) -> tuple[np.ndarray, np.ndarray, tuple[Step, float, float, float]] \
+            | None:
+        """This swing's across axis chosen together with the next one's (a two-step
+        horizon, :func:`balance.zmp_spline_pair`), the double support between them
+        included: where this swing ends and how the double support hands over are what the
+        next swing needs, not this step's steady state (a side step: the swing out must end
+        moving fast enough toward the wide foot for the closing step to come over it).
+        The next swing is set up as :meth:`_balanced_pelvis` will set it up (its steady end,
+        its ZMP and leg bounds, the pelvis along guessed: the cubic from this swing's end
+        to its steady one). Returns this swing's knot values and speeds and the state
+        across (support frame of this step) the double support is to hand over, for the
+        next step; None when the pair cannot be solved (this swing is then chosen alone)."""
+        bm, cfg = self.config.balance, self.config
+        nxt = self._queue[0]
+        Tn, Dn = nxt.swing_time, nxt.dsp_time
+        legs = self._legs(nxt)
+        sx = bl.steady_x(nf.f, Tn, Dn, bm, legs)
+        sy = bl.steady_y(0.5 * abs(nf.l_loc[1]), Tn, Dn, bm, legs)
+        R_b = _rot(nf.th_b)
+        m = 0.5 * (nf.s_xy + nf.l_xy)
+        p_end = nf.R.T @ (m + R_b @ np.array([-(0.5 * nf.f + sx.p1), nf.sigma_s * sy.e])
+                          - nf.s_xy)
+        v_end = nf.R.T @ R_b @ np.array([sx.v1, -nf.sigma_s * sy.v1])
+        ty = bl.sample_fractions(_SWAY_KNOTS)
+        wy = pr.TWO_PI * ty
+        dy = float(nf.l_loc[1] - nf.a_loc[1])
+        known = (bm.swing_y * (nf.a_loc[1] + dy * (ty - np.sin(wy) / pr.TWO_PI))
+                 + bm.swing_acc_y * dy * pr.TWO_PI * np.sin(wy) / Tn ** 2)
+        val, acc = bl.chain_rows(_SWAY_KNOTS, Tn)
+        hw = bm.sole_half_width - bm.zmp_margin
+        zy = _band(bm.gain_y * val - bm.tau2_y * acc, np.full(len(ty), -hw),
+                   np.full(len(ty), hw), bl.ZMP_WEIGHT, known)
+        lo, hi = bl.sway_limits(0.0)
+        d_m = 0.5 * (0.5 * abs(nf.a_loc[1]) + 0.5 * abs(nf.l_loc[1]))
+        row = np.zeros((1, len(val[0])))
+        row[0, _SWAY_KNOTS.index(0.5)] = nf.sigma_s
+        zs = _band(row, np.array([lo - d_m]), np.array([hi - d_m]), bl.ZMP_WEIGHT)
+        # the pelvis along, guessed: from this swing's end (in the next frame) to its end
+        x_start = x_end[0] - fr.f + x_end[1] * fr.D
+        x_ty = _cubic(x_start, x_end[1], float(p_end[0]), float(v_end[0]), Tn, ty)
+        lo_y, hi_y = leg_bounds(legs_at(nf, nxt, cfg, ty), x_ty, 1)
+        b_bounds = _stack(zy, zs, _band(val, lo_y, hi_y, bl.LEG_WEIGHT))
+        start, end = args
+        a_chain = bl.Chain(tuple(knots_y), Ts, start, end[0], end[1], None, {}, {km: 0.0},
+                           bm.gain_y, bm.tau2_y, known_y, 0.0, bounds_y)
+        b_chain = bl.Chain(tuple(_SWAY_KNOTS), Tn, None, float(p_end[1]), float(v_end[1]),
+                           bl.END_SPEED_WEIGHT if Dn > 0.0 else None, {},
+                           {_SWAY_KNOTS.index(0.5): 0.0}, bm.gain_y, bm.tau2_y, known, 0.0,
+                           b_bounds)
+        l_y = float(fr.l_loc[1])
+        # the two soles across, at the double support's fraction u: the ZMP goes from one
+        # ankle to the other, so with the feet apart along (a stride longer than a sole)
+        # the hull is the band u l_y +- hw; with them side by side, the whole width
+        # between the soles' outer edges; in between, a share k of the latter
+        k = max(0.0, 1.0 - abs(fr.f) / (bm.sole_back + bm.sole_front))
+
+        def lo_d(u: np.ndarray) -> np.ndarray:
+            return u * l_y - hw - k * (u * l_y - min(0.0, l_y))
+
+        def hi_d(u: np.ndarray) -> np.ndarray:
+            return u * l_y + hw + k * (max(0.0, l_y) - u * l_y)
+
+        try:
+            Pa, Va, Pb, Vb, _, _ = bl.zmp_spline_pair(
+                a_chain, b_chain, fr.D, l_y, (bm.gain_y, bm.tau2_y, bm.swing_y * l_y),
+                (lo_d, hi_d), bl.PAIR_END_WEIGHT)
+        except np.linalg.LinAlgError:
+            return None
+        acc0 = bl._chain_rows(tuple(_SWAY_KNOTS), Tn)[3]   # the start acceleration row
+        a3 = float(acc0 @ np.concatenate([Pb, Vb]))
+        return Pa, Va, (nxt, float(Pb[0]) + l_y, float(Vb[0]), a3)
 
     def _balanced_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray,
                       a2: np.ndarray, following: Step | None) -> None:
@@ -1206,6 +1337,14 @@ class WalkGenerator:
         p3 = m + R_l @ (q3 * np.array([1.0, toward]))
         v3 = R_l @ (w3 * np.array([1.0, toward]))
         a3 = R_l @ np.array([ax, toward * ay])
+        planned = self._planned
+        if planned is not None and following is planned[0]:
+            # chosen with the swing before it (the two-step horizon, _across_pair): across
+            # (the swing's support frame), the state the pair chose for the next swing
+            loc_p, loc_v, loc_a = fr.R.T @ (p3 - fr.s_xy), fr.R.T @ v3, fr.R.T @ a3
+            loc_p[1], loc_v[1], loc_a[1] = planned[1], planned[2], planned[3]
+            p3, v3, a3 = fr.s_xy + fr.R @ loc_p, fr.R @ loc_v, fr.R @ loc_a
+        self._planned = None
         coef = np.zeros((NCH, pr.NBASIS))
         self._feet_coef(coef)
         coef[PELVIS + X] = pr.hermite6(p2[0], v2[0], a2[0], p3[0], v3[0], a3[0], D)
@@ -1235,8 +1374,13 @@ class WalkGenerator:
         D = first.dsp_time
         Ds = min(D, T / 3.0)                 # a short start shortens its parts
         h = min(0.5 * first.swing_time, 0.5 * (T - Ds))
-        sy = bl.steady_y(0.5 * cfg.foot_spacing, first.swing_time, D, cfg.balance,
-                         self._legs(first))
+        # the steady sway of the standing stance; when the first swing begins a side step
+        # the next one changes (it is chosen with the next, the two-step horizon), of the
+        # stance it lands in: that swing must end with the wide stance's energy
+        wide = len(self._queue) > 1 and self._queue[1].side != first.side
+        self._blind = len(self._queue) < 2
+        stance = abs(cfg.foot_spacing + first.side) if wide else cfg.foot_spacing
+        sy = bl.steady_y(0.5 * stance, first.swing_time, D, cfg.balance, self._legs(first))
         sg = -sigma_s                      # the side of the first swing foot
         # the steady second half of a sway over the first swing foot (mirrored eq. (4)):
         # the pendulum's orbit's peak, speed and accelerations (balance.steady_y)
