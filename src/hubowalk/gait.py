@@ -570,6 +570,10 @@ class WalkGenerator:
         self.records: list[StepRecord] = []
         self._starts: list[float] = []
         self._k = 0
+        # the piece sampled last, (t_start, t_end, duration, omega, coef, kind, step, its
+        # index): the next tick's time is most often on it (the per-tick fast path of sample
+        # and swing_at, taken when _locate would start from it and find t on it)
+        self._hot: tuple | None = None
         self._B = np.empty(pr.NBASIS)
         self._dB = np.empty(pr.NBASIS)
         self._pos = np.empty(NCH)
@@ -618,6 +622,21 @@ class WalkGenerator:
         The returned array is the generator's own buffer, overwritten by the next call: copy it
         to keep it. Time may go back, but moving forward is the fast path.
         """
+        h = self._hot
+        if h is not None and h[0] <= t < h[1] and t < self._cursor and h[7] == self._k:
+            # on the piece sampled last, before the next step is due: what _evaluate does
+            # there, with the piece's constants kept (the same expressions, the same doubles)
+            u = (t - h[0]) / h[2]
+            w = h[3] * u
+            B = self._B
+            B[0] = 1.0
+            B[1] = u
+            B[2] = uu = u * u
+            B[3] = uu * u
+            B[4] = math.sin(w)
+            B[5] = math.cos(w)
+            np.dot(h[4], B, out=self._pos)
+            return self._pos
         self._evaluate(t, want_velocity=False)
         return self._pos
 
@@ -636,6 +655,8 @@ class WalkGenerator:
         k = self._locate(t)
         piece = self.pieces[k]
         d = piece.t_end - piece.t_start
+        self._hot = (piece.t_start, piece.t_end, d, piece.omega, piece.coef, piece.kind,
+                     piece.step, k)
         u = (min(max(t, piece.t_start), piece.t_end) - piece.t_start) / d
         om = piece.omega
         w = om * u
@@ -662,6 +683,9 @@ class WalkGenerator:
     def swing_at(self, t: float) -> tuple[PhaseKind | None, int, Side | None]:
         """(phase kind, step index, swinging leg or None) at schedule time ``t``, for what has
         been sampled; ``(None, -1, None)`` before anything was built."""
+        h = self._hot
+        if h is not None and h[0] <= t < h[1] and h[7] == self._k:   # on the piece sampled last
+            return h[5], h[6], self.records[h[6]].swing if h[5] == "swing" else None
         if not self.pieces:
             return None, -1, None
         piece = self.pieces[self._locate(t)]
