@@ -13,6 +13,7 @@ Rows hold the state at the start of a control period and the commands sent in it
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -109,6 +110,11 @@ class Recorder:
         self.zmp = controllers["zmp"].zmp
         self.tilt = 0.0
         self._no_att = (math.nan, math.nan, math.nan)   # the summary needs no attitude
+        # a row of the block, packed straight into its memory as native doubles (the bits
+        # numpy would store, at half the cost of assigning a tuple to ``block[r]``)
+        width = self.log.block.shape[1]
+        self._row = struct.Struct(f"{width}d").pack_into
+        self._row_bytes = 8 * width
 
     def record(self, d, reading, schedule, ref) -> float:
         """Append the row of this control period (``ref``: the 12 references, a sequence);
@@ -126,10 +132,12 @@ class Recorder:
         w, ankle = reading.wrench, reading.ankle
         nan = math.nan
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
-        log.block[r] = (reading.time, schedule.t_sched, x, y, z, *att, tilt,
-                        *ankle["left"], *ankle["right"],
-                        *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
-                        0 if swing is None else (1 if swing == "right" else 2))
+        # (block[r] = (...), written into the C-contiguous block's buffer)
+        self._row(log.block, r * self._row_bytes,
+                  reading.time, schedule.t_sched, x, y, z, *att, tilt,
+                  *ankle["left"], *ankle["right"],
+                  *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,
+                  0.0 if swing is None else (1.0 if swing == "right" else 2.0))
         if not self.full:
             return tilt
         A = log.arrays

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import operator
+import struct
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -343,7 +344,12 @@ class Simulator:
         pelvis_run: list[Controller | _ReadBack] = [
             _ReadBack(c) if getattr(c, "writes_ref", False)
             and not getattr(c, "keeps_r", False) else c for c in pelvis_stage]
+        # the 12 commands go into MjData's ctrl as native doubles, packed into its memory (the
+        # bits ``ctrl[:] = list`` stores, at about half its cost)
         ctrl = d.ctrl
+        if ctrl.dtype != np.float64 or not ctrl.flags.c_contiguous or len(ctrl) != 12:
+            raise SimulationError(f"{self.model.path}: 12 leg actuators expected")
+        set_ctrl = struct.Struct("12d").pack_into
         end_extra = opt.settle
         fell = interrupted = False
         complete = steps_done = 0
@@ -399,7 +405,7 @@ class Simulator:
                 q_l[4] += ankle_pitch["left"]
                 q_r[5] += ankle_roll["right"]
                 q_r[4] += ankle_pitch["right"]
-                ctrl[:] = q_r + q_l if right_left else act_order(q_l + q_r)
+                set_ctrl(ctrl, 0, *(q_r + q_l if right_left else act_order(q_l + q_r)))
 
                 tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
