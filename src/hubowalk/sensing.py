@@ -109,14 +109,16 @@ class Sensors:
 
     def _bind(self, d) -> None:
         """Keep views of ``d``'s arrays: they share its memory for as long as it lives, and
-        taking them anew costs more than the reading itself."""
+        taking them anew costs more than the reading itself. Memoryviews of numpy's views:
+        their ``tolist`` gives the same doubles as the array's, in two thirds of the time."""
         self._d = d
-        self._sd, self._base, self._vel = d.sensordata, d.qpos[:7], d.qvel[:3]
+        mv = memoryview
+        self._sd, self._base, self._vel = mv(d.sensordata), mv(d.qpos[:7]), mv(d.qvel[:3])
         # each ankle body's position (3,), a view
-        self._ankles = tuple((s, d.xpos[self.ankle_body[s]]) for s in SIDES)
+        self._ankles = tuple((s, mv(d.xpos[self.ankle_body[s]])) for s in SIDES)
         # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
         # position (3,) (views), the sensor's depth above the sole
-        self._bound = tuple((s, a, b, d.site_xmat[sid], d.site_xpos[sid], dd)
+        self._bound = tuple((s, a, b, mv(d.site_xmat[sid]), mv(d.site_xpos[sid]), dd)
                             for s, a, b, sid, dd in self._feet)
 
     def read(self, d, r: Reading) -> Reading:
