@@ -158,3 +158,27 @@ def test_yaw_only_ik_is_the_general_solution_bit_for_bit(side):
         p_pin, R_pin = pinocchio_ankle(side, P[k], rot_z([yp[k]])[0], fast.q[k])
         assert np.max(np.abs(p_pin - A[k])) < 1e-9
         assert np.max(np.abs(R_pin - rot_z([ya[k]])[0])) < 1e-9
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_yaw_only_ik_tick_is_the_general_tick_bit_for_bit(side):
+    """The online loop's yaw-only IK tick against the general one fed the rotations as the
+    loop built them (``-sin`` above the diagonal, literal zeros and one): the same bits,
+    signs of zero included, on planner-like poses with exact zeros and equal yaws."""
+    import math
+
+    from hubowalk.kinematics import leg_ik_tick, leg_ik_tick_yaw
+
+    leg = MODEL.legs[side]
+    P, yp, A, ya = yaw_only_poses(np.random.default_rng(12), 4000, leg)
+    general, fast = np.empty((len(P), 6)), np.empty((len(P), 6))
+    ex_g, ex_f = np.empty(len(P)), np.empty(len(P))
+    z_row = (0.0, 0.0, 1.0)
+    for k, (p, y1, a, y2) in enumerate(zip(P.tolist(), yp.tolist(), A.tolist(), ya.tolist())):
+        cp, sp, ca, sa = math.cos(y1), math.sin(y1), math.cos(y2), math.sin(y2)
+        ex_g[k] = leg_ik_tick(leg, tuple(p), ((cp, -sp, 0.0), (sp, cp, 0.0), z_row), tuple(a),
+                              ((ca, -sa, 0.0), (sa, ca, 0.0), z_row), general[k])
+        ex_f[k] = leg_ik_tick_yaw(leg, *p, cp, sp, *a, ca, sa, fast[k])
+    assert (fast == 0.0).any() and (np.signbit(fast) & (fast == 0.0)).any()  # zeros of both signs
+    np.testing.assert_array_equal(fast.view(np.int64), general.view(np.int64))
+    np.testing.assert_array_equal(ex_f.view(np.int64), ex_g.view(np.int64))

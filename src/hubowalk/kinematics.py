@@ -208,3 +208,66 @@ def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
     out[4] = q5
     out[5] = q6
     return C - (L1 + L2)
+
+
+def leg_ik_tick_yaw(leg: LegGeometry, px: float, py: float, pz: float, cp: float, sp: float,
+                    ax: float, ay: float, az: float, ca: float, sa: float,
+                    out: np.ndarray | list[float]) -> float:
+    """:func:`leg_ik_tick` for a pelvis and an ankle turned about the vertical only (the
+    online path: ``R_pelvis = Rz(yaw_p)``, ``R_ankle = Rz(yaw_a)``), from their positions and
+    the cosines and sines of their yaws; writes the six angles into ``out`` and returns the
+    excess over the reach (m).
+
+    The same operations on the same doubles as :func:`leg_ik_tick` with the rotations
+    ``((cp, -sp, 0), (sp, cp, 0), (0, 0, 1))`` and ``((ca, -sa, 0), (sa, ca, 0), (0, 0, 1))``:
+    each element substituted, the products by the ones dropped (``x * 1.0`` is ``x``, bit for
+    bit), the products of a zero and a leg constant taken once; every product of a zero and a
+    varying number stays (it sets the sign of a zero sum, which a log's bytes keep). So the
+    same bits (``tests/test_kinematics.py``), without building and unpacking two 3x3 tuples.
+    """
+    acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
+    L1, L2 = leg.thigh, leg.shank
+    hx, hy, hz = leg.hip
+    nsp, nsa = -sp, -sa
+    zhx, zhy, zhz = 0.0 * hx, 0.0 * hy, 0.0 * hz
+    # hip in the world, then r = Ra^T (hip - ankle)
+    wx = px + cp * hx + nsp * hy + zhz - ax
+    wy = py + sp * hx + cp * hy + zhz - ay
+    wz = pz + zhx + zhy + hz - az
+    rx = ca * wx + sa * wy + 0.0 * wz
+    ry = nsa * wx + ca * wy + 0.0 * wz
+    rz = 0.0 * wx + 0.0 * wy + wz
+    C2 = rx * rx + ry * ry + rz * rz
+    C = sqrt(C2)
+    c4 = (C2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    q4 = acos(min(1.0, max(-1.0, c4)))
+    q6 = atan2(ry, rz)
+    q5 = atan2(-rx, sqrt(ry * ry + rz * rz)) - atan2(L1 * sin(q4), L1 * cos(q4) + L2)
+    c6, s6 = cos(q6), sin(q6)
+    a = -(q4 + q5)
+    cb, sb = cos(a), sin(a)
+    # B = Rx(-q6) Ry(a) as in leg_ik_tick (b00 = cb, b01 = 0, b02 = sb, b11 = c6)
+    b10, b12 = -s6 * sb, s6 * cb
+    b20, b21, b22 = -c6 * sb, -s6, c6 * cb
+    # N = Ra B, M = Rp^T N
+    n00 = ca * cb + nsa * b10 + 0.0 * b20
+    n01 = sa * cb + ca * b10 + 0.0 * b20
+    n02 = 0.0 * cb + 0.0 * b10 + b20
+    n10 = ca * 0.0 + nsa * c6 + 0.0 * b21
+    n11 = sa * 0.0 + ca * c6 + 0.0 * b21
+    n12 = 0.0 * 0.0 + 0.0 * c6 + b21
+    n20 = ca * sb + nsa * b12 + 0.0 * b22
+    n21 = sa * sb + ca * b12 + 0.0 * b22
+    n22 = 0.0 * sb + 0.0 * b12 + b22
+    M01 = cp * n10 + sp * n11 + 0.0 * n12
+    M11 = nsp * n10 + cp * n11 + 0.0 * n12
+    M21 = 0.0 * n10 + 0.0 * n11 + n12
+    M20 = 0.0 * n00 + 0.0 * n01 + n02
+    M22 = 0.0 * n20 + 0.0 * n21 + n22
+    out[0] = atan2(-M01, M11)
+    out[1] = atan2(M21, sqrt(M01 * M01 + M11 * M11))
+    out[2] = atan2(-M20, M22)
+    out[3] = q4
+    out[4] = q5
+    out[5] = q6
+    return C - (L1 + L2)

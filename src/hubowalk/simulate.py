@@ -53,7 +53,7 @@ from .events import Event
 from .falls import FallDetector, fall_cause
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
-from .kinematics import leg_ik_tick
+from .kinematics import leg_ik_tick_yaw
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .placement import PlacementGains
@@ -327,7 +327,6 @@ class Simulator:
         legs_ik = tuple((self.legs[s], b, b + 1, b + 2, b + 3, q)
                         for s, b, q in (("left", LEFT, q_l), ("right", RIGHT, q_r)))
         i_x, i_y, i_z, i_yaw = PELVIS, PELVIS + 1, PELVIS + 2, PELVIS + 3
-        z_row = (0.0, 0.0, 1.0)         # the last row of a rotation about Z
         # the 12 commands (left leg, then right) in the actuators' order: the right leg's
         # then the left's (KHR-3), or any order
         order = [(0 if s == "left" else 6) + k for s, k in self.act_map]
@@ -383,13 +382,11 @@ class Simulator:
                 # the pelvis and each ankle: its position, its rotation Rz(yaw)
                 yaw = r[i_yaw]
                 c_, s_ = cos(yaw), sin(yaw)
-                Rz = ((c_, -s_, 0.0), (s_, c_, 0.0), z_row)
-                p_pel = (r[i_x] + tick.pelvis_dx, r[i_y] + tick.pelvis_dy, r[i_z])
+                px, py, pz = r[i_x] + tick.pelvis_dx, r[i_y] + tick.pelvis_dy, r[i_z]
                 for leg, a_x, a_y, a_z, a_yaw, q_s in legs_ik:
                     ya = r[a_yaw]
-                    ca, sa = cos(ya), sin(ya)
-                    leg_ik_tick(leg, p_pel, Rz, (r[a_x], r[a_y], r[a_z]),
-                                ((ca, -sa, 0.0), (sa, ca, 0.0), z_row), q_s)
+                    leg_ik_tick_yaw(leg, px, py, pz, c_, s_, r[a_x], r[a_y], r[a_z],
+                                    cos(ya), sin(ya), q_s)
                 ankle_roll["left"] = ankle_pitch["left"] = 0.0
                 ankle_roll["right"] = ankle_pitch["right"] = 0.0
                 if q_add is not None:
