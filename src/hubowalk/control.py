@@ -196,9 +196,13 @@ class TorsoAttitudeControl:
         torso.update(r.roll, r.pitch, dt, gx, gy)     # once: both ankles read the same
         holding = tick.schedule.holding       # the foot searches the ground: let the body go
         w, touching, roll, pitch = r.wrench, r.touching, tick.ankle_roll, tick.ankle_pitch
-        total = max(w["left"][2], 0.0) + max(w["right"][2], 0.0)
-        for s, a in self._ankles:
-            share = max(w[s][2], 0.0) / total if total > 0.0 else 0.0
+        # each foot's max(fz, 0.0) as the builtin decides (a tie and NaN included), written
+        # out, in SIDES order (left, right)
+        fl, fr = w["left"][2], w["right"][2]
+        loads = (0.0 if 0.0 > fl else fl, 0.0 if 0.0 > fr else fr)
+        total = loads[0] + loads[1]
+        for (s, a), load in zip(self._ankles, loads):
+            share = load / total if total > 0.0 else 0.0
             a.update(torso, touching[s] and not holding, dt, share)
             roll[s] += a.roll
             pitch[s] += a.pitch

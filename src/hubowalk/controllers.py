@@ -40,7 +40,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .dcm import dead_band
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
@@ -117,9 +116,13 @@ class Damping:
             self._constants(dt)
         self.active = support
         if support:
+            # mr = min(max(m_roll, -sat), sat), as the builtins decide (ties and NaN included)
             sat = self.g.saturation
-            mr = min(max(m_roll, -sat), sat)
-            mp = min(max(m_pitch, -sat), sat)
+            lo = -sat
+            mr = lo if lo > m_roll else m_roll
+            mr = sat if sat < mr else mr
+            mp = lo if lo > m_pitch else m_pitch
+            mp = sat if sat < mp else mp
             self.x_roll = self._ax_roll * self.x_roll + self._bx_roll * mr
             self.x_pitch = self._ax_pitch * self.x_pitch + self._bx_pitch * mp
             self.roll = self._k_roll * (self.x_roll + mr)
@@ -320,9 +323,13 @@ class TorsoFilter:
         self.w_roll += a * (roll_rate - self.w_roll)
         self.w_pitch += a * (pitch_rate - self.w_pitch)
         g = self.g
-        self.u_roll = g.roll * dead_band(self.f_roll, g.deadband) + g.roll_rate * self.w_roll
-        self.u_pitch = g.pitch * dead_band(self.f_pitch, g.deadband) \
-            + g.pitch_rate * self.w_pitch
+        # dcm.dead_band(x, band), written out (one call less per signal and tick)
+        band, x = g.deadband, self.f_roll
+        x = x - band if x > band else (x + band if x < -band else 0.0)
+        self.u_roll = g.roll * x + g.roll_rate * self.w_roll
+        x = self.f_pitch
+        x = x - band if x > band else (x + band if x < -band else 0.0)
+        self.u_pitch = g.pitch * x + g.pitch_rate * self.w_pitch
 
 
 class TorsoAttitude:
@@ -356,7 +363,14 @@ class TorsoAttitude:
         target = 1.0 if loaded else 0.0
         self.engaged = target + (self.engaged - target) * self._k \
             if g.recovery > 0.0 else target
-        share = self.engaged * min(max(share, 0.0), 1.0)
+        # min(max(.), .) as the builtins decide (ties and NaN included), written out
+        share = 0.0 if 0.0 > share else share
+        share = self.engaged * (1.0 if 1.0 < share else share)
         lim = g.limit
-        self.roll = min(max(share * torso.u_roll, -lim), lim)
-        self.pitch = min(max(share * torso.u_pitch, -lim), lim)
+        lo = -lim
+        x = share * torso.u_roll
+        x = lo if lo > x else x
+        self.roll = lim if lim < x else x
+        x = share * torso.u_pitch
+        x = lo if lo > x else x
+        self.pitch = lim if lim < x else x
