@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import struct
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -90,6 +91,10 @@ X, Y, Z, YAW = 0, 1, 2, 3
 _BODY = {"left": LEFT, "right": RIGHT}
 
 PhaseKind = Literal["start", "swing", "dsp", "stop"]
+
+#: writes the basis B(u) = (1, u, u^2, u^3, sin w, cos w) into a (6,) float64 array's memory
+#: as native doubles in one call (the per-tick sample; the same bits as six item assignments)
+_PACK_B = struct.Struct(f"{pr.NBASIS}d").pack_into
 
 
 #: the last half sway of a stop goes this far (a fraction of the last step's Sy)
@@ -628,14 +633,10 @@ class WalkGenerator:
             # there, with the piece's constants kept (the same expressions, the same doubles)
             u = (t - h[0]) / h[2]
             w = h[3] * u
-            B = self._B
-            B[0] = 1.0
-            B[1] = u
-            B[2] = uu = u * u
-            B[3] = uu * u
-            B[4] = math.sin(w)
-            B[5] = math.cos(w)
-            np.dot(h[4], B, out=self._pos)
+            uu = u * u
+            B = self._B             # B(u), packed into the array's memory in one call
+            _PACK_B(B, 0, 1.0, u, uu, uu * u, math.sin(w), math.cos(w))
+            h[4].dot(B, self._pos)  # np.dot(coef, B, out=...): the same BLAS call
             return self._pos
         self._evaluate(t, want_velocity=False)
         return self._pos
