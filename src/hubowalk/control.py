@@ -209,6 +209,8 @@ class TorsoAttitudeControl:
 
 
 _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
+#: (side, its ankle's first channel in the references), in SIDES order
+_CHANNELS = tuple((s, ANKLE_CHANNEL[s]) for s in SIDES)
 
 
 def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
@@ -224,10 +226,9 @@ def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
     r = tick.reading
     w, touching, ankle = r.wrench, r.touching, r.ankle
     ax = ay = tot = 0.0
-    for s in SIDES:
+    for s, c in _CHANNELS:
         fz = w[s][2]
         if touching[s] and fz > 0.0:
-            c = ANKLE_CHANNEL[s]
             p0, p1, _ = ankle[s]
             fo = foot_offset[s]
             ax += fz * (p0 - ref[c] - fo[0])

@@ -165,32 +165,30 @@ class LandingOrientation:
     def touch_down(self) -> None:
         self.since = 0.0
 
-    def _recover(self) -> None:
-        if (k := self._decay) is not None:
-            self.roll *= k
-            self.pitch *= k
-        else:
-            self.roll = self.pitch = 0.0
-
     def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
         g = self.g
         if dt != self._dt:
             self._dt, self._decay = dt, _decay(dt, g.recovery)
-        if not support:
-            self.since = math.inf
-            self.active = False
-            self._recover()
-            return
-        self.active = self.since < g.window
-        if not self.active:     # after the short landing period: recover (Fig. 12)
-            self._recover()
-        else:
+        if support and self.since < g.window:
+            self.active = True
             # C_L theta' + K_L theta = s T: the offset follows the torque through a first order lag
             self.roll += dt * (self.sign * m_roll - g.stiffness * self.roll) / g.damping
             self.pitch += dt * (self.sign * m_pitch - g.stiffness * self.pitch) / g.damping
             self.roll = min(max(self.roll, -g.limit), g.limit)
             self.pitch = min(max(self.pitch, -g.limit), g.limit)
-        self.since += dt
+            self.since += dt
+            return
+        # in swing, or after the short landing period: recover (Fig. 12)
+        self.active = False
+        if support:
+            self.since += dt
+        else:
+            self.since = math.inf
+        if (k := self._decay) is not None:
+            self.roll *= k
+            self.pitch *= k
+        else:
+            self.roll = self.pitch = 0.0
 
 
 @dataclass(frozen=True)
