@@ -167,9 +167,10 @@ def test_yaw_only_ik_tick_is_the_general_tick_bit_for_bit(side):
     signs of zero included, on planner-like poses with exact zeros and equal yaws."""
     import math
 
-    from hubowalk.kinematics import leg_ik_tick, leg_ik_tick_yaw
+    from hubowalk.kinematics import leg_ik_tick, leg_ik_tick_yaw, yaw_tick_constants
 
     leg = MODEL.legs[side]
+    k_leg = yaw_tick_constants(leg)
     P, yp, A, ya = yaw_only_poses(np.random.default_rng(12), 4000, leg)
     general, fast = np.empty((len(P), 6)), np.empty((len(P), 6))
     ex_g, ex_f = np.empty(len(P)), np.empty(len(P))
@@ -178,7 +179,7 @@ def test_yaw_only_ik_tick_is_the_general_tick_bit_for_bit(side):
         cp, sp, ca, sa = math.cos(y1), math.sin(y1), math.cos(y2), math.sin(y2)
         ex_g[k] = leg_ik_tick(leg, tuple(p), ((cp, -sp, 0.0), (sp, cp, 0.0), z_row), tuple(a),
                               ((ca, -sa, 0.0), (sa, ca, 0.0), z_row), general[k])
-        ex_f[k] = leg_ik_tick_yaw(leg, *p, cp, sp, *a, ca, sa, fast[k])
+        ex_f[k] = leg_ik_tick_yaw(k_leg, *p, cp, sp, *a, ca, sa, fast[k])
     assert (fast == 0.0).any() and (np.signbit(fast) & (fast == 0.0)).any()  # zeros of both signs
     np.testing.assert_array_equal(fast.view(np.int64), general.view(np.int64))
     np.testing.assert_array_equal(ex_f.view(np.int64), ex_g.view(np.int64))

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from math import acos, atan2, cos, sin, sqrt
 
 import numpy as np
 
@@ -210,26 +211,33 @@ def leg_ik_tick(leg: LegGeometry, pelvis_pos, pelvis_rot, ankle_pos, ankle_rot,
     return C - (L1 + L2)
 
 
-def leg_ik_tick_yaw(leg: LegGeometry, px: float, py: float, pz: float, cp: float, sp: float,
-                    ax: float, ay: float, az: float, ca: float, sa: float,
+def yaw_tick_constants(leg: LegGeometry) -> tuple[float, ...]:
+    """The per-leg numbers of :func:`leg_ik_tick_yaw`, once: ``(L1, L2, hx, hy, hz, 0 hx,
+    0 hy, 0 hz, L1 L1, L2 L2, 2 L1 L2, L1 + L2)`` (thigh, shank, the hip offset), each the
+    double :func:`leg_ik_tick` computes from them every call."""
+    L1, L2 = leg.thigh, leg.shank
+    hx, hy, hz = (float(v) for v in leg.hip)
+    return (L1, L2, hx, hy, hz, 0.0 * hx, 0.0 * hy, 0.0 * hz, L1 * L1, L2 * L2,
+            2.0 * L1 * L2, L1 + L2)
+
+
+def leg_ik_tick_yaw(k: tuple[float, ...], px: float, py: float, pz: float, cp: float,
+                    sp: float, ax: float, ay: float, az: float, ca: float, sa: float,
                     out: np.ndarray | list[float]) -> float:
     """:func:`leg_ik_tick` for a pelvis and an ankle turned about the vertical only (the
-    online path: ``R_pelvis = Rz(yaw_p)``, ``R_ankle = Rz(yaw_a)``), from their positions and
-    the cosines and sines of their yaws; writes the six angles into ``out`` and returns the
-    excess over the reach (m).
+    online path: ``R_pelvis = Rz(yaw_p)``, ``R_ankle = Rz(yaw_a)``), from the leg's
+    :func:`yaw_tick_constants` ``k``, the positions and the cosines and sines of the yaws;
+    writes the six angles into ``out`` and returns the excess over the reach (m).
 
     The same operations on the same doubles as :func:`leg_ik_tick` with the rotations
     ``((cp, -sp, 0), (sp, cp, 0), (0, 0, 1))`` and ``((ca, -sa, 0), (sa, ca, 0), (0, 0, 1))``:
     each element substituted, the products by the ones dropped (``x * 1.0`` is ``x``, bit for
-    bit), the products of a zero and a leg constant taken once; every product of a zero and a
+    bit), the products of the leg's constants taken once; every product of a zero and a
     varying number stays (it sets the sign of a zero sum, which a log's bytes keep). So the
     same bits (``tests/test_kinematics.py``), without building and unpacking two 3x3 tuples.
     """
-    acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
-    L1, L2 = leg.thigh, leg.shank
-    hx, hy, hz = leg.hip
+    L1, L2, hx, hy, hz, zhx, zhy, zhz, L11, L22, L12, reach = k
     nsp, nsa = -sp, -sa
-    zhx, zhy, zhz = 0.0 * hx, 0.0 * hy, 0.0 * hz
     # hip in the world, then r = Ra^T (hip - ankle)
     wx = px + cp * hx + nsp * hy + zhz - ax
     wy = py + sp * hx + cp * hy + zhz - ay
@@ -238,9 +246,7 @@ def leg_ik_tick_yaw(leg: LegGeometry, px: float, py: float, pz: float, cp: float
     ry = nsa * wx + ca * wy + 0.0 * wz
     rz = 0.0 * wx + 0.0 * wy + wz
     C2 = rx * rx + ry * ry + rz * rz
-    C = sqrt(C2)
-    c4 = (C2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-    q4 = acos(min(1.0, max(-1.0, c4)))
+    q4 = acos(min(1.0, max(-1.0, (C2 - L11 - L22) / L12)))
     q6 = atan2(ry, rz)
     q5 = atan2(-rx, sqrt(ry * ry + rz * rz)) - atan2(L1 * sin(q4), L1 * cos(q4) + L2)
     c6, s6 = cos(q6), sin(q6)
@@ -270,4 +276,4 @@ def leg_ik_tick_yaw(leg: LegGeometry, px: float, py: float, pz: float, cp: float
     out[3] = q4
     out[4] = q5
     out[5] = q6
-    return C - (L1 + L2)
+    return sqrt(C2) - reach

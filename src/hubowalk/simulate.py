@@ -53,7 +53,7 @@ from .events import Event
 from .falls import FallDetector, fall_cause
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
-from .kinematics import leg_ik_tick_yaw
+from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .placement import PlacementGains
@@ -322,9 +322,9 @@ class Simulator:
         tick = Tick(d, reading, schedule, ref, dt)
         # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
         q_l, q_r = [0.0] * 6, [0.0] * 6
-        # each leg's geometry, the indices of its ankle's x, y, z, yaw in the references,
-        # its commands
-        legs_ik = tuple((self.legs[s], b, b + 1, b + 2, b + 3, q)
+        # each leg's constants of the IK tick, the indices of its ankle's x, y, z, yaw in the
+        # references, its commands
+        legs_ik = tuple((yaw_tick_constants(self.legs[s]), b, b + 1, b + 2, b + 3, q)
                         for s, b, q in (("left", LEFT, q_l), ("right", RIGHT, q_r)))
         i_x, i_y, i_z, i_yaw = PELVIS, PELVIS + 1, PELVIS + 2, PELVIS + 3
         # the 12 commands (left leg, then right) in the actuators' order: the right leg's
@@ -383,9 +383,9 @@ class Simulator:
                 yaw = r[i_yaw]
                 c_, s_ = cos(yaw), sin(yaw)
                 px, py, pz = r[i_x] + tick.pelvis_dx, r[i_y] + tick.pelvis_dy, r[i_z]
-                for leg, a_x, a_y, a_z, a_yaw, q_s in legs_ik:
+                for k_leg, a_x, a_y, a_z, a_yaw, q_s in legs_ik:
                     ya = r[a_yaw]
-                    leg_ik_tick_yaw(leg, px, py, pz, c_, s_, r[a_x], r[a_y], r[a_z],
+                    leg_ik_tick_yaw(k_leg, px, py, pz, c_, s_, r[a_x], r[a_y], r[a_z],
                                     cos(ya), sin(ya), q_s)
                 ankle_roll["left"] = ankle_pitch["left"] = 0.0
                 ankle_roll["right"] = ankle_pitch["right"] = 0.0
