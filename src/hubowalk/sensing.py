@@ -118,8 +118,8 @@ class Sensors:
         self._ankles = tuple((s, mv(d.xpos[self.ankle_body[s]])) for s in SIDES)
         # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
         # position (3,) (views), the sensor's depth above the sole
-        self._bound = tuple((s, a, b, mv(d.site_xmat[sid]), mv(d.site_xpos[sid]), dd)
-                            for s, a, b, sid, dd in self._feet)
+        self._bound = tuple((s, a, a + 1, a + 2, b, b + 1, b + 2, mv(d.site_xmat[sid]),
+                             mv(d.site_xpos[sid]), dd) for s, a, b, sid, dd in self._feet)
 
     def read(self, d, r: Reading) -> Reading:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
@@ -132,16 +132,16 @@ class Sensors:
         sd = self._sd.tolist()
         wrench, touching = r.wrench, r.touching
         contact, min_load = self.contact_force, self.min_load
-        for s, a, b, site_R, site_p, dd in self._bound:
-            fx, fy, fz, tx, ty = -sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1]
-            wrench[s] = (fx, fy, fz, tx, ty, -sd[b + 2])
+        for s, a0, a1, a2, b0, b1, b2, site_R, site_p, dd in self._bound:
+            fx, fy, fz, tx, ty = -sd[a0], -sd[a1], -sd[a2], -sd[b0], -sd[b1]
+            wrench[s] = (fx, fy, fz, tx, ty, -sd[b2])
             touching[s] = fz > contact
             if fz > min_load:
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                R = site_R.tolist()
-                sp = site_p.tolist()
-                wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd
-                wy = sp[1] + R[3] * px + R[4] * py - R[5] * dd
+                R0, R1, R2, R3, R4, R5, _, _, _ = site_R.tolist()
+                sx, sy, _ = site_p.tolist()
+                wx = sx + R0 * px + R1 * py - R2 * dd
+                wy = sy + R3 * px + R4 * py - R5 * dd
                 zx += wx * fz
                 zy += wy * fz
                 fz_total += fz
@@ -154,8 +154,9 @@ class Sensors:
         r.pelvis = q[:3]
         r.velocity = self._vel.tolist()
         ankle = r.ankle
-        for s, row in self._ankles:
-            ankle[s] = row.tolist()
+        (s0, row0), (s1, row1) = self._ankles
+        ankle[s0] = row0.tolist()
+        ankle[s1] = row1.tolist()
         r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
         r.tilt = quat_tilt(q[4], q[5])
         g = self.gyro
