@@ -232,19 +232,28 @@ def leg_ik_tick_yaw(k: tuple[float, ...], px: float, py: float, pz: float, cp: f
     The same operations on the same doubles as :func:`leg_ik_tick` with the rotations
     ``((cp, -sp, 0), (sp, cp, 0), (0, 0, 1))`` and ``((ca, -sa, 0), (sa, ca, 0), (0, 0, 1))``:
     each element substituted, the products by the ones dropped (``x * 1.0`` is ``x``, bit for
-    bit), the products of the leg's constants taken once; every product of a zero and a
-    varying number stays (it sets the sign of a zero sum, which a log's bytes keep). So the
-    same bits (``tests/test_kinematics.py``), without building and unpacking two 3x3 tuples.
+    bit), the products of the leg's constants taken once; a product of a zero and a varying
+    number only where it can set the sign of a zero sum (which a log's bytes keep). So the
+    same bits for finite inputs (``tests/test_kinematics.py``), without building and
+    unpacking two 3x3 tuples.
     """
     L1, L2, hx, hy, hz, zhx, zhy, zhz, L11, L22, L12, reach = k
     nsp, nsa = -sp, -sa
+    # A sum with a product of a zero, ``a + 0.0 * y`` (y finite), is ``a`` unless ``a`` is a
+    # zero itself, and ``0.0 * x + 0.0 * y + w`` is ``w`` unless ``w`` is a zero: those sums
+    # are computed only then, term by term as leg_ik_tick does (the sign of a zero is set
+    # there). Every input is finite (a position, a cosine, a sine).
     # hip in the world, then r = Ra^T (hip - ankle)
     wx = px + cp * hx + nsp * hy + zhz - ax
     wy = py + sp * hx + cp * hy + zhz - ay
     wz = pz + zhx + zhy + hz - az
-    rx = ca * wx + sa * wy + 0.0 * wz
-    ry = nsa * wx + ca * wy + 0.0 * wz
-    rz = 0.0 * wx + 0.0 * wy + wz
+    rx = ca * wx + sa * wy
+    if not rx:
+        rx = ca * wx + sa * wy + 0.0 * wz
+    ry = nsa * wx + ca * wy
+    if not ry:
+        ry = nsa * wx + ca * wy + 0.0 * wz
+    rz = wz if wz else 0.0 * wx + 0.0 * wy + wz
     C2 = rx * rx + ry * ry + rz * rz
     q4 = acos(min(1.0, max(-1.0, (C2 - L11 - L22) / L12)))
     q6 = atan2(ry, rz)
@@ -256,20 +265,36 @@ def leg_ik_tick_yaw(k: tuple[float, ...], px: float, py: float, pz: float, cp: f
     b10, b12 = -s6 * sb, s6 * cb
     b20, b21, b22 = -c6 * sb, -s6, c6 * cb
     # N = Ra B, M = Rp^T N
-    n00 = ca * cb + nsa * b10 + 0.0 * b20
-    n01 = sa * cb + ca * b10 + 0.0 * b20
-    n02 = 0.0 * cb + 0.0 * b10 + b20
-    n10 = ca * 0.0 + nsa * c6 + 0.0 * b21
-    n11 = sa * 0.0 + ca * c6 + 0.0 * b21
-    n12 = 0.0 * 0.0 + 0.0 * c6 + b21
-    n20 = ca * sb + nsa * b12 + 0.0 * b22
-    n21 = sa * sb + ca * b12 + 0.0 * b22
-    n22 = 0.0 * sb + 0.0 * b12 + b22
-    M01 = cp * n10 + sp * n11 + 0.0 * n12
-    M11 = nsp * n10 + cp * n11 + 0.0 * n12
-    M21 = 0.0 * n10 + 0.0 * n11 + n12
-    M20 = 0.0 * n00 + 0.0 * n01 + n02
-    M22 = 0.0 * n20 + 0.0 * n21 + n22
+    n00 = ca * cb + nsa * b10
+    if not n00:
+        n00 = ca * cb + nsa * b10 + 0.0 * b20
+    n01 = sa * cb + ca * b10
+    if not n01:
+        n01 = sa * cb + ca * b10 + 0.0 * b20
+    n02 = b20 if b20 else 0.0 * cb + 0.0 * b10 + b20
+    n10 = nsa * c6
+    if not n10:
+        n10 = ca * 0.0 + nsa * c6 + 0.0 * b21
+    n11 = ca * c6
+    if not n11:
+        n11 = sa * 0.0 + ca * c6 + 0.0 * b21
+    n12 = b21 if b21 else 0.0 * 0.0 + 0.0 * c6 + b21
+    n20 = ca * sb + nsa * b12
+    if not n20:
+        n20 = ca * sb + nsa * b12 + 0.0 * b22
+    n21 = sa * sb + ca * b12
+    if not n21:
+        n21 = sa * sb + ca * b12 + 0.0 * b22
+    n22 = b22 if b22 else 0.0 * sb + 0.0 * b12 + b22
+    M01 = cp * n10 + sp * n11
+    if not M01:
+        M01 = cp * n10 + sp * n11 + 0.0 * n12
+    M11 = nsp * n10 + cp * n11
+    if not M11:
+        M11 = nsp * n10 + cp * n11 + 0.0 * n12
+    M21 = n12 if n12 else 0.0 * n10 + 0.0 * n11 + n12
+    M20 = n02 if n02 else 0.0 * n00 + 0.0 * n01 + n02
+    M22 = n22 if n22 else 0.0 * n20 + 0.0 * n21 + n22
     out[0] = atan2(-M01, M11)
     out[1] = atan2(M21, sqrt(M01 * M01 + M11 * M11))
     out[2] = atan2(-M20, M22)
