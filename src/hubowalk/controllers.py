@@ -174,8 +174,15 @@ class LandingOrientation:
             # C_L theta' + K_L theta = s T: the offset follows the torque through a first order lag
             self.roll += dt * (self.sign * m_roll - g.stiffness * self.roll) / g.damping
             self.pitch += dt * (self.sign * m_pitch - g.stiffness * self.pitch) / g.damping
-            self.roll = min(max(self.roll, -g.limit), g.limit)
-            self.pitch = min(max(self.pitch, -g.limit), g.limit)
+            # min(max(x, -limit), limit) as the builtins decide (ties and NaN included)
+            lim = g.limit
+            lo = -lim
+            x = self.roll
+            x = lo if lo > x else x
+            self.roll = lim if lim < x else x
+            x = self.pitch
+            x = lo if lo > x else x
+            self.pitch = lim if lim < x else x
             self.since += dt
             return
         # in swing, or after the short landing period: recover (Fig. 12)

@@ -255,7 +255,12 @@ def leg_ik_tick_yaw(k: tuple[float, ...], px: float, py: float, pz: float, cp: f
         ry = nsa * wx + ca * wy + 0.0 * wz
     rz = wz if wz else 0.0 * wx + 0.0 * wy + wz
     C2 = rx * rx + ry * ry + rz * rz
-    q4 = acos(min(1.0, max(-1.0, (C2 - L11 - L22) / L12)))
+    # acos(min(1.0, max(-1.0, c4))) with the clamps as the builtins decide them (ties and NaN
+    # included: max(-1.0, nan) is -1.0), written out: a builtin min or max parses its
+    # keywords on every call
+    c4 = (C2 - L11 - L22) / L12
+    c4 = c4 if c4 > -1.0 else -1.0
+    q4 = acos(c4 if c4 < 1.0 else 1.0)
     q6 = atan2(ry, rz)
     q5 = atan2(-rx, sqrt(ry * ry + rz * rz)) - atan2(L1 * sin(q4), L1 * cos(q4) + L2)
     c6, s6 = cos(q6), sin(q6)

@@ -16,11 +16,11 @@ in place (no allocation on the per-tick path).
 from __future__ import annotations
 
 import math
+from math import asin, atan2, hypot
 
 import numpy as np
 
 from .model import LEG_JOINTS, RobotModel, descends
-from .rotations import quat_rpy, quat_tilt
 from .sides import SIDES, Side
 
 #: a foot touches the ground above this normal force (N): well above the servo and sensor
@@ -157,8 +157,16 @@ class Sensors:
         (s0, row0), (s1, row1) = self._ankles
         ankle[s0] = row0.tolist()
         ankle[s1] = row1.tolist()
-        r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
-        r.tilt = quat_tilt(q[4], q[5])
+        # rotations.quat_rpy(w, x, y, z) and quat_tilt(x, y), written out (the same
+        # expressions; their clamps as the builtins min and max decide them, NaN included)
+        _, _, _, w, x, y, z = q
+        r.roll = atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        v = 2 * (w * y - z * x)
+        v = v if v < 1.0 else 1.0
+        r.pitch = asin(v if v > -1.0 else -1.0)
+        r.yaw = atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        v = hypot(x, y)
+        r.tilt = 2.0 * asin(v if v < 1.0 else 1.0)
         g = self.gyro
         r.gyro = sd[g:g + 3]
         return r
