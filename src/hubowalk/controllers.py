@@ -106,6 +106,7 @@ class Damping:
         self._k_roll = -self.sign * g.gain_roll * g.pc_roll
         self._k_pitch = -self.sign * g.gain_pitch * g.pc_pitch
         self._decay = _decay(dt, g.recovery)
+        self._sat = (-g.saturation, g.saturation)
 
     def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
         """``m_roll``, ``m_pitch``: the ground's moment about the ankle axes (N m)::
@@ -117,16 +118,15 @@ class Damping:
         self.active = support
         if support:
             # mr = min(max(m_roll, -sat), sat), as the builtins decide (ties and NaN included)
-            sat = self.g.saturation
-            lo = -sat
+            lo, sat = self._sat
             mr = lo if lo > m_roll else m_roll
             mr = sat if sat < mr else mr
             mp = lo if lo > m_pitch else m_pitch
             mp = sat if sat < mp else mp
-            self.x_roll = self._ax_roll * self.x_roll + self._bx_roll * mr
-            self.x_pitch = self._ax_pitch * self.x_pitch + self._bx_pitch * mp
-            self.roll = self._k_roll * (self.x_roll + mr)
-            self.pitch = self._k_pitch * (self.x_pitch + mp)
+            self.x_roll = xr = self._ax_roll * self.x_roll + self._bx_roll * mr
+            self.x_pitch = xp = self._ax_pitch * self.x_pitch + self._bx_pitch * mp
+            self.roll = self._k_roll * (xr + mr)
+            self.pitch = self._k_pitch * (xp + mp)
         elif (k := self._decay) is not None:
             self.x_roll *= k
             self.x_pitch *= k
@@ -359,20 +359,21 @@ class TorsoAttitude:
         """``torso``: the filtered torso signals, updated for this tick; ``share``: the part
         of the robot's weight this foot carries (0..1); the offset scales with it, so that a
         lightly loaded foot (landing, lifting) is not turned on the ground (it would creep)."""
-        g = self.g
         if dt != self._dt:              # once per period: the same double every tick
+            g = self.g
             self._dt = dt
             self._k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else math.nan
+            self._smooth = g.recovery > 0.0
+            self._lim = (-g.limit, g.limit)
         self.active = loaded
         # engaged while loaded, let go when not, both over ``recovery`` (no kick either way)
         target = 1.0 if loaded else 0.0
-        self.engaged = target + (self.engaged - target) * self._k \
-            if g.recovery > 0.0 else target
+        self.engaged = e = target + (self.engaged - target) * self._k \
+            if self._smooth else target
         # min(max(.), .) as the builtins decide (ties and NaN included), written out
         share = 0.0 if 0.0 > share else share
-        share = self.engaged * (1.0 if 1.0 < share else share)
-        lim = g.limit
-        lo = -lim
+        share = e * (1.0 if 1.0 < share else share)
+        lo, lim = self._lim
         x = share * torso.u_roll
         x = lo if lo > x else x
         self.roll = lim if lim < x else x

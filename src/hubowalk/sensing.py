@@ -158,13 +158,14 @@ class Sensors:
         ankle[s0] = row0.tolist()
         ankle[s1] = row1.tolist()
         # rotations.quat_rpy(w, x, y, z) and quat_tilt(x, y), written out (the same
-        # expressions; their clamps as the builtins min and max decide them, NaN included)
+        # expressions, their integer 1 and 2 as the doubles they become; their clamps as the
+        # builtins min and max decide them, NaN included)
         _, _, _, w, x, y, z = q
-        r.roll = atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        v = 2 * (w * y - z * x)
+        r.roll = atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        v = 2.0 * (w * y - z * x)
         v = v if v < 1.0 else 1.0
         r.pitch = asin(v if v > -1.0 else -1.0)
-        r.yaw = atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        r.yaw = atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         v = hypot(x, y)
         r.tilt = 2.0 * asin(v if v < 1.0 else 1.0)
         g = self.gyro
