@@ -40,7 +40,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .dcm import dead_band
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
@@ -109,6 +108,7 @@ class Damping:
         self._k_roll = -self.sign * g.gain_roll * g.pc_roll
         self._k_pitch = -self.sign * g.gain_pitch * g.pc_pitch
         self._decay = _decay(dt, g.recovery)
+        self._sat = (-g.saturation, g.saturation)
 
     def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
         """``m_roll``, ``m_pitch``: the ground's moment about the ankle axes (N m)::
@@ -119,13 +119,16 @@ class Damping:
             self._constants(dt)
         self.active = support
         if support:
-            sat = self.g.saturation
-            mr = min(max(m_roll, -sat), sat)
-            mp = min(max(m_pitch, -sat), sat)
-            self.x_roll = self._ax_roll * self.x_roll + self._bx_roll * mr
-            self.x_pitch = self._ax_pitch * self.x_pitch + self._bx_pitch * mp
-            self.roll = self._k_roll * (self.x_roll + mr)
-            self.pitch = self._k_pitch * (self.x_pitch + mp)
+            # mr = min(max(m_roll, -sat), sat), as the builtins decide (ties and NaN included)
+            lo, sat = self._sat
+            mr = lo if lo > m_roll else m_roll
+            mr = sat if sat < mr else mr
+            mp = lo if lo > m_pitch else m_pitch
+            mp = sat if sat < mp else mp
+            self.x_roll = xr = self._ax_roll * self.x_roll + self._bx_roll * mr
+            self.x_pitch = xp = self._ax_pitch * self.x_pitch + self._bx_pitch * mp
+            self.roll = self._k_roll * (xr + mr)
+            self.pitch = self._k_pitch * (xp + mp)
         elif (k := self._decay) is not None:
             self.x_roll *= k
             self.x_pitch *= k
@@ -164,32 +167,37 @@ class LandingOrientation:
     def touch_down(self) -> None:
         self.since = 0.0
 
-    def _recover(self) -> None:
+    def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
+        g = self.g
+        if dt != self._dt:
+            self._dt, self._decay = dt, _decay(dt, g.recovery)
+        if support and self.since < g.window:
+            self.active = True
+            # C_L theta' + K_L theta = s T: the offset follows the torque through a first order lag
+            self.roll += dt * (self.sign * m_roll - g.stiffness * self.roll) / g.damping
+            self.pitch += dt * (self.sign * m_pitch - g.stiffness * self.pitch) / g.damping
+            # min(max(x, -limit), limit) as the builtins decide (ties and NaN included)
+            lim = g.limit
+            lo = -lim
+            x = self.roll
+            x = lo if lo > x else x
+            self.roll = lim if lim < x else x
+            x = self.pitch
+            x = lo if lo > x else x
+            self.pitch = lim if lim < x else x
+            self.since += dt
+            return
+        # in swing, or after the short landing period: recover (Fig. 12)
+        self.active = False
+        if support:
+            self.since += dt
+        else:
+            self.since = math.inf
         if (k := self._decay) is not None:
             self.roll *= k
             self.pitch *= k
         else:
             self.roll = self.pitch = 0.0
-
-    def update(self, m_roll: float, m_pitch: float, support: bool, dt: float) -> None:
-        g = self.g
-        if dt != self._dt:
-            self._dt, self._decay = dt, _decay(dt, g.recovery)
-        if not support:
-            self.since = math.inf
-            self.active = False
-            self._recover()
-            return
-        self.active = self.since < g.window
-        if not self.active:     # after the short landing period: recover (Fig. 12)
-            self._recover()
-        else:
-            # C_L theta' + K_L theta = s T: the offset follows the torque through a first order lag
-            self.roll += dt * (self.sign * m_roll - g.stiffness * self.roll) / g.damping
-            self.pitch += dt * (self.sign * m_pitch - g.stiffness * self.pitch) / g.damping
-            self.roll = min(max(self.roll, -g.limit), g.limit)
-            self.pitch = min(max(self.pitch, -g.limit), g.limit)
-        self.since += dt
 
 
 @dataclass(frozen=True)
@@ -322,9 +330,13 @@ class TorsoFilter:
         self.w_roll += a * (roll_rate - self.w_roll)
         self.w_pitch += a * (pitch_rate - self.w_pitch)
         g = self.g
-        self.u_roll = g.roll * dead_band(self.f_roll, g.deadband) + g.roll_rate * self.w_roll
-        self.u_pitch = g.pitch * dead_band(self.f_pitch, g.deadband) \
-            + g.pitch_rate * self.w_pitch
+        # dcm.dead_band(x, band), written out (one call less per signal and tick)
+        band, x = g.deadband, self.f_roll
+        x = x - band if x > band else (x + band if x < -band else 0.0)
+        self.u_roll = g.roll * x + g.roll_rate * self.w_roll
+        x = self.f_pitch
+        x = x - band if x > band else (x + band if x < -band else 0.0)
+        self.u_pitch = g.pitch * x + g.pitch_rate * self.w_pitch
 
 
 class TorsoAttitude:
@@ -349,16 +361,24 @@ class TorsoAttitude:
         """``torso``: the filtered torso signals, updated for this tick; ``share``: the part
         of the robot's weight this foot carries (0..1); the offset scales with it, so that a
         lightly loaded foot (landing, lifting) is not turned on the ground (it would creep)."""
-        g = self.g
         if dt != self._dt:              # once per period: the same double every tick
+            g = self.g
             self._dt = dt
             self._k = math.exp(-dt / g.recovery) if g.recovery > 0.0 else math.nan
+            self._smooth = g.recovery > 0.0
+            self._lim = (-g.limit, g.limit)
         self.active = loaded
         # engaged while loaded, let go when not, both over ``recovery`` (no kick either way)
         target = 1.0 if loaded else 0.0
-        self.engaged = target + (self.engaged - target) * self._k \
-            if g.recovery > 0.0 else target
-        share = self.engaged * min(max(share, 0.0), 1.0)
-        lim = g.limit
-        self.roll = min(max(share * torso.u_roll, -lim), lim)
-        self.pitch = min(max(share * torso.u_pitch, -lim), lim)
+        self.engaged = e = target + (self.engaged - target) * self._k \
+            if self._smooth else target
+        # min(max(.), .) as the builtins decide (ties and NaN included), written out
+        share = 0.0 if 0.0 > share else share
+        share = e * (1.0 if 1.0 < share else share)
+        lo, lim = self._lim
+        x = share * torso.u_roll
+        x = lo if lo > x else x
+        self.roll = lim if lim < x else x
+        x = share * torso.u_pitch
+        x = lo if lo > x else x
+        self.pitch = lim if lim < x else x

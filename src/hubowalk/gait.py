@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import struct
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -90,6 +91,10 @@ X, Y, Z, YAW = 0, 1, 2, 3
 _BODY = {"left": LEFT, "right": RIGHT}
 
 PhaseKind = Literal["start", "swing", "dsp", "stop"]
+
+#: writes the basis B(u) = (1, u, u^2, u^3, sin w, cos w) into a (6,) float64 array's memory
+#: as native doubles in one call (the per-tick sample; the same bits as six item assignments)
+_PACK_B = struct.Struct(f"{pr.NBASIS}d").pack_into
 
 
 #: the last half sway of a stop goes this far (a fraction of the last step's Sy)
@@ -581,6 +586,10 @@ class WalkGenerator:
         self.records: list[StepRecord] = []
         self._starts: list[float] = []
         self._k = 0
+        # the piece sampled last, (t_start, t_end, duration, omega, coef, kind, step, its
+        # index): the next tick's time is most often on it (the per-tick fast path of sample
+        # and swing_at, taken when _locate would start from it and find t on it)
+        self._hot: tuple | None = None
         self._B = np.empty(pr.NBASIS)
         self._dB = np.empty(pr.NBASIS)
         self._pos = np.empty(NCH)
@@ -629,6 +638,17 @@ class WalkGenerator:
         The returned array is the generator's own buffer, overwritten by the next call: copy it
         to keep it. Time may go back, but moving forward is the fast path.
         """
+        h = self._hot
+        if h is not None and h[0] <= t < h[1] and t < self._cursor and h[7] == self._k:
+            # on the piece sampled last, before the next step is due: what _evaluate does
+            # there, with the piece's constants kept (the same expressions, the same doubles)
+            u = (t - h[0]) / h[2]
+            w = h[3] * u
+            uu = u * u
+            B = self._B             # B(u), packed into the array's memory in one call
+            _PACK_B(B, 0, 1.0, u, uu, uu * u, math.sin(w), math.cos(w))
+            h[4].dot(B, self._pos)  # np.dot(coef, B, out=...): the same BLAS call
+            return self._pos
         self._evaluate(t, want_velocity=False)
         return self._pos
 
@@ -647,6 +667,8 @@ class WalkGenerator:
         k = self._locate(t)
         piece = self.pieces[k]
         d = piece.t_end - piece.t_start
+        self._hot = (piece.t_start, piece.t_end, d, piece.omega, piece.coef, piece.kind,
+                     piece.step, k)
         u = (min(max(t, piece.t_start), piece.t_end) - piece.t_start) / d
         om = piece.omega
         w = om * u
@@ -673,6 +695,9 @@ class WalkGenerator:
     def swing_at(self, t: float) -> tuple[PhaseKind | None, int, Side | None]:
         """(phase kind, step index, swinging leg or None) at schedule time ``t``, for what has
         been sampled; ``(None, -1, None)`` before anything was built."""
+        h = self._hot
+        if h is not None and h[0] <= t < h[1] and h[7] == self._k:   # on the piece sampled last
+            return h[5], h[6], self.records[h[6]].swing if h[5] == "swing" else None
         if not self.pieces:
             return None, -1, None
         piece = self.pieces[self._locate(t)]

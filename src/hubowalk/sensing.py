@@ -16,11 +16,11 @@ in place (no allocation on the per-tick path).
 from __future__ import annotations
 
 import math
+from math import asin, atan2, hypot
 
 import numpy as np
 
 from .model import LEG_JOINTS, RobotModel, descends
-from .rotations import quat_rpy, quat_tilt
 from .sides import SIDES, Side
 
 #: a foot touches the ground above this normal force (N): well above the servo and sensor
@@ -109,15 +109,17 @@ class Sensors:
 
     def _bind(self, d) -> None:
         """Keep views of ``d``'s arrays: they share its memory for as long as it lives, and
-        taking them anew costs more than the reading itself."""
+        taking them anew costs more than the reading itself. Memoryviews of numpy's views:
+        their ``tolist`` gives the same doubles as the array's, in two thirds of the time."""
         self._d = d
-        self._sd, self._base, self._vel = d.sensordata, d.qpos[:7], d.qvel[:3]
+        mv = memoryview
+        self._sd, self._base, self._vel = mv(d.sensordata), mv(d.qpos[:7]), mv(d.qvel[:3])
         # each ankle body's position (3,), a view
-        self._ankles = tuple((s, d.xpos[self.ankle_body[s]]) for s in SIDES)
+        self._ankles = tuple((s, mv(d.xpos[self.ankle_body[s]])) for s in SIDES)
         # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
         # position (3,) (views), the sensor's depth above the sole
-        self._bound = tuple((s, a, b, d.site_xmat[sid], d.site_xpos[sid], dd)
-                            for s, a, b, sid, dd in self._feet)
+        self._bound = tuple((s, a, a + 1, a + 2, b, b + 1, b + 2, mv(d.site_xmat[sid]),
+                             mv(d.site_xpos[sid]), dd) for s, a, b, sid, dd in self._feet)
 
     def read(self, d, r: Reading) -> Reading:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
@@ -130,16 +132,16 @@ class Sensors:
         sd = self._sd.tolist()
         wrench, touching = r.wrench, r.touching
         contact, min_load = self.contact_force, self.min_load
-        for s, a, b, site_R, site_p, dd in self._bound:
-            fx, fy, fz, tx, ty = -sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1]
-            wrench[s] = (fx, fy, fz, tx, ty, -sd[b + 2])
+        for s, a0, a1, a2, b0, b1, b2, site_R, site_p, dd in self._bound:
+            fx, fy, fz, tx, ty = -sd[a0], -sd[a1], -sd[a2], -sd[b0], -sd[b1]
+            wrench[s] = (fx, fy, fz, tx, ty, -sd[b2])
             touching[s] = fz > contact
             if fz > min_load:
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                R = site_R.tolist()
-                sp = site_p.tolist()
-                wx = sp[0] + R[0] * px + R[1] * py - R[2] * dd
-                wy = sp[1] + R[3] * px + R[4] * py - R[5] * dd
+                R0, R1, R2, R3, R4, R5, _, _, _ = site_R.tolist()
+                sx, sy, _ = site_p.tolist()
+                wx = sx + R0 * px + R1 * py - R2 * dd
+                wy = sy + R3 * px + R4 * py - R5 * dd
                 zx += wx * fz
                 zy += wy * fz
                 fz_total += fz
@@ -152,10 +154,20 @@ class Sensors:
         r.pelvis = q[:3]
         r.velocity = self._vel.tolist()
         ankle = r.ankle
-        for s, row in self._ankles:
-            ankle[s] = row.tolist()
-        r.roll, r.pitch, r.yaw = quat_rpy(q[3], q[4], q[5], q[6])
-        r.tilt = quat_tilt(q[4], q[5])
+        (s0, row0), (s1, row1) = self._ankles
+        ankle[s0] = row0.tolist()
+        ankle[s1] = row1.tolist()
+        # rotations.quat_rpy(w, x, y, z) and quat_tilt(x, y), written out (the same
+        # expressions, their integer 1 and 2 as the doubles they become; their clamps as the
+        # builtins min and max decide them, NaN included)
+        _, _, _, w, x, y, z = q
+        r.roll = atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        v = 2.0 * (w * y - z * x)
+        v = v if v < 1.0 else 1.0
+        r.pitch = asin(v if v > -1.0 else -1.0)
+        r.yaw = atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        v = hypot(x, y)
+        r.tilt = 2.0 * asin(v if v < 1.0 else 1.0)
         g = self.gyro
         r.gyro = sd[g:g + 3]
         return r

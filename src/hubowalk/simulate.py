@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import operator
+import struct
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,7 +53,7 @@ from .events import Event
 from .falls import FallDetector, fall_cause
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
-from .kinematics import leg_ik_tick
+from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
 from .landing import LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .placement import PlacementGains
@@ -323,12 +324,11 @@ class Simulator:
         tick = Tick(d, reading, schedule, ref, dt)
         # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
         q_l, q_r = [0.0] * 6, [0.0] * 6
-        # each leg's geometry, the indices of its ankle's x, y, z, yaw in the references,
-        # its commands
-        legs_ik = tuple((self.legs[s], b, b + 1, b + 2, b + 3, q)
+        # each leg's constants of the IK tick, the indices of its ankle's x, y, z, yaw in the
+        # references, its commands
+        legs_ik = tuple((yaw_tick_constants(self.legs[s]), b, b + 1, b + 2, b + 3, q)
                         for s, b, q in (("left", LEFT, q_l), ("right", RIGHT, q_r)))
         i_x, i_y, i_z, i_yaw = PELVIS, PELVIS + 1, PELVIS + 2, PELVIS + 3
-        z_row = (0.0, 0.0, 1.0)         # the last row of a rotation about Z
         # the 12 commands (left leg, then right) in the actuators' order: the right leg's
         # then the left's (KHR-3), or any order
         order = [(0 if s == "left" else 6) + k for s, k in self.act_map]
@@ -345,7 +345,12 @@ class Simulator:
         pelvis_run: list[Controller | _ReadBack] = [
             _ReadBack(c) if getattr(c, "writes_ref", False)
             and not getattr(c, "keeps_r", False) else c for c in pelvis_stage]
+        # the 12 commands go into MjData's ctrl as native doubles, packed into its memory (the
+        # bits ``ctrl[:] = list`` stores, at about half its cost)
         ctrl = d.ctrl
+        if ctrl.dtype != np.float64 or not ctrl.flags.c_contiguous or len(ctrl) != 12:
+            raise SimulationError(f"{self.model.path}: 12 leg actuators expected")
+        set_ctrl = struct.Struct("12d").pack_into
         end_extra = opt.settle
         fell = interrupted = False
         complete = steps_done = 0
@@ -379,13 +384,11 @@ class Simulator:
                 # the pelvis and each ankle: its position, its rotation Rz(yaw)
                 yaw = r[i_yaw]
                 c_, s_ = cos(yaw), sin(yaw)
-                Rz = ((c_, -s_, 0.0), (s_, c_, 0.0), z_row)
-                p_pel = (r[i_x] + tick.pelvis_dx, r[i_y] + tick.pelvis_dy, r[i_z])
-                for leg, a_x, a_y, a_z, a_yaw, q_s in legs_ik:
+                px, py, pz = r[i_x] + tick.pelvis_dx, r[i_y] + tick.pelvis_dy, r[i_z]
+                for k_leg, a_x, a_y, a_z, a_yaw, q_s in legs_ik:
                     ya = r[a_yaw]
-                    ca, sa = cos(ya), sin(ya)
-                    leg_ik_tick(leg, p_pel, Rz, (r[a_x], r[a_y], r[a_z]),
-                                ((ca, -sa, 0.0), (sa, ca, 0.0), z_row), q_s)
+                    leg_ik_tick_yaw(k_leg, px, py, pz, c_, s_, r[a_x], r[a_y], r[a_z],
+                                    cos(ya), sin(ya), q_s)
                 ankle_roll["left"] = ankle_pitch["left"] = 0.0
                 ankle_roll["right"] = ankle_pitch["right"] = 0.0
                 if q_add is not None:
@@ -401,7 +404,7 @@ class Simulator:
                 q_l[4] += ankle_pitch["left"]
                 q_r[5] += ankle_roll["right"]
                 q_r[4] += ankle_pitch["right"]
-                ctrl[:] = q_r + q_l if right_left else act_order(q_l + q_r)
+                set_ctrl(ctrl, 0, *(q_r + q_l if right_left else act_order(q_l + q_r)))
 
                 tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
