@@ -646,7 +646,7 @@ class WalkGenerator:
             w = h[3] * u
             uu = u * u
             B = self._B             # B(u), packed into the array's memory in one call
-            _PACK_B(B, 0, 1.0, u, uu, uu * u, math.sin(w), math.cos(w))
+            _PACK_B(B, 0, 1.0, u, uu, uu * u, math.sin(w), math.cos(w))  # type: ignore[arg-type]  # an ndarray is a buffer (numpy's stubs lack __buffer__)
             h[4].dot(B, self._pos)  # np.dot(coef, B, out=...): the same BLAS call
             return self._pos
         self._evaluate(t, want_velocity=False)

@@ -133,7 +133,7 @@ class Recorder:
         nan = math.nan
         # in the order of SUMMARY: t, sched, pelvis, tilt, ankles, F/T, zmp, ref, support
         # (block[r] = (...), written into the C-contiguous block's buffer)
-        self._row(log.block, r * self._row_bytes,
+        self._row(log.block, r * self._row_bytes,  # type: ignore[arg-type]  # an ndarray is a buffer
                   reading.time, schedule.t_sched, x, y, z, *att, tilt,
                   *ankle["left"], *ankle["right"],
                   *w["left"], *w["right"], reading.zmp_x, reading.zmp_y, nan, *ref,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from math import asin, atan2, hypot
+from typing import Any
 
 import numpy as np
 
@@ -113,9 +114,13 @@ class Sensors:
         their ``tolist`` gives the same doubles as the array's, in two thirds of the time."""
         self._d = d
         mv = memoryview
+        # memoryviews of float64 arrays: their tolist() gives floats (typeshed says int)
+        self._sd: Any
+        self._base: Any
+        self._vel: Any
         self._sd, self._base, self._vel = mv(d.sensordata), mv(d.qpos[:7]), mv(d.qvel[:3])
         # each ankle body's position (3,), a view
-        self._ankles = tuple((s, mv(d.xpos[self.ankle_body[s]])) for s in SIDES)
+        self._ankles: Any = tuple((s, mv(d.xpos[self.ankle_body[s]])) for s in SIDES)
         # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
         # position (3,) (views), the sensor's depth above the sole
         self._bound = tuple((s, a, a + 1, a + 2, b, b + 1, b + 2, mv(d.site_xmat[sid]),
