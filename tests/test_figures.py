@@ -78,16 +78,20 @@ def test_video_has_the_expected_frames(run, tmp_path, run_file):
     from hubowalk.render import frame_count
 
     t = read_topics(str(run_file), ["/sim/pelvis"])["/sim/pelvis"].t
-    expected = frame_count((t[-1] - t[0]) / 8.0, 5.0)
+    # 16x: three frames of the 7.4 s run (one at 0, then every 1/fps; 2.3 frame periods,
+    # not a whole number, so that a count off by one either way fails): a frame costs 0.3 s
+    # of software rendering, and the count, size and content are judged the same on three
+    expected = frame_count((t[-1] - t[0]) / 16.0, 5.0)
+    assert expected == 3
     gif = tmp_path / "walk.gif"
-    res = run("render", run_file, "-o", gif, "--fps", "5", "--size", "96", "64", "--speed", "8")
+    res = run("render", run_file, "-o", gif, "--fps", "5", "--size", "96", "64", "--speed", "16")
     assert res.exit_code == 0, res.output
     img = Image.open(gif)
     assert img.n_frames == expected and img.size == (96, 64)
     frame = np.asarray(img.convert("RGB"), dtype=float)
     assert frame.std() > 5
     mp4 = tmp_path / "walk.mp4"
-    res = run("render", run_file, "-o", mp4, "--fps", "5", "--size", "96", "64", "--speed", "8")
+    res = run("render", run_file, "-o", mp4, "--fps", "5", "--size", "96", "64", "--speed", "16")
     assert res.exit_code == 0, res.output
     reader = imageio_ffmpeg.read_frames(str(mp4))
     meta = next(reader)

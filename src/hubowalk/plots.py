@@ -53,15 +53,22 @@ class Walk:
         return self.tables[topic]
 
 
+#: topics no figure draws: not decoded (the transforms are a third of a run's reading time)
+_UNDRAWN = ("/tf", "/scene", "/terrain", "/robot_description")
+
+
 def _from_mcap(path: str) -> Walk:
-    from .mcaplog import read_metadata, read_topics
+    from .mcaplog import LogError, list_topics, read_metadata, read_topics
     from .tables import table
 
-    data = read_topics(path)
+    try:
+        topics: list[str] | None = [t for t in list_topics(path) if t not in _UNDRAWN]
+    except LogError:              # no summary (a run cut short): every topic, as it comes
+        topics = None
+    data = read_topics(path, topics)
     tables = {}
     for topic, td in data.items():
-        if topic in ("/plan/steps", "/sim/events", "/tf", "/scene", "/terrain",
-                     "/robot_description"):
+        if topic in ("/plan/steps", "/sim/events") + _UNDRAWN:
             continue
         tab = table(td)
         cols = tab.numeric()
