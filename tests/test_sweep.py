@@ -239,20 +239,54 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path, he
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
-@RAY_ADDRESS
-def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_course, tmp_path):
-    """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
-    ray = pytest.importorskip("ray")
-    import logging
+def start_ray_head(temp: str, cpus: int) -> subprocess.Popen:
+    """`ray start --head --block` as a user starts a cluster: a process of its own (the Ray's
+    processes its children, stopped with it), on a free port, its files in ``temp``."""
+    ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
+    log = open(os.path.join(temp, "head.log"), "w")
+    with log:
+        return subprocess.Popen(
+            [ray_cli, "start", "--head", "--block", "--port", "0", "--num-cpus", str(cpus),
+             "--include-dashboard", "false", "--include-log-monitor", "false",
+             "--disable-usage-stats", "--temp-dir", temp],
+            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
 
-    sweep, rows = ray_course
-    ray.init(address="local", num_cpus=2, include_dashboard=False,
-             logging_level=logging.ERROR, log_to_driver=False)
+
+def ray_head_address(head: subprocess.Popen, temp: str, timeout: float = 120.0) -> str:
+    """The GCS address the head writes into its temp dir once it is up."""
+    path, end = os.path.join(temp, "ray_current_cluster"), time.monotonic() + timeout
+    while time.monotonic() < end:
+        if os.path.exists(path):
+            with open(path) as fh:
+                if address := fh.read().strip():
+                    return address
+        if head.poll() is not None:
+            break
+        time.sleep(0.05)
+    with open(os.path.join(temp, "head.log")) as fh:
+        pytest.fail(f"`ray start --head` did not come up:\n{fh.read()[-2000:]}")
+
+
+@RAY_ADDRESS
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(request, tmp_path):
+    """A cluster started outside the sweep (`ray start --head`, two CPUs: runs on two Ray
+    workers at once), joined by `--ray ADDRESS` from a process of its own. The head is
+    started first and the serial rows are computed while it comes up (its start is mostly
+    waiting)."""
+    pytest.importorskip("ray")
+    import shutil
+    import tempfile
+
+    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")   # short: Ray's socket paths in it
+    head = start_ray_head(temp, cpus=2)
     try:
-        address = ray.get_runtime_context().gcs_address
+        sweep, rows = request.getfixturevalue("ray_course")
+        address = ray_head_address(head, temp)
         res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
     finally:
-        ray.shutdown()
+        head.terminate()
+        head.wait(60)
+        shutil.rmtree(temp, ignore_errors=True)
     assert res.returncode == 0, res.stderr
     assert f"Ray ({address})" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
