@@ -96,7 +96,7 @@ def pit_run(forward):
     return simulate(forward, bumps=(parse_bump_spec(PIT),), disable=["step_placement", "dcm"])
 
 
-def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run):
+def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run, pit_fall):
     res = pit_run
     kinds = [e.kind for e in res.events]
     assert "landing_hold_start" in kinds and "landing_hold_end" in kinds
@@ -108,10 +108,9 @@ def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run):
     for run_ in np.split(held, np.flatnonzero(np.diff(held) > 1) + 1):
         assert np.ptp(res.log["sched"][run_, 0]) < 1e-9
     # the paper's controllers alone (the DCM feedback and step placement walk over this pit
-    # even without the hold)
-    without = simulate(forward, bumps=(parse_bump_spec(PIT),),
-                       disable=["landing_timing", "step_placement", "dcm"])
-    assert without.fell
+    # even without the hold) fall without it: the run `simulate` writes for the next test
+    events = read(pit_fall[1], ["/sim/events"])["/sim/events"]
+    assert "fall" in [m["kind"] for m in events]
 
 
 def test_zmp_controller_centres_the_zmp_at_the_stop(marking):
@@ -203,10 +202,25 @@ def test_simulate_writes_every_interface_topic(run, tmp_path):
     assert run("check", "continuity", out).exit_code == 0
 
 
-def test_a_fall_exits_1_with_the_run_up_to_it(run, tmp_path):
-    out = tmp_path / "fall.mcap"
-    res = run("simulate", PLANS / "forward_walk.yaml", "-o", out, "--bump", PIT,
-              "--disable", "landing_timing", "--disable", "step_placement", "--disable", "dcm")
+@pytest.fixture(scope="module")
+def pit_fall(tmp_path_factory):
+    """`hubowalk simulate` of the forward walk over the pit with the landing timing off (and
+    the controllers beyond the paper's, which walk over it without the hold): it falls. The
+    command's result and its file."""
+    from click.testing import CliRunner
+
+    from hubowalk.cli import main
+
+    out = tmp_path_factory.mktemp("fall") / "fall.mcap"
+    res = CliRunner().invoke(main, [
+        "simulate", str(PLANS / "forward_walk.yaml"), "-o", str(out), "--bump", PIT,
+        "--disable", "landing_timing", "--disable", "step_placement", "--disable", "dcm"],
+        catch_exceptions=False)
+    return res, out
+
+
+def test_a_fall_exits_1_with_the_run_up_to_it(pit_fall):
+    res, out = pit_fall
     assert res.exit_code == 1 and "fell" in res.stderr
     events = read(out, ["/sim/events"])["/sim/events"]
     assert [m["kind"] for m in events][-2:] == ["fall", "end"]
