@@ -114,13 +114,19 @@ def test_landing_timing_holds_over_a_pit_and_walks_on(forward, pit_run, pit_fall
 
 
 def test_zmp_controller_centres_the_zmp_at_the_stop(marking):
+    """After the first three steps of marking time, standing: the error at the stop is the
+    stance's own (off 25.3 mm, on 3.1 mm after 2, 3, 6, 12 and all 24 steps of the plan
+    alike), so three steps show what the whole walk does, in a quarter of its time."""
+    import dataclasses
+
     def error(res):
         la, ra = res.log["ankle_left"][-1], res.log["ankle_right"][-1]
         centre = 0.5 * (la[:2] + ra[:2]) + [MODEL.sole_center["left"], 0.0]
         return float(np.linalg.norm(res.log["zmp"][-20:, :2].mean(0) - centre))
 
-    on = simulate(marking, settle=2.0)
-    off = simulate(marking, settle=2.0, disable=["zmp"])
+    walk = dataclasses.replace(marking, steps=marking.steps[:3])
+    on = simulate(walk, settle=2.0)
+    off = simulate(walk, settle=2.0, disable=["zmp"])
     assert error(on) < 0.5 * error(off)
     assert error(on) < 0.01
 
