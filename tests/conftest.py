@@ -50,29 +50,38 @@ def here(run):
 
 
 @pytest.fixture(scope="session")
-def fig5_mcap(tmp_path_factory) -> Path:
-    """`hubowalk plan plans/fig5_crossing.yaml`, planned once for the tests that only read it
-    (do not change the file)."""
+def planned(tmp_path_factory):
+    """``planned("forward_walk.yaml")``: `hubowalk plan plans/NAME -o FILE` run once per
+    session (per xdist worker) for the tests that only read its file or its output; returns
+    the click Result and the file (do not change the file)."""
     from hubowalk.cli import main
 
-    out = tmp_path_factory.mktemp("fig5") / "fig5.mcap"
-    res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / "fig5_crossing.yaml"), "-o",
-                                    os.fspath(out)], catch_exceptions=False)
-    assert res.exit_code == 0, res.output
-    return out
+    made: dict[str, tuple] = {}
+
+    def _planned(name: str):
+        if name not in made:
+            out = tmp_path_factory.mktemp("planned") / (Path(name).stem + ".mcap")
+            res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / name), "-o",
+                                            os.fspath(out)], catch_exceptions=False)
+            assert res.exit_code == 0, res.output
+            made[name] = res, out
+        return made[name]
+
+    return _planned
 
 
 @pytest.fixture(scope="session")
-def turning_mcap(tmp_path_factory) -> Path:
+def fig5_mcap(planned) -> Path:
+    """`hubowalk plan plans/fig5_crossing.yaml`, planned once for the tests that only read it
+    (do not change the file)."""
+    return planned("fig5_crossing.yaml")[1]
+
+
+@pytest.fixture(scope="session")
+def turning_mcap(planned) -> Path:
     """`hubowalk plan plans/turning.yaml` (100 Hz), planned once for the tests that only read
     it (do not change the file)."""
-    from hubowalk.cli import main
-
-    out = tmp_path_factory.mktemp("turning") / "turning.mcap"
-    res = CliRunner().invoke(main, ["plan", os.fspath(PLANS / "turning.yaml"), "-o",
-                                    os.fspath(out)], catch_exceptions=False)
-    assert res.exit_code == 0, res.output
-    return out
+    return planned("turning.yaml")[1]
 
 
 def pytest_configure(config):

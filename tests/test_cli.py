@@ -20,10 +20,8 @@ POSE_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right")
 from readers import joint_positions, read_raw  # noqa: E402  (the mcap and protobuf readers)
 
 
-def test_plan_writes_foxglove_poses_that_match_the_generator(run, tmp_path):
-    out = tmp_path / "walk.mcap"
-    res = run("plan", PLANS / "forward_walk.yaml", "-o", out)
-    assert res.exit_code == 0, res.output
+def test_plan_writes_foxglove_poses_that_match_the_generator(planned):
+    res, out = planned("forward_walk.yaml")
     assert "steps" in res.stdout and "mean speed" in res.stdout
     raw = read_raw(out)
     assert set(POSE_TOPICS) | {"/plan/steps"} <= set(raw)
@@ -120,11 +118,10 @@ def test_export_csv_topic_filter_and_unknown_topic(run, tmp_path, fig5_mcap):
 
 
 @pytest.mark.parametrize("path", SHIPPED_PLANS, ids=lambda p: p.name)
-def test_check_continuity_passes_every_shipped_plan_and_its_file(run, tmp_path, path):
+def test_check_continuity_passes_every_shipped_plan_and_its_file(run, planned, path):
     res = run("check", "continuity", path)
     assert res.exit_code == 0, res.output
-    out = tmp_path / "p.mcap"
-    assert run("plan", path, "-o", out).exit_code == 0
+    _, out = planned(path.name)           # `hubowalk plan PLAN -o FILE`, once per session
     res = run("check", "continuity", out)
     assert res.exit_code == 0, res.output
 
@@ -220,9 +217,8 @@ def test_plan_carries_the_robot_for_foxglove(run, tmp_path, fig5_mcap):
         assert all(abs(pel["translation"][a] - pos[a]) < 1e-12 for a in "xyz")
 
 
-def test_plan_summary_reports_zmp_margins_and_exports_joints(run, tmp_path):
-    out = tmp_path / "m.mcap"
-    res = run("plan", PLANS / "marking_time.yaml", "-o", out)
+def test_plan_summary_reports_zmp_margins_and_exports_joints(run, planned, tmp_path):
+    res, out = planned("marking_time.yaml")
     assert res.exit_code == 0 and "ZMP margin" in res.stdout and "step 12" in res.stdout
     # the two topics judged here (every topic's export: test_export_csv_*, test_logs)
     res = run("export", "csv", out, "-o", tmp_path / "c", "--topic", "/plan/joints", "--topic",
