@@ -89,9 +89,9 @@ def pytest_configure(config):
     config.addinivalue_line("markers", "xdist_group(name): run on one pytest-xdist worker")
 
 
-#: groups that wait more than they compute (a Ray starting), handed out first so that the
+#: groups that wait more than they compute (Rays starting), handed out first so that the
 #: other worker fills the wait
-EARLY_GROUPS = ("ray auto", "ray address")
+EARLY_GROUPS = ("ray",)
 
 
 def _group(item) -> str | None:

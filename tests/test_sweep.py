@@ -205,10 +205,66 @@ roughness: [0.01, 0.025]
 options: {settle: 0.3}
 log: none
 """
-#: each Ray test in a group of its own, handed out first (tests/conftest.py): the two Rays
-#: start at once on the two workers, their waits overlapping (each computes its serial rows)
-RAY_AUTO = pytest.mark.xdist_group("ray auto")
-RAY_ADDRESS = pytest.mark.xdist_group("ray address")
+#: the two Ray tests on one xdist worker, handed out first (tests/conftest.py): the cluster
+#: of the second starts first, and comes up (mostly waiting) while this process computes the
+#: serial rows and runs the first test's Ray; the serial rows computed once for both
+RAY = pytest.mark.xdist_group("ray")
+
+
+class RayHead:
+    """`ray start --head --block` as a user starts a cluster outside the sweep: a process of
+    its own (the Ray's processes its children, stopped with it), two CPUs, a free port, its
+    files in a temp dir of its own (short: Ray's socket paths are in it)."""
+
+    def __init__(self, cpus: int = 2) -> None:
+        import tempfile
+
+        self.temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+        ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
+        with open(os.path.join(self.temp, "head.log"), "w") as log:
+            self.proc = subprocess.Popen(
+                [ray_cli, "start", "--head", "--block", "--port", "0", "--num-cpus",
+                 str(cpus), "--include-dashboard", "false", "--include-log-monitor", "false",
+                 "--disable-usage-stats", "--temp-dir", self.temp],
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+    def address(self, timeout: float = 120.0) -> str:
+        """The GCS address the head writes into its temp dir once it is up."""
+        path, end = os.path.join(self.temp, "ray_current_cluster"), time.monotonic() + timeout
+        while time.monotonic() < end and self.proc.poll() is None:
+            if os.path.exists(path):
+                with open(path) as fh:
+                    if address := fh.read().strip():
+                        return address
+            time.sleep(0.05)
+        with open(os.path.join(self.temp, "head.log")) as fh:
+            pytest.fail(f"`ray start --head` did not come up:\n{fh.read()[-2000:]}")
+
+    def stop(self) -> None:
+        """Ask it to stop (its processes end while the tests go on)."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+
+    def close(self) -> None:
+        import shutil
+
+        self.stop()
+        try:
+            self.proc.wait(60)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(10)
+        shutil.rmtree(self.temp, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def ray_head():
+    """A Ray cluster started outside the sweep, starting before the serial rows (name this
+    fixture before ``ray_course``)."""
+    pytest.importorskip("ray")
+    head = RayHead()
+    yield head
+    head.close()
 
 
 @pytest.fixture(scope="module")
@@ -224,11 +280,12 @@ def ray_course(tmp_path_factory):
     return sweep, rows
 
 
-@RAY_AUTO
-def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path, here):
+@RAY
+def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_head, ray_course, tmp_path, here):
     """`--ray auto` starts a Ray of its own, of one CPU here (the cluster of the next test has
-    two: runs on two Ray workers at once), run in this process (the Ray's own processes run
-    the tasks), and shuts it down at the end."""
+    two: runs on two Ray workers at once), even with that cluster running on this machine
+    (it is starting meanwhile), run in this process (the Ray's own processes run the tasks),
+    and shuts it down at the end."""
     ray = pytest.importorskip("ray")
     sweep, rows = ray_course
     assert not ray.is_initialized()
@@ -239,54 +296,16 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path, he
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
-def start_ray_head(temp: str, cpus: int) -> subprocess.Popen:
-    """`ray start --head --block` as a user starts a cluster: a process of its own (the Ray's
-    processes its children, stopped with it), on a free port, its files in ``temp``."""
-    ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
-    log = open(os.path.join(temp, "head.log"), "w")
-    with log:
-        return subprocess.Popen(
-            [ray_cli, "start", "--head", "--block", "--port", "0", "--num-cpus", str(cpus),
-             "--include-dashboard", "false", "--include-log-monitor", "false",
-             "--disable-usage-stats", "--temp-dir", temp],
-            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-
-
-def ray_head_address(head: subprocess.Popen, temp: str, timeout: float = 120.0) -> str:
-    """The GCS address the head writes into its temp dir once it is up."""
-    path, end = os.path.join(temp, "ray_current_cluster"), time.monotonic() + timeout
-    while time.monotonic() < end:
-        if os.path.exists(path):
-            with open(path) as fh:
-                if address := fh.read().strip():
-                    return address
-        if head.poll() is not None:
-            break
-        time.sleep(0.05)
-    with open(os.path.join(temp, "head.log")) as fh:
-        pytest.fail(f"`ray start --head` did not come up:\n{fh.read()[-2000:]}")
-
-
-@RAY_ADDRESS
-def test_a_sweep_joins_a_running_ray_cluster_by_its_address(request, tmp_path):
+@RAY
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_head, ray_course, tmp_path):
     """A cluster started outside the sweep (`ray start --head`, two CPUs: runs on two Ray
-    workers at once), joined by `--ray ADDRESS` from a process of its own. The head is
-    started first and the serial rows are computed while it comes up (its start is mostly
-    waiting)."""
-    pytest.importorskip("ray")
-    import shutil
-    import tempfile
-
-    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")   # short: Ray's socket paths in it
-    head = start_ray_head(temp, cpus=2)
+    workers at once), joined by `--ray ADDRESS` from a process of its own."""
+    sweep, rows = ray_course
+    address = ray_head.address()
     try:
-        sweep, rows = request.getfixturevalue("ray_course")
-        address = ray_head_address(head, temp)
         res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
     finally:
-        head.terminate()
-        head.wait(60)
-        shutil.rmtree(temp, ignore_errors=True)
+        ray_head.stop()
     assert res.returncode == 0, res.stderr
     assert f"Ray ({address})" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
