@@ -73,12 +73,6 @@ def comparable(rows) -> list[tuple]:
     return sorted(tuple((k, v) for k, v in r.items() if k != "wall_s") for r in rows)
 
 
-def cli(*args, timeout=300) -> subprocess.CompletedProcess:
-    """``hubowalk ARGS`` as its own process (as a user runs it: worker processes, Ray)."""
-    return subprocess.run([sys.executable, "-m", "hubowalk.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
-
-
 def sweep_here(*args) -> SimpleNamespace:
     """``hubowalk ARGS`` in this process, for a module's fixture (``here`` is per test)."""
     from click.testing import CliRunner
@@ -297,13 +291,18 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_head, ray_course, tm
 
 
 @RAY
-def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_head, ray_course, tmp_path):
-    """A cluster started outside the sweep (`ray start --head`, two CPUs: runs on two Ray
-    workers at once), joined by `--ray ADDRESS` from a process of its own."""
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_head, ray_course, tmp_path,
+                                                           here):
+    """A cluster started outside the sweep (`ray start --head`, processes of its own, two
+    CPUs: runs on two Ray workers at once), joined by `--ray ADDRESS` from this process, which
+    leaves it (the cluster runs on) at the end."""
+    ray = pytest.importorskip("ray")
     sweep, rows = ray_course
     address = ray_head.address()
     try:
-        res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
+        res = here("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
+        assert not ray.is_initialized()          # this process has left the cluster
+        assert ray_head.proc.poll() is None      # which runs on
     finally:
         ray_head.stop()
     assert res.returncode == 0, res.stderr
