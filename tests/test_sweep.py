@@ -301,11 +301,11 @@ def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_head, ray_course
     address = ray_head.address()
     try:
         res = here("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
+        assert res.returncode == 0, res.stderr
         assert not ray.is_initialized()          # this process has left the cluster
         assert ray_head.proc.poll() is None      # which runs on
     finally:
         ray_head.stop()
-    assert res.returncode == 0, res.stderr
     assert f"Ray ({address})" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
