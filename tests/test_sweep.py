@@ -73,12 +73,6 @@ def comparable(rows) -> list[tuple]:
     return sorted(tuple((k, v) for k, v in r.items() if k != "wall_s") for r in rows)
 
 
-def cli(*args, timeout=300) -> subprocess.CompletedProcess:
-    """``hubowalk ARGS`` as its own process (as a user runs it: worker processes, Ray)."""
-    return subprocess.run([sys.executable, "-m", "hubowalk.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout)
-
-
 def sweep_here(*args) -> SimpleNamespace:
     """``hubowalk ARGS`` in this process, for a module's fixture (``here`` is per test)."""
     from click.testing import CliRunner
@@ -205,10 +199,66 @@ roughness: [0.01, 0.025]
 options: {settle: 0.3}
 log: none
 """
-#: each Ray test in a group of its own, handed out first (tests/conftest.py): the two Rays
-#: start at once on the two workers, their waits overlapping (each computes its serial rows)
-RAY_AUTO = pytest.mark.xdist_group("ray auto")
-RAY_ADDRESS = pytest.mark.xdist_group("ray address")
+#: the two Ray tests on one xdist worker, handed out first (tests/conftest.py): the cluster
+#: of the second starts first, and comes up (mostly waiting) while this process computes the
+#: serial rows and runs the first test's Ray; the serial rows computed once for both
+RAY = pytest.mark.xdist_group("ray")
+
+
+class RayHead:
+    """`ray start --head --block` as a user starts a cluster outside the sweep: a process of
+    its own (the Ray's processes its children, stopped with it), two CPUs, a free port, its
+    files in a temp dir of its own (short: Ray's socket paths are in it)."""
+
+    def __init__(self, cpus: int = 2) -> None:
+        import tempfile
+
+        self.temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+        ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
+        with open(os.path.join(self.temp, "head.log"), "w") as log:
+            self.proc = subprocess.Popen(
+                [ray_cli, "start", "--head", "--block", "--port", "0", "--num-cpus",
+                 str(cpus), "--include-dashboard", "false", "--include-log-monitor", "false",
+                 "--disable-usage-stats", "--temp-dir", self.temp],
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+    def address(self, timeout: float = 120.0) -> str:
+        """The GCS address the head writes into its temp dir once it is up."""
+        path, end = os.path.join(self.temp, "ray_current_cluster"), time.monotonic() + timeout
+        while time.monotonic() < end and self.proc.poll() is None:
+            if os.path.exists(path):
+                with open(path) as fh:
+                    if address := fh.read().strip():
+                        return address
+            time.sleep(0.05)
+        with open(os.path.join(self.temp, "head.log")) as fh:
+            pytest.fail(f"`ray start --head` did not come up:\n{fh.read()[-2000:]}")
+
+    def stop(self) -> None:
+        """Ask it to stop (its processes end while the tests go on)."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+
+    def close(self) -> None:
+        import shutil
+
+        self.stop()
+        try:
+            self.proc.wait(60)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(10)
+        shutil.rmtree(self.temp, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def ray_head():
+    """A Ray cluster started outside the sweep, starting before the serial rows (name this
+    fixture before ``ray_course``)."""
+    pytest.importorskip("ray")
+    head = RayHead()
+    yield head
+    head.close()
 
 
 @pytest.fixture(scope="module")
@@ -224,11 +274,12 @@ def ray_course(tmp_path_factory):
     return sweep, rows
 
 
-@RAY_AUTO
-def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path, here):
+@RAY
+def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_head, ray_course, tmp_path, here):
     """`--ray auto` starts a Ray of its own, of one CPU here (the cluster of the next test has
-    two: runs on two Ray workers at once), run in this process (the Ray's own processes run
-    the tasks), and shuts it down at the end."""
+    two: runs on two Ray workers at once), even with that cluster running on this machine
+    (it is starting meanwhile), run in this process (the Ray's own processes run the tasks),
+    and shuts it down at the end."""
     ray = pytest.importorskip("ray")
     sweep, rows = ray_course
     assert not ray.is_initialized()
@@ -239,21 +290,22 @@ def test_a_local_ray_gives_the_rows_of_the_serial_sweep(ray_course, tmp_path, he
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
 
-@RAY_ADDRESS
-def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_course, tmp_path):
-    """A Ray started here (as `ray start --head` would), joined by `--ray ADDRESS`."""
+@RAY
+def test_a_sweep_joins_a_running_ray_cluster_by_its_address(ray_head, ray_course, tmp_path,
+                                                           here):
+    """A cluster started outside the sweep (`ray start --head`, processes of its own, two
+    CPUs: runs on two Ray workers at once), joined by `--ray ADDRESS` from this process, which
+    leaves it (the cluster runs on) at the end."""
     ray = pytest.importorskip("ray")
-    import logging
-
     sweep, rows = ray_course
-    ray.init(address="local", num_cpus=2, include_dashboard=False,
-             logging_level=logging.ERROR, log_to_driver=False)
+    address = ray_head.address()
     try:
-        address = ray.get_runtime_context().gcs_address
-        res = cli("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
+        res = here("sweep", sweep, "-o", tmp_path / "out", "--ray", address)
+        assert res.returncode == 0, res.stderr
+        assert not ray.is_initialized()          # this process has left the cluster
+        assert ray_head.proc.poll() is None      # which runs on
     finally:
-        ray.shutdown()
-    assert res.returncode == 0, res.stderr
+        ray_head.stop()
     assert f"Ray ({address})" in res.stderr
     assert comparable(read_rows(tmp_path / "out")) == comparable(rows)
 
