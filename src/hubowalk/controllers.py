@@ -44,7 +44,7 @@ from .dcm import dead_band
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
-               "step_placement", "dcm", "compliance")
+               "step_placement", "dcm", "compliance", "support")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
 #: plan and, capped by the measured load, falls less on seeded 10 mm courses, but the forward
@@ -52,7 +52,7 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: placement, beside the DCM feedback, changes no fall rate that 100 paired courses per plan
 #: can tell (79 falls in 500 at 10 mm without it, 83 with), costs a quarter of a control
 #: tick's Python and shortens the side step on a flat floor
-OPT_IN = ("compliance", "step_placement")
+OPT_IN = ("compliance", "step_placement", "support")
 
 
 @dataclass(frozen=True)

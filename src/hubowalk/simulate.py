@@ -61,6 +61,7 @@ from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
 from .sides import SIDES
 from .simscene import build_scene, footholds, ground_under, random_course
+from .support import SupportControl, SupportGains
 from .terrain import Bump
 
 __all__ = ["Event", "SimLog", "SimOptions", "SimResult", "SimulationError", "Simulator"]
@@ -93,6 +94,7 @@ class SimOptions:
     attitude_gains: AttitudeGains = field(default_factory=AttitudeGains)
     placement_gains: PlacementGains = field(default_factory=PlacementGains)
     dcm_gains: DcmGains = field(default_factory=DcmGains)
+    support_gains: SupportGains = field(default_factory=SupportGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -263,6 +265,15 @@ class Simulator:
         R = d.xmat[1]
         return (float(R[0] * dx + R[3] * dy), float(R[1] * dx + R[4] * dy))
 
+    def _soles(self) -> dict[str, tuple[float, float, float, float]]:
+        """Each sole's (back, front, right, left) extent about its ankle point (m)."""
+        out = {}
+        for s in SIDES:
+            p = self.model.sole_polygon(s)             # (M, 2)
+            out[s] = (float(p[:, 0].min()), float(p[:, 0].max()), float(p[:, 1].min()),
+                      float(p[:, 1].max()))
+        return out
+
     def controllers(self) -> dict[str, Controller]:
         """A fresh instance of every controller of the loop, by name (the pelvis stage, then
         the ankle stage, each in the order it runs)."""
@@ -277,6 +288,9 @@ class Simulator:
                 "damping": DampingControl(opt.damping_gains),
                 "landing_orientation": LandingOrientationControl(opt.landing_gains),
                 "torso_attitude": TorsoAttitudeControl(opt.attitude_gains),
+                "support": SupportControl(opt.support_gains, self.sensors.ft_site,
+                                          self.sensors.ft_depth, self._soles(), self.model.mass,
+                                          self.config.height, PELVIS),
                 "step_placement": StepPlacementControl(opt.placement_gains,
                                                        self.sensors.ankle_body,
                                                        self.config.height, PELVIS),

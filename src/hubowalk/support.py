@@ -1,0 +1,227 @@
+"""The support a foot really has, measured online, and the pelvis shift that keeps the body
+over it.
+
+Beyond the paper. The plan (and the DCM feedback's band) assume that a loaded foot stands on
+its whole sole. On a course a sole often stands across an edge: part of it on a box, the rest
+in the air or over a pit. Such a foot is a rigid body on a line: it tilts (its inclinometer
+reads a roll or pitch a flat floor never gives a loaded sole) while its centre of pressure
+(CoP, from the ankle F/T sensor, :mod:`sensing`) sits on the edge it pivots about; the sole
+is supported only on the high side of that edge. The estimate, per foot, in its own frame
+(x forward, y left, about the ankle point)::
+
+    loaded  (f_z > w m g)  and  s_y = sin(roll) < -s0   ->  y_hi = p_y   (the +y side hangs)
+                                s_y > s0               ->  y_lo = p_y
+                                s_x = sin(pitch) < -s0  ->  x_hi = p_x   (the toe hangs)
+                                s_x > s0               ->  x_lo = p_x
+
+(``s_x``, ``s_y``: the z components of the sole's x and y axes, rate of the CoP through a
+first-order filter), otherwise the whole sole. The plan's ZMP stands on the support foot's
+ankle point in single support (the paper's gait: the swing starts once the ZMP is on the
+support ankle); where the ankle point lies outside the supported part (less a margin ``m``)
+the body is shifted by that excess, weighted by each foot's measured share of the load::
+
+    d_i = clamp(0, lo_i + m, hi_i - m)        (2,) foot frame, rotated into the world
+    dp  = k sum_i share_i d_i                  saturated at ``limit``, rate limited
+
+so that the ZMP the walk needs stays inside what the feet really support. The DCM feedback
+(:mod:`dcm`) runs after it and treats the shift as part of the reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SupportGains:
+    """``load``: the fraction of the robot's weight from which a foot's tilt is read as
+    pivoting (a lightly touching foot tilts freely); ``tilt``: the sole's inclination (rad)
+    beyond which a loaded sole stands on an edge (a loaded sole on a level floor stays within
+    a degree); ``margin`` (m) kept between the ankle point and the supported part's edge;
+    ``gain`` (m/m) on the excess; ``limit`` (m, each axis); ``rate`` (m/s); ``filter`` (s)
+    on the CoP, the DCM error and the shift; ``shift`` (m/m): the gain of the static shift
+    of the ankle point into the supported part; ``hold`` (s): how long an edge is remembered once the sole
+    is level again (the sole settled onto the lower ground: two lines, the edge still
+    bounds the support until the foot lifts)."""
+
+    load: float = 0.2
+    tilt: float = 0.035
+    margin: float = 0.015
+    gain: float = 1.0
+    limit: float = 0.03
+    rate: float = 0.3
+    filter: float = 0.03
+    hold: float = 0.3
+    shift: float = 0.0
+
+
+class FootSupport:
+    """One foot's supported part of the sole (foot frame, m): ``x_lo, x_hi, y_lo, y_hi``,
+    the whole sole's ``(back, front, right, left)`` until an edge is measured."""
+
+    def __init__(self, gains: SupportGains, sole: tuple[float, float, float, float]) -> None:
+        self.g = gains
+        self.sole = sole
+        self.reset()
+
+    def reset(self) -> None:
+        self.x_lo, self.x_hi, self.y_lo, self.y_hi = self.sole
+        self.px = self.py = 0.0
+        self.loaded = False
+        self.edge = False
+        self._level = 0.0         # time level since the last edge (s)
+
+    def update(self, fz: float, px: float, py: float, sx: float, sy: float, min_load: float,
+               a: float, dt: float) -> None:
+        """``fz`` (N), the CoP ``px``, ``py`` (m, foot frame), the sole's slopes ``sx``,
+        ``sy`` (the z components of its x and y axes), ``a`` the CoP filter's factor."""
+        g = self.g
+        if fz < min_load:
+            if self.loaded or self.edge:
+                self.reset()
+            return
+        if not self.loaded:                   # first loaded tick: start the filter at the CoP
+            self.px, self.py = px, py
+            self.loaded = True
+        else:
+            self.px += a * (px - self.px)
+            self.py += a * (py - self.py)
+        s0 = g.tilt
+        b_lo, b_hi, r_lo, r_hi = self.sole
+        tilted = False
+        if sy < -s0:
+            self.y_hi, tilted = max(self.py, r_lo), True
+        elif sy > s0:
+            self.y_lo, tilted = min(self.py, r_hi), True
+        if sx < -s0:
+            self.x_hi, tilted = max(self.px, b_lo), True
+        elif sx > s0:
+            self.x_lo, tilted = min(self.px, b_hi), True
+        if tilted:
+            self.edge = True
+            self._level = 0.0
+        elif self.edge:
+            self._level += dt
+            if self._level > g.hold:
+                self.x_lo, self.x_hi, self.y_lo, self.y_hi = self.sole
+                self.edge = False
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    """``x`` into ``[lo, hi]`` (the middle when the interval is empty)."""
+    if lo > hi:
+        return 0.5 * (lo + hi)
+    return lo if x < lo else (hi if x > hi else x)
+
+
+class SupportShift:
+    """The pelvis shift ``dp`` toward the supported parts of the loaded feet (module doc)."""
+
+    def __init__(self, gains: SupportGains) -> None:
+        self.g = gains
+        self.reset()
+
+    def reset(self) -> None:
+        self.dx = self.dy = 0.0
+        self.active = False
+        self._dt = math.nan
+
+    def update(self, want_x: float, want_y: float, dt: float) -> None:
+        g = self.g
+        if dt != self._dt:
+            self._dt = dt
+            self._a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
+            self._step = g.rate * dt
+        lim, a, step = g.limit, self._a, self._step
+        wx = min(max(g.gain * want_x, -lim), lim)
+        wy = min(max(g.gain * want_y, -lim), lim)
+        self.dx += min(max(a * (wx - self.dx), -step), step)
+        self.dy += min(max(a * (wy - self.dy), -step), step)
+        self.active = want_x != 0.0 or want_y != 0.0
+
+
+class SupportControl:
+    """The ``support`` controller (pelvis stage, before the DCM feedback): each foot's
+    supported part measured from its F/T sensor's CoP and its inclinometer (the sole's
+    rotation); while a loaded foot pivots on an edge, the measured DCM error toward the side
+    it hangs over moves the pelvis back (no dead band: the sole's edge is not where the plan
+    thinks), besides the shift that brings the ankle point inside the supported part
+    (module doc); while walking, let go at the stop.
+
+    ``sites``: each foot's F/T sensor site (its frame is the foot's); ``depth``: the sensor's
+    height above the sole (m); ``soles``: each sole's ``(back, front, right, left)`` about
+    the ankle point (m); ``mass`` the robot's (kg); ``height`` the pelvis's (the pendulum's,
+    m); ``pelvis`` its first channel in the references."""
+
+    name = "support"
+    stage = "pelvis"
+
+    def __init__(self, gains: SupportGains, sites: dict[str, int], depth: dict[str, float],
+                 soles: dict[str, tuple[float, float, float, float]], mass: float,
+                 height: float, pelvis: int) -> None:
+        from .dcm import DcmError
+        self.g = gains
+        self.feet = {s: FootSupport(gains, soles[s]) for s in soles}
+        self.shift = SupportShift(gains)
+        self.error = DcmError(height, gains.filter)
+        self.sites = sites
+        self.depth = depth
+        self.pelvis = pelvis
+        self.min_load = gains.load * 9.81 * mass
+        self._d = None
+        self._dt = math.nan
+
+    def reset(self) -> None:
+        for f in self.feet.values():
+            f.reset()
+        self.shift.reset()
+        self.error.reset()
+
+    def update(self, tick) -> None:
+        from .control import _measure_dcm
+        d, r, dt, g = tick.d, tick.reading, tick.dt, self.g
+        if d is not self._d:                  # views of the sites' rotations (9,)
+            self._d = d
+            self._feet = tuple((s, self.feet[s], d.site_xmat[self.sites[s]], self.depth[s])
+                               for s in self.feet)
+        if dt != self._dt:
+            self._dt = dt
+            self._a = dt / (g.filter + dt) if g.filter > 0.0 else 1.0
+        _measure_dcm(tick, self.error, self.pelvis, tick.r)
+        xi0, xi1 = self.error.xi
+        w, a, min_load, m = r.wrench, self._a, self.min_load, g.margin
+        wx = wy = tot = 0.0
+        walking = not tick.schedule.at_rest
+        for s, foot, xmat, dd in self._feet:
+            fx, fy, fz, tx, ty, _ = w[s]
+            if fz < min_load:
+                foot.update(fz, 0.0, 0.0, 0.0, 0.0, min_load, a, dt)
+                continue
+            R = xmat.tolist()
+            sx, sy = R[6], R[7]
+            foot.update(fz, (-ty - fx * dd) / fz, (tx - fy * dd) / fz, sx, sy, min_load, a, dt)
+            if foot.edge and walking:
+                c, s_ = R[0], R[3]                    # the foot's heading (cos, sin)
+                # the ankle point into the supported part (foot frame)
+                ex = g.shift * clamp(0.0, foot.x_lo + m, foot.x_hi - m)
+                ey = g.shift * clamp(0.0, foot.y_lo + m, foot.y_hi - m)
+                # the DCM error toward the side the sole hangs over (the downhill of its
+                # slopes, foot frame), taken back
+                hx = -1.0 if sx > g.tilt else (1.0 if sx < -g.tilt else 0.0)
+                hy = -1.0 if sy > g.tilt else (1.0 if sy < -g.tilt else 0.0)
+                ux = c * xi0 + s_ * xi1               # the DCM error in the foot frame
+                uy = -s_ * xi0 + c * xi1
+                if hx * ux > 0.0:
+                    ex -= ux
+                if hy * uy > 0.0:
+                    ey -= uy
+                wx += fz * (c * ex - s_ * ey)
+                wy += fz * (s_ * ex + c * ey)
+            tot += fz
+        if tot > 0.0:
+            wx /= tot
+            wy /= tot
+        self.shift.update(wx, wy, dt)
+        tick.pelvis_dx += self.shift.dx
+        tick.pelvis_dy += self.shift.dy
