@@ -19,6 +19,7 @@ from hubowalk.placement import PlacementGains, StepPlacement
 from hubowalk.plan import load_plan
 from hubowalk.simscene import footholds, random_course
 from hubowalk.simulate import SimOptions, Simulator
+from hubowalk.support import FootSupport, SupportGains
 from hubowalk.sweep import causes_text, fall_cause_key, parse_sweep, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -164,6 +165,43 @@ def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
     plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
     assert off.fell
     _, on = _run(name, seed, 0.01)
+    assert not on.fell and on.steps_done == len(plan.steps)
+
+
+def test_a_loaded_sole_that_tilts_is_supported_only_on_the_high_side_of_its_cop():
+    """A rigid sole across an edge tilts about it while loaded, its CoP on the edge: the
+    support ends there on the side that hangs (y_hi = p_y when its +y side is down, sin
+    roll < -tilt; x_lo = p_x when its heel is down); a level or unloaded sole is supported
+    whole again (after ``hold`` level)."""
+    g = SupportGains(load=0.2, tilt=0.035, filter=0.0, hold=0.05)
+    sole = (-0.081, 0.153, -0.07, 0.07)
+    f = FootSupport(g, sole)
+    load = 0.2 * 9.81 * 55.0
+    f.update(300.0, 0.01, -0.035, 0.0, -math.sin(math.radians(4.0)), load, 1.0, 0.01)
+    assert f.edge and (f.y_lo, f.y_hi) == pytest.approx((-0.07, -0.035))
+    assert (f.x_lo, f.x_hi) == pytest.approx((-0.081, 0.153))
+    f.update(300.0, 0.04, -0.035, math.sin(math.radians(3.0)), 0.0, load, 1.0, 0.01)
+    assert f.x_lo == pytest.approx(0.04) and f.y_hi == pytest.approx(-0.035)   # held
+    for _ in range(6):                         # level for longer than hold: the whole sole
+        f.update(300.0, 0.0, 0.0, 0.0, 0.0, load, 1.0, 0.01)
+    assert not f.edge and (f.x_lo, f.x_hi, f.y_lo, f.y_hi) == pytest.approx(sole)
+    # a tilted sole that carries less than ``load`` of the weight measures nothing
+    f.update(50.0, 0.01, -0.035, 0.0, -0.1, load, 1.0, 0.01)
+    assert not f.edge and f.y_hi == pytest.approx(0.07)
+
+
+@pytest.mark.parametrize("rough", [0.009, 0.01, 0.011])
+def test_the_support_controller_keeps_the_robot_up_where_a_sole_pivots_on_an_edge(rough):
+    """Marking time, seed 16: the left sole stands with its inner 36 mm on the right foot's
+    box (the rest over the floor and a pit), so it pivots about the box's edge 35 mm inside
+    its ankle as it is loaded; with the default controllers the body rolls out over it and
+    falls at step 0. With ``support`` (measuring that pivot from the F/T CoP and the sole's
+    tilt, and taking the DCM error toward the hanging side back at the pelvis) the walk ends
+    on its feet; the same with the course scaled to 9, 10 and 11 mm (not a coin flip)."""
+    assert "support" in CONTROLLERS and "support" in OPT_IN
+    plan, off = _run("marking_time", 16, rough)
+    assert off.fell
+    _, on = _run("marking_time", 16, rough, enable=frozenset({"support"}))
     assert not on.fell and on.steps_done == len(plan.steps)
 
 

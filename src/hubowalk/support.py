@@ -41,7 +41,10 @@ class SupportGains:
     a degree); ``margin`` (m) kept between the ankle point and the supported part's edge;
     ``gain`` (m/m) on the excess; ``limit`` (m, each axis); ``rate`` (m/s); ``filter`` (s)
     on the CoP, the DCM error and the shift; ``shift`` (m/m): the gain of the static shift
-    of the ankle point into the supported part; ``hold`` (s): how long an edge is remembered once the sole
+    of the ankle point into the supported part; ``forward``: the share of all this that
+    acts along the foot's x (toe and heel edges; 0, the default: sideways only: along x it
+    made the fast walk fall more, 15 against 11 of 40 tuning courses at 10 mm, as the DCM
+    feedback's own forward gain did); ``hold`` (s): how long an edge is remembered once the sole
     is level again (the sole settled onto the lower ground: two lines, the edge still
     bounds the support until the foot lifts)."""
 
@@ -54,6 +57,7 @@ class SupportGains:
     filter: float = 0.03
     hold: float = 0.3
     shift: float = 0.0
+    forward: float = 0.0
 
 
 class FootSupport:
@@ -214,6 +218,7 @@ class SupportControl:
                 uy = -s_ * xi0 + c * xi1
                 if hx * ux > 0.0:
                     ex -= ux
+                ex *= g.forward
                 if hy * uy > 0.0:
                     ey -= uy
                 wx += fz * (c * ex - s_ * ey)
