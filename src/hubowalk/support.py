@@ -32,6 +32,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .control import _measure_dcm
+from .dcm import DcmError
+
 
 @dataclass(frozen=True)
 class SupportGains:
@@ -164,7 +167,6 @@ class SupportControl:
     def __init__(self, gains: SupportGains, sites: dict[str, int], depth: dict[str, float],
                  soles: dict[str, tuple[float, float, float, float]], mass: float,
                  height: float, pelvis: int) -> None:
-        from .dcm import DcmError
         self.g = gains
         self.feet = {s: FootSupport(gains, soles[s]) for s in soles}
         self.shift = SupportShift(gains)
@@ -183,7 +185,6 @@ class SupportControl:
         self.error.reset()
 
     def update(self, tick) -> None:
-        from .control import _measure_dcm
         d, r, dt, g = tick.d, tick.reading, tick.dt, self.g
         if d is not self._d:                  # views of the sites' rotations (9,)
             self._d = d
@@ -200,7 +201,8 @@ class SupportControl:
         for s, foot, xmat, dd in self._feet:
             fx, fy, fz, tx, ty, _ = w[s]
             if fz < min_load:
-                foot.update(fz, 0.0, 0.0, 0.0, 0.0, min_load, a, dt)
+                if foot.loaded:
+                    foot.reset()
                 continue
             R = xmat.tolist()
             sx, sy = R[6], R[7]
@@ -224,9 +226,10 @@ class SupportControl:
                 wx += fz * (c * ex - s_ * ey)
                 wy += fz * (s_ * ex + c * ey)
             tot += fz
-        if tot > 0.0:
-            wx /= tot
-            wy /= tot
-        self.shift.update(wx, wy, dt)
-        tick.pelvis_dx += self.shift.dx
-        tick.pelvis_dy += self.shift.dy
+        sh = self.shift
+        if tot > 0.0 and (wx != 0.0 or wy != 0.0):
+            sh.update(wx / tot, wy / tot, dt)
+        elif sh.dx != 0.0 or sh.dy != 0.0 or sh.active:
+            sh.update(0.0, 0.0, dt)
+        tick.pelvis_dx += sh.dx
+        tick.pelvis_dy += sh.dy
