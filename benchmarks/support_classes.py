@@ -52,15 +52,25 @@ def sole_ground(bumps, x: float, y: float, yaw: float):
 
 
 def classify(bumps, x: float, y: float, yaw: float, outward: float):
+    """(kind, supported fraction, lever sideways and forward (mm), height (m), outer (mm))."""
     g, A, B = sole_ground(bumps, x, y, yaw)
     top = g.max()
     on = np.abs(g - top) < 1e-6
     frac = float(on.mean())
     if frac > 0.999:
         kind = "flat" if abs(top) < 1e-9 else ("full bump" if top > 0 else "full pit")
-        return kind, 1.0, 0.0, 0.0, float(top)
+        return kind, 1.0, 0.0, 0.0, float(top), 1e3 * 0.5 * SOLE_WIDTH
     kind = "edge bump" if top > 0 else "edge pit"      # the sole rests on a bump / on the floor by a pit
-    return kind, frac, 1e3 * float(B[on].mean()) * outward, 1e3 * float(A[on].mean()), float(top)
+    return (kind, frac, 1e3 * float(B[on].mean()) * outward, 1e3 * float(A[on].mean()),
+            float(top), 1e3 * float((B[on] * outward).max()))
+
+
+def stance_class(frac: float, outer: float) -> str:
+    if frac > 0.999:
+        return "whole"
+    if outer < 15.0:
+        return "outer < 15 mm"
+    return "part < 50 %" if frac < 0.5 else "part >= 50 %"
 
 
 def main(argv=None) -> int:
@@ -74,6 +84,8 @@ def main(argv=None) -> int:
             and r["disabled"] in ("none", "")]
     cache = {}
     table = Counter()
+    at_fall: dict[str, Counter] = {}
+    at_fall_land: dict[str, Counter] = {}
     print("plan,seed,cause,step,swing,stance_kind,stance_support,stance_lever_y_mm,"
           "stance_lever_x_mm,stance_h_mm,landing_kind,landing_support,landing_lever_y_mm,"
           "landing_lever_x_mm,landing_h_mm")
@@ -103,12 +115,48 @@ def main(argv=None) -> int:
         st = classify(bumps, sx, sy, syaw, so)
         la = classify(bumps, land.x, land.y, land.yaw, -so)
         table[(cause, st[0], la[0])] += 1
+        at_fall.setdefault(name, Counter())[stance_class(st[1], st[5])] += 1
+        at_fall_land.setdefault(name, Counter())[stance_class(la[1], la[5])] += 1
         print(f"{name},{r['seed']},{cause},{k},{rec.swing},{st[0]},{st[1]:.2f},{st[2]:.0f},"
               f"{st[3]:.0f},{1e3 * st[4]:.1f},{la[0]},{la[1]:.2f},{la[2]:.0f},{la[3]:.0f},"
               f"{1e3 * la[4]:.1f}")
     print("\ncause | stance sole | landing sole | falls", file=sys.stderr)
     for (c, s, l), n in sorted(table.items(), key=lambda kv: -kv[1]):
         print(f"{c} | {s} | {l} | {n}", file=sys.stderr)
+    seeds = sorted({int(r["seed"]) for r in csv.DictReader(open(args.results))})
+    classes = ("whole", "outer < 15 mm", "part < 50 %", "part >= 50 %")
+    print("\nstance sole at the fall's step (falls) against at every step (base rate)",
+          file=sys.stderr)
+    print("| plan | falls | " + " | ".join(classes) + " |", file=sys.stderr)
+    print("|---|---|" + "---|" * len(classes), file=sys.stderr)
+    lines = []
+    for name, (plan, feet, records) in cache.items():
+        base, base_land = Counter(), Counter()
+        for seed in seeds:
+            bumps = random_course(seed, feet, args.roughness)
+            cur = {"left": (feet[0].x, feet[0].y, 0.0), "right": (feet[1].x, feet[1].y, 0.0)}
+            for k, rec in enumerate(records):
+                st = "left" if rec.swing == "right" else "right"
+                c = classify(bumps, *cur[st], 1.0 if st == "left" else -1.0)
+                base[stance_class(c[1], c[5])] += 1
+                f = feet[2 + k]
+                c = classify(bumps, f.x, f.y, f.yaw, -1.0 if st == "left" else 1.0)
+                base_land[stance_class(c[1], c[5])] += 1
+                cur[rec.swing] = (f.x, f.y, f.yaw)
+        n, fc = sum(base.values()), at_fall.get(name, Counter())
+        nf = sum(fc.values())
+        cells = [f"{fc[c]} ({100 * fc[c] / max(nf, 1):.0f} %; {100 * base[c] / n:.0f} %)"
+                 for c in classes]
+        print(f"| {name} | {nf} | " + " | ".join(cells) + " |", file=sys.stderr)
+        fl = at_fall_land.get(name, Counter())
+        lines.append(f"| {name} | {nf} | " + " | ".join(
+            f"{fl[c]} ({100 * fl[c] / max(nf, 1):.0f} %; {100 * base_land[c] / n:.0f} %)"
+            for c in classes) + " |")
+    print("\nlanding sole at the fall's step (falls) against at every step (base rate)",
+          file=sys.stderr)
+    print("| plan | falls | " + " | ".join(classes) + " |", file=sys.stderr)
+    print("|---|---|" + "---|" * len(classes), file=sys.stderr)
+    print("\n".join(lines), file=sys.stderr)
     return 0
 
 
