@@ -1,30 +1,40 @@
-"""The support a foot really has, measured online, and the pelvis shift that keeps the body
-over it.
+"""The support a foot really has, measured online, and the pelvis feedback that keeps the body
+from rolling over the edge it pivots on.
 
-Beyond the paper. The plan (and the DCM feedback's band) assume that a loaded foot stands on
-its whole sole. On a course a sole often stands across an edge: part of it on a box, the rest
-in the air or over a pit. Such a foot is a rigid body on a line: it tilts (its inclinometer
-reads a roll or pitch a flat floor never gives a loaded sole) while its centre of pressure
-(CoP, from the ankle F/T sensor, :mod:`sensing`) sits on the edge it pivots about; the sole
-is supported only on the high side of that edge. The estimate, per foot, in its own frame
-(x forward, y left, about the ankle point)::
+Beyond the paper. The plan (and the DCM feedback's 40 mm band, :mod:`dcm`) assume that a
+loaded foot stands on its whole sole. On a course a sole often stands across an edge: part of
+it on a box, the rest in the air or over a pit. Such a foot is a rigid body on a line: it
+tilts (its inclinometer reads a roll or pitch that a loaded sole on a level floor never
+shows) while its centre of pressure (CoP, from the ankle F/T sensor, :mod:`sensing`) sits on
+the edge it pivots about; the sole is supported only on the high side of that edge.
 
-    loaded  (f_z > w m g)  and  s_y = sin(roll) < -s0   ->  y_hi = p_y   (the +y side hangs)
-                                s_y > s0               ->  y_lo = p_y
-                                s_x = sin(pitch) < -s0  ->  x_hi = p_x   (the toe hangs)
-                                s_x > s0               ->  x_lo = p_x
+The estimate (:class:`FootSupport`), per foot, in its own frame (x forward, y left, about the
+ankle point), with ``s_x``, ``s_y`` the z components of the sole's x and y axes (the sines
+of its pitch and roll) and ``p`` the CoP through a first-order filter::
 
-(``s_x``, ``s_y``: the z components of the sole's x and y axes, rate of the CoP through a
-first-order filter), otherwise the whole sole. The plan's ZMP stands on the support foot's
-ankle point in single support (the paper's gait: the swing starts once the ZMP is on the
-support ankle); where the ankle point lies outside the supported part (less a margin ``m``)
-the body is shifted by that excess, weighted by each foot's measured share of the load::
+    loaded (f_z > w m g)  and  s_y < -s0  ->  y_hi = p_y    (its +y side hangs)
+                               s_y >  s0  ->  y_lo = p_y
+                               s_x < -s0  ->  x_hi = p_x    (its toe hangs)
+                               s_x >  s0  ->  x_lo = p_x
 
-    d_i = clamp(0, lo_i + m, hi_i - m)        (2,) foot frame, rotated into the world
-    dp  = k sum_i share_i d_i                  saturated at ``limit``, rate limited
+otherwise the whole sole (once the sole has been level for ``hold``, or at once when it
+unloads).
 
-so that the ZMP the walk needs stays inside what the feet really support. The DCM feedback
-(:mod:`dcm`) runs after it and treats the shift as part of the reference.
+The feedback (:class:`SupportControl`): while a loaded foot pivots, the measured DCM error
+``xi`` (:class:`~hubowalk.dcm.DcmError`: the pelvis against the loaded feet, relative to the
+plan) toward the side its sole hangs over is taken back at the pelvis, without the DCM
+feedback's dead band (the edge is not where the plan thinks the sole ends)::
+
+    u_i   = the foot's downhill direction, per axis of its frame (-sign s, where |s| > s0)
+    d_i   = -(xi . u_i) u_i      where xi . u_i > 0         (2,) foot frame, to the world
+    dp    = k sum_i share_i d_i                              saturated at ``limit``, rate limited
+
+``share_i`` each foot's measured share of the load. Sideways only by default
+(``forward = 0``; along x it made the fast walk fall more, as the DCM feedback's own forward
+gain did). Optionally (``shift`` > 0, off by default) the ankle point is also brought inside
+the supported part, ``d_i += c clamp(0, lo + m, hi - m)``: it pushed the body of marking time
+on seed 16 over onto the other foot. The DCM feedback runs after this controller and takes
+its shift as part of the reference.
 """
 
 from __future__ import annotations
@@ -42,7 +52,7 @@ class SupportGains:
     pivoting (a lightly touching foot tilts freely); ``tilt``: the sole's inclination (rad)
     beyond which a loaded sole stands on an edge (a loaded sole on a level floor stays within
     a degree); ``margin`` (m) kept between the ankle point and the supported part's edge;
-    ``gain`` (m/m) on the excess; ``limit`` (m, each axis); ``rate`` (m/s); ``filter`` (s)
+    ``gain`` (m/m) on the DCM error toward the hanging side; ``limit`` (m, each axis); ``rate`` (m/s); ``filter`` (s)
     on the CoP, the DCM error and the shift; ``shift`` (m/m): the gain of the static shift
     of the ankle point into the supported part; ``forward``: the share of all this that
     acts along the foot's x (toe and heel edges; 0, the default: sideways only: along x it
