@@ -46,7 +46,8 @@ def sole_ground(bumps, x: float, y: float, yaw: float):
     px, py = x + c * A - s * B, y + s * A + c * B
     g = np.zeros(px.shape)
     for bump in bumps:
-        inside = (np.abs(px - bump.x) < 0.5 * bump.length) & (np.abs(py - bump.y) < 0.5 * bump.width)
+        inside = (np.abs(px - bump.x) < 0.5 * bump.length) & \
+            (np.abs(py - bump.y) < 0.5 * bump.width)
         g = np.where(inside, bump.height if bump.height > 0 else np.minimum(g, bump.height), g)
     return g, A, B
 
@@ -60,7 +61,8 @@ def classify(bumps, x: float, y: float, yaw: float, outward: float):
     if frac > 0.999:
         kind = "flat" if abs(top) < 1e-9 else ("full bump" if top > 0 else "full pit")
         return kind, 1.0, 0.0, 0.0, float(top), 1e3 * 0.5 * SOLE_WIDTH
-    kind = "edge bump" if top > 0 else "edge pit"      # the sole rests on a bump / on the floor by a pit
+    # the sole rests on a bump, or on the floor beside a pit
+    kind = "edge bump" if top > 0 else "edge pit"
     return (kind, frac, 1e3 * float(B[on].mean()) * outward, 1e3 * float(A[on].mean()),
             float(top), 1e3 * float((B[on] * outward).max()))
 
@@ -106,7 +108,8 @@ def main(argv=None) -> int:
         rec = records[k]
         # the stance foot: the other side's last foothold before step k
         stance = "left" if rec.swing == "right" else "right"
-        sx, sy, syaw = feet[0 if stance == "left" else 1].x, feet[0 if stance == "left" else 1].y, 0.0
+        start = feet[0 if stance == "left" else 1]
+        sx, sy, syaw = start.x, start.y, 0.0
         for j in range(k):
             if records[j].swing == stance:
                 sx, sy, syaw = feet[2 + j].x, feet[2 + j].y, feet[2 + j].yaw

@@ -49,17 +49,20 @@ from .dcm import DcmError
 @dataclass(frozen=True)
 class SupportGains:
     """``load``: the fraction of the robot's weight from which a foot's tilt is read as
-    pivoting (a lightly touching foot tilts freely); ``tilt``: the sole's inclination (rad)
-    beyond which a loaded sole stands on an edge (a loaded sole on a level floor stays within
-    a degree); ``margin`` (m) kept between the ankle point and the supported part's edge;
-    ``gain`` (m/m) on the DCM error toward the hanging side; ``limit`` (m, each axis); ``rate`` (m/s); ``filter`` (s)
-    on the CoP, the DCM error and the shift; ``shift`` (m/m): the gain of the static shift
-    of the ankle point into the supported part; ``forward``: the share of all this that
-    acts along the foot's x (toe and heel edges; 0, the default: sideways only: along x it
-    made the fast walk fall more, 15 against 11 of 40 tuning courses at 10 mm, as the DCM
-    feedback's own forward gain did); ``hold`` (s): how long an edge is remembered once the sole
-    is level again (the sole settled onto the lower ground: two lines, the edge still
-    bounds the support until the foot lifts)."""
+    pivoting (a lightly touching foot tilts freely); ``tilt``: the sine of the sole's
+    inclination beyond which a loaded sole stands on an edge (2 deg: a loaded sole on a
+    level floor stays within a degree); ``gain`` (m/m) on the DCM error toward the side
+    that hangs; ``limit`` (m, each axis) and ``rate`` (m/s) of the pelvis shift;
+    ``filter`` (s) on the CoP, the DCM error and the shift; ``forward``: the share of it
+    all that acts along the foot's x (toe and heel edges; 0, sideways only: along x it made
+    the fast walk fall more, 15 against 11 of 40 tuning courses at 10 mm, as the DCM
+    feedback's own forward gain did); ``inside`` (m): when positive, a tilted sole counts
+    as pivoting on an edge of the course only while its CoP is at least this far inside
+    the sole's own edge on the side that hangs (a sole rolling on its own edge is the whole
+    robot leaning); ``hold`` (s): how long an edge is remembered once the sole is level
+    again (it settled onto the lower ground: the edge still bounds the support);
+    ``shift`` (m/m, 0: off) the gain of the static shift of the ankle point into the
+    supported part, less ``margin`` (m)."""
 
     load: float = 0.2
     tilt: float = 0.035
@@ -71,6 +74,7 @@ class SupportGains:
     hold: float = 0.3
     shift: float = 0.0
     forward: float = 0.0
+    inside: float = 0.0
 
 
 class FootSupport:
@@ -107,13 +111,14 @@ class FootSupport:
         s0 = g.tilt
         b_lo, b_hi, r_lo, r_hi = self.sole
         tilted = False
-        if sy < -s0:
+        k = g.inside                          # > 0: an edge only this far inside the sole
+        if sy < -s0 and (k <= 0.0 or self.py < r_hi - k):
             self.y_hi, tilted = max(self.py, r_lo), True
-        elif sy > s0:
+        elif sy > s0 and (k <= 0.0 or self.py > r_lo + k):
             self.y_lo, tilted = min(self.py, r_hi), True
-        if sx < -s0:
+        if sx < -s0 and (k <= 0.0 or self.px < b_hi - k):
             self.x_hi, tilted = max(self.px, b_lo), True
-        elif sx > s0:
+        elif sx > s0 and (k <= 0.0 or self.px > b_lo + k):
             self.x_lo, tilted = min(self.px, b_hi), True
         if tilted:
             self.edge = True
