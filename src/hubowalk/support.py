@@ -64,8 +64,8 @@ class SupportGains:
     ``shift`` (m/m, 0: off) the gain of the static shift of the ankle point into the
     supported part, less ``margin`` (m)."""
 
-    load: float = 0.4
-    tilt: float = 0.052
+    load: float = 0.2
+    tilt: float = 0.035
     margin: float = 0.015
     gain: float = 1.0
     limit: float = 0.03
@@ -74,7 +74,7 @@ class SupportGains:
     hold: float = 0.3
     shift: float = 0.0
     forward: float = 0.0
-    inside: float = 0.01
+    inside: float = 0.0
 
 
 class FootSupport:
