@@ -133,7 +133,7 @@ def main(argv=None) -> int:
     print("| plan | falls | " + " | ".join(classes) + " |", file=sys.stderr)
     print("|---|---|" + "---|" * len(classes), file=sys.stderr)
     lines = []
-    for name, (plan, feet, records) in cache.items():
+    for name, (_plan, feet, records) in cache.items():
         base, base_land = Counter(), Counter()
         for seed in seeds:
             bumps = random_course(seed, feet, args.roughness)

@@ -168,8 +168,8 @@ class SupportControl:
     supported part measured from its F/T sensor's CoP and its inclinometer (the sole's
     rotation); while a loaded foot pivots on an edge, the measured DCM error toward the side
     it hangs over moves the pelvis back (no dead band: the sole's edge is not where the plan
-    thinks), besides the shift that brings the ankle point inside the supported part
-    (module doc); while walking, let go at the stop.
+    thinks; with ``shift`` > 0 the ankle point is also brought inside the supported part,
+    module doc); while walking, let go at the stop.
 
     ``sites``: each foot's F/T sensor site (its frame is the foot's); ``depth``: the sensor's
     height above the sole (m); ``soles``: each sole's ``(back, front, right, left)`` about
