@@ -374,7 +374,8 @@ def _print_margins(phases, limit: int = 40) -> None:
               type=click.Choice(list(OPT_IN)),
               help="Switch an opt-in controller on (repeatable): compliance, the load "
                    "feed-forward; step_placement, capture point stepping; load_transfer, a "
-                   "hold's soft landing that stops under the weight (README, Simulation).")
+                   "hold's soft landing that stops under the weight; support, the pelvis "
+                   "against a sole pivoting on an edge (README, Simulation).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
 @click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.005, show_default=True,
@@ -403,8 +404,9 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, enabled, seed, ro
 
     Beyond the paper: torso_attitude (the loaded ankles against the torso's lean) and dcm
     (the pelvis against the DCM error), on by default; compliance (the load feed-forward),
-    step_placement (capture point stepping) and load_transfer (a landing hold's soft landing
-    that stops lowering a foot that carries the weight), on with --enable.
+    step_placement (capture point stepping), load_transfer (a landing hold's soft landing
+    that stops lowering a foot that carries the weight) and support (the pelvis against a
+    sole that pivots on an edge), on with --enable.
 
     Writes the /sim/* topics (pelvis, ankles, joints, commands, F/T, ZMP, IMU, controllers,
     events), the references as executed under /plan/*, and /tf, /robot_description, /scene

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
-               "step_placement", "dcm", "compliance", "load_transfer")
+               "step_placement", "dcm", "compliance", "load_transfer", "support")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
 #: plan and, capped by the measured load, falls less on seeded 10 mm courses, but the forward
@@ -52,8 +52,10 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: can tell (79 falls in 500 at 10 mm without it, 83 with), costs a quarter of a control
 #: tick's Python and shortens the side step on a flat floor; the load transfer (the landing
 #: scheduler's, :mod:`landing`) lands the README's 40 mm pit at 1.7x the weight instead of 3.1x
-#: but changes no fall rate on seeded courses (84 against 79 falls in 500 at 10 mm, p = 0.52)
-OPT_IN = ("compliance", "step_placement", "load_transfer")
+#: but changes no fall rate on seeded courses (84 against 79 falls in 500 at 10 mm, p = 0.52); the
+#: partial-support shift (:mod:`support`) cuts the falls on seeded courses (52 against 79
+#: in 500 at 10 mm) but makes flat-floor landings harder (up to 3.6x the weight)
+OPT_IN = ("compliance", "step_placement", "load_transfer", "support")
 
 
 @dataclass(frozen=True)
