@@ -1,4 +1,5 @@
-"""The robot does what the plan says: the load feed-forward (``compliance``) against off.
+"""The robot does what the plan says: the load feed-forward (``compliance``, on by default)
+against ``--disable compliance``.
 
 Truth here is independent of the controller's own arithmetic: the joint deflections come from
 MuJoCo's joint positions and the passive compliance joints, lift-offs and touch-downs from the
@@ -21,9 +22,9 @@ WEIGHT = 9.81 * MODEL.mass
 
 
 def simulate(plan, on=True):
-    """With the load feed-forward (opt-in) or without it."""
-    enable = frozenset({"compliance"}) if on else frozenset()
-    return Simulator(plan, MODEL, SimOptions(enable=enable, settle=0.5)).run()
+    """With the load feed-forward (a default controller) or without it."""
+    disable = frozenset() if on else frozenset({"compliance"})
+    return Simulator(plan, MODEL, SimOptions(disable=disable, settle=0.5)).run()
 
 
 def test_the_loads_are_read_from_the_model():
@@ -129,14 +130,13 @@ def test_a_side_walk_reaches_its_lateral_travel():
     assert _travel(on) > _travel(off)
 
 
-def test_simulate_enables_the_feed_forward_on_request_only(run, tmp_path):
-    """Opt-in from the command line: ``--enable compliance`` runs it (the summary lists it),
-    without it the controllers are the default ones; a controller that is not opt-in is
-    refused with exit 2."""
+def test_simulate_runs_the_feed_forward_by_default_and_disables_it_on_request(run, tmp_path):
+    """A default controller: a plain ``simulate`` runs it (the summary lists it),
+    ``--disable compliance`` leaves the other default controllers; it is no longer opt-in, so
+    ``--enable compliance`` is refused with exit 2, as is any controller that is not opt-in."""
     plan = tmp_path / "p.yaml"
     plan.write_text("steps:\n  - {stride: 0.05, repeat: 2}\n")
-    on = run("simulate", plan, "-o", tmp_path / "on.mcap", "--enable", "compliance",
-             "--settle", "0.2")
+    on = run("simulate", plan, "-o", tmp_path / "on.mcap", "--settle", "0.2")
     assert on.exit_code == 0, on.output
 
     def ran(output: str) -> str:
@@ -144,12 +144,14 @@ def test_simulate_enables_the_feed_forward_on_request_only(run, tmp_path):
         return output[output.index(" controllers "):output.index(" fell ")]
 
     assert "compliance" in ran(on.output)
-    off = run("simulate", plan, "-o", tmp_path / "off.mcap", "--settle", "0.2")
+    off = run("simulate", plan, "-o", tmp_path / "off.mcap", "--settle", "0.2",
+              "--disable", "compliance")
     assert off.exit_code == 0, off.output
     assert "compliance" not in ran(off.output) and "damping" in ran(off.output)
-    bad = run("simulate", plan, "-o", tmp_path / "bad.mcap", "--enable", "damping")
-    assert bad.exit_code == 2
-    assert "Traceback" not in bad.output
+    for name in ("compliance", "damping"):
+        bad = run("simulate", plan, "-o", tmp_path / "bad.mcap", "--enable", name)
+        assert bad.exit_code == 2
+        assert "Traceback" not in bad.output
 
 
 def _standing_offsets(fz_left: float, fz_right: float, ticks: int = 60) -> np.ndarray:
@@ -163,7 +165,7 @@ def _standing_offsets(fz_left: float, fz_right: float, ticks: int = 60) -> np.nd
     from hubowalk.sensing import Reading
 
     plan = Plan(steps=(Step(period=0.8),) * 2)
-    sim = Simulator(plan, MODEL, SimOptions(enable=frozenset({"compliance"})))
+    sim = Simulator(plan, MODEL, SimOptions())
     sim._initial_state()
     ff = sim.controllers()["compliance"]
     gen = WalkGenerator(sim.config)

@@ -372,9 +372,8 @@ def _print_margins(phases, limit: int = 40) -> None:
               help="Switch a controller off (repeatable).")
 @click.option("--enable", "enabled", multiple=True, metavar="CONTROLLER",
               type=click.Choice(list(OPT_IN)),
-              help="Switch an opt-in controller on (repeatable): compliance, the load "
-                   "feed-forward; step_placement, capture point stepping (README, "
-                   "Simulation).")
+              help="Switch an opt-in controller on (repeatable): step_placement, capture "
+                   "point stepping (README, Simulation).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
 @click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.005, show_default=True,
@@ -401,9 +400,9 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, enabled, seed, ro
                            and keep reaching down (event "A" of Fig. 17)
       zmp                  pelvis, centring the ZMP in double support at the stop
 
-    Beyond the paper: torso_attitude (the loaded ankles against the torso's lean) and dcm
-    (the pelvis against the DCM error), on by default; compliance (the load feed-forward)
-    and step_placement (capture point stepping), on with --enable.
+    Beyond the paper: torso_attitude (the loaded ankles against the torso's lean), dcm
+    (the pelvis against the DCM error) and compliance (the load feed-forward), on by
+    default; step_placement (capture point stepping), on with --enable.
 
     Writes the /sim/* topics (pelvis, ankles, joints, commands, F/T, ZMP, IMU, controllers,
     events), the references as executed under /plan/*, and /tf, /robot_description, /scene

@@ -81,6 +81,13 @@ LIMIT = 0.08
 #: the part of the planned acceleration's moment the feed-forward expects (see the module
 #: doc: measured, benchmarks/walk_as_planned.py)
 DYNAMIC = 0.5
+#: the part of the planned acceleration's force along the walking direction (the pelvis's
+#: heading) the feed-forward expects; across it the whole (measured, benchmarks/README.md
+#: walk_as_planned.py: with 1 the fast walk's first 300 mm stride lifts the pelvis 8 mm
+#: over its reference and the next landing hits with 2.7x the weight; 0.5 leaves the
+#: fast walk 4 % long and 30 ms in the air; across the walk the lateral force is what moves
+#: the load off the foot about to lift: less of it makes every lift-off 50 ms later)
+FORWARD = 0.7
 #: the time constant of the offsets' filter (s)
 FILTER = 0.01
 #: the part of the robot's weight a foot must measurably carry (F/T Fz, filtered) to get its
@@ -227,6 +234,8 @@ class ComplianceFeedForward:
             ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
         else:
             ax = ay = 0.0
+        # the forward part of the acceleration the feed-forward does not expect
+        af = (FORWARD - 1.0) * (cy * ax + sy * ay)
         lever = DYNAMIC * self.zc / G
         px, py = c[0] - lever * ax, c[1] - lever * ay
         self.zmp = (px, py)
@@ -281,7 +290,8 @@ class ComplianceFeedForward:
                 point[0] = ank[0] + qx - float(ref[base])
                 point[1] = ank[1] + qy - float(ref[base + 1])
                 point[2] = ank[2] - self.ankle_height
-                force[0], force[1], force[2] = w * m * ax, w * m * ay, w * m * G
+                force[0], force[1], force[2] = w * m * (ax + cy * af), \
+                    w * m * (ay + sy * af), w * m * G
                 mujoco.mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
                 tau = force @ jacp[:, dofs]                         # (6,) N m
                 tau_c = [float(force @ jacp[:, dof]) for dof, _, _ in comp]

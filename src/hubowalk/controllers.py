@@ -52,7 +52,7 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: placement, beside the DCM feedback, changes no fall rate that 100 paired courses per plan
 #: can tell (79 falls in 500 at 10 mm without it, 83 with), costs a quarter of a control
 #: tick's Python and shortens the side step on a flat floor
-OPT_IN = ("compliance", "step_placement")
+OPT_IN = ("step_placement",)
 
 
 @dataclass(frozen=True)
