@@ -1,5 +1,5 @@
 # The load feed-forward (compliance) on rough ground, paired: every seeded course walked with
-# it and without it, the other controllers at their defaults.
+# it (a default controller) and without it (disabled), the other controllers at their defaults.
 # 5 plans x 1 level x 2 sets x 100 seeds = 1000 runs.
 #   hubowalk sweep sweeps/compliance_paired.yaml -o compliance_paired/
 name: load feed-forward on rough ground, paired
@@ -11,5 +11,5 @@ plans:
   - ../plans/fast_walk.yaml
 seeds: 100
 roughness: [0.01]
-enable: [[], [compliance]]
+disable: [[], [compliance]]
 log: none

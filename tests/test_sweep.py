@@ -396,8 +396,8 @@ def test_a_second_sweep_into_a_locked_directory_is_refused(course, tmp_path, her
     # the opt-in controllers' key
     ("plans: [walk.yaml]\nseeds: 3\nenable: [[damping]]\n",
      ":3: enable[0][0]: 'damping' is not an opt-in controller (opt-in: "),
-    ("plans: [walk.yaml]\nseeds: 3\nenable: [[complianc]]\n",
-     ":3: enable[0][0]: 'complianc': unknown controller (did you mean 'compliance'?)"),
+    ("plans: [walk.yaml]\nseeds: 3\nenable: [[step_placemen]]\n",
+     ":3: enable[0][0]: 'step_placemen': unknown controller (did you mean 'step_placement'?)"),
     ("plans: [walk.yaml]\nseeds: 3\nenable: [[], []]\n",
      ":3: enable[1]: this set of controllers is given twice"),
     ("plans: [walk.yaml]\nseeds: 3\nenable: []\n", ":3: enable: must not be an empty list"),

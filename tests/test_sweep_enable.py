@@ -46,7 +46,7 @@ def direct(plan_path: Path, **options) -> dict[str, float]:
 
 
 def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path, here):
-    name = "compliance"                 # the walk below is one it changes
+    name = "step_placement"             # the walk below is one it changes
     assert name in OPT_IN
     walk = write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml",

@@ -90,6 +90,11 @@ DYNAMIC = 0.5
 FORWARD = 0.7
 #: the time constant of the offsets' filter (s)
 FILTER = 0.01
+#: ... while a landing hold stops the schedule clock (s): the offsets move slowly to the load
+#: of the standing plan (measured, benchmarks/README.md walk_as_planned.py: held as they were,
+#: the README's 40 mm pit throws the robot 60 ms into the air after its 0.2 s hold; followed
+#: at FILTER, every flat landing's 30 ms hold makes the next lift-off 60 ms later)
+HOLD_FILTER = 0.4
 #: the part of the robot's weight a foot must measurably carry (F/T Fz, filtered) to get its
 #: whole planned share; below it the share is capped at ``Fz / (CARRIED m g)`` (measured on
 #: the seeded courses and the shipped plans: benchmarks/README.md, walk_as_planned.py)
@@ -215,12 +220,6 @@ class ComplianceFeedForward:
         ref, d, dt = tick.ref, tick.d, tick.dt
         q = tick.q
         assert q is not None    # the loop sets it before the ankle stage
-        if tick.schedule.holding:
-            # the schedule clock stands while a foot searches the ground: the planned motion
-            # (and its acceleration) stops, the body does not; keep the load as it was
-            for k, s in enumerate(SIDES):
-                q[6 * k:6 * k + 6] += self.off[s]
-            return
         yaw = float(ref[PELVIS + 3])
         cy, sy = math.cos(yaw), math.sin(yaw)
         fx, fy = self.com_offset
@@ -272,6 +271,7 @@ class ComplianceFeedForward:
             share[s] = min(share[s], fz[s] / full)
         m = self.mass
         loads = self.loads
+        lag = HOLD_FILTER if tick.schedule.holding else FILTER
         gravity = self.gravity
         jacp, point, force = self.jacp, self.point, self.force
         for k, s in enumerate(SIDES):
@@ -304,6 +304,6 @@ class ComplianceFeedForward:
                 off[j] += (float(bias[6 + k_c]) - tc) * inv_k
             np.clip(off, -LIMIT, LIMIT, out=off)
             a = self.off[s]
-            a += (off - a) * (dt / (FILTER + dt))
+            a += (off - a) * (dt / (lag + dt))
             q[6 * k:6 * k + 6] += a
         self.active = True

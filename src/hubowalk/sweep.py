@@ -8,7 +8,7 @@ A sweep file (YAML, validated as strictly as a plan: file, line, key, nearest ke
     seeds: 100                      # N (seeds 0..N-1) or a list
     roughness: [0.005, 0.01]        # metres, the random course's largest bump or pit
     disable: [[], [damping]]        # controller sets switched off, one run each
-    enable: [[], [compliance]]      # opt-in controller sets switched on, one run each
+    enable: [[], [step_placement]]  # opt-in controller sets switched on, one run each
     options:                        # SimOptions fields; a list value is a grid axis
       control_period: 0.01
       damping_gains.gain_roll: [0.5, 1.0]   # or nested: damping_gains: {gain_roll: [...]}
