@@ -36,7 +36,9 @@ def test_log_none_is_the_same_run_as_log_full(case):
     del a["realtime"], b["realtime"]                  # wall time
     assert a.keys() == b.keys()
     if case == "pit":
-        assert len(none.hold_times) == 1
+        # the pit's landing holds while the foot reaches 8 mm and more down (with the load
+        # feed-forward each flat landing is a short hold too, of 3-6 mm)
+        assert max(none.hold_times) >= 0.08
     for k in a:      # identical floats (NaN where both are NaN)
         assert a[k] == b[k] or (math.isnan(a[k]) and math.isnan(b[k])), (k, a[k], b[k])
     assert [(e.t, e.kind, e.step, e.detail) for e in none.events] == \

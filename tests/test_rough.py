@@ -124,13 +124,16 @@ def _run(name: str, seed: int, rough: float, disable: frozenset[str] = frozenset
                                                    enable=enable)).run(log="none")
 
 
-@pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 1)])
+@pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 23)])
 def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the body falls sideways without step placement (it stands
     with gains from 1.2 to 1.8: not a knife edge); with it the swing feet land outward of
     the plan's footholds and the walk ends on its feet. The DCM feedback is off in both runs
     (on these courses it saves the robot on its own: the effect measured is the step's).
-    Step placement is opt-in (``enable``): beside the DCM feedback it changes no fall rate."""
+    Step placement is opt-in (``enable``): beside the DCM feedback it changes no fall rate.
+    (The forward walk's course 1 no longer rolls over without it since the load
+    feed-forward became a default; of courses 0-27, 5 and 23 roll over without it and stand
+    with it, and only 23 stands at every gain from 1.2 to 1.8.)"""
     assert "step_placement" in CONTROLLERS and "step_placement" in OPT_IN
     plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
     assert off.fell
