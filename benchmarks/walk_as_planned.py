@@ -21,8 +21,9 @@ double support, side steps of 60 mm left at 0.9 s and 50 mm right at 1.0 s, 15 d
 0.7 s), written to a temporary directory.
 
 With ``--courses A-B [--roughness M]`` it counts instead the falls on the seeded courses A..B
-(default roughness 0.01 m) of each plan, with those controllers, side by side with and
-without the ``--enable``d ones: does the robot stay up as well as without them?
+(default roughness 0.01 m) of each plan, side by side: the default controllers with the
+``--enable``d ones against the default controllers without the ``--disable``d ones (``--disable
+compliance``: does the robot stay up as well with the load feed-forward as without it?).
 (default: every shipped plan; ``--lift`` sets every step's lift, m)
 """
 
@@ -154,23 +155,26 @@ def _job(args: tuple[str, frozenset[str], float | None, frozenset[str]]) -> dict
     return measure(*args)
 
 
-def _fell(args: tuple[str, int, float, frozenset[str]]) -> bool:
+def _fell(args: tuple[str, int, float, frozenset[str], frozenset[str]]) -> bool:
     from hubowalk.model import RobotModel
     from hubowalk.plan import load_plan
     from hubowalk.simulate import SimOptions, Simulator
 
-    path, seed, roughness, enable = args
-    opt = SimOptions(seed=seed, roughness=roughness, enable=enable)
+    path, seed, roughness, enable, disable = args
+    opt = SimOptions(seed=seed, roughness=roughness, enable=enable, disable=disable)
     return Simulator(load_plan(path), RobotModel.load(), opt).run(log="none").fell
 
 
-def courses(plans: list[str], seeds: range, roughness: float, enable: frozenset[str]) -> None:
+def courses(plans: list[str], seeds: range, roughness: float, enable: frozenset[str],
+            disable: frozenset[str]) -> None:
     print(f"falls on seeded courses {seeds.start}-{seeds.stop - 1} at {roughness * 1000:g} mm "
-          f"(with {', '.join(sorted(enable)) or 'nothing'} enabled, and without)\n")
+          f"(with: the defaults and {', '.join(sorted(enable)) or 'nothing'} enabled; without: "
+          f"the defaults less {', '.join(sorted(disable)) or 'nothing'})\n")
     print("| plan | with | without |\n|---|---|---|")
     with Pool(os.cpu_count() or 1) as pool:
         for p in plans:
-            jobs = [(p, s, roughness, e) for e in (enable, frozenset()) for s in seeds]
+            jobs = [(p, s, roughness, e, d) for e, d in ((enable, frozenset()),
+                                                          (frozenset(), disable)) for s in seeds]
             fell = pool.map(_fell, jobs)
             n = len(seeds)
             print(f"| {Path(p).stem} | {sum(fell[:n])} of {n} | {sum(fell[n:])} of {n} |",
@@ -200,7 +204,7 @@ def main() -> None:
     plans = argv or (unseen_plans() if unseen else
                      sorted(str(p) for p in (ROOT / "plans").glob("*.yaml")))
     if seeds is not None:
-        courses(plans, seeds, roughness, enable)
+        courses(plans, seeds, roughness, enable, disable)
         return
     if disable or enable or lift is not None:
         print(f"disabled: {', '.join(sorted(disable)) or 'none'}; enabled: "

@@ -47,18 +47,30 @@ wants it (ankle plus compliance, about the same axis), is::
 
     q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
 
-While a landing hold stops the schedule clock the offsets stay as they were (the planned
-motion stops there, its acceleration with it, the body does not). The offsets are filtered
-with the control period's time constant (the load model's acceleration jumps where the
-plan's does) and limited to :data:`LIMIT`. The robot is not changed: the servo gains and the
-springs are read from the model (:class:`LegLoads`).
+The ground force's part along the walking direction (the pelvis's heading) is expected at
+:data:`FORWARD` = 0.7 of the plan's ``m c''``, across it in full (all of it lifts the
+pelvis over the fast walk's first long stride and the next landing hits 2.7x the weight).
+While a landing hold stops the schedule clock the planned motion stands (its acceleration
+zero, the body still moves): the offsets move to that standing load through a slow filter,
+:data:`HOLD_FILTER` (kept as they were, the 40 mm pit of the README threw the robot 60 ms into
+the air after its 0.2 s hold; at the walking filter every flat landing's short hold makes the
+next lift-off late). Otherwise the offsets are filtered with the control period's time
+constant (the load model's acceleration jumps where the plan's does) and limited to
+:data:`LIMIT`. The robot is not changed: the servo gains and the springs are read from the
+model (:class:`LegLoads`).
 
-Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
-the lift-offs and touch-downs of the shipped plans from 40-220 ms to 0-70 ms off the plan,
-but it has not been shown to keep the robot up as well on the seeded rough courses, and the
-forward walk over a 40 mm pit falls with it (benchmarks/README.md). Its touch-downs are late
-because the body rolls ~0.5 deg toward the stance foot late in the swing, which keeps the
-swing foot ~2 mm high at its planned landing: every landing becomes a 30 ms landing hold.
+A default controller (``--disable compliance`` switches it off): on a flat floor it brings
+the lift-offs and touch-downs of the shipped plans from 40-180 ms to 0-80 ms off the plan
+(median), the side step to 319 of its 320 mm, every plan walks with a 60 mm lift; on the
+seeded rough courses it changes no fall rate that paired courses can tell
+(benchmarks/README.md, walk_as_planned.py). Its touch-downs are 30-50 ms late: every flat
+landing is a ~30 ms landing hold, because the body rolls ~0.5 deg toward the stance foot
+late in the swing (the feed-forward's ZMP, ``DYNAMIC`` = 0.5, lies 10-17 mm inside the
+measured one then, so the stance ankle and hip roll are commanded for a moment the foot
+does not carry), which keeps the swing foot ~2 mm high at its planned landing. A larger
+``DYNAMIC`` across the walk, or one growing over the swing, lands on time but lifts off
+60-70 ms late: the hold is what gives the load time to move before the next lift-off
+(the plans' double support is 0-40 ms).
 """
 
 from __future__ import annotations

@@ -46,12 +46,11 @@ from .sensing import CONTACT_FORCE
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
                "step_placement", "dcm", "compliance")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
-#: ``simulate --enable``): the load feed-forward makes the walk on a flat floor follow the
-#: plan and, capped by the measured load, falls less on seeded 10 mm courses, but the forward
-#: walk over a 40 mm pit falls with it (benchmarks/README.md, walk_as_planned.py); step
-#: placement, beside the DCM feedback, changes no fall rate that 100 paired courses per plan
-#: can tell (79 falls in 500 at 10 mm without it, 83 with), costs a quarter of a control
-#: tick's Python and shortens the side step on a flat floor
+#: ``simulate --enable``): step placement, beside the DCM feedback, changes no fall rate that
+#: 100 paired courses per plan can tell (79 falls in 500 at 10 mm without it, 83 with), costs
+#: a quarter of a control tick's Python and shortens the side step on a flat floor. (The load
+#: feed-forward, ``compliance``, is a default since it walks the 40 mm pit:
+#: benchmarks/README.md, walk_as_planned.py.)
 OPT_IN = ("step_placement",)
 
 
