@@ -14,8 +14,10 @@ import pytest
 
 from hubowalk.compliance import LegLoads
 from hubowalk.model import RobotModel
-from hubowalk.plan import Plan, Step
+from hubowalk.plan import Plan, Step, load_plan
 from hubowalk.simulate import SimOptions, Simulator
+
+from conftest import PLANS
 
 MODEL = RobotModel.load()
 WEIGHT = 9.81 * MODEL.mass
@@ -201,3 +203,28 @@ def test_a_foot_is_compensated_only_for_the_load_it_carries():
     np.testing.assert_allclose(load_light, load_full * (0.15 / CARRIED) / 0.5, atol=2e-5)
     # the right foot carries its half either way: its offsets do not depend on the left's
     np.testing.assert_allclose(light[6:], full[6:], atol=1e-9)
+
+
+def test_the_pit_of_the_readme_lands_softer_with_it_and_never_airborne():
+    """The README's 40 mm pit under a landing of the forward walk (the foot searches 0.2 s
+    for the ground): with the feed-forward, whose offsets follow the standing plan's load
+    through the hold (HOLD_FILTER; kept as they were, the robot left the ground for 60 ms
+    after the hold), never both feet under 20 N and the landing under 2.5x the weight;
+    without it the landing hits 3.1x."""
+    from hubowalk.terrain import parse_bump_spec
+
+    plan = load_plan(PLANS / "forward_walk.yaml")
+    pit = (parse_bump_spec("x=1.27,y=0.1,length=0.4,width=0.18,height=-0.04"),)
+
+    def walk(disable):
+        res = Simulator(plan, MODEL, SimOptions(bumps=pit, settle=0.5,
+                                                disable=frozenset(disable))).run()
+        assert not res.fell and res.steps_done == len(plan.steps)
+        fz_l, fz_r = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
+        return res, int(np.sum((fz_l < 20.0) & (fz_r < 20.0))), max(fz_l.max(), fz_r.max())
+
+    res, airborne, peak = walk(())
+    assert max(res.hold_times) >= 0.1                   # the pit's hold
+    assert airborne == 0 and peak < 2.5 * WEIGHT
+    _, _, peak_off = walk(("compliance",))
+    assert peak_off > 2.5 * WEIGHT

@@ -48,8 +48,9 @@ wants it (ankle plus compliance, about the same axis), is::
     q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
 
 The ground force's part along the walking direction (the pelvis's heading) is expected at
-:data:`FORWARD` = 0.7 of the plan's ``m c''``, across it in full (all of it lifts the
-pelvis over the fast walk's first long stride and the next landing hits 2.7x the weight).
+:data:`FORWARD` = 0.7 of the plan's ``m c''``, across it in full (all of it, with the
+offsets held through landing holds, lifted the pelvis over the fast walk's first long
+stride and the next landing hit 2.7x the weight).
 While a landing hold stops the schedule clock the planned motion stands (its acceleration
 zero, the body still moves): the offsets move to that standing load through a slow filter,
 :data:`HOLD_FILTER` (kept as they were, the 40 mm pit of the README threw the robot 60 ms into
@@ -95,10 +96,11 @@ LIMIT = 0.08
 DYNAMIC = 0.5
 #: the part of the planned acceleration's force along the walking direction (the pelvis's
 #: heading) the feed-forward expects; across it the whole (measured, benchmarks/README.md
-#: walk_as_planned.py: with 1 the fast walk's first 300 mm stride lifts the pelvis 8 mm
-#: over its reference and the next landing hits with 2.7x the weight; 0.5 leaves the
-#: fast walk 4 % long and 30 ms in the air; across the walk the lateral force is what moves
-#: the load off the foot about to lift: less of it makes every lift-off 50 ms later)
+#: walk_as_planned.py: with 1, and the offsets held through landing holds as they were then,
+#: the fast walk's first 300 mm stride lifted the pelvis 8 mm over its reference and the next
+#: landing hit 2.7x the weight; with HOLD_FILTER it is 2.2x with 1 and 2.1x with 0.7; 0.5
+#: leaves the fast walk 4 % long. Across the walk the lateral force is what moves the load
+#: off the foot about to lift: less of it makes every lift-off 50 ms later)
 FORWARD = 0.7
 #: the time constant of the offsets' filter (s)
 FILTER = 0.01
