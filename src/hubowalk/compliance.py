@@ -62,9 +62,10 @@ model (:class:`LegLoads`).
 
 A default controller (``--disable compliance`` switches it off): on a flat floor it brings
 the lift-offs and touch-downs of the shipped plans from 40-180 ms to 0-80 ms off the plan
-(median), the side step to 319 of its 320 mm, every plan walks with a 60 mm lift; on the
-seeded rough courses it changes no fall rate that paired courses can tell
-(benchmarks/README.md, walk_as_planned.py). Its touch-downs are 30-50 ms late: every flat
+(median), the side step to 319 of its 320 mm, every plan walks with a 60 mm lift; on 100
+paired seeded 10 mm courses per walking plan as many falls in all as without it (78 against
+79 in 500), but more on the forward walk (26 against 14: pit landings) and fewer marking
+time (11 against 23) (benchmarks/README.md, walk_as_planned.py). Its touch-downs are 30-50 ms late: every flat
 landing is a ~30 ms landing hold, because the body rolls ~0.5 deg toward the stance foot
 late in the swing (the feed-forward's ZMP, ``DYNAMIC`` = 0.5, lies 10-17 mm inside the
 measured one then, so the stance ankle and hip roll are commanded for a moment the foot
