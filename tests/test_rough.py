@@ -157,12 +157,15 @@ def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
     assert sup.size
 
 
-@pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 0)])
+@pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 3)])
 def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the robot falls without the DCM feedback (the default
     controllers otherwise); with it the walk ends on its feet. Not a coin-flip: on these two
     courses the outcome is the same with the course scaled to 9 and 11 mm (of the first 20
-    courses of each plan, the only others like it are marking time 8 and forward walk 16)."""
+    courses of each plan, the only others like it are marking time 8 and forward walk 16,
+    found before the load feed-forward became a default; since then the forward walk's
+    course 0 no longer falls without it, and of its courses 3, 4, 5, 7 and 16, which do, only
+    3 does so at 9 and 11 mm too)."""
     assert "dcm" in CONTROLLERS
     plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
     assert off.fell

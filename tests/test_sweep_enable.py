@@ -46,12 +46,14 @@ def direct(plan_path: Path, **options) -> dict[str, float]:
 
 
 def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path, here):
-    name = "step_placement"             # the walk below is one it changes
+    # the walk below on its 10 mm course 0 is one it changes (on a flat floor it moves the
+    # feet by less than 0.1 mm: the DCM error stays in its dead band)
+    name = "step_placement"
     assert name in OPT_IN
     walk = write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml",
-                  f"plans: [walk.yaml]\nseeds: 1\ndisable: [[], [{name}]]\n"
-                  f"enable: [[], [{name}]]\noptions: {{settle: 0.3}}\n")
+                  f"plans: [walk.yaml]\nseeds: 1\nroughness: [0.01]\n"
+                  f"disable: [[], [{name}]]\nenable: [[], [{name}]]\noptions: {{settle: 0.3}}\n")
     res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
     assert res.returncode == 0, res.stderr
     header, rows = rows_and_header(tmp_path / "out")
@@ -59,8 +61,8 @@ def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path
     by = {(r["disabled"], r["enabled"]): r for r in rows}
     assert set(by) == {(off, on) for off in ("none", name) for on in ("none", name)}
     assert all(r["error"] == "" for r in rows)
-    on = direct(walk, enable=frozenset({name}))
-    off = direct(walk)
+    on = direct(walk, enable=frozenset({name}), seed=0, roughness=0.01)
+    off = direct(walk, seed=0, roughness=0.01)
     # the two simulations differ where the pelvis goes: the controller does something here
     assert abs(on["distance"] - off["distance"]) > 1e-4
     for (dis, ena), r in by.items():
