@@ -47,18 +47,32 @@ wants it (ankle plus compliance, about the same axis), is::
 
     q_cmd,j = q_ref,j + (bias_j - tau_j) / kp_j  [+ (bias_c - tau_c) / K_c for the ankle]
 
-While a landing hold stops the schedule clock the offsets stay as they were (the planned
-motion stops there, its acceleration with it, the body does not). The offsets are filtered
-with the control period's time constant (the load model's acceleration jumps where the
-plan's does) and limited to :data:`LIMIT`. The robot is not changed: the servo gains and the
-springs are read from the model (:class:`LegLoads`).
+The ground force's part along the walking direction (the pelvis's heading) is expected at
+:data:`FORWARD` = 0.7 of the plan's ``m c''``, across it in full (all of it, with the
+offsets held through landing holds, lifted the pelvis over the fast walk's first long
+stride and the next landing hit 2.7x the weight).
+While a landing hold stops the schedule clock the planned motion stands (its acceleration
+zero, the body still moves): the offsets move to that standing load through a slow filter,
+:data:`HOLD_FILTER` (kept as they were, the 40 mm pit of the README threw the robot 60 ms into
+the air after its 0.2 s hold; at the walking filter every flat landing's short hold makes the
+next lift-off late). Otherwise the offsets are filtered with the control period's time
+constant (the load model's acceleration jumps where the plan's does) and limited to
+:data:`LIMIT`. The robot is not changed: the servo gains and the springs are read from the
+model (:class:`LegLoads`).
 
-Opt-in (``SimOptions.enable``, ``simulate --enable compliance``): on a flat floor it brings
-the lift-offs and touch-downs of the shipped plans from 40-220 ms to 0-70 ms off the plan,
-but it has not been shown to keep the robot up as well on the seeded rough courses, and the
-forward walk over a 40 mm pit falls with it (benchmarks/README.md). Its touch-downs are late
-because the body rolls ~0.5 deg toward the stance foot late in the swing, which keeps the
-swing foot ~2 mm high at its planned landing: every landing becomes a 30 ms landing hold.
+A default controller (``--disable compliance`` switches it off): on a flat floor it brings
+the lift-offs and touch-downs of the shipped plans from 40-180 ms to 0-80 ms off the plan
+(median), the side step to 319 of its 320 mm, every plan walks with a 60 mm lift; on 100
+paired seeded 10 mm courses per walking plan as many falls in all as without it (78 against
+79 in 500), but more on the forward walk (26 against 14: pit landings) and fewer marking
+time (11 against 23) (benchmarks/README.md, walk_as_planned.py). Its touch-downs are 30-50
+ms late: every flat landing is a ~30 ms landing hold, because the body rolls ~0.5 deg toward
+the stance foot late in the swing (the feed-forward's ZMP, ``DYNAMIC`` = 0.5, lies 10-17 mm
+inside the measured one then, so the stance ankle and hip roll are commanded for a moment
+the foot does not carry), which keeps the swing foot ~2 mm high at its planned landing. A
+larger ``DYNAMIC`` across the walk, or one growing over the swing, lands on time but lifts off
+60-70 ms late: the hold is what gives the load time to move before the next lift-off
+(the plans' double support is 0-40 ms).
 """
 
 from __future__ import annotations
@@ -81,8 +95,21 @@ LIMIT = 0.08
 #: the part of the planned acceleration's moment the feed-forward expects (see the module
 #: doc: measured, benchmarks/walk_as_planned.py)
 DYNAMIC = 0.5
+#: the part of the planned acceleration's force along the walking direction (the pelvis's
+#: heading) the feed-forward expects; across it the whole (measured, benchmarks/README.md
+#: walk_as_planned.py: with 1, and the offsets held through landing holds as they were then,
+#: the fast walk's first 300 mm stride lifted the pelvis 8 mm over its reference and the next
+#: landing hit 2.7x the weight; with HOLD_FILTER it is 2.2x with 1 and 2.1x with 0.7; 0.5
+#: leaves the fast walk 4 % long. Across the walk the lateral force is what moves the load
+#: off the foot about to lift: less of it makes every lift-off 50 ms later)
+FORWARD = 0.7
 #: the time constant of the offsets' filter (s)
 FILTER = 0.01
+#: ... while a landing hold stops the schedule clock (s): the offsets move slowly to the load
+#: of the standing plan (measured, benchmarks/README.md walk_as_planned.py: held as they were,
+#: the README's 40 mm pit throws the robot 60 ms into the air after its 0.2 s hold; followed
+#: at FILTER, every flat landing's 30 ms hold makes the next lift-off 60 ms later)
+HOLD_FILTER = 0.4
 #: the part of the robot's weight a foot must measurably carry (F/T Fz, filtered) to get its
 #: whole planned share; below it the share is capped at ``Fz / (CARRIED m g)`` (measured on
 #: the seeded courses and the shipped plans: benchmarks/README.md, walk_as_planned.py)
@@ -208,12 +235,6 @@ class ComplianceFeedForward:
         ref, d, dt = tick.ref, tick.d, tick.dt
         q = tick.q
         assert q is not None    # the loop sets it before the ankle stage
-        if tick.schedule.holding:
-            # the schedule clock stands while a foot searches the ground: the planned motion
-            # (and its acceleration) stops, the body does not; keep the load as it was
-            for k, s in enumerate(SIDES):
-                q[6 * k:6 * k + 6] += self.off[s]
-            return
         yaw = float(ref[PELVIS + 3])
         cy, sy = math.cos(yaw), math.sin(yaw)
         fx, fy = self.com_offset
@@ -227,6 +248,8 @@ class ComplianceFeedForward:
             ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
         else:
             ax = ay = 0.0
+        # the forward part of the acceleration the feed-forward does not expect
+        af = (FORWARD - 1.0) * (cy * ax + sy * ay)
         lever = DYNAMIC * self.zc / G
         px, py = c[0] - lever * ax, c[1] - lever * ay
         self.zmp = (px, py)
@@ -263,6 +286,7 @@ class ComplianceFeedForward:
             share[s] = min(share[s], fz[s] / full)
         m = self.mass
         loads = self.loads
+        lag = HOLD_FILTER if tick.schedule.holding else FILTER
         gravity = self.gravity
         jacp, point, force = self.jacp, self.point, self.force
         for k, s in enumerate(SIDES):
@@ -281,7 +305,8 @@ class ComplianceFeedForward:
                 point[0] = ank[0] + qx - float(ref[base])
                 point[1] = ank[1] + qy - float(ref[base + 1])
                 point[2] = ank[2] - self.ankle_height
-                force[0], force[1], force[2] = w * m * ax, w * m * ay, w * m * G
+                force[0], force[1], force[2] = w * m * (ax + cy * af), \
+                    w * m * (ay + sy * af), w * m * G
                 mujoco.mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
                 tau = force @ jacp[:, dofs]                         # (6,) N m
                 tau_c = [float(force @ jacp[:, dof]) for dof, _, _ in comp]
@@ -294,6 +319,6 @@ class ComplianceFeedForward:
                 off[j] += (float(bias[6 + k_c]) - tc) * inv_k
             np.clip(off, -LIMIT, LIMIT, out=off)
             a = self.off[s]
-            a += (off - a) * (dt / (FILTER + dt))
+            a += (off - a) * (dt / (lag + dt))
             q[6 * k:6 * k + 6] += a
         self.active = True

@@ -60,7 +60,7 @@ from .placement import PlacementGains
 from .plan import Plan
 from .recording import LogLevel, MarginMeter, Recorder, SimLog
 from .sensing import Reading, SensorError, Sensors
-from .sides import SIDES
+from .sides import SIDES, Side
 from .simscene import build_scene, footholds, ground_under, random_course
 from .support import SupportControl, SupportGains
 from .terrain import Bump
@@ -266,9 +266,9 @@ class Simulator:
         R = d.xmat[1]
         return (float(R[0] * dx + R[3] * dy), float(R[1] * dx + R[4] * dy))
 
-    def _soles(self) -> dict[str, tuple[float, float, float, float]]:
+    def _soles(self) -> dict[Side, tuple[float, float, float, float]]:
         """Each sole's (back, front, right, left) extent about its ankle point (m)."""
-        out = {}
+        out: dict[Side, tuple[float, float, float, float]] = {}
         for s in SIDES:
             p = self.model.sole_polygon(s)             # (M, 2)
             out[s] = (float(p[:, 0].min()), float(p[:, 0].max()), float(p[:, 1].min()),

@@ -41,9 +41,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
-from .control import _measure_dcm
+from .control import Stage, Tick, _measure_dcm
 from .dcm import DcmError
+from .sides import Side
 
 
 @dataclass(frozen=True)
@@ -176,11 +178,11 @@ class SupportControl:
     the ankle point (m); ``mass`` the robot's (kg); ``height`` the pelvis's (the pendulum's,
     m); ``pelvis`` its first channel in the references."""
 
-    name = "support"
-    stage = "pelvis"
+    name: ClassVar[str] = "support"
+    stage: ClassVar[Stage] = "pelvis"
 
-    def __init__(self, gains: SupportGains, sites: dict[str, int], depth: dict[str, float],
-                 soles: dict[str, tuple[float, float, float, float]], mass: float,
+    def __init__(self, gains: SupportGains, sites: dict[Side, int], depth: dict[Side, float],
+                 soles: dict[Side, tuple[float, float, float, float]], mass: float,
                  height: float, pelvis: int) -> None:
         self.g = gains
         self.feet = {s: FootSupport(gains, soles[s]) for s in soles}
@@ -199,7 +201,7 @@ class SupportControl:
         self.shift.reset()
         self.error.reset()
 
-    def update(self, tick) -> None:
+    def update(self, tick: Tick) -> None:
         d, r, dt, g = tick.d, tick.reading, tick.dt, self.g
         if d is not self._d:                  # views of the sites' rotations (9,)
             self._d = d
