@@ -330,7 +330,8 @@ def test_a_landing_stopped_by_its_load_becomes_the_feet_ground_until_the_next_sw
     assert abs(zs[-1]) < 1e-6                                     # back on the plan
 
 
-def _pit_run(depth: float, enable: frozenset[str]) -> tuple[float, int]:
+def _pit_run(depth: float, enable: frozenset[str],
+             disable: frozenset[str] = frozenset()) -> tuple[float, int]:
     from pathlib import Path
 
     from hubowalk.model import RobotModel
@@ -341,7 +342,8 @@ def _pit_run(depth: float, enable: frozenset[str]) -> tuple[float, int]:
     plan = load_plan(Path(__file__).resolve().parent.parent / "plans" / "forward_walk.yaml")
     model = RobotModel.load()
     pit = Bump(x=1.27, y=0.1, length=0.4, width=0.18, height=-depth)
-    res = Simulator(plan, model, SimOptions(bumps=(pit,), enable=enable)).run(log="none")
+    res = Simulator(plan, model, SimOptions(bumps=(pit,), enable=enable, disable=disable)
+                    ).run(log="none")
     fl, fr = res.log["ft_left"][:, 2], res.log["ft_right"][:, 2]
     assert not res.fell
     return float(max(fl.max(), fr.max()) / (9.81 * model.mass)), int(((fl < 20) & (fr < 20)).sum())
@@ -351,8 +353,12 @@ def test_load_transfer_lands_in_the_readmes_40mm_pit_under_2_5_weights():
     """Item 3 of the walking issue on the README's 40 mm pit: the foot that finds the pit's
     floor on its toe no longer has its leg extended under the whole weight (the pelvis rose
     23 mm and came down at 3.1x): with the load transfer the largest normal force is under
-    2.5x the weight and both feet are never off the ground; without it, over."""
-    on = _pit_run(0.04, frozenset({"load_transfer"}))
-    off = _pit_run(0.04, frozenset())
+    2.5x the weight and both feet are never off the ground; without it, over. Both with the
+    load feed-forward off: its offsets move the searching foot too (the default walks this pit
+    at 2.3x, tests/test_as_planned.py), and this is the paper's soft landing against the load
+    transfer, the rest alike."""
+    no_ff = frozenset({"compliance"})
+    on = _pit_run(0.04, frozenset({"load_transfer"}), no_ff)
+    off = _pit_run(0.04, frozenset(), no_ff)
     assert on[0] < 2.5 and on[1] == 0
     assert off[0] > 2.5
