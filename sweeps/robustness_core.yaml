@@ -1,7 +1,7 @@
 # The part of the robustness table that 100 seeds per cell were run for: all controllers,
-# and without each default controller beyond the paper's four (torso attitude, DCM; the
-# opt-in step placement: step_placement_paired.yaml).
-# 5 plans x 3 levels x 3 controller sets x 100 seeds = 4500 runs (about 45 CPU-minutes).
+# and without each default controller beyond the paper's four (torso attitude, support, DCM,
+# the load feed-forward; the opt-in step placement: step_placement_paired.yaml).
+# 5 plans x 3 levels x 5 controller sets x 100 seeds = 7500 runs (about 90 CPU-minutes).
 #   hubowalk sweep sweeps/robustness_core.yaml -o robustness_core/
 name: robustness on rough ground (all controllers, and without each one beyond the paper)
 plans:
@@ -12,5 +12,5 @@ plans:
   - ../plans/fast_walk.yaml
 seeds: 100
 roughness: [0.005, 0.01, 0.015]
-disable: [[], [torso_attitude], [dcm]]
+disable: [[], [torso_attitude], [support], [dcm], [compliance]]
 log: none

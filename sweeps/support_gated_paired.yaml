@@ -1,6 +1,7 @@
-# The support controller with the gates that keep it from acting on a flat floor (a pivot
-# only 10 mm inside the sole's edge, from 40 % of the weight and 3 deg of tilt), on the
-# README table's courses at 10 mm; paired with sweeps/robustness_all_on.yaml's runs:
+# The support controller with the stricter gates tried first against flat-floor landings (a
+# pivot only 10 mm inside the sole's edge, from 40 % of the weight; the 3 deg of tilt is now
+# the default), on the README table's courses at 10 mm; paired with
+# sweeps/robustness_all_on.yaml's runs:
 #   hubowalk sweep sweeps/support_gated_paired.yaml -o support_gated_paired/
 #   python benchmarks/paired.py robustness_all_on/results.csv support_gated_paired/results.csv --roughness 0.01
 # 5 plans x 100 seeds = 500 runs.
@@ -13,7 +14,6 @@ plans:
   - ../plans/fast_walk.yaml
 seeds: 100
 roughness: [0.01]
-enable: [[support]]
 options:
   support_gains.inside: 0.01
   support_gains.load: 0.4

@@ -200,17 +200,17 @@ def test_a_loaded_sole_that_tilts_is_supported_only_on_the_high_side_of_its_cop(
 def test_the_support_controller_keeps_the_robot_up_where_a_sole_pivots_on_an_edge(rough):
     """Marking time, seed 68: the right foot's box (9 mm at 10 mm roughness) reaches 16 mm
     under the inner edge of the left sole, whose outer 43 mm hang over a pit, so the left sole
-    pivots about the box's edge, inside its ankle, as it is loaded; with the default
-    controllers the body rolls out over it and falls at step 0. With ``support`` (measuring
+    pivots about the box's edge, inside its ankle, as it is loaded; with the other default
+    controllers alone the body rolls out over it and falls at step 0. With ``support`` (measuring
     that pivot from the F/T CoP and the sole's tilt, and taking the DCM error toward the
     hanging side back at the pelvis) the walk ends on its feet; the same with the course scaled
     to 9.5, 10, 10.5, 11 and 11.5 mm (not a coin flip; measured when the load feed-forward
     became a default: seed 16, this test's course before, stands at 9 mm without ``support``
     since)."""
-    assert "support" in CONTROLLERS and "support" in OPT_IN
-    plan, off = _run("marking_time", 68, rough)
+    assert "support" in CONTROLLERS and "support" not in OPT_IN     # on by default
+    plan, off = _run("marking_time", 68, rough, disable=frozenset({"support"}))
     assert off.fell
-    _, on = _run("marking_time", 68, rough, enable=frozenset({"support"}))
+    _, on = _run("marking_time", 68, rough)
     assert not on.fell and on.steps_done == len(plan.steps)
 
 

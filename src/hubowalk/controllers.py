@@ -48,13 +48,13 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: ``simulate --enable``): step placement, beside the DCM feedback, changes no fall rate that
 #: 100 paired courses per plan can tell (79 falls in 500 at 10 mm without it, 83 with), costs
 #: a quarter of a control tick's Python and shortens the side step on a flat floor; the load
-#: transfer (the landing scheduler's, :mod:`landing`) lands the README's 40 mm pit at 1.7x the
-#: weight instead of 3.1x but changes no fall rate on seeded courses (84 against 79 falls in
-#: 500 at 10 mm, p = 0.52); the partial-support shift (:mod:`support`) cuts the falls on
-#: seeded courses (52 against 79 in 500 at 10 mm) but makes flat-floor landings harder (up to
-#: 3.6x the weight). (The load feed-forward, ``compliance``, is a default since it walks the
-#: 40 mm pit: benchmarks/README.md, walk_as_planned.py.)
-OPT_IN = ("step_placement", "load_transfer", "support")
+#: transfer (the landing scheduler's, :mod:`landing`) lands the 40 mm pit at 1.7x the weight
+#: instead of 3.1x with the load feed-forward off, changes no fall rate on seeded courses (84
+#: against 79 falls in 500 at 10 mm, p = 0.52), and with the feed-forward on (a default since
+#: it walks that pit at 2.3x) the forward walk over a 50 mm pit falls with it. (The load
+#: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
+#: benchmarks/README.md, walk_as_planned.py and robustness.py.)
+OPT_IN = ("step_placement", "load_transfer")
 
 
 @dataclass(frozen=True)

@@ -52,22 +52,25 @@ from .sides import Side
 class SupportGains:
     """``load``: the fraction of the robot's weight from which a foot's tilt is read as
     pivoting (a lightly touching foot tilts freely); ``tilt``: the sine of the sole's
-    inclination beyond which a loaded sole stands on an edge (2 deg: a loaded sole on a
-    level floor stays within a degree); ``gain`` (m/m) on the DCM error toward the side
-    that hangs; ``limit`` (m, each axis) and ``rate`` (m/s) of the pelvis shift;
-    ``filter`` (s) on the CoP, the DCM error and the shift; ``forward``: the share of it
-    all that acts along the foot's x (toe and heel edges; 0, sideways only: along x it made
-    the fast walk fall more, 15 against 11 of 40 tuning courses at 10 mm, as the DCM
-    feedback's own forward gain did); ``inside`` (m): when positive, a tilted sole counts
-    as pivoting on an edge of the course only while its CoP is at least this far inside
-    the sole's own edge on the side that hangs (a sole rolling on its own edge is the whole
-    robot leaning); ``hold`` (s): how long an edge is remembered once the sole is level
-    again (it settled onto the lower ground: the edge still bounds the support);
+    inclination beyond which a loaded sole stands on an edge (3 deg: on a flat floor the
+    loaded soles of every shipped plan stay under it, so that there it never acts; at 2 deg
+    the side step's soles, rolling on their own edges, crossed it and the pelvis shift made
+    a landing 2.3x the weight and 20 ms airborne; on the 500 seeded 10 mm courses 3 deg
+    falls 41 times, 2 deg 34, neither 78: benchmarks/README.md); ``gain`` (m/m) on the DCM
+    error toward the side that hangs; ``limit`` (m, each axis) and ``rate`` (m/s) of the
+    pelvis shift; ``filter`` (s) on the CoP, the DCM error and the shift; ``forward``: the
+    share of it all that acts along the foot's x (toe and heel edges; 0, sideways only:
+    along x it made the fast walk fall more, 15 against 11 of 40 tuning courses at 10 mm, as
+    the DCM feedback's own forward gain did); ``inside`` (m): when positive, a tilted sole
+    counts as pivoting on an edge of the course only while its CoP is at least this far
+    inside the sole's own edge on the side that hangs (a sole rolling on its own edge is the
+    whole robot leaning); ``hold`` (s): how long an edge is remembered once the sole is
+    level again (it settled onto the lower ground: the edge still bounds the support);
     ``shift`` (m/m, 0: off) the gain of the static shift of the ankle point into the
     supported part, less ``margin`` (m)."""
 
     load: float = 0.2
-    tilt: float = 0.035
+    tilt: float = 0.052
     margin: float = 0.015
     gain: float = 1.0
     limit: float = 0.03
