@@ -354,10 +354,10 @@ def test_load_transfer_lands_in_the_readmes_40mm_pit_under_2_5_weights():
     floor on its toe no longer has its leg extended under the whole weight (the pelvis rose
     23 mm and came down at 3.1x): with the load transfer the largest normal force is under
     2.5x the weight and both feet are never off the ground; without it, over. Both with the
-    load feed-forward off: its offsets move the searching foot too (the default walks this pit
-    at 2.3x, tests/test_as_planned.py), and this is the paper's soft landing against the load
-    transfer, the rest alike."""
-    no_ff = frozenset({"compliance"})
+    load feed-forward and the support controller off: the feed-forward's offsets move the
+    searching foot too (the default walks this pit at 1.9x, tests/test_as_planned.py), and
+    this is the paper's soft landing against the load transfer, the rest alike."""
+    no_ff = frozenset({"compliance", "support"})
     on = _pit_run(0.04, frozenset({"load_transfer"}), no_ff)
     off = _pit_run(0.04, frozenset(), no_ff)
     assert on[0] < 2.5 and on[1] == 0

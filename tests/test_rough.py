@@ -129,18 +129,19 @@ def _run(name: str, seed: int, rough: float, disable: frozenset[str] = frozenset
 def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the body falls sideways without step placement (it stands
     with gains from 1.2 to 1.8: not a knife edge); with it the swing feet land outward of
-    the plan's footholds and the walk ends on its feet. The DCM feedback is off in both runs
-    (on these courses it saves the robot on its own: the effect measured is the step's).
+    the plan's footholds and the walk ends on its feet. The DCM feedback and the support
+    controller (which takes the same DCM error back while a sole pivots) are off in both runs
+    (on these courses each saves the robot on its own: the effect measured is the step's).
     Step placement is opt-in (``enable``): beside the DCM feedback it changes no fall rate.
     (The forward walk's course 1 no longer rolls over without it since the load
     feed-forward became a default; of courses 0-27, 5 and 23 roll over without it and stand
     with it, and only 23 stands at every gain from 1.2 to 1.8.)"""
     assert "step_placement" in CONTROLLERS and "step_placement" in OPT_IN
-    plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
+    plan, off = _run(name, seed, 0.01, frozenset({"dcm", "support"}))
     assert off.fell
     fall = [e for e in off.events if e.kind == "fall"][-1]
     assert "rolled" in fall.detail
-    _, on = _run(name, seed, 0.01, frozenset({"dcm"}), frozenset({"step_placement"}))
+    _, on = _run(name, seed, 0.01, frozenset({"dcm", "support"}), frozenset({"step_placement"}))
     assert not on.fell and on.steps_done == len(plan.steps)
     # the executed references: the feet went sideways off the plan's footholds, by at most
     # the outward limit, and never inward
@@ -161,16 +162,18 @@ def test_step_placement_keeps_the_robot_up_where_it_falls_without(name, seed):
 @pytest.mark.parametrize("name,seed", [("marking_time", 3), ("forward_walk", 3)])
 def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the robot falls without the DCM feedback (the default
-    controllers otherwise); with it the walk ends on its feet. Not a coin-flip: on these two
+    controllers otherwise, but for ``support``, which takes the same DCM error back while a
+    sole pivots on an edge and on these courses saves the robot too: it is off in both runs,
+    the effect measured is the DCM feedback's); with it the walk ends on its feet. Not a coin-flip: on these two
     courses the outcome is the same with the course scaled to 9 and 11 mm (of the first 20
     courses of each plan, the only others like it are marking time 8 and forward walk 16,
     found before the load feed-forward became a default; since then the forward walk's
     course 0 no longer falls without it, and of its courses 3, 4, 5, 7 and 16, which do, only
     3 does so at 9 and 11 mm too)."""
     assert "dcm" in CONTROLLERS
-    plan, off = _run(name, seed, 0.01, frozenset({"dcm"}))
+    plan, off = _run(name, seed, 0.01, frozenset({"dcm", "support"}))
     assert off.fell
-    _, on = _run(name, seed, 0.01)
+    _, on = _run(name, seed, 0.01, frozenset({"support"}))
     assert not on.fell and on.steps_done == len(plan.steps)
 
 
