@@ -529,6 +529,20 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     return x[:n + 1], x[n + 1:N], excess
 
 
+def _backtrack(cost: Callable[[np.ndarray], tuple[float, np.ndarray]], x: np.ndarray,
+               step: np.ndarray, f: float) -> tuple[float, float, np.ndarray] | None:
+    """The Newton pass cut back: the first ``t`` of 1, 1/2, 1/4, ... (above 1e-3) at which
+    ``cost(x + t step)`` is no larger than ``f``, with that cost and its residuals; ``None``
+    when none is (the set of held bounds would cycle: the pass stops where it is)."""
+    t = 1.0
+    while t > 1e-3:
+        f_new, r_new = cost(x + t * step)
+        if f_new <= f:
+            return t, f_new, r_new
+        t *= 0.5
+    return None
+
+
 def _cut_back(x: np.ndarray, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
               hi: np.ndarray, weight: np.ndarray,
               solve: "Callable[[np.ndarray, np.ndarray], np.ndarray]") -> np.ndarray:
@@ -551,15 +565,11 @@ def _cut_back(x: np.ndarray, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np
         Rh, wh = R[on], weight[on]
         aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
         step = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim) - x
-        t = 1.0
-        while t > 1e-3:
-            f_new, r_new = cost(x + t * step)
-            if f_new <= f:
-                break
-            t *= 0.5
-        else:
+        found = _backtrack(cost, x, step, f)
+        if found is None:
             break
-        x, f, r = x + t * step, f_new, r_new
+        t, f, r = found
+        x = x + t * step
     return x
 
 
@@ -784,15 +794,11 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
         aim = np.where(held_hi, hi_z - BOUND_SLACK, lo_z + BOUND_SLACK)[on]
         RhW = Rh.T * wh
         step = np.linalg.solve(Hz + 2.0 * RhW @ Rh, gz + 2.0 * RhW @ aim) - z
-        t = 1.0
-        while t > 1e-3:
-            f_new, r_new = cost(z + t * step)
-            if f_new <= f:
-                break
-            t *= 0.5
-        else:
+        found = _backtrack(cost, z, step, f)
+        if found is None:
             break
-        z, f, r = z + t * step, f_new, r_new
+        t, f, r = found
+        z = z + t * step
     x = x_p + Z @ z
     r = R @ x
     over = np.maximum(r - hi, lo - r)
