@@ -4,6 +4,9 @@
 # `enable: [[step_placement]]` keeps it on in every set, as then (its "no step_placement" set
 # is today's default).
 #   hubowalk sweep sweeps/robustness_ablation_10mm.yaml -o robustness_ablation_10mm/
+# The table it made in the README is of the defaults of commit 5021697 (before the load
+# feed-forward and the support controller became defaults): run it there
+# (`git checkout 5021697`) to get those rows again; today it ablates today's defaults.
 name: robustness at 10 mm, each controller off in turn
 plans:
   - ../plans/forward_walk.yaml
