@@ -15,7 +15,7 @@ swings) and of the landing foot on a 21 x 21 grid. Each sole is classed as
 
 Usage::
 
-    python benchmarks/support_classes.py /work/allon2/results.csv [--roughness 0.01]
+    python benchmarks/support_classes.py robustness_all_on/results.csv [--roughness 0.01]
 """
 
 from __future__ import annotations
