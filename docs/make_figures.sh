@@ -7,4 +7,4 @@ cd "$(dirname "$0")/.."
 trap 'rm -f pit.mcap' EXIT
 hubowalk simulate plans/forward_walk.yaml -o pit.mcap --bump x=1.27,y=0.1,length=0.4,width=0.18,height=-0.04
 hubowalk plot pit.mcap -o docs/forward_walk.png --kind forward --size 10 5.5 --dpi 80
-hubowalk render pit.mcap -o docs/forward_walk_frame.png --at 17.6
+hubowalk render pit.mcap -o docs/forward_walk_frame.png --at 18.25
