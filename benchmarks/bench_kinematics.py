@@ -12,8 +12,8 @@ import numpy as np
 import pinocchio as pin
 
 from hubowalk.kinematics import leg_fk, leg_ik, leg_ik_tick
-from hubowalk.rotations import rot_z
 from hubowalk.model import RobotModel
+from hubowalk.rotations import rot_z
 
 
 def per_call(fn, n):

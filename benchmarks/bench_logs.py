@@ -157,7 +157,8 @@ def main() -> None:
         hw, bare, startup = min(runs["plan"]), min(runs["bare"]), min(runs["startup"])
         size = os.path.getsize(out)
         print(f"walk: {duration:.1f} s, {int(duration * 1000) + 1} samples at 1 kHz")
-        print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU (file {size / 1e6:.1f} MB)")
+        print(f"hubowalk plan --rate 1000, whole process: {hw:6.2f} s CPU "
+              f"(file {size / 1e6:.1f} MB)")
         print(f"bare mj_step, whole process:              {bare:6.2f} s CPU")
         print(f"ratio: {hw / bare:.2f}x (aim <= 0.5x)")
         print(f"  of which start-up (interpreter, the modules plan imports, the model): "

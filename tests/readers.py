@@ -14,7 +14,6 @@ import json
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-
 #: descriptor -> its fields as (name, repeated, a message, has presence), read once per type
 _FIELDS: dict = {}
 _TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")

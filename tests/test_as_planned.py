@@ -11,13 +11,12 @@ import math
 
 import numpy as np
 import pytest
+from conftest import PLANS
 
 from hubowalk.compliance import LegLoads
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan
 from hubowalk.simulate import SimOptions, Simulator
-
-from conftest import PLANS
 
 MODEL = RobotModel.load()
 WEIGHT = 9.81 * MODEL.mass

@@ -6,13 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from conftest import PLANS, SHIPPED_PLANS
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from hubowalk.gait import generate
 from hubowalk.plan import load_plan
-
-from conftest import PLANS, SHIPPED_PLANS
 
 POSE_TOPICS = ("/plan/pelvis", "/plan/ankle/left", "/plan/ankle/right")
 

@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import PLANS
 
 from hubowalk.gait import generate
 from hubowalk.plan import Plan, Step, load_plan
 from hubowalk.simscene import SOLE_BACK, SOLE_FRONT, SOLE_WIDTH, footholds, random_course
-
-from conftest import PLANS
 
 SEEDS = range(10)
 PLAN_NAMES = ("forward_walk", "marking_time", "side_step", "turning", "backward_walk",

@@ -3,7 +3,8 @@
 import math
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from hubowalk.crossing import crossing_exists, crossing_phase, crossing_phase_eq3
 

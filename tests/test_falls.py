@@ -41,5 +41,6 @@ def test_a_timeout_outranks_the_hold_it_ends_and_old_events_do_not_count():
 def test_a_trip_reads_as_one_and_no_event_leaves_the_direction():
     c = fall_cause([E(3.0, "swing_contact", 7)], 3.4, 0.0, 0.7)
     assert c.key == "trip"
-    assert c.text == "tripped: the swing foot hit the ground or a bump at step 7, then pitched forward"
+    assert c.text == ("tripped: the swing foot hit the ground or a bump at step 7, then "
+                      "pitched forward")
     assert fall_cause([E(1.0, "start", -1)], 9.0, -0.7, 0.0).key == "rolled left"

@@ -4,9 +4,8 @@ import json
 
 import numpy as np
 import pytest
-from PIL import Image
-
 from conftest import PLANS, ROOT
+from PIL import Image
 
 RUN_PLAN = "steps:\n  - {stride: 0.0}\n  - {stride: 0.08, repeat: 3}\n  - {stride: 0.0}\n"
 
@@ -139,7 +138,7 @@ def test_the_foxglove_layout_shows_fields_the_files_have(run, tmp_path, run_file
     raw = read_raw(plan_file, plotted_topics) | read_raw(run_file, plotted_topics)
     three_d = [c for k, c in cfgs.items() if k.startswith("3D!")]
     assert three_d and all(three_d[0]["topics"][t]["visible"] for t in ("/scene", "/tf"))
-    for key, cfg in cfgs.items():
+    for cfg in cfgs.values():
         for p in cfg.get("paths", []):
             topic = topic_of(p["value"])
             field = p["value"][len(topic) + 1:]

@@ -9,12 +9,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import PLANS
 
 from hubowalk.crossing import crossing_phase
 from hubowalk.gait import LEFT, PELVIS, RIGHT, generate
 from hubowalk.plan import Plan, Step, load_plan
-
-from conftest import PLANS
 
 RATE = 2000.0
 

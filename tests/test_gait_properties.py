@@ -10,11 +10,21 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from hubowalk.errors import LateStepError
-from hubowalk.gait import (CHANNELS, LEFT, PELVIS, RIGHT, GaitConfig, InfeasibleStepError,
-                           WalkGenerator, build, generate, time_grid)
+from hubowalk.gait import (
+    LEFT,
+    PELVIS,
+    RIGHT,
+    GaitConfig,
+    InfeasibleStepError,
+    WalkGenerator,
+    build,
+    generate,
+    time_grid,
+)
 from hubowalk.plan import Plan, Step
 
 SETTINGS = settings(max_examples=int(os.environ.get("HUBOWALK_EXAMPLES", "60")), deadline=None,

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings, strategies as st
+from conftest import PLANS, ROOT, SHIPPED_PLANS
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 
 from hubowalk.cli import main
-
-from conftest import PLANS, ROOT, SHIPPED_PLANS
 
 EXAMPLES = int(os.environ.get("HUBOWALK_HOSTILE", "0")) or None
 MODEL = ROOT / "models" / "khr3.xml"
@@ -122,7 +122,8 @@ def mutated_plan(draw) -> bytes:
         key = draw(st.sampled_from(["rate", "start_duration", "stop_duration", "height",
                                     "foot_spacing", "terrain", "crossing", "model", "defaults",
                                     "first_swing", "name", "steps", "periods", "pelvis"]))
-        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["balanced", "paper", "[{x: 0, height: 0.1}]",
+        value = draw(st.sampled_from(HOSTILE_NUMBERS + ["balanced", "paper",
+                                                        "[{x: 0, height: 0.1}]",
                                                         "[{x: 0.84, height: 5e-324}]",
                                                         "/no/such.xml", "[[[]]]"]))
         text = f"{key}: {value}\n" + text
@@ -489,7 +490,7 @@ def _rewrite(src: Path, dst: Path, change=None, compressed: bool = True,
                 data = message.data
             elif schema.encoding == "protobuf":
                 data = _through_protobuf(schema, message.data,
-                                         lambda m: change(channel.topic, i, m))
+                                         lambda m, topic=channel.topic, i=i: change(topic, i, m))
             else:
                 data = json.dumps(change(channel.topic, i, json.loads(message.data))).encode()
             w.add_message(channels[channel.id], message.log_time, data, message.publish_time)

@@ -13,7 +13,6 @@ import time
 
 import pytest
 from mcap.stream_reader import StreamReader
-
 from readers import read_raw
 
 LONG = "steps:\n  - {repeat: 100}\n"     # 80 s of marking time: never done in a test

@@ -3,11 +3,12 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hubowalk.kinematics import leg_fk, leg_ik
-from hubowalk.rotations import rot_x, rot_y, rot_z
 from hubowalk.model import LEG_JOINTS, RobotModel, builtin_path
+from hubowalk.rotations import rot_x, rot_y, rot_z
 
 MODEL = RobotModel.load()
 PIN = pin.buildModelFromMJCF(builtin_path())

@@ -105,7 +105,7 @@ def test_a_foot_that_finds_no_ground_holds_the_schedule_and_reaches_down():
     w.until(lambda: w.sched.holding)
     assert w.events[-1].kind == "landing_hold_start"
     t_held = w.sched.t_sched
-    for k in range(1, 21):
+    for _ in range(1, 21):
         w.step()
         assert w.sched.t_sched == t_held            # the schedule clock stands still
     # the foot reaches down at the set speed from the tick the hold started, below its
@@ -239,7 +239,6 @@ def test_a_hold_that_finds_the_ground_lands_softly_without_a_jump():
 def test_a_swing_foot_that_touches_early_in_its_swing_has_tripped():
     w = Walk()
     w.until(lambda: w.sched.swing is not None)
-    side = w.sched.swing
     rec = w.gen.records[w.sched.step]
     w.until(lambda: w.sched.t_sched > rec.t1 + 0.2 * (rec.t2 - rec.t1))   # it left the ground
     w.contact = lambda s, sched: True                                     # and hits a bump

@@ -11,9 +11,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
-
 from conftest import PLANS
+from mcap.reader import make_reader
 from readers import joint_positions, read_raw
 
 #: hubowalk topics that carry Foxglove's well-known types
@@ -61,8 +60,17 @@ def _summary(path):
 
 
 def test_bulk_protobuf_is_byte_for_byte_foxglove_sdks_encoding():
-    from foxglove.messages import (FrameTransform, FrameTransforms, JointState, JointStates,
-                                   Pose, PoseInFrame, Quaternion, Timestamp, Vector3)
+    from foxglove.messages import (
+        FrameTransform,
+        FrameTransforms,
+        JointState,
+        JointStates,
+        Pose,
+        PoseInFrame,
+        Quaternion,
+        Timestamp,
+        Vector3,
+    )
 
     from hubowalk.protowire import RowEncoder, frame_transforms, joint_states, pose_in_frame
 

@@ -3,7 +3,6 @@ documented ones (models/README.md)."""
 
 import json
 import math
-import os
 import re
 import shutil
 
@@ -11,10 +10,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PLANS, ROOT
 
 from hubowalk.model import LEG_JOINTS, ModelError, RobotModel, builtin_path, builtin_scene
-
-from conftest import PLANS, ROOT
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +89,7 @@ def _zmp(path):
 
     out = []
     with open(path, "rb") as fh:
-        for _, channel, message in make_reader(fh).iter_messages(topics=["/plan/zmp"]):
+        for _, _, message in make_reader(fh).iter_messages(topics=["/plan/zmp"]):
             out.append(json.loads(message.data))
     return out
 

@@ -3,13 +3,11 @@
 import math
 
 import numpy as np
-
 import pytest
+from conftest import SHIPPED_PLANS
 
 from hubowalk.errors import PlanError
 from hubowalk.plan import STEP_KEYS, Plan, Step, load_plan, parse_plan
-
-from conftest import SHIPPED_PLANS
 
 
 def error_of(text):

@@ -164,7 +164,8 @@ def test_dcm_feedback_keeps_the_robot_up_where_it_falls_without(name, seed):
     """Seeded 10 mm courses where the robot falls without the DCM feedback (the default
     controllers otherwise, but for ``support``, which takes the same DCM error back while a
     sole pivots on an edge and on these courses saves the robot too: it is off in both runs,
-    the effect measured is the DCM feedback's); with it the walk ends on its feet. Not a coin-flip: on these two
+    the effect measured is the DCM feedback's); with it the walk ends on its feet. Not a
+    coin-flip: on these two
     courses the outcome is the same with the course scaled to 9 and 11 mm (of the first 20
     courses of each plan, the only others like it are marking time 8 and forward walk 16,
     found before the load feed-forward became a default; since then the forward walk's

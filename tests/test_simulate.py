@@ -6,6 +6,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from conftest import PLANS
 
 from hubowalk.gait import generate
 from hubowalk.joints import gait_config
@@ -14,8 +15,6 @@ from hubowalk.plan import Plan, Step, load_plan
 from hubowalk.simscene import build_scene, random_course
 from hubowalk.simulate import SimOptions, SimulationError, Simulator
 from hubowalk.terrain import Bump, parse_bump_spec
-
-from conftest import PLANS
 
 MODEL = RobotModel.load()
 #: a pit 40 mm deep under the left foot's landing of step 19 of the forward walk (150 mm steps)

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
-
 from readers import read_raw
 
 PLAN = "steps:\n  - {stride: 0.05, repeat: 3}\n  - {}\n"

@@ -8,15 +8,19 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PLANS
 
 from hubowalk.gait import generate
 from hubowalk.joints import gait_config, solve_joints
 from hubowalk.model import RobotModel
 from hubowalk.plan import Plan, Step, load_plan
-from hubowalk.zmp import (PinocchioModel, plan_zmp, signed_distance, support_margins,
-                          zmp_from_configurations)
-
-from conftest import PLANS
+from hubowalk.zmp import (
+    PinocchioModel,
+    plan_zmp,
+    signed_distance,
+    support_margins,
+    zmp_from_configurations,
+)
 
 MODEL = RobotModel.load()
 PM = PinocchioModel(MODEL)
