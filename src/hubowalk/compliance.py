@@ -189,6 +189,8 @@ class ComplianceFeedForward:
                  com_offset: tuple[float, float] = (0.0, 0.0)) -> None:
         """``com_offset``: where the centre of mass stands from the pelvis point, in the pelvis
         frame (m; forward, left), as the robot stands at the start."""
+        import mujoco
+
         self.com_offset = com_offset
         self.mj = mj
         self.loads = loads
@@ -197,17 +199,30 @@ class ComplianceFeedForward:
         self.ankle_height = ankle_height
         self.ankle_body = ankle_body
         self.jacp = np.zeros((3, mj.nv))
-        self.off = {s: np.zeros(6) for s in SIDES}
         self.point = np.zeros(3)
         self.bias = {s: np.zeros(len(loads.joints[s])) for s in SIDES}
         self.force = np.zeros(3)
         self.zero = np.zeros(6)
+        self._zeros = [0.0] * 6
+        self._jacp_t = self.jacp.T                                  # (nv, 3) view
+        # each side's leg dofs, then its compliance dofs
+        self._cols = {s: np.concatenate([loads.dofs[s], [dof for dof, _, _ in loads.comp[s]]])
+                      .astype(int) for s in SIDES}
+        self._d = None
+        self._mj_jac = mujoco.mj_jac
+        self._inv_k = {s: loads.inv_k[s].tolist() for s in SIDES}
+        # both sides' joints, bodies and weights end to end (left's first), for
+        # _gravity_both; self._start: where each side's begin
+        self._joints = np.concatenate([loads.joints[s] for s in SIDES])
+        self._bodies = np.concatenate([loads.bodies[s] for s in SIDES])
+        self._weight = np.concatenate([loads.weight[s] for s in SIDES])
+        self._bias = np.zeros(len(self._joints))
+        self._start = {"left": 0, "right": len(loads.joints["left"])}
         self.reset()
 
     def reset(self) -> None:
         self.hist: list[tuple[float, float]] = []
-        for s in SIDES:
-            self.off[s][:] = 0.0
+        self.off = {s: [0.0] * 6 for s in SIDES}                   # (6,) rad each
         self.zmp = (math.nan, math.nan)
         self.active = False
         self.fz = {s: 0.0 for s in SIDES}
@@ -229,16 +244,37 @@ class ComplianceFeedForward:
         out *= loads.weight[side]
         return out
 
-    def update(self, tick: Tick) -> None:
-        import mujoco
+    def _views(self, d) -> None:
+        """Views of ``d``'s arrays the update reads (MuJoCo makes a new array object at
+        each attribute access; these stay valid for the life of ``d``)."""
+        self._d = d
+        self._subtree_com, self._xanchor = d.subtree_com, d.xanchor    # (nbody, 3), (njnt, 3)
+        self._xaxis, self._xpos = d.xaxis, d.xpos                       # (njnt, 3), (nbody, 3)
 
+    def _gravity_both(self) -> list[float]:
+        """:meth:`gravity` of both sides in one pass (the same elementwise operations, so the
+        same bits): left's joints, then right's."""
+        r = self._subtree_com[self._bodies] - self._xanchor[self._joints]   # (n, 3) m
+        e = self._xaxis[self._joints]                                         # (n, 3)
+        out = self._bias
+        np.multiply(e[:, 0], r[:, 1], out=out)
+        out -= e[:, 1] * r[:, 0]
+        out *= self._weight
+        return out.tolist()
+
+    def update(self, tick: Tick) -> None:
+        # Python floats on the 2-, 3- and 6-vectors (numpy's overhead on so few elements is
+        # most of the cost); the operations and their order are those of the numpy version
+        # (elementwise IEEE), except the two dot products, still numpy's (their summation
+        # order is BLAS's)
         ref, d, dt = tick.ref, tick.d, tick.dt
         q = tick.q
         assert q is not None    # the loop sets it before the ankle stage
-        yaw = float(ref[PELVIS + 3])
+        rf = ref.tolist()
+        yaw = rf[PELVIS + 3]
         cy, sy = math.cos(yaw), math.sin(yaw)
         fx, fy = self.com_offset
-        c = (float(ref[PELVIS]) + cy * fx - sy * fy, float(ref[PELVIS + 1]) + sy * fx + cy * fy)
+        c = (rf[PELVIS] + cy * fx - sy * fy, rf[PELVIS + 1] + sy * fx + cy * fy)
         h = self.hist
         h.append(c)
         if len(h) > 3:
@@ -254,26 +290,31 @@ class ComplianceFeedForward:
         px, py = c[0] - lever * ax, c[1] - lever * ay
         self.zmp = (px, py)
         swing = tick.schedule.swing
-        al = (float(ref[LEFT]), float(ref[LEFT + 1]))
-        ar = (float(ref[RIGHT]), float(ref[RIGHT + 1]))
+        al = (rf[LEFT], rf[LEFT + 1])
+        ar = (rf[RIGHT], rf[RIGHT + 1])
         ex, ey = al[0] - ar[0], al[1] - ar[1]
         n2 = ex * ex + ey * ey
         u = ((px - ar[0]) * ex + (py - ar[1]) * ey) / n2 if n2 > 0.0 else 0.5
         # the ZMP's offset across the line between the ankles
         ox, oy = px - (ar[0] + u * ex), py - (ar[1] + u * ey)
         if swing == "left":
-            share = {"left": 0.0, "right": 1.0}
+            sl, sr = 0.0, 1.0
         elif swing == "right":
-            share = {"left": 1.0, "right": 0.0}
+            sl, sr = 1.0, 0.0
         else:
             w = min(max(u, 0.0), 1.0)
-            share = {"left": w, "right": 1.0 - w}
+            sl, sr = w, 1.0 - w
         # a foot that does not touch (a pit, a bump under the other) carries nothing: the
         # weight is on the feet that do
         touching = tick.reading.touching
-        total = sum(share[s] for s in SIDES if touching[s])
-        for s in SIDES:
-            share[s] = share[s] / total if touching[s] and total > 0.0 else 0.0
+        tl, tr = touching["left"], touching["right"]
+        total = 0
+        if tl:
+            total = total + sl
+        if tr:
+            total = total + sr
+        sl = sl / total if tl and total > 0.0 else 0.0
+        sr = sr / total if tr and total > 0.0 else 0.0
         # ... and no foot is compensated for more than it measurably carries: its share at
         # most its filtered normal force over CARRIED of the weight (a foot on a bump's edge,
         # one just landed in a pit, one the body rocks off)
@@ -281,18 +322,22 @@ class ComplianceFeedForward:
         fz = self.fz
         a_f = dt / (LOAD_FILTER + dt)
         full = CARRIED * self.mass * G
-        for s in SIDES:
-            fz[s] += (max(float(wr[s][2]), 0.0) - fz[s]) * a_f
-            share[s] = min(share[s], fz[s] / full)
+        fz["left"] += (max(float(wr["left"][2]), 0.0) - fz["left"]) * a_f
+        sl = min(sl, fz["left"] / full)
+        fz["right"] += (max(float(wr["right"][2]), 0.0) - fz["right"]) * a_f
+        sr = min(sr, fz["right"] / full)
         m = self.mass
         loads = self.loads
         lag = HOLD_FILTER if tick.schedule.holding else FILTER
-        gravity = self.gravity
+        f = dt / (lag + dt)
+        if d is not self._d:
+            self._views(d)
+        bias_all = self._gravity_both()                             # (both sides,) N m
         jacp, point, force = self.jacp, self.point, self.force
-        for k, s in enumerate(SIDES):
+        mj_jac, xpos, jacp_t = self._mj_jac, self._xpos, self._jacp_t
+        add: list[float] = []                                       # (12,) left, then right
+        for s, w in (("left", sl), ("right", sr)):
             base = _ANKLE[s]
-            dofs = loads.dofs[s]
-            w = share[s]
             comp = loads.comp[s]
             if w > 0.0:
                 if swing is None:
@@ -301,24 +346,31 @@ class ComplianceFeedForward:
                 else:
                     qx, qy = px, py
                 # the planned point, carried to where the foot stands
-                ank = d.xpos[self.ankle_body[s]]
-                point[0] = ank[0] + qx - float(ref[base])
-                point[1] = ank[1] + qy - float(ref[base + 1])
+                ank = xpos[self.ankle_body[s]].tolist()
+                point[0] = ank[0] + qx - rf[base]
+                point[1] = ank[1] + qy - rf[base + 1]
                 point[2] = ank[2] - self.ankle_height
                 force[0], force[1], force[2] = w * m * (ax + cy * af), \
                     w * m * (ay + sy * af), w * m * G
-                mujoco.mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
-                tau = force @ jacp[:, dofs]                         # (6,) N m
-                tau_c = [float(force @ jacp[:, dof]) for dof, _, _ in comp]
+                mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
+                # the leg's then the compliance's columns, as rows: (6 + comp, 3) C order,
+                # the layout jacp[:, dofs] has (F order), so the same BLAS call and bits
+                rows = jacp_t[self._cols[s]]
+                tau = (rows[:6] @ force).tolist()                   # (6,) N m
+                tau_c = [float(rows[6 + i] @ force) for i in range(len(comp))]
             else:
-                tau = self.zero
+                tau = self._zeros
                 tau_c = [0.0] * len(comp)
-            bias = gravity(d, s)                                    # (6 + comp,) N m
-            off = (bias[:6] - tau) * loads.inv_k[s]                 # (6,) rad
-            for k_c, ((_, inv_k, j), tc) in enumerate(zip(comp, tau_c)):
-                off[j] += (float(bias[6 + k_c]) - tc) * inv_k
-            np.clip(off, -LIMIT, LIMIT, out=off)
+            i0 = self._start[s]
+            bias = bias_all[i0:i0 + 6 + len(comp)]                  # (6 + comp,) N m
+            inv_k = self._inv_k[s]
+            off = [(bias[j] - tau[j]) * inv_k[j] for j in range(6)]     # (6,) rad
+            for k_c, ((_, ik, j), tc) in enumerate(zip(comp, tau_c)):
+                off[j] += (bias[6 + k_c] - tc) * ik
             a = self.off[s]
-            a += (off - a) * (dt / (lag + dt))
-            q[6 * k:6 * k + 6] += a
+            for j in range(6):
+                o = min(max(off[j], -LIMIT), LIMIT)
+                a[j] += (o - a[j]) * f
+            add += a
+        q += add
         self.active = True
