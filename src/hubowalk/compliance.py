@@ -200,9 +200,7 @@ class ComplianceFeedForward:
         self.ankle_body = ankle_body
         self.jacp = np.zeros((3, mj.nv))
         self.point = np.zeros(3)
-        self.bias = {s: np.zeros(len(loads.joints[s])) for s in SIDES}
         self.force = np.zeros(3)
-        self.zero = np.zeros(6)
         self._zeros = [0.0] * 6
         self._jacp_t = self.jacp.T                                  # (nv, 3) view
         # each side's leg dofs, then its compliance dofs
@@ -211,13 +209,13 @@ class ComplianceFeedForward:
         self._d = None
         self._mj_jac = mujoco.mj_jac
         self._inv_k = {s: loads.inv_k[s].tolist() for s in SIDES}
-        # both sides' joints, bodies and weights end to end (left's first), for
-        # _gravity_both; self._start: where each side's begin
+        # both sides' joints, bodies and weights end to end (left's first), for gravity;
+        # self.start: where each side's begin
         self._joints = np.concatenate([loads.joints[s] for s in SIDES])
         self._bodies = np.concatenate([loads.bodies[s] for s in SIDES])
         self._weight = np.concatenate([loads.weight[s] for s in SIDES])
         self._bias = np.zeros(len(self._joints))
-        self._start = {"left": 0, "right": len(loads.joints["left"])}
+        self.start = {"left": 0, "right": len(loads.joints["left"])}
         self.reset()
 
     def reset(self) -> None:
@@ -227,35 +225,22 @@ class ComplianceFeedForward:
         self.active = False
         self.fz = {s: 0.0 for s in SIDES}
 
-    def gravity(self, d, side: Side) -> np.ndarray:
-        """(6 + compliance,) N m: the generalised gravity force each leg joint's servo (or
-        spring) holds, from the links below it: with ``M`` their mass, ``c`` their centre of
-        mass, ``o`` and ``e`` the joint's anchor and axis, ``bias = M g e . ((c - o) x z)``
-        (the static part of MuJoCo's ``qfrc_bias``, without the velocity terms, which would
-        turn the feed-forward into a feedback of the measured motion)."""
-        loads = self.loads
-        joints = loads.joints[side]
-        r = d.subtree_com[loads.bodies[side]] - d.xanchor[joints]        # (n, 3) m
-        e = d.xaxis[joints]                                               # (n, 3)
+    def gravity(self, d) -> list[float]:
+        """(both sides' 6 + compliance, left's first; :attr:`start`) N m: the generalised
+        gravity force each leg joint's servo (or spring) holds, from the links below it: with
+        ``M`` their mass, ``c`` their centre of mass, ``o`` and ``e`` the joint's anchor and
+        axis, ``bias = M g e . ((c - o) x z)`` (the static part of MuJoCo's ``qfrc_bias``,
+        without the velocity terms, which would turn the feed-forward into a feedback of the
+        measured motion). Both feet in one numpy pass over views of ``d``'s arrays (MuJoCo
+        makes a new array object at each attribute access; the views stay valid for the life
+        of ``d``)."""
+        if d is not self._d:
+            self._d = d
+            self._subtree_com, self._xanchor = d.subtree_com, d.xanchor  # (nbody, 3), (njnt, 3)
+            self._xaxis, self._xpos = d.xaxis, d.xpos                     # (njnt, 3), (nbody, 3)
+        r = self._subtree_com.take(self._bodies, 0) - self._xanchor.take(self._joints, 0)
+        e = self._xaxis.take(self._joints, 0)                   # (n, 3); r: (n, 3) m
         # e . (r x z) = e_x r_y - e_y r_x
-        out = self.bias[side]
-        np.multiply(e[:, 0], r[:, 1], out=out)
-        out -= e[:, 1] * r[:, 0]
-        out *= loads.weight[side]
-        return out
-
-    def _views(self, d) -> None:
-        """Views of ``d``'s arrays the update reads (MuJoCo makes a new array object at
-        each attribute access; these stay valid for the life of ``d``)."""
-        self._d = d
-        self._subtree_com, self._xanchor = d.subtree_com, d.xanchor    # (nbody, 3), (njnt, 3)
-        self._xaxis, self._xpos = d.xaxis, d.xpos                       # (njnt, 3), (nbody, 3)
-
-    def _gravity_both(self) -> list[float]:
-        """:meth:`gravity` of both sides in one pass (the same elementwise operations, so the
-        same bits): left's joints, then right's."""
-        r = self._subtree_com[self._bodies] - self._xanchor[self._joints]   # (n, 3) m
-        e = self._xaxis[self._joints]                                         # (n, 3)
         out = self._bias
         np.multiply(e[:, 0], r[:, 1], out=out)
         out -= e[:, 1] * r[:, 0]
@@ -330,9 +315,7 @@ class ComplianceFeedForward:
         loads = self.loads
         lag = HOLD_FILTER if tick.schedule.holding else FILTER
         f = dt / (lag + dt)
-        if d is not self._d:
-            self._views(d)
-        bias_all = self._gravity_both()                             # (both sides,) N m
+        bias_all = self.gravity(d)                                  # (both sides,) N m
         jacp, point, force = self.jacp, self.point, self.force
         mj_jac, xpos, jacp_t = self._mj_jac, self._xpos, self._jacp_t
         add: list[float] = []                                       # (12,) left, then right
@@ -355,16 +338,16 @@ class ComplianceFeedForward:
                 mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
                 # the leg's then the compliance's columns, as rows: (6 + comp, 3) C order,
                 # the layout jacp[:, dofs] has (F order), so the same BLAS call and bits
-                rows = jacp_t[self._cols[s]]
+                rows = jacp_t.take(self._cols[s], 0)
                 tau = (rows[:6] @ force).tolist()                   # (6,) N m
                 tau_c = [float(rows[6 + i] @ force) for i in range(len(comp))]
             else:
                 tau = self._zeros
                 tau_c = [0.0] * len(comp)
-            i0 = self._start[s]
+            i0 = self.start[s]
             bias = bias_all[i0:i0 + 6 + len(comp)]                  # (6 + comp,) N m
             inv_k = self._inv_k[s]
-            off = [(bias[j] - tau[j]) * inv_k[j] for j in range(6)]     # (6,) rad
+            off = [(b - t) * i for b, t, i in zip(bias, tau, inv_k)]    # (6,) rad
             for k_c, ((_, ik, j), tc) in enumerate(zip(comp, tau_c)):
                 off[j] += (bias[6 + k_c] - tc) * ik
             a = self.off[s]
