@@ -201,7 +201,8 @@ class ComplianceFeedForward:
         self.jacp = np.zeros((3, mj.nv))
         self.point = np.zeros(3)
         self.force = np.zeros(3)
-        self._zeros = [0.0] * 6
+        # no load: tau (6,), tau_c (comp,)
+        self._zeros = [0.0] * (6 + max(len(c) for c in loads.comp.values()))
         self._jacp_t = self.jacp.T                                  # (nv, 3) view
         # each side's leg dofs, then its compliance dofs
         self._cols = {s: np.concatenate([loads.dofs[s], [dof for dof, _, _ in loads.comp[s]]])
@@ -343,17 +344,17 @@ class ComplianceFeedForward:
                 tau_c = [float(rows[6 + i] @ force) for i in range(len(comp))]
             else:
                 tau = self._zeros
-                tau_c = [0.0] * len(comp)
+                tau_c = self._zeros
             i0 = self.start[s]
             bias = bias_all[i0:i0 + 6 + len(comp)]                  # (6 + comp,) N m
             inv_k = self._inv_k[s]
             off = [(b - t) * i for b, t, i in zip(bias, tau, inv_k)]    # (6,) rad
             for k_c, ((_, ik, j), tc) in enumerate(zip(comp, tau_c)):
                 off[j] += (bias[6 + k_c] - tc) * ik
-            a = self.off[s]
-            for j in range(6):
-                o = min(max(off[j], -LIMIT), LIMIT)
-                a[j] += (o - a[j]) * f
+            # clipped to LIMIT (as np.clip: a NaN stays NaN), then filtered
+            a = [x + ((-LIMIT if o < -LIMIT else (LIMIT if o > LIMIT else o)) - x) * f
+                 for x, o in zip(self.off[s], off)]
+            self.off[s] = a
             add += a
         q += add
         self.active = True
