@@ -294,7 +294,7 @@ class ComplianceFeedForward:
         # weight is on the feet that do
         touching = tick.reading.touching
         tl, tr = touching["left"], touching["right"]
-        total = 0
+        total: float = 0                  # as sum() starts: 0 + the first share
         if tl:
             total = total + sl
         if tr:
@@ -320,7 +320,8 @@ class ComplianceFeedForward:
         jacp, point, force = self.jacp, self.point, self.force
         mj_jac, xpos, jacp_t = self._mj_jac, self._xpos, self._jacp_t
         add: list[float] = []                                       # (12,) left, then right
-        for s, w in (("left", sl), ("right", sr)):
+        feet: tuple[tuple[Side, float], ...] = (("left", sl), ("right", sr))
+        for s, w in feet:
             base = _ANKLE[s]
             comp = loads.comp[s]
             if w > 0.0:
