@@ -512,14 +512,11 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
         held = np.zeros(2 * len(lo), dtype=bool)
         for _ in range(BOUND_PASSES):
             r = R @ x
-            now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
-            if np.array_equal(now, held):
+            held_now = _held_bounds(R, r, lo, hi, weight, held)
+            if held_now is None:
                 break
-            held = now
-            on = held[:len(lo)] | held[len(lo):]
-            Rh, wh = R[on], weight[on]
-            aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
-            x = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim)
+            held, dH, dg = held_now
+            x = solve(H + dH, g + dg)
         else:
             # the set of bounds still changing (it may cycle: a swing after a side step was
             # left 227 mm off): go on with each pass cut back until the objective falls
@@ -527,6 +524,24 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
         r = R @ x
         excess = float(max((r - hi).max(), (lo - r).max()))
     return x[:n + 1], x[n + 1:N], excess
+
+
+def _held_bounds(R: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 weight: np.ndarray, held: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """One pass of the bounds held by the penalty: which rows of ``r = R x`` are past their
+    upper bound (first half of the mask) or their lower one (second half), and the Newton
+    system's added terms that pull them to just inside (``2 R_h^T W R_h``,
+    ``2 R_h^T W aim``); ``None`` when the mask is ``held`` already (converged)."""
+    now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
+    if np.array_equal(now, held):
+        return None
+    n = len(lo)
+    on = now[:n] | now[n:]
+    Rh, wh = R[on], weight[on]
+    aim = np.where(now[:n], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
+    RhW = Rh.T * wh
+    return now, 2.0 * RhW @ Rh, 2.0 * RhW @ aim
 
 
 def _backtrack(cost: Callable[[np.ndarray], tuple[float, np.ndarray]], x: np.ndarray,
@@ -557,14 +572,11 @@ def _cut_back(x: np.ndarray, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np
     f, r = cost(x)
     held = np.zeros(2 * len(lo), dtype=bool)
     for _ in range(PAIR_PASSES):
-        now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
-        if np.array_equal(now, held):
+        held_now = _held_bounds(R, r, lo, hi, weight, held)
+        if held_now is None:
             break
-        held = now
-        on = held[:len(lo)] | held[len(lo):]
-        Rh, wh = R[on], weight[on]
-        aim = np.where(held[:len(lo)], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
-        step = solve(H + 2.0 * (Rh.T * wh) @ Rh, g + 2.0 * (Rh.T * wh) @ aim) - x
+        held, dH, dg = held_now
+        step = solve(H + dH, g + dg) - x
         found = _backtrack(cost, x, step, f)
         if found is None:
             break
@@ -781,19 +793,13 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     # so that the set cannot cycle
     z = np.linalg.solve(Hz, gz)
     f, r = cost(z)
-    held_hi = np.zeros(len(lo), dtype=bool)
-    held_lo = held_hi
+    held = np.zeros(2 * len(lo), dtype=bool)
     for _ in range(PAIR_PASSES):
-        now_hi = r - hi_z + BOUND_SLACK > BOUND_TOLERANCE
-        now_lo = lo_z - r + BOUND_SLACK > BOUND_TOLERANCE
-        if np.array_equal(now_hi, held_hi) and np.array_equal(now_lo, held_lo):
+        held_now = _held_bounds(RZ, r, lo_z, hi_z, weight, held)
+        if held_now is None:
             break
-        held_hi, held_lo = now_hi, now_lo
-        on = held_hi | held_lo
-        Rh, wh = RZ[on], weight[on]
-        aim = np.where(held_hi, hi_z - BOUND_SLACK, lo_z + BOUND_SLACK)[on]
-        RhW = Rh.T * wh
-        step = np.linalg.solve(Hz + 2.0 * RhW @ Rh, gz + 2.0 * RhW @ aim) - z
+        held, dH, dg = held_now
+        step = np.linalg.solve(Hz + dH, gz + dg) - z
         found = _backtrack(cost, z, step, f)
         if found is None:
             break
