@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import PLANS
 
-from hubowalk.gait import generate
+from hubowalk.gait import WalkGenerator, generate
 from hubowalk.joints import gait_config
 from hubowalk.model import RobotModel, builtin_scene
 from hubowalk.plan import Plan, Step, load_plan
@@ -363,3 +363,25 @@ def test_what_simulate_writes_on_a_seeded_course_passes_check_continuity(run, tm
     assert res.exit_code in (0, 1), res.output       # a fall is a verdict, the file is whole
     res = run("check", "continuity", out)
     assert res.exit_code == 0, res.output
+
+
+def test_simulate_walks_a_balanced_side_step_on_the_references_plan_gives():
+    """The balanced pelvis chooses a swing that changes the stance width together with the
+    step after it (the two-step horizon): the simulator feeds its generator that step ahead,
+    as `plan`'s batch generation has it, so that the online references are the plan's to the
+    bit (fed one step at a time, the first side step was refused mid-run)."""
+    plan = load_plan(PLANS / "side_step.yaml")
+    plan = Plan(**{**plan.__dict__, "pelvis": "balanced"})
+    sim = Simulator(plan, MODEL, SimOptions())
+    # past the first swing (1.35-2.16 s) and its landing
+    res = sim.run(should_stop=lambda: sim.data.time > 2.6)
+    assert res.interrupted and not res.fell
+    batch = WalkGenerator(sim.config)
+    batch.extend(plan.steps)
+    batch.finish()
+    sched, ref = res.log["sched"], res.log["ref"]            # (n,), (n, 12)
+    first_hold = min([e.t for e in res.events if e.kind == "landing_hold_start"] + [9.9])
+    rows = np.flatnonzero(res.log["t"] < first_hold)          # schedule time = sim time
+    assert res.log["t"][rows[-1]] > res.records[0].t2 - 0.015     # the whole first swing
+    want = np.array([batch.sample(float(t)).copy() for t in sched[rows].ravel()])
+    assert np.array_equal(ref[rows], want)

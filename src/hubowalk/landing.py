@@ -72,6 +72,11 @@ def _soft_max(a: float, b: float, eps: float) -> float:
     """``max(a, b)`` with a continuous slope: ``b + eps log(1 + exp((a - b) / eps))``."""
     x = (a - b) / eps
     return a + eps * math.log1p(math.exp(-x)) if x > 0.0 else b + eps * math.log1p(math.exp(x))
+#: how many steps the generator holds queued ahead of the one it walks: the balanced pelvis
+#: chooses a swing that changes the stance width together with the step after it (the
+#: two-step horizon), so that step must be known when the swing is built, as in `plan`'s
+#: batch generation; the paper's mode looks at no step ahead (the same references either way)
+AHEAD = 2
 #: index of each ankle's first channel in the generator's 12 channels
 ANKLE_CHANNEL = {"left": LEFT, "right": RIGHT}
 _ANKLE_Z = tuple((s, ANKLE_CHANNEL[s] + 2) for s in SIDES)
@@ -140,7 +145,7 @@ class LandingScheduler:
         IEEE doubles as numpy's, without numpy's cost per element)."""
         gen, touching, timing = self.gen, reading.touching, self.timing
         r = gen.sample(self.t_sched).tolist()
-        if self.pending and gen.queued == 0:
+        if self.pending and gen.queued < AHEAD:
             gen.push(self.pending.pop(0))
         records = gen.records
         t = self.t_sched

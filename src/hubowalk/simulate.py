@@ -54,7 +54,7 @@ from .falls import FallDetector, fall_cause
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
-from .landing import LandingScheduler
+from .landing import AHEAD, LandingScheduler
 from .model import LEG_JOINTS, RobotModel, builtin_path, builtin_scene
 from .placement import PlacementGains
 from .plan import Plan
@@ -236,7 +236,7 @@ class Simulator:
         polygon, :meth:`RobotModel.sole_polygon`, if already at hand)."""
         mujoco = self.mujoco
         gen = WalkGenerator(self.config)
-        gen.push(self.plan.steps[0])
+        gen.extend(self.plan.steps[:AHEAD])
         pos = gen.sample(0.0)[None].copy()
         # the robot is set down on its course: each foot on the ground under its sole
         self.start_ground = {}
@@ -317,10 +317,10 @@ class Simulator:
         self._initial_state(soles)
         steps = list(self.plan.steps)
         gen = WalkGenerator(self.config)
-        gen.push(steps[0])
+        gen.extend(steps[:AHEAD])
         events: list[Event] = []
         dt = opt.control_period
-        schedule = LandingScheduler(gen, steps[1:], self.sensors, self.config.ankle_height,
+        schedule = LandingScheduler(gen, steps[AHEAD:], self.sensors, self.config.ankle_height,
                                     opt.timing_gains, opt.enabled("landing_timing"), dt, events,
                                     9.81 * self.model.mass if opt.enabled("load_transfer")
                                     else None)
