@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
 
 #: the balanced sway is what puts the ZMP on the support ankle (:func:`steady_y`), held
 #: within the range of the ``sway`` key; the step's own ``sway`` is not used
@@ -466,123 +467,236 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     """
     n = len(knots) - 1
     N = 2 * (n + 1)
-    val, acc, c2, acc0, acc1 = _chain_rows(tuple(knots), Ts)
-    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0])]
-    if end_speed_weight is None:
-        fixed.append((2 * n + 1, end[1]))
-    fixed += list(positions.items()) + [(n + 1 + k, v) for k, v in velocities.items()]
-    extra = [(row, value) for row, value in ((acc0, start[2]), (acc1, end[2]))
-             if value is not None]
-    nc = len(c2)
-    m = nc + len(fixed) + len(extra)
-    A = np.asarray(gain, dtype=float).reshape(-1, 1) * val - tau2 * acc
-    b = target - (known if known is not None else 0.0)
-    H = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
-    E = np.zeros((m, N))
-    e = np.zeros(m)
-    E[:nc] = c2
-    for i, (index, value) in enumerate(fixed):
-        E[nc + i, index] = 1.0
-        e[nc + i] = value
-    for i, (row, value) in enumerate(extra):
-        E[nc + len(fixed) + i] = row
-        e[nc + len(fixed) + i] = value
-    g = 2.0 * A.T @ (b * np.ones(len(A)))
-    if end_speed_weight is not None:
+    kt = tuple(knots)
+    soft = end_speed_weight is not None
+    free0, free1 = start[2] is None, end[2] is None
+    fixed_at = (0, n + 1, n) + (() if soft else (2 * n + 1,)) + tuple(positions) \
+        + tuple(n + 1 + k for k in velocities)
+    sp = _chain_space(kt, Ts, fixed_at, free0, free1)
+    e = np.array([start[0], start[1], end[0]] + ([] if soft else [end[1]])
+                 + list(positions.values()) + list(velocities.values())
+                 + ([] if free0 else [start[2]]) + ([] if free1 else [end[2]]), dtype=float)
+    x_p = sp.P @ e                                                           # (N,)
+    # the objective in z: |A (x_p + Z z) - b|^2 + ACCEL_WEIGHT |acc (x_p + Z z)|^2
+    if np.ndim(gain):
+        g_ = np.asarray(gain, dtype=float)
+        AZ = g_[:, None] * sp.valZ - tau2 * sp.accZ                          # (M, k)
+        Ax = g_ * (sp.val @ x_p) - tau2 * (sp.acc @ x_p)                     # (M,)
+    else:
+        AZ = float(gain) * sp.valZ - tau2 * sp.accZ
+        Ax = float(gain) * (sp.val @ x_p) - tau2 * (sp.acc @ x_p)
+    b = target - (known if known is not None else 0.0) - Ax
+    Hz = 2.0 * (AZ.T @ AZ + sp.accH)
+    gz = 2.0 * (AZ.T @ b - ACCEL_WEIGHT * (sp.accZ.T @ (sp.acc @ x_p)))
+    if soft:
         # the end speed asked for rather than imposed (over half a swing: metres)
-        sv2 = (0.5 * Ts) ** 2
-        H[2 * n + 1, 2 * n + 1] += 2.0 * end_speed_weight * sv2
-        g[2 * n + 1] += 2.0 * end_speed_weight * sv2 * end[1]
-
-    K = np.zeros((N + m, N + m))
-    K[N:, :N] = E
-    K[:N, N:] = E.T
-
-    def solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
-        K[:N, :N] = H
-        x = np.linalg.solve(K, np.concatenate([g, e]))[:N]
-        if np.abs(E @ x - e).max() > 1e-9:
-            raise np.linalg.LinAlgError("the chain's conditions clash")
-        return x
-
-    x = solve(H, g)
-    excess = -np.inf
-    if bounds is not None and len(bounds[1]):
-        R, lo, hi, weight = bounds
-        held = np.zeros(2 * len(lo), dtype=bool)
-        for _ in range(BOUND_PASSES):
-            r = R @ x
-            held_now = _held_bounds(R, r, lo, hi, weight, held)
-            if held_now is None:
-                break
-            held, dH, dg = held_now
-            x = solve(H + dH, g + dg)
-        else:
-            # the set of bounds still changing (it may cycle: a swing after a side step was
-            # left 227 mm off): go on with each pass cut back until the objective falls
-            x = _cut_back(x, H, g, R, lo, hi, weight, solve)
-        r = R @ x
-        excess = float(max((r - hi).max(), (lo - r).max()))
-    return x[:n + 1], x[n + 1:N], excess
+        i, wt = 2 * n + 1, end_speed_weight * (0.5 * Ts) ** 2
+        Zi = sp.Z[i]
+        Hz += 2.0 * wt * np.outer(Zi, Zi)
+        gz += 2.0 * wt * (end[1] - x_p[i]) * Zi
+    if bounds is None or not len(bounds[1]):
+        z = _spd_solve(Hz, gz)
+        x = x_p + sp.Z @ z
+        return x[:n + 1], x[n + 1:N], -np.inf
+    R, lo, hi, weight = bounds
+    RZ = R @ sp.Z
+    r_p = R @ x_p
+    pen = _Penalty(Hz, gz, RZ, lo - r_p, hi - r_p, weight)
+    z, converged = pen.newton(_spd_solve(Hz, gz), BOUND_PASSES)
+    if not converged:
+        # the set of bounds still changing (it may cycle: a swing after a side step was
+        # left 227 mm off): go on with each pass cut back until the objective falls
+        z = pen.cut_back(z, PAIR_PASSES)
+    x = x_p + sp.Z @ z
+    r = R @ x
+    return x[:n + 1], x[n + 1:N], float(max((r - hi).max(), (lo - r).max()))
 
 
-def _held_bounds(R: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 weight: np.ndarray, held: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """One pass of the bounds held by the penalty: which rows of ``r = R x`` are past their
-    upper bound (first half of the mask) or their lower one (second half), and the Newton
-    system's added terms that pull them to just inside (``2 R_h^T W R_h``,
-    ``2 R_h^T W aim``); ``None`` when the mask is ``held`` already (converged)."""
-    now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
-    if np.array_equal(now, held):
-        return None
-    n = len(lo)
-    on = now[:n] | now[n:]
-    Rh, wh = R[on], weight[on]
-    aim = np.where(now[:n], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
-    RhW = Rh.T * wh
-    return now, 2.0 * RhW @ Rh, 2.0 * RhW @ aim
+@dataclass(frozen=True)
+class _ChainSpace:
+    """A chain's equalities eliminated (:func:`_chain_space`): every chain meeting them is
+    ``x = P e + Z z`` (``e`` the given values, in :func:`zmp_spline`'s order; ``Z`` (N, k)
+    an orthonormal basis of the null space of the equalities), with the chain's sample
+    rows ``val``, ``acc`` (M, N) and their products with ``Z`` (M, k), and
+    ``ACCEL_WEIGHT accZ^T accZ`` (k, k)."""
+
+    P: np.ndarray
+    Z: np.ndarray
+    val: np.ndarray
+    acc: np.ndarray
+    valZ: np.ndarray
+    accZ: np.ndarray
+    accH: np.ndarray
 
 
-def _backtrack(cost: Callable[[np.ndarray], tuple[float, np.ndarray]], x: np.ndarray,
-               step: np.ndarray, f: float) -> tuple[float, float, np.ndarray] | None:
-    """The Newton pass cut back: the first ``t`` of 1, 1/2, 1/4, ... (above 1e-3) at which
-    ``cost(x + t step)`` is no larger than ``f``, with that cost and its residuals; ``None``
-    when none is (the set of held bounds would cycle: the pass stops where it is)."""
-    t = 1.0
-    while t > 1e-3:
-        f_new, r_new = cost(x + t * step)
-        if f_new <= f:
-            return t, f_new, r_new
-        t *= 0.5
-    return None
+def _null_space(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, Z)`` of the equalities ``E x = e`` (m, N), full row rank: ``x = P e + Z z``
+    meets them for every ``z`` (a QR of ``E^T``, ``Z`` orthonormal (N, N - m)).
+
+    Raises:
+        numpy.linalg.LinAlgError: the equalities are not independent (they clash)."""
+    m = len(E)
+    Q, T = np.linalg.qr(E.T, mode="complete")
+    if m and np.abs(np.diag(T[:m])).min() < 1e-12:
+        raise np.linalg.LinAlgError("the chain's conditions clash")
+    P = Q[:, :m] @ np.linalg.inv(T[:m].T) if m else np.zeros((E.shape[1], 0))
+    return P, Q[:, m:]
 
 
-def _cut_back(x: np.ndarray, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
-              hi: np.ndarray, weight: np.ndarray,
-              solve: "Callable[[np.ndarray, np.ndarray], np.ndarray]") -> np.ndarray:
-    """:func:`zmp_spline`'s penalised objective (convex, piecewise quadratic) minimised from
-    ``x`` by at most :data:`PAIR_PASSES` Newton passes on the bounds the iterate exceeds,
-    each step halved until the objective falls (so that the set cannot cycle)."""
-    def cost(x: np.ndarray) -> tuple[float, np.ndarray]:
-        r = R @ x
-        over = np.maximum(0.0, r - hi + BOUND_SLACK) + np.maximum(0.0, lo + BOUND_SLACK - r)
-        return float(0.5 * x @ H @ x - g @ x + weight @ (over * over)), r
+@lru_cache(maxsize=512)
+def _chain_space(knots: tuple[float, ...], Ts: float, fixed_at: tuple[int, ...],
+                 free0: bool, free1: bool) -> _ChainSpace:
+    """The equalities of :func:`zmp_spline`'s chain eliminated: C2 at the interior knots,
+    the unknowns ``fixed_at`` given, and the acceleration at the first (unless ``free0``)
+    and the last knot (unless ``free1``) given. Cached: a walk of repeated steps reuses
+    it; only the given values change from step to step."""
+    val, acc, c2, acc0, acc1 = _chain_rows(knots, Ts)
+    N = val.shape[1]
+    E = np.zeros((len(c2) + len(fixed_at) + (not free0) + (not free1), N))
+    nc = len(c2)
+    E[:nc] = c2
+    E[np.arange(nc, nc + len(fixed_at)), list(fixed_at)] = 1.0
+    row = nc + len(fixed_at)
+    for free, a in ((free0, acc0), (free1, acc1)):
+        if not free:
+            E[row] = a
+            row += 1
+    P, Z = _null_space(E)
+    valZ, accZ = val @ Z, acc @ Z
+    out = _ChainSpace(P=P[:, nc:], Z=Z, val=val, acc=acc, valZ=valZ, accZ=accZ,
+                      accH=ACCEL_WEIGHT * (accZ.T @ accZ))
+    for a in (out.P, out.Z, out.valZ, out.accZ, out.accH):
+        a.flags.writeable = False
+    return out
 
-    f, r = cost(x)
-    held = np.zeros(2 * len(lo), dtype=bool)
-    for _ in range(PAIR_PASSES):
-        held_now = _held_bounds(R, r, lo, hi, weight, held)
-        if held_now is None:
-            break
-        held, dH, dg = held_now
-        step = solve(H + dH, g + dg) - x
-        found = _backtrack(cost, x, step, f)
-        if found is None:
-            break
-        t, f, r = found
-        x = x + t * step
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^{-1} b`` for a symmetric positive definite ``A`` (k, k) (LAPACK's Cholesky
+    ``dposv``; a tenth of ``numpy.linalg.solve``'s overhead on these small systems).
+
+    Raises:
+        numpy.linalg.LinAlgError: ``A`` is singular."""
+    _, x, info = _dposv(A, b)
+    if info != 0:
+        return np.linalg.solve(A, b)      # not positive definite: LU, or LinAlgError
     return x
+
+
+class _Penalty:
+    """:func:`zmp_spline`'s penalised objective in the unknowns ``z`` left free by the
+    equalities (convex, piecewise quadratic)::
+
+        f(z) = 0.5 z^T H z - g^T z + sum_j w_j (max(0, R_j z - hi_j + BOUND_SLACK)
+                                               + max(0, lo_j + BOUND_SLACK - R_j z))^2
+
+    ``H`` (k, k), ``g`` (k,), ``R`` (B, k), ``lo``, ``hi``, ``w`` (B,), and its semismooth
+    Newton passes: the bounds the iterate exceeds (more than :data:`BOUND_TOLERANCE`
+    within the slack) are penalised in the next system, until that set stays the same.
+
+    Each bound is written twice, ``S = [R; -R]`` (2B, k) against ``thr = [hi - slack;
+    -(lo + slack)]``, so that a pass is a few whole-array operations: the excess ``o = S z
+    - thr`` (2B,), the held rows ``o > tol``, and the Newton system's added terms in one
+    product of the held rows of ``[sqrt(2 w) S, sqrt(2 w) thr]`` (2B, k + 1) with
+    themselves. (Where a bound's interval is narrower than twice the slack, both of its
+    rows can exceed at once; the penalty then counts the upper one only, as written.)"""
+
+    def __init__(self, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray, w: np.ndarray) -> None:
+        hi_s, lo_s = hi - BOUND_SLACK, lo + BOUND_SLACK                 # the aims
+        self.H, self.g, self.k = H, g, len(g)
+        self.S = np.concatenate((R, -R))                                 # (2B, k)
+        self.thr = np.concatenate((hi_s, -lo_s))                         # (2B,)
+        self.w = np.concatenate((w, w))
+        sw = np.sqrt(2.0 * self.w)
+        self.A = np.concatenate((self.S * sw[:, None], (self.thr * sw)[:, None]), axis=1)
+        # rows whose interval is narrower than twice the slack: both halves may exceed
+        self.narrow = np.flatnonzero(lo_s > hi_s)
+        self.B = len(lo)
+
+    def excess(self, z: np.ndarray) -> np.ndarray:
+        """``S z - thr`` (2B,): how far past each aim (positive: penalised)."""
+        return self.S @ z - self.thr
+
+    def held(self, o: np.ndarray) -> np.ndarray:
+        """The rows held (2B,), bool: past their aim by more than the tolerance (of a
+        narrow interval's two rows, the upper one)."""
+        act = o > BOUND_TOLERANCE
+        if len(self.narrow):
+            act[self.B + self.narrow] &= ~act[self.narrow]
+        return act
+
+    def cost(self, z: np.ndarray, o: np.ndarray) -> float:
+        """``f(z)``, given ``o = excess(z)``."""
+        over = np.maximum(o, 0.0)
+        if len(self.narrow):       # both rows of a narrow interval over: their sum squared
+            over[self.narrow] += over[self.B + self.narrow]
+            over[self.B + self.narrow] = 0.0
+        return float(z @ (0.5 * (self.H @ z) - self.g) + (over * over) @ self.w)
+
+    def solve(self, act: np.ndarray) -> np.ndarray:
+        """The minimum of the quadratic that penalises the rows ``act`` toward their aims."""
+        Aa = self.A[act]
+        M = Aa.T @ Aa                                                    # (k + 1, k + 1)
+        k = self.k
+        return _spd_solve(self.H + M[:k, :k], self.g + M[:k, k])
+
+    def newton(self, z: np.ndarray, passes: int) -> tuple[np.ndarray, bool]:
+        """At most ``passes`` plain passes from ``z``: the last iterate, and whether the
+        set of held bounds stopped changing (converged)."""
+        act = self.held(self.excess(z))
+        if not act.any():
+            return z, True
+        for _ in range(passes):
+            z = self.solve(act)
+            now = self.held(self.excess(z))
+            if np.array_equal(now, act):
+                return z, True
+            act = now
+        return z, False
+
+    def cut_back(self, z: np.ndarray, passes: int) -> np.ndarray:
+        """At most ``passes`` passes from ``z``, each step halved (1, 1/2, ... above
+        1e-3) until the objective is no larger, so that the set cannot cycle; stops where
+        no step is."""
+        o = self.excess(z)
+        f = self.cost(z, o)
+        act = self.held(o)
+        last = np.zeros_like(act)
+        for _ in range(passes):
+            if np.array_equal(act, last):
+                break
+            z_new = self.solve(act)
+            o_new = self.excess(z_new)
+            f_new = self.cost(z_new, o_new)
+            if f_new > f:
+                found = self._shorter(z, z_new - z, f)
+                if found is None:
+                    break
+                z_new, o_new, f_new = found
+            last, z, o, f = act, z_new, o_new, f_new
+            act = self.held(o)
+        return z
+
+    def _shorter(self, z: np.ndarray, step: np.ndarray, f: float
+                 ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """The first of ``z + t step``, t = 1/2, 1/4, ... (above 1e-3), whose objective is
+        no larger than ``f``, with its excess and objective (all nine at once)."""
+        Zt = z + _HALVES[:, None] * step                                 # (9, k)
+        O = Zt @ self.S.T - self.thr                                     # (9, 2B)
+        over = np.maximum(O, 0.0)
+        if len(self.narrow):
+            over[:, self.narrow] += over[:, self.B + self.narrow]
+            over[:, self.B + self.narrow] = 0.0
+        fs = np.einsum("ij,ij->i", Zt, 0.5 * (Zt @ self.H) - self.g) + (over * over) @ self.w
+        ok = np.flatnonzero(fs <= f)
+        if not len(ok):
+            return None
+        i = int(ok[0])
+        return Zt[i], O[i], float(fs[i])
+
+
+#: the shorter Newton steps :meth:`_Penalty.cut_back` tries: 1/2, 1/4, ... 1/512
+_HALVES = 0.5 ** np.arange(1, 10)
 
 
 def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
@@ -783,28 +897,10 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     r_p = R @ x_p
     lo_z, hi_z = lo - r_p, hi - r_p
 
-    def cost(z: np.ndarray) -> tuple[float, np.ndarray]:
-        r = RZ @ z
-        over = np.maximum(0.0, r - hi_z + BOUND_SLACK) + np.maximum(0.0, lo_z + BOUND_SLACK - r)
-        return float(0.5 * z @ Hz @ z - gz @ z + weight @ (over * over)), r
-
     # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
     # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
     # so that the set cannot cycle
-    z = np.linalg.solve(Hz, gz)
-    f, r = cost(z)
-    held = np.zeros(2 * len(lo), dtype=bool)
-    for _ in range(PAIR_PASSES):
-        held_now = _held_bounds(RZ, r, lo_z, hi_z, weight, held)
-        if held_now is None:
-            break
-        held, dH, dg = held_now
-        step = np.linalg.solve(Hz + dH, gz + dg) - z
-        found = _backtrack(cost, z, step, f)
-        if found is None:
-            break
-        t, f, r = found
-        z = z + t * step
+    z = _Penalty(Hz, gz, RZ, lo_z, hi_z, weight).cut_back(_spd_solve(Hz, gz), PAIR_PASSES)
     x = x_p + Z @ z
     r = R @ x
     over = np.maximum(r - hi, lo - r)
