@@ -476,18 +476,7 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     e = np.array([start[0], start[1], end[0]] + ([] if soft else [end[1]])
                  + list(positions.values()) + list(velocities.values())
                  + ([] if free0 else [start[2]]) + ([] if free1 else [end[2]]), dtype=float)
-    x_p = sp.P @ e                                                           # (N,)
-    # the objective in z: |A (x_p + Z z) - b|^2 + ACCEL_WEIGHT |acc (x_p + Z z)|^2
-    if np.ndim(gain):
-        g_ = np.asarray(gain, dtype=float)
-        AZ = g_[:, None] * sp.valZ - tau2 * sp.accZ                          # (M, k)
-        Ax = g_ * (sp.val @ x_p) - tau2 * (sp.acc @ x_p)                     # (M,)
-    else:
-        AZ = float(gain) * sp.valZ - tau2 * sp.accZ
-        Ax = float(gain) * (sp.val @ x_p) - tau2 * (sp.acc @ x_p)
-    b = target - (known if known is not None else 0.0) - Ax
-    Hz = 2.0 * (AZ.T @ AZ + sp.accH)
-    gz = 2.0 * (AZ.T @ b - ACCEL_WEIGHT * (sp.accZ.T @ (sp.acc @ x_p)))
+    x_p, Hz, gz = _chain_objective(sp, e, gain, tau2, known, target)
     if soft:
         # the end speed asked for rather than imposed (over half a swing: metres)
         i, wt = 2 * n + 1, end_speed_weight * (0.5 * Ts) ** 2
@@ -499,16 +488,21 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
         x = x_p + sp.Z @ z
         return x[:n + 1], x[n + 1:N], -np.inf
     R, lo, hi, weight = bounds
-    RZ = R @ sp.Z
-    r_p = R @ x_p
-    pen = _Penalty(Hz, gz, RZ, lo - r_p, hi - r_p, weight)
-    z, converged = pen.newton(_spd_solve(Hz, gz), BOUND_PASSES)
-    if not converged:
-        # the set of bounds still changing (it may cycle: a swing after a side step was
-        # left 227 mm off): go on with each pass cut back until the objective falls
-        z = pen.cut_back(z, PAIR_PASSES)
+    z = _spd_solve(Hz, gz)
     x = x_p + sp.Z @ z
     r = R @ x
+    if ((r - hi).max() + BOUND_SLACK > BOUND_TOLERANCE
+            or (lo - r).max() + BOUND_SLACK > BOUND_TOLERANCE):
+        RZ = R @ sp.Z
+        r_p = R @ x_p
+        pen = _Penalty(Hz, gz, RZ, lo - r_p, hi - r_p, weight)
+        z, converged = pen.newton(z, BOUND_PASSES)
+        if not converged:
+            # the set of bounds still changing (it may cycle: a swing after a side step
+            # was left 227 mm off): go on with each pass cut back until the objective falls
+            z = pen.cut_back(z, PAIR_PASSES)
+        x = x_p + sp.Z @ z
+        r = R @ x
     return x[:n + 1], x[n + 1:N], float(max((r - hi).max(), (lo - r).max()))
 
 
@@ -568,6 +562,29 @@ def _chain_space(knots: tuple[float, ...], Ts: float, fixed_at: tuple[int, ...],
     for a in (out.P, out.Z, out.valZ, out.accZ, out.accH):
         a.flags.writeable = False
     return out
+
+
+def _chain_objective(sp: _ChainSpace, e: np.ndarray, gain: "float | np.ndarray",
+                     tau2: float, known: "np.ndarray | None", target: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`zmp_spline`'s objective over the chains ``x = x_p + Z z`` of ``sp`` meeting
+    the given values ``e``: ``x_p`` (N,), and ``H`` (k, k), ``g`` (k,) of ``0.5 z^T H z -
+    g^T z``, equal (up to a constant) to::
+
+        |A (x_p + Z z) - b|^2 + ACCEL_WEIGHT |acc (x_p + Z z)|^2,
+        A = gain val - tau2 acc,  b = target - known"""
+    x_p = sp.P @ e                                                           # (N,)
+    ax = sp.acc @ x_p                                                        # (M,)
+    if np.ndim(gain):
+        g_ = np.asarray(gain, dtype=float)
+        AZ = g_[:, None] * sp.valZ - tau2 * sp.accZ                          # (M, k)
+        Ax = g_ * (sp.val @ x_p) - tau2 * ax                                 # (M,)
+    else:
+        AZ = float(gain) * sp.valZ - tau2 * sp.accZ
+        Ax = float(gain) * (sp.val @ x_p) - tau2 * ax
+    b = target - (known if known is not None else 0.0) - Ax
+    return (x_p, 2.0 * (AZ.T @ AZ + sp.accH),
+            2.0 * (AZ.T @ b - ACCEL_WEIGHT * (sp.accZ.T @ ax)))
 
 
 def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -793,117 +810,117 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     Raises:
         numpy.linalg.LinAlgError: the conditions clash.
     """
-    from . import profiles as pr
-    parts = []
-    for c in (a, b):
+    N_ = []
+    spaces, xps, Hs, gs = [], [], [], []
+    for c, is_a in ((a, True), (b, False)):
         knots = tuple(c.knots)
         n = len(knots) - 1
-        val, acc, c2, acc0, acc1 = _chain_rows(knots, c.Ts)
-        parts.append((n, 2 * (n + 1), val, acc, c2, acc0, acc1))
-    (na, Na, va, aa, c2a, a0a, a1a), (nb, Nb, vb, ab, c2b, a0b, a1b) = parts
-    N = Na + Nb
-    H = np.zeros((N, N))
-    g = np.zeros(N)
-    rows: list[np.ndarray] = []
-    rhs: list[float] = []
-
-    def eq(row: np.ndarray, value: float) -> None:
-        rows.append(row)
-        rhs.append(value)
-
-    def unit(i: int) -> np.ndarray:
-        r = np.zeros(N)
-        r[i] = 1.0
-        return r
-
-    for c, (n, Nc, val, acc, c2, acc0, _), base in ((a, parts[0], 0), (b, parts[1], Na)):
-        A = c.gain * val - c.tau2 * acc
-        bb = c.target - c.known
-        sl = slice(base, base + Nc)
-        H[sl, sl] += 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
-        g[sl] += 2.0 * A.T @ bb
-        for r in c2:
-            row = np.zeros(N)
-            row[sl] = r
-            eq(row, 0.0)
-        for k, v in c.positions.items():
-            eq(unit(base + k), v)
-        for k, v in c.velocities.items():
-            eq(unit(base + n + 1 + k), v)
+        fixed_at: tuple[int, ...] = ()
+        given: list[float] = []
+        free0 = True
         if c.start is not None:
-            eq(unit(base), c.start[0])
-            eq(unit(base + n + 1), c.start[1])
-            if c.start[2] is not None:
-                row = np.zeros(N)
-                row[sl] = acc0
-                eq(row, c.start[2])
-    # a's end asked for (position and speed), b's end position imposed, its speed asked for
-    sv2 = (0.5 * a.Ts) ** 2
-    for i, value, wt in ((na, a.end_p, end_weight), (2 * na + 1, a.end_v, end_weight * sv2)):
-        H[i, i] += 2.0 * wt
-        g[i] += 2.0 * wt * value
-    eq(unit(Na + nb), b.end_p)
-    if b.end_speed_weight is None:
-        eq(unit(Na + 2 * nb + 1), b.end_v)
-    else:
-        i = Na + 2 * nb + 1
-        wt = b.end_speed_weight * (0.5 * b.Ts) ** 2
-        H[i, i] += 2.0 * wt
-        g[i] += 2.0 * wt * b.end_v
-    # the double support: hermite6 from a's end to b's start (+ offset), at its samples
-    D = dsp_time
-    ends = np.zeros((6, N))     # rows: p_a, v_a, a_a, p_b, v_b, a_b in a's frame
-    ends[0, na] = 1.0
-    ends[1, 2 * na + 1] = 1.0
-    ends[2, :Na] = a1a
-    ends[3, Na] = 1.0
-    ends[4, Na + nb + 1] = 1.0
-    ends[5, Na:] = a0b
-    # hermite6's coefficients, relative to p_a: INV @ (0, v_a D, a_a D^2, p_b - p_a, ...)
-    rel = np.array([ends[0] * 0.0, ends[1] * D, ends[2] * D * D, ends[3] - ends[0],
-                    ends[4] * D, ends[5] * D * D])
-    coef = pr._BLEND_INV @ rel                                   # (6, N)
-    coef_c = pr._BLEND_INV @ np.array([0.0, 0.0, 0.0, offset, 0.0, 0.0])
+            fixed_at += (0, n + 1)
+            given += [c.start[0], c.start[1]]
+            free0 = c.start[2] is None
+        if not is_a:   # b's end position imposed, its speed imposed or asked for
+            fixed_at += (n,)
+            given.append(c.end_p)
+            if c.end_speed_weight is None:
+                fixed_at += (2 * n + 1,)
+                given.append(c.end_v)
+        fixed_at += tuple(c.positions) + tuple(n + 1 + k for k in c.velocities)
+        given += list(c.positions.values()) + list(c.velocities.values())
+        if not free0:
+            given.append(c.start[2])                                 # type: ignore[index]
+        sp = _chain_space(knots, c.Ts, fixed_at, free0, True)
+        x_p, Hc, gc = _chain_objective(sp, np.array(given, dtype=float), c.gain, c.tau2,
+                                       c.known, c.target)
+        # a's end asked for (position and speed), b's end speed asked for when not imposed
+        soft = [(n, c.end_p, end_weight), (2 * n + 1, c.end_v, end_weight * (0.5 * c.Ts) ** 2)] \
+            if is_a else ([] if c.end_speed_weight is None else
+                          [(2 * n + 1, c.end_v, c.end_speed_weight * (0.5 * c.Ts) ** 2)])
+        for i, value, wt in soft:
+            Zi = sp.Z[i]
+            Hc = Hc + 2.0 * wt * np.outer(Zi, Zi)
+            gc = gc + 2.0 * wt * (value - x_p[i]) * Zi
+        N_.append(n)
+        spaces.append(sp)
+        xps.append(x_p)
+        Hs.append(Hc)
+        gs.append(gc)
+    na, nb = N_
+    sa, sb = spaces
+    ka, kb = sa.Z.shape[1], sb.Z.shape[1]
+    Hz = np.zeros((ka + kb, ka + kb))
+    Hz[:ka, :ka], Hz[ka:, ka:] = Hs
+    gz = np.concatenate(gs)
+    # the double support: hermite6 from a's end to b's start (+ offset), its ZMP at its
+    # samples: rows (S, Na + Nb), linear in both chains' knots (cached), and a constant
+    Rda, Rdb, cvec = _dsp_rows(tuple(a.knots), a.Ts, tuple(b.knots), b.Ts, dsp_time,
+                               dsp_model[0], dsp_model[1])
     u = (np.arange(DSP_SAMPLES) + 0.5) / DSP_SAMPLES
-    Bv = pr.basis(u, pr.BLEND_OMEGA)
-    Ba = pr.basis_accel(u, pr.BLEND_OMEGA) / (D * D)
-    dsp_val = Bv @ coef + ends[0]                                # (S, N), + Bv @ coef_c
-    dsp_acc = Ba @ coef
-    gd, td, kd = dsp_model
-    R_d = gd * dsp_val - td * dsp_acc
-    c_d = gd * (Bv @ coef_c) - td * (Ba @ coef_c) + kd
-    lo_d = dsp_bounds[0](u) - c_d
-    hi_d = dsp_bounds[1](u) - c_d
+    c_d = offset * cvec + dsp_model[2]
+    xa, xb = xps
+    r_pd = Rda @ xa + Rdb @ xb + c_d
+    lo_d = dsp_bounds[0](u) - r_pd
+    hi_d = dsp_bounds[1](u) - r_pd
     Ra, loa, hia, wa = a.bounds
     Rb, lob, hib, wb = b.bounds
-    R = np.vstack([np.hstack([Ra, np.zeros((len(Ra), Nb))]), R_d,
-                   np.hstack([np.zeros((len(Rb), Na)), Rb])])
-    lo = np.concatenate([loa, lo_d, lob])
-    hi = np.concatenate([hia, hi_d, hib])
+    RZ = np.zeros((len(Ra) + DSP_SAMPLES + len(Rb), ka + kb))
+    ia = len(Ra) + DSP_SAMPLES
+    RZ[:len(Ra), :ka] = Ra @ sa.Z
+    RZ[len(Ra):ia, :ka] = Rda @ sa.Z
+    RZ[len(Ra):ia, ka:] = Rdb @ sb.Z
+    RZ[ia:, ka:] = Rb @ sb.Z
+    ra_p, rb_p = Ra @ xa, Rb @ xb
+    lo_z = np.concatenate([loa - ra_p, lo_d, lob - rb_p])
+    hi_z = np.concatenate([hia - ra_p, hi_d, hib - rb_p])
     weight = np.concatenate([wa, np.full(DSP_SAMPLES, ZMP_WEIGHT), wb])
-    E = np.array(rows)
-    e = np.array(rhs)
-    m = len(E)
-    # the equalities eliminated once: x = x_p + Z z, Z (N, N - m) a basis of E's null space
-    # (a QR of E^T), so that each pass solves a small system in z alone
-    Q, T = np.linalg.qr(E.T, mode="complete")
-    if np.abs(np.diag(T[:m])).min() < 1e-12:
-        raise np.linalg.LinAlgError("the chains' conditions clash")
-    Z = Q[:, m:]
-    x_p = Q[:, :m] @ np.linalg.solve(T[:m].T, e)
-    Hz = Z.T @ H @ Z
-    gz = Z.T @ (g - H @ x_p)
-    RZ = R @ Z
-    r_p = R @ x_p
-    lo_z, hi_z = lo - r_p, hi - r_p
-
     # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
     # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
     # so that the set cannot cycle
     z = _Penalty(Hz, gz, RZ, lo_z, hi_z, weight).cut_back(_spd_solve(Hz, gz), PAIR_PASSES)
-    x = x_p + Z @ z
-    r = R @ x
-    over = np.maximum(r - hi, lo - r)
-    ia = len(loa) + DSP_SAMPLES
-    return (x[:na + 1], x[na + 1:Na], x[Na:Na + nb + 1], x[Na + nb + 1:],
+    x_a = xa + sa.Z @ z[:ka]
+    x_b = xb + sb.Z @ z[ka:]
+    r = RZ @ z
+    over = np.maximum(r - hi_z, lo_z - r)
+    return (x_a[:na + 1], x_a[na + 1:], x_b[:nb + 1], x_b[nb + 1:],
             float(over[:ia].max()), float(over[ia:].max()))
+
+
+@lru_cache(maxsize=256)
+def _dsp_rows(knots_a: tuple[float, ...], Ts_a: float, knots_b: tuple[float, ...],
+              Ts_b: float, D: float, gain: float, tau2: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The modelled ZMP ``gain P - tau2 P''`` of :func:`zmp_spline_pair`'s double support
+    (one :func:`profiles.hermite6` piece of ``D`` s from the end of chain a to the start
+    of chain b, b's coordinate shifted by ``offset``) at its :data:`DSP_SAMPLES` samples:
+    rows on a's knot values and speeds (S, Na), on b's (S, Nb), and the share per metre
+    of ``offset`` (S,). Cached: read-only."""
+    from . import profiles as pr
+    acc1a = _chain_rows(knots_a, Ts_a)[4]
+    acc0b = _chain_rows(knots_b, Ts_b)[3]
+    na, nb = len(knots_a) - 1, len(knots_b) - 1
+    Na, Nb = 2 * (na + 1), 2 * (nb + 1)
+    N = Na + Nb
+    ends = np.zeros((6, N))     # rows: p_a, v_a, a_a, p_b, v_b, a_b in a's frame
+    ends[0, na] = 1.0
+    ends[1, 2 * na + 1] = 1.0
+    ends[2, :Na] = acc1a
+    ends[3, Na] = 1.0
+    ends[4, Na + nb + 1] = 1.0
+    ends[5, Na:] = acc0b
+    # hermite6's coefficients, relative to p_a: INV @ (0, v_a D, a_a D^2, p_b - p_a, ...)
+    rel = np.array([ends[0] * 0.0, ends[1] * D, ends[2] * D * D, ends[3] - ends[0],
+                    ends[4] * D, ends[5] * D * D])
+    coef = pr._BLEND_INV @ rel                                   # (6, N)
+    coef_c = pr._BLEND_INV @ np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    u = (np.arange(DSP_SAMPLES) + 0.5) / DSP_SAMPLES
+    Bv = pr.basis(u, pr.BLEND_OMEGA)
+    Ba = pr.basis_accel(u, pr.BLEND_OMEGA) / (D * D)
+    R_d = gain * (Bv @ coef + ends[0]) - tau2 * (Ba @ coef)      # (S, N)
+    cvec = gain * (Bv @ coef_c) - tau2 * (Ba @ coef_c)
+    out = (np.ascontiguousarray(R_d[:, :Na]), np.ascontiguousarray(R_d[:, Na:]), cvec)
+    for x in out:
+        x.flags.writeable = False
+    return out

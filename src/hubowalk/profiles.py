@@ -195,18 +195,19 @@ def restrict(coef: np.ndarray, tau_a: float, w: float, omega: float = TWO_PI) ->
     cos(omega u) sin(phi)`` and ``cos(2 pi tau) = cos(omega u) cos(phi) - sin(omega u)
     sin(phi)``, ``phi = omega tau_a`` (written for omega = 2 pi).
     """
-    c0, c1, c2, c3, cs, cc = coef
-    s = tau_a
-    out = np.zeros(NBASIS)
-    out[0] = c0 + c1 * s + c2 * s * s + c3 * s * s * s
-    out[1] = w * (c1 + 2.0 * c2 * s + 3.0 * c3 * s * s)
-    out[2] = w * w * (c2 + 3.0 * c3 * s)
-    out[3] = w * w * w * c3
+    # Python floats (tolist): the same IEEE operations as on numpy scalars, at a third
+    # of the cost (this runs a few dozen times a step online)
+    c0, c1, c2, c3, cs, cc = coef.tolist()
+    s = float(tau_a)
+    w = float(w)
     phi = omega * s
     cp, sp = math.cos(phi), math.sin(phi)
-    out[4] = cs * cp - cc * sp
-    out[5] = cs * sp + cc * cp
-    return out
+    return np.array([c0 + c1 * s + c2 * s * s + c3 * s * s * s,
+                     w * (c1 + 2.0 * c2 * s + 3.0 * c3 * s * s),
+                     w * w * (c2 + 3.0 * c3 * s),
+                     w * w * w * c3,
+                     cs * cp - cc * sp,
+                     cs * sp + cc * cp])
 
 
 def evaluate(coef: np.ndarray, u: float, omega: float = TWO_PI) -> float:
