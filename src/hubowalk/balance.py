@@ -40,6 +40,8 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dtrtrs as _dtrtrs
 
 #: the balanced sway is what puts the ZMP on the support ankle (:func:`steady_y`), held
 #: within the range of the ``sway`` key; the step's own ``sway`` is not used
@@ -192,6 +194,7 @@ _CYCLOID = _REACH_TAU - np.sin(2.0 * np.pi * _REACH_TAU) / (2.0 * np.pi)
 _LIFT = 0.5 * (1.0 - np.cos(2.0 * np.pi * _REACH_TAU))
 
 
+@lru_cache(maxsize=1024)
 def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel,
              legs: LegLimits | None = None) -> SteadyX:
     """The pelvis x~ of one step repeated, balanced.
@@ -221,6 +224,9 @@ def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel
 
     (Hermite basis), so ``v1`` is capped, in closed form, at the largest speed that keeps
     ``P - ankle <= along`` at the samples (the ZMP at t1 then a little behind the ankle).
+
+    Cached (a pure function of frozen values): a walk asks for the same steps' steady
+    states two or three times a step.
     """
     s, h, Dt = stride, 0.5 * swing_time, dsp_time
     g, t2, mu = bm.gain_x, bm.tau2_x, bm.swing_x
@@ -620,42 +626,64 @@ class _Penalty:
     def __init__(self, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
                  hi: np.ndarray, w: np.ndarray) -> None:
         hi_s, lo_s = hi - BOUND_SLACK, lo + BOUND_SLACK                 # the aims
-        self.H, self.g, self.k = H, g, len(g)
+        k = len(g)
+        self.H, self.g, self.k, self.B = H, g, k, len(lo)
         self.S = np.concatenate((R, -R))                                 # (2B, k)
         self.thr = np.concatenate((hi_s, -lo_s))                         # (2B,)
         self.w = np.concatenate((w, w))
         sw = np.sqrt(2.0 * self.w)
-        self.A = np.concatenate((self.S * sw[:, None], (self.thr * sw)[:, None]), axis=1)
         # rows whose interval is narrower than twice the slack: both halves may exceed
         self.narrow = np.flatnonzero(lo_s > hi_s)
-        self.B = len(lo)
+        # f(z) + c = 0.5 |U z - u|^2 + 0.5 sum max(0, sqrt(2 w) (S z - thr))^2, H = U^T U,
+        # U^T u = g: every row of the objective in one matrix, [U, u; sqrt(2 w) S,
+        # sqrt(2 w) thr] (k + 2B, k + 1), evaluated at (z, -1) in one product
+        U, info = _dpotrf(H, lower=0, clean=1)                          # H = U^T U
+        if info != 0:
+            raise np.linalg.LinAlgError("the chain's objective is not positive definite")
+        u, info = _dtrtrs(U, g, lower=0, trans=1)                       # U^T u = g
+        A = np.empty((k + 2 * self.B, k + 1))
+        A[:k, :k] = U
+        A[:k, k] = u
+        A[k:, :k] = self.S * sw[:, None]
+        A[k:, k] = self.thr * sw
+        self.A = A
+        self.tol = BOUND_TOLERANCE * sw                                  # (2B,)
+        self.rows = np.ones(k + 2 * self.B, dtype=bool)                  # U's and the held
+        self.zz = np.full(k + 1, -1.0)
 
     def excess(self, z: np.ndarray) -> np.ndarray:
-        """``S z - thr`` (2B,): how far past each aim (positive: penalised)."""
-        return self.S @ z - self.thr
+        """``sqrt(2 w) (S z - thr)`` (2B,) after ``U z - u`` (k,): each row's share of
+        the objective (positive: penalised)."""
+        self.zz[:self.k] = z
+        return self.A @ self.zz
 
-    def held(self, o: np.ndarray) -> np.ndarray:
-        """The rows held (2B,), bool: past their aim by more than the tolerance (of a
-        narrow interval's two rows, the upper one)."""
-        act = o > BOUND_TOLERANCE
+    def held(self, y: np.ndarray) -> np.ndarray:
+        """The bound rows held (2B,), bool, given ``y = excess(z)``: past their aim by more
+        than the tolerance (of a narrow interval's two rows, the upper one)."""
+        act = y[self.k:] > self.tol
         if len(self.narrow):
             act[self.B + self.narrow] &= ~act[self.narrow]
         return act
 
-    def cost(self, z: np.ndarray, o: np.ndarray) -> float:
-        """``f(z)``, given ``o = excess(z)``."""
-        over = np.maximum(o, 0.0)
-        if len(self.narrow):       # both rows of a narrow interval over: their sum squared
+    def cost(self, z: np.ndarray, y: np.ndarray) -> float:
+        """``f(z)`` (less a constant), given ``y = excess(z)``."""
+        k = self.k
+        if len(self.narrow):
+            o = (y[k:] / np.sqrt(2.0 * self.w))
+            over = np.maximum(o, 0.0)
             over[self.narrow] += over[self.B + self.narrow]
             over[self.B + self.narrow] = 0.0
-        return float(z @ (0.5 * (self.H @ z) - self.g) + (over * over) @ self.w)
+            return float(0.5 * (y[:k] @ y[:k]) + (over * over) @ self.w)
+        over = np.maximum(y[k:], 0.0)
+        return 0.5 * float(y[:k] @ y[:k] + over @ over)
 
     def solve(self, act: np.ndarray) -> np.ndarray:
         """The minimum of the quadratic that penalises the rows ``act`` toward their aims."""
-        Aa = self.A[act]
+        self.rows[self.k:] = act
+        Aa = self.A[self.rows]
         M = Aa.T @ Aa                                                    # (k + 1, k + 1)
         k = self.k
-        return _spd_solve(self.H + M[:k, :k], self.g + M[:k, k])
+        return _spd_solve(M[:k, :k], M[:k, k])
 
     def newton(self, z: np.ndarray, passes: int) -> tuple[np.ndarray, bool]:
         """At most ``passes`` plain passes from ``z``: the last iterate, and whether the
@@ -675,41 +703,45 @@ class _Penalty:
         """At most ``passes`` passes from ``z``, each step halved (1, 1/2, ... above
         1e-3) until the objective is no larger, so that the set cannot cycle; stops where
         no step is."""
-        o = self.excess(z)
-        f = self.cost(z, o)
-        act = self.held(o)
-        last = np.zeros_like(act)
+        y = self.excess(z)
+        f = self.cost(z, y)
+        act = self.held(y)
+        last = np.zeros_like(act).tobytes()                  # nothing held yet
         for _ in range(passes):
-            if np.array_equal(act, last):
+            key = act.tobytes()
+            if key == last:
                 break
             z_new = self.solve(act)
-            o_new = self.excess(z_new)
-            f_new = self.cost(z_new, o_new)
+            y = self.excess(z_new)
+            f_new = self.cost(z_new, y)
             if f_new > f:
                 found = self._shorter(z, z_new - z, f)
                 if found is None:
                     break
-                z_new, o_new, f_new = found
-            last, z, o, f = act, z_new, o_new, f_new
-            act = self.held(o)
+                z_new, y, f_new = found
+            last, z, f = key, z_new, f_new
+            act = self.held(y)
         return z
 
     def _shorter(self, z: np.ndarray, step: np.ndarray, f: float
                  ) -> tuple[np.ndarray, np.ndarray, float] | None:
         """The first of ``z + t step``, t = 1/2, 1/4, ... (above 1e-3), whose objective is
-        no larger than ``f``, with its excess and objective (all nine at once)."""
-        Zt = z + _HALVES[:, None] * step                                 # (9, k)
-        O = Zt @ self.S.T - self.thr                                     # (9, 2B)
-        over = np.maximum(O, 0.0)
+        no larger than ``f``, with its excess and objective."""
+        Zt = np.empty((len(_HALVES), self.k + 1))
+        Zt[:, :self.k] = z + _HALVES[:, None] * step                     # (9, k)
+        Zt[:, self.k] = -1.0
+        Y = Zt @ self.A.T                                                # (9, k + 2B)
         if len(self.narrow):
-            over[:, self.narrow] += over[:, self.B + self.narrow]
-            over[:, self.B + self.narrow] = 0.0
-        fs = np.einsum("ij,ij->i", Zt, 0.5 * (Zt @ self.H) - self.g) + (over * over) @ self.w
+            fs = np.array([self.cost(Zt[i, :self.k], Y[i]) for i in range(len(Y))])
+        else:
+            over = np.maximum(Y[:, self.k:], 0.0)
+            fs = 0.5 * (np.einsum("ij,ij->i", Y[:, :self.k], Y[:, :self.k])
+                        + np.einsum("ij,ij->i", over, over))
         ok = np.flatnonzero(fs <= f)
         if not len(ok):
             return None
         i = int(ok[0])
-        return Zt[i], O[i], float(fs[i])
+        return Zt[i, :self.k].copy(), Y[i], float(fs[i])
 
 
 #: the shorter Newton steps :meth:`_Penalty.cut_back` tries: 1/2, 1/4, ... 1/512
