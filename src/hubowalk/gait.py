@@ -760,10 +760,10 @@ class WalkGenerator:
             if side == skip:
                 continue
             fx, fy, fyaw = self._feet[side]
-            coef[..., base + X, 0] = fx
-            coef[..., base + Y, 0] = fy
-            coef[..., base + Z, 0] = z
-            coef[..., base + YAW, 0] = fyaw
+            coef[base + X, 0] = fx
+            coef[base + Y, 0] = fy
+            coef[base + Z, 0] = z
+            coef[base + YAW, 0] = fyaw
 
     def _still(self, t0: float, t1: float, p: np.ndarray, heading: float) -> None:
         """A piece on which everything stands still, the pelvis at ``p``."""
@@ -933,42 +933,34 @@ class WalkGenerator:
             breaks[-1] = 1.0
         sb = _BODY[fr.swing]
         s_xy, Ts = fr.s_xy, fr.Ts
-        # every piece at once (P pieces; profiles.restrict_pieces: the same bits as piece
-        # by piece)
-        los, his = breaks[:-1], breaks[1:]
-        lo, w = np.array(los), np.array(his) - np.array(los)             # (P,)
 
-        def part(pieces: list[SubPiece]) -> np.ndarray:
-            subs = [next(p for p in pieces if p[0] <= 0.5 * (a + b) <= p[1])
-                    for a, b in zip(los, his)]
-            return pr.restrict_pieces(
-                np.array([c for _, _, c in subs]),
-                np.array([(a - sa) / (sz - sa) for a, (sa, sz, _) in zip(los, subs)]),
-                np.array([(b - a) / (sz - sa) for a, b, (sa, sz, _) in zip(los, his, subs)]))
+        def part(pieces: list[SubPiece], lo: float, hi: float) -> np.ndarray:
+            a, z, c = next(p for p in pieces if p[0] <= 0.5 * (lo + hi) <= p[1])
+            return pr.restrict(c, (lo - a) / (z - a), (hi - lo) / (z - a))
 
-        cx = part(x_pieces)                                              # (P, 6)
-        cy = pr.restrict_pieces(centre, lo, w) + part(y_pieces)
-        a_x, a_y = pr.restrict_pieces(ank_x, lo, w), pr.restrict_pieces(ank_y, lo, w)
-        a_yaw = pr.restrict_pieces(ank_yaw, lo, w)
-        coef = np.zeros((len(los), NCH, pr.NBASIS))
-        self._feet_coef(coef, skip=fr.swing)
-        coef[:, PELVIS + X] = cos_s * cx - sin_s * cy
-        coef[:, PELVIS + Y] = sin_s * cx + cos_s * cy
-        coef[:, PELVIS + X, 0] += s_xy[0]
-        coef[:, PELVIS + Y, 0] += s_xy[1]
-        coef[:, PELVIS + Z, 0] = cfg.height
-        coef[:, sb + X] = cos_s * a_x - sin_s * a_y
-        coef[:, sb + Y] = sin_s * a_x + cos_s * a_y
-        coef[:, sb + X, 0] += s_xy[0]
-        coef[:, sb + Y, 0] += s_xy[1]
-        coef[:, sb + Z] = pr.restrict_pieces(pr.lift(step.lift), lo, w)
-        coef[:, sb + Z, 0] += cfg.ankle_height
-        coef[:, sb + YAW] = a_yaw
-        coef[:, PELVIS + YAW] = 0.5 * a_yaw
-        coef[:, PELVIS + YAW, 0] += 0.5 * fr.s_yaw
-        for i, (a, b) in enumerate(zip(los, his)):
-            self._add("swing", fr.index, fr.t1 + a * Ts, fr.t1 + b * Ts, coef[i],
-                      pr.TWO_PI * (b - a))
+        for lo, hi in zip(breaks[:-1], breaks[1:]):
+            w = hi - lo
+            cx = part(x_pieces, lo, hi)
+            cy = pr.restrict(centre, lo, w) + part(y_pieces, lo, hi)
+            a_x, a_y = pr.restrict(ank_x, lo, w), pr.restrict(ank_y, lo, w)
+            a_yaw = pr.restrict(ank_yaw, lo, w)
+            coef = np.zeros((NCH, pr.NBASIS))
+            self._feet_coef(coef, skip=fr.swing)
+            coef[PELVIS + X] = cos_s * cx - sin_s * cy
+            coef[PELVIS + Y] = sin_s * cx + cos_s * cy
+            coef[PELVIS + X, 0] += s_xy[0]
+            coef[PELVIS + Y, 0] += s_xy[1]
+            coef[PELVIS + Z, 0] = cfg.height
+            coef[sb + X] = cos_s * a_x - sin_s * a_y
+            coef[sb + Y] = sin_s * a_x + cos_s * a_y
+            coef[sb + X, 0] += s_xy[0]
+            coef[sb + Y, 0] += s_xy[1]
+            coef[sb + Z] = pr.restrict(pr.lift(step.lift), lo, w)
+            coef[sb + Z, 0] += cfg.ankle_height
+            coef[sb + YAW] = a_yaw
+            coef[PELVIS + YAW] = 0.5 * a_yaw
+            coef[PELVIS + YAW, 0] += 0.5 * fr.s_yaw
+            self._add("swing", fr.index, fr.t1 + lo * Ts, fr.t1 + hi * Ts, coef, pr.TWO_PI * w)
 
     def _paper_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray) -> None:
         """Double support of the paper mode: a constant-velocity glide ``p2 + v2 (t - t2)``,

@@ -210,28 +210,6 @@ def restrict(coef: np.ndarray, tau_a: float, w: float, omega: float = TWO_PI) ->
                      cs * sp + cc * cp])
 
 
-def restrict_pieces(coef: np.ndarray, tau_a: np.ndarray, w: np.ndarray,
-                    omega: float = TWO_PI) -> np.ndarray:
-    """:func:`restrict` for several pieces at once: ``coef`` (6,) (one profile) or (P, 6)
-    (one per piece), the pieces ``tau = tau_a + w u``, ``tau_a`` and ``w`` (P,) each ->
-    (P, 6). The same operations in the same order, element by element, so the same bits
-    as :func:`restrict` piece by piece (the phases' cosines and sines by :mod:`math`)."""
-    tau_a = np.asarray(tau_a, dtype=float)
-    w = np.asarray(w, dtype=float)
-    c0, c1, c2, c3, cs, cc = np.broadcast_to(coef, tau_a.shape + (NBASIS,)).T
-    s = tau_a
-    cp = np.array([math.cos(omega * x) for x in s.tolist()])
-    sp = np.array([math.sin(omega * x) for x in s.tolist()])
-    out = np.empty(tau_a.shape + (NBASIS,))
-    out[:, 0] = c0 + c1 * s + c2 * s * s + c3 * s * s * s
-    out[:, 1] = w * (c1 + 2.0 * c2 * s + 3.0 * c3 * s * s)
-    out[:, 2] = w * w * (c2 + 3.0 * c3 * s)
-    out[:, 3] = w * w * w * c3
-    out[:, 4] = cs * cp - cc * sp
-    out[:, 5] = cs * sp + cc * cp
-    return out
-
-
 def evaluate(coef: np.ndarray, u: float, omega: float = TWO_PI) -> float:
     """Scalar value of one coefficient vector (6,) at u (for tests and tools)."""
     w = omega * u
