@@ -635,52 +635,57 @@ class _Penalty:
         # rows whose interval is narrower than twice the slack: both halves may exceed
         self.narrow = np.flatnonzero(lo_s > hi_s)
         # f(z) + c = 0.5 |U z - u|^2 + 0.5 sum max(0, sqrt(2 w) (S z - thr))^2, H = U^T U,
-        # U^T u = g: every row of the objective in one matrix, [U, u; sqrt(2 w) S,
-        # sqrt(2 w) thr] (k + 2B, k + 1), evaluated at (z, -1) in one product
+        # U^T u = g: every row of the objective in one matrix evaluated at (z, -1) in one
+        # product, U's rows twice, with either sign and over sqrt(2), so that with
+        # y = A (z, -1), f + c = sum cw max(0, y)^2 (cw: 1 on U's rows, 1/2 on the
+        # bounds') whatever their signs, and the held rows' Gram matrix is the Newton
+        # system: A = [U, u; -U, -u] / sqrt(2) over [sqrt(2 w) S, sqrt(2 w) thr]
+        # (2k + 2B, k + 1)
         U, info = _dpotrf(H, lower=0, clean=1)                          # H = U^T U
         if info != 0:
             raise np.linalg.LinAlgError("the chain's objective is not positive definite")
         u, info = _dtrtrs(U, g, lower=0, trans=1)                       # U^T u = g
-        A = np.empty((k + 2 * self.B, k + 1))
-        A[:k, :k] = U
-        A[:k, k] = u
-        A[k:, :k] = self.S * sw[:, None]
-        A[k:, k] = self.thr * sw
+        A = np.empty((2 * k + 2 * self.B, k + 1))
+        A[:k, :k] = U * math.sqrt(0.5)
+        A[:k, k] = u * math.sqrt(0.5)
+        A[k:2 * k] = -A[:k]
+        A[2 * k:, :k] = self.S * sw[:, None]
+        A[2 * k:, k] = self.thr * sw
         self.A = A
         self.tol = BOUND_TOLERANCE * sw                                  # (2B,)
-        self.rows = np.ones(k + 2 * self.B, dtype=bool)                  # U's and the held
+        self.cw = np.full(2 * k + 2 * self.B, 0.5)
+        self.cw[:2 * k] = 1.0
+        self.rows = np.ones(2 * k + 2 * self.B, dtype=bool)              # U's and the held
         self.zz = np.full(k + 1, -1.0)
 
     def excess(self, z: np.ndarray) -> np.ndarray:
-        """``sqrt(2 w) (S z - thr)`` (2B,) after ``U z - u`` (k,): each row's share of
-        the objective (positive: penalised)."""
+        """``A (z, -1)`` (2k + 2B,): each row's share of the objective, the bounds'
+        ``sqrt(2 w) (S z - thr)`` last (positive: penalised)."""
         self.zz[:self.k] = z
         return self.A @ self.zz
 
     def held(self, y: np.ndarray) -> np.ndarray:
         """The bound rows held (2B,), bool, given ``y = excess(z)``: past their aim by more
         than the tolerance (of a narrow interval's two rows, the upper one)."""
-        act = y[self.k:] > self.tol
+        act = y[2 * self.k:] > self.tol
         if len(self.narrow):
             act[self.B + self.narrow] &= ~act[self.narrow]
         return act
 
     def cost(self, z: np.ndarray, y: np.ndarray) -> float:
         """``f(z)`` (less a constant), given ``y = excess(z)``."""
-        k = self.k
-        if len(self.narrow):
-            o = (y[k:] / np.sqrt(2.0 * self.w))
-            over = np.maximum(o, 0.0)
-            over[self.narrow] += over[self.B + self.narrow]
-            over[self.B + self.narrow] = 0.0
-            return float(0.5 * (y[:k] @ y[:k]) + (over * over) @ self.w)
-        over = np.maximum(y[k:], 0.0)
-        return 0.5 * float(y[:k] @ y[:k] + over @ over)
+        over = np.maximum(y, 0.0)
+        if len(self.narrow):       # both rows of a narrow interval over: their sum squared
+            o = over[2 * self.k:] / np.sqrt(2.0 * self.w)
+            o[self.narrow] += o[self.B + self.narrow]
+            o[self.B + self.narrow] = 0.0
+            return float(over[:2 * self.k] @ over[:2 * self.k]) + float((o * o) @ self.w)
+        return float(over @ (over * self.cw))
 
     def solve(self, act: np.ndarray) -> np.ndarray:
         """The minimum of the quadratic that penalises the rows ``act`` toward their aims."""
-        self.rows[self.k:] = act
-        Aa = self.A[self.rows]
+        self.rows[2 * self.k:] = act
+        Aa = np.compress(self.rows, self.A, axis=0)
         M = Aa.T @ Aa                                                    # (k + 1, k + 1)
         k = self.k
         return _spd_solve(M[:k, :k], M[:k, k])
@@ -730,13 +735,12 @@ class _Penalty:
         Zt = np.empty((len(_HALVES), self.k + 1))
         Zt[:, :self.k] = z + _HALVES[:, None] * step                     # (9, k)
         Zt[:, self.k] = -1.0
-        Y = Zt @ self.A.T                                                # (9, k + 2B)
+        Y = Zt @ self.A.T                                                # (9, 2k + 2B)
         if len(self.narrow):
             fs = np.array([self.cost(Zt[i, :self.k], Y[i]) for i in range(len(Y))])
         else:
-            over = np.maximum(Y[:, self.k:], 0.0)
-            fs = 0.5 * (np.einsum("ij,ij->i", Y[:, :self.k], Y[:, :self.k])
-                        + np.einsum("ij,ij->i", over, over))
+            over = np.maximum(Y, 0.0)
+            fs = np.einsum("ij,ij->i", over, over * self.cw)
         ok = np.flatnonzero(fs <= f)
         if not len(ok):
             return None
