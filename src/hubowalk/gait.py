@@ -933,33 +933,50 @@ class WalkGenerator:
             breaks[-1] = 1.0
         sb = _BODY[fr.swing]
         s_xy, Ts = fr.s_xy, fr.Ts
+        # on Python floats (profiles.restrict_values): the same operations as on the
+        # coefficient arrays, element by element, at a fraction of the cost
+        rv = pr.restrict_values
+        x_l = [(a, z, c.tolist()) for a, z, c in x_pieces]
+        y_l = [(a, z, c.tolist()) for a, z, c in y_pieces]
+        centre_l, ank_l = centre.tolist(), [c.tolist() for c in (ank_x, ank_y, ank_yaw)]
+        lift_l = pr.lift(step.lift).tolist()
+        sx0, sx1 = float(s_xy[0]), float(s_xy[1])
+        height, ankle_height, half_yaw = cfg.height, cfg.ankle_height, 0.5 * fr.s_yaw
 
-        def part(pieces: list[SubPiece], lo: float, hi: float) -> np.ndarray:
+        # the rows of a piece's coefficients (NCH, 6): the standing foot and the pelvis
+        # height constant (as _feet_coef writes them), the rest set piece by piece
+        rows: list[list[float]] = [[0.0] * pr.NBASIS for _ in range(NCH)]
+        rows[PELVIS + Z][0] = height
+        stand = _BODY[fr.support]
+        for i, v in zip((X, Y, Z, YAW), (self._feet[fr.support][0], self._feet[fr.support][1],
+                                         ankle_height, self._feet[fr.support][2])):
+            rows[stand + i][0] = float(v)
+
+        def part(pieces: list[tuple[float, float, list[float]]], lo: float, hi: float
+                 ) -> list[float]:
             a, z, c = next(p for p in pieces if p[0] <= 0.5 * (lo + hi) <= p[1])
-            return pr.restrict(c, (lo - a) / (z - a), (hi - lo) / (z - a))
+            return rv(c, (lo - a) / (z - a), (hi - lo) / (z - a))
 
         for lo, hi in zip(breaks[:-1], breaks[1:]):
             w = hi - lo
-            cx = part(x_pieces, lo, hi)
-            cy = pr.restrict(centre, lo, w) + part(y_pieces, lo, hi)
-            a_x, a_y = pr.restrict(ank_x, lo, w), pr.restrict(ank_y, lo, w)
-            a_yaw = pr.restrict(ank_yaw, lo, w)
-            coef = np.zeros((NCH, pr.NBASIS))
-            self._feet_coef(coef, skip=fr.swing)
-            coef[PELVIS + X] = cos_s * cx - sin_s * cy
-            coef[PELVIS + Y] = sin_s * cx + cos_s * cy
-            coef[PELVIS + X, 0] += s_xy[0]
-            coef[PELVIS + Y, 0] += s_xy[1]
-            coef[PELVIS + Z, 0] = cfg.height
-            coef[sb + X] = cos_s * a_x - sin_s * a_y
-            coef[sb + Y] = sin_s * a_x + cos_s * a_y
-            coef[sb + X, 0] += s_xy[0]
-            coef[sb + Y, 0] += s_xy[1]
-            coef[sb + Z] = pr.restrict(pr.lift(step.lift), lo, w)
-            coef[sb + Z, 0] += cfg.ankle_height
-            coef[sb + YAW] = a_yaw
-            coef[PELVIS + YAW] = 0.5 * a_yaw
-            coef[PELVIS + YAW, 0] += 0.5 * fr.s_yaw
+            cx = part(x_l, lo, hi)
+            cy = [p + q for p, q in zip(rv(centre_l, lo, w), part(y_l, lo, hi))]
+            a_x, a_y, a_yaw = (rv(c, lo, w) for c in ank_l)
+            px = [cos_s * p - sin_s * q for p, q in zip(cx, cy)]
+            py = [sin_s * p + cos_s * q for p, q in zip(cx, cy)]
+            px[0] += sx0
+            py[0] += sx1
+            ax = [cos_s * p - sin_s * q for p, q in zip(a_x, a_y)]
+            ay = [sin_s * p + cos_s * q for p, q in zip(a_x, a_y)]
+            ax[0] += sx0
+            ay[0] += sx1
+            az = rv(lift_l, lo, w)
+            az[0] += ankle_height
+            pyaw = [0.5 * p for p in a_yaw]
+            pyaw[0] += half_yaw
+            rows[PELVIS + X], rows[PELVIS + Y], rows[PELVIS + YAW] = px, py, pyaw
+            rows[sb + X], rows[sb + Y], rows[sb + Z], rows[sb + YAW] = ax, ay, az, a_yaw
+            coef = np.array(rows)                                        # (NCH, 6)
             self._add("swing", fr.index, fr.t1 + lo * Ts, fr.t1 + hi * Ts, coef, pr.TWO_PI * w)
 
     def _paper_dsp(self, fr: "StepFrame", step: Step, p2: np.ndarray, v2: np.ndarray) -> None:

@@ -195,19 +195,25 @@ def restrict(coef: np.ndarray, tau_a: float, w: float, omega: float = TWO_PI) ->
     cos(omega u) sin(phi)`` and ``cos(2 pi tau) = cos(omega u) cos(phi) - sin(omega u)
     sin(phi)``, ``phi = omega tau_a`` (written for omega = 2 pi).
     """
-    # Python floats (tolist): the same IEEE operations as on numpy scalars, at a third
-    # of the cost (this runs a few dozen times a step online)
-    c0, c1, c2, c3, cs, cc = coef.tolist()
+    return np.array(restrict_values(coef.tolist(), tau_a, w, omega))
+
+
+def restrict_values(coef: "list[float]", tau_a: float, w: float,
+                    omega: float = TWO_PI) -> list[float]:
+    """:func:`restrict` on Python floats: ``coef`` and the result as lists of six. The
+    same IEEE operations as on numpy scalars or arrays of six (so the same bits), at a
+    fraction of the cost: a swing's assembly restricts a few dozen profiles."""
+    c0, c1, c2, c3, cs, cc = coef
     s = float(tau_a)
     w = float(w)
     phi = omega * s
     cp, sp = math.cos(phi), math.sin(phi)
-    return np.array([c0 + c1 * s + c2 * s * s + c3 * s * s * s,
-                     w * (c1 + 2.0 * c2 * s + 3.0 * c3 * s * s),
-                     w * w * (c2 + 3.0 * c3 * s),
-                     w * w * w * c3,
-                     cs * cp - cc * sp,
-                     cs * sp + cc * cp])
+    return [c0 + c1 * s + c2 * s * s + c3 * s * s * s,
+            w * (c1 + 2.0 * c2 * s + 3.0 * c3 * s * s),
+            w * w * (c2 + 3.0 * c3 * s),
+            w * w * w * c3,
+            cs * cp - cc * sp,
+            cs * sp + cc * cp]
 
 
 def evaluate(coef: np.ndarray, u: float, omega: float = TWO_PI) -> float:
