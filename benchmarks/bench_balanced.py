@@ -9,8 +9,9 @@
   only for the 20-step walk);
 - the largest pelvis acceleration jump at a piece boundary (closed forms on both sides);
 - what it costs: planning the whole walk (batch ``generate`` at 100 Hz) and choosing one step
-  online (``WalkGenerator``: pushing a step and building it), median and 95th percentile;
-  and with one step queued ahead (the two-step horizon of side steps, on side_step.yaml);
+  online (``WalkGenerator``: pushing a step and building it; CPU time, the least of several
+  runs per step), median and 95th percentile; and with one step queued ahead (the two-step
+  horizon of side steps, on side_step.yaml and the random side walks);
 - side_step.yaml varied (periods, double supports, widths: :func:`side_step_grid`): the
   balanced mode's verdict, kept or refused, against Pinocchio's ZMP of the same plan
   generated with the refusal off;
@@ -85,9 +86,11 @@ def margins(plan: Plan, model: RobotModel, pm: PinocchioModel, steady_only: bool
             "ss_worst": 1000 * ss.min(), "p05": 1000 * p05, "jump": float(jumps.max())}
 
 
-def per_step_cost(plan: Plan, repeats: int, ahead: int = 0) -> tuple[float, float]:
-    """Median and 95th percentile (ms) of pushing one step and building it online
-    (``ahead``: steps queued beyond the one built, 1 for the two-step horizon)."""
+def step_costs(plan: Plan, repeats: int, ahead: int = 0) -> np.ndarray:
+    """CPU time (ms; ``time.thread_time``, so that other processes on the shared machine
+    count less) of pushing each step and building it online, the least of ``repeats``
+    runs, one per step after the first (``ahead``: steps queued beyond the one built, 1
+    for the two-step horizon)."""
     cfg = GaitConfig.from_plan(plan)
     best = np.full(len(plan.steps) - 1 - ahead, np.inf)
     for _ in range(repeats):
@@ -97,19 +100,37 @@ def per_step_cost(plan: Plan, repeats: int, ahead: int = 0) -> tuple[float, floa
         gen.sample(0.0)
         gen.sample(gen.end_time)                         # the start and the first step
         for i, step in enumerate(plan.steps[1 + ahead:]):
-            t0 = time.perf_counter()
+            t0 = time.thread_time_ns()
             gen.push(step)
             gen.sample(gen.end_time)                     # builds exactly the next phase
-            best[i] = min(best[i], time.perf_counter() - t0)
-    return 1000 * float(np.median(best)), 1000 * float(np.percentile(best, 95))
+            best[i] = min(best[i], time.thread_time_ns() - t0)
+    return best / 1e6
+
+
+def per_step_cost(plan: Plan, repeats: int, ahead: int = 0) -> tuple[float, float]:
+    """Median and 95th percentile (ms) of :func:`step_costs`."""
+    best = step_costs(plan, repeats, ahead)
+    return float(np.median(best)), float(np.percentile(best, 95))
+
+
+def side_walk_costs(repeats: int, n: int) -> np.ndarray:
+    """:func:`step_costs` with one step queued ahead over the random side walks ``0 ..
+    n-1`` that are kept (the refused ones raise before their end)."""
+    out = []
+    for i in range(n):
+        try:
+            out.append(step_costs(random_side_walk(i), repeats, ahead=1))
+        except InfeasibleStepError:
+            continue
+    return np.concatenate(out)
 
 
 def plan_cost(plan: Plan, repeats: int) -> float:
     best = math.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         generate(plan, rate=100)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.thread_time() - t0)
     return 1000 * best
 
 
@@ -297,6 +318,10 @@ def main() -> None:
     fm, fp = per_step_cost(steady_walk("balanced"), repeats, ahead=1)
     print(f"one step queued ahead: side_step.yaml (every swing chosen with the next, the "
           f"two-step horizon) {sm:.3f}/{sp:.3f} ms a step; the 150 mm walk {fm:.3f}/{fp:.3f} ms")
+    rs = side_walk_costs(repeats, 12 if args.quick else 40)
+    print(f"  the random side walks that are kept ({len(rs)} steps): median "
+          f"{np.median(rs):.3f}, p95 {np.percentile(rs, 95):.3f}, worst {rs.max():.3f} ms a step "
+          f"(CPU time, least of {repeats})")
 
     print("\nshipped plans (worst anywhere; single support: worst and p05; time outside):")
     for path in sorted((ROOT / "plans").glob("*.yaml")):

@@ -625,37 +625,38 @@ class _Penalty:
 
     def __init__(self, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
                  hi: np.ndarray, w: np.ndarray) -> None:
-        hi_s, lo_s = hi - BOUND_SLACK, lo + BOUND_SLACK                 # the aims
-        k = len(g)
-        self.H, self.g, self.k, self.B = H, g, k, len(lo)
-        self.S = np.concatenate((R, -R))                                 # (2B, k)
-        self.thr = np.concatenate((hi_s, -lo_s))                         # (2B,)
+        k, B = len(g), len(lo)
+        self.H, self.g, self.k, self.B = H, g, k, B
         self.w = np.concatenate((w, w))
-        sw = np.sqrt(2.0 * self.w)
+        sw1 = np.sqrt(2.0 * w)                                           # (B,)
         # rows whose interval is narrower than twice the slack: both halves may exceed
-        self.narrow = np.flatnonzero(lo_s > hi_s)
+        self.narrow = np.flatnonzero(lo - hi > -2.0 * BOUND_SLACK)
         # f(z) + c = 0.5 |U z - u|^2 + 0.5 sum max(0, sqrt(2 w) (S z - thr))^2, H = U^T U,
-        # U^T u = g: every row of the objective in one matrix evaluated at (z, -1) in one
-        # product, U's rows twice, with either sign and over sqrt(2), so that with
-        # y = A (z, -1), f + c = sum cw max(0, y)^2 (cw: 1 on U's rows, 1/2 on the
-        # bounds') whatever their signs, and the held rows' Gram matrix is the Newton
-        # system: A = [U, u; -U, -u] / sqrt(2) over [sqrt(2 w) S, sqrt(2 w) thr]
-        # (2k + 2B, k + 1)
+        # U^T u = g, S = [R; -R], thr = [hi - slack; -(lo + slack)]: every row of the
+        # objective in one matrix evaluated at (z, -1) in one product, U's rows twice,
+        # with either sign and over sqrt(2), so that with y = A (z, -1), f + c = sum cw
+        # max(0, y)^2 (cw: 1 on U's rows, 1/2 on the bounds') whatever their signs, and
+        # the held rows' Gram matrix is the Newton system:
+        # A = [U, u; -U, -u] / sqrt(2) over [sqrt(2 w) S, sqrt(2 w) thr] (2k + 2B, k + 1)
         U, info = _dpotrf(H, lower=0, clean=1)                          # H = U^T U
         if info != 0:
             raise np.linalg.LinAlgError("the chain's objective is not positive definite")
         u, info = _dtrtrs(U, g, lower=0, trans=1)                       # U^T u = g
-        A = np.empty((2 * k + 2 * self.B, k + 1))
+        A = np.empty((2 * k + 2 * B, k + 1))
         A[:k, :k] = U * math.sqrt(0.5)
         A[:k, k] = u * math.sqrt(0.5)
         A[k:2 * k] = -A[:k]
-        A[2 * k:, :k] = self.S * sw[:, None]
-        A[2 * k:, k] = self.thr * sw
+        up = A[2 * k:2 * k + B]
+        up[:, :k] = R * sw1[:, None]
+        up[:, k] = (hi - BOUND_SLACK) * sw1
+        dn = A[2 * k + B:]
+        dn[:, :k] = -up[:, :k]
+        dn[:, k] = -(lo + BOUND_SLACK) * sw1
         self.A = A
-        self.tol = BOUND_TOLERANCE * sw                                  # (2B,)
-        self.cw = np.full(2 * k + 2 * self.B, 0.5)
+        self.tol = BOUND_TOLERANCE * np.concatenate((sw1, sw1))          # (2B,)
+        self.cw = np.full(2 * k + 2 * B, 0.5)
         self.cw[:2 * k] = 1.0
-        self.rows = np.ones(2 * k + 2 * self.B, dtype=bool)              # U's and the held
+        self.rows = np.ones(2 * k + 2 * B, dtype=bool)                   # U's and the held
         self.zz = np.full(k + 1, -1.0)
 
     def excess(self, z: np.ndarray) -> np.ndarray:
@@ -875,10 +876,13 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
         soft = [(n, c.end_p, end_weight), (2 * n + 1, c.end_v, end_weight * (0.5 * c.Ts) ** 2)] \
             if is_a else ([] if c.end_speed_weight is None else
                           [(2 * n + 1, c.end_v, c.end_speed_weight * (0.5 * c.Ts) ** 2)])
-        for i, value, wt in soft:
-            Zi = sp.Z[i]
-            Hc = Hc + 2.0 * wt * np.outer(Zi, Zi)
-            gc = gc + 2.0 * wt * (value - x_p[i]) * Zi
+        if soft:
+            idx = [i for i, _, _ in soft]
+            Zs = sp.Z[idx]                                           # (s, k)
+            wts = 2.0 * np.array([wt for _, _, wt in soft])
+            ZW = Zs.T * wts
+            Hc = Hc + ZW @ Zs
+            gc = gc + ZW @ (np.array([v for _, v, _ in soft]) - x_p[idx])
         N_.append(n)
         spaces.append(sp)
         xps.append(x_p)
