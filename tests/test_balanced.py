@@ -16,6 +16,7 @@ import pinocchio as pin
 import pytest
 from conftest import PLANS
 
+from hubowalk import balance as bl
 from hubowalk.errors import PlanError
 from hubowalk.gait import (
     LEFT,
@@ -532,3 +533,113 @@ def test_planned_zmp_is_right_on_pieces_of_a_tenth_of_a_millisecond():
     library = zmp_on_pieces(MODEL, table, t, k)
     np.testing.assert_allclose(library, rnea_zmp(table, t, k), rtol=0, atol=1e-9)
     assert planned_margins(plan, MODEL).worst > 0.0
+
+
+def _penalised(x: np.ndarray, A: np.ndarray, b: np.ndarray, acc: np.ndarray, R: np.ndarray,
+               lo: np.ndarray, hi: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
+    """zmp_spline's objective written out from its docstring (value and gradient): the ZMP's
+    squared distance to its target at the samples, ACCEL_WEIGHT times the squared
+    accelerations, and the one-sided penalties w (max(0, R x - hi + slack) + max(0, lo +
+    slack - R x))^2."""
+    r = R @ x
+    up = np.maximum(0.0, r - hi + bl.BOUND_SLACK)
+    dn = np.maximum(0.0, lo + bl.BOUND_SLACK - r)
+    e, ea = A @ x - b, acc @ x
+    f = e @ e + bl.ACCEL_WEIGHT * (ea @ ea) + w @ ((up + dn) ** 2)
+    grad = 2.0 * (A.T @ e + bl.ACCEL_WEIGHT * (acc.T @ ea) + R.T @ (w * (up - dn)))
+    return float(f), grad
+
+
+def test_zmp_spline_is_the_minimum_scipy_finds_with_bounds_that_bind():
+    """The cached null space, the objective in its unknowns and the Cholesky passes
+    (balance._chain_space, _chain_objective, _Penalty) against an independent solution of
+    the same problem: the chain's equalities (C2 at the interior knots, the start, the
+    end, P'(tm) = 0) eliminated with scipy.linalg.null_space and the penalised objective,
+    written out above, minimised by scipy.optimize (BFGS, analytic gradient). The bounds
+    bind: the ZMP 12 mm either side of the ankle and the pelvis under 45 mm, which the
+    chain without them leaves."""
+    from scipy.linalg import null_space
+    from scipy.optimize import minimize
+
+    knots, Ts = [0.0, 1 / 6, 1 / 3, 0.5, 2 / 3, 5 / 6, 1.0], 0.7
+    n = len(knots) - 1
+    val, acc = bl.chain_rows(knots, Ts)
+    gain, tau2 = 0.8686, 0.0626
+    tau = bl.sample_fractions(knots)
+    known = 0.03 * np.sin(np.pi * tau)                       # a swing leg's share (m)
+    A = gain * val - tau2 * acc
+    M = len(tau)
+    # lo <= R x <= hi: the ZMP (A x + known) within 12 mm of the ankle, the pelvis under 45 mm
+    bounds = (np.vstack([A, val]), np.concatenate([-0.012 - known, np.full(M, -1.0)]),
+              np.concatenate([0.012 - known, np.full(M, 0.045)]),
+              np.concatenate([np.full(M, bl.ZMP_WEIGHT), np.full(M, bl.LEG_WEIGHT)]))
+    start, end = (0.0, 0.25, 0.4), (0.02, -0.2, None)
+    args = (knots, Ts, start, end, {}, {3: 0.0}, gain, tau2, known, 0.0)
+    P, V, excess = bl.zmp_spline(*args, bounds=bounds)
+    x = np.concatenate([P, V])
+    P0, V0, _ = bl.zmp_spline(*args)
+    x0 = np.concatenate([P0, V0])
+    R, lo, hi, w = bounds
+    assert max((R @ x0 - hi).max(), (lo - R @ x0).max()) > 0.005, "the bounds do not bind"
+    # the equalities, as zmp_spline's docstring states them
+    _, _, c2, acc0, _ = bl._chain_rows(tuple(knots), Ts)
+    E = np.vstack([c2, np.eye(2 * n + 2)[[0, n + 1, n, 2 * n + 1, n + 1 + 3]], acc0])
+    e = np.concatenate([np.zeros(len(c2)), [start[0], start[1], end[0], end[1], 0.0],
+                        [start[2]]])
+    x_p = np.linalg.lstsq(E, e, rcond=None)[0]
+    Z = null_space(E)
+    b = -known
+
+    def f(z: np.ndarray) -> tuple[float, np.ndarray]:
+        val_, grad = _penalised(x_p + Z @ z, A, b, acc, R, lo, hi, w)
+        return val_, Z.T @ grad
+
+    z0 = np.linalg.lstsq(Z, x0 - x_p, rcond=None)[0]
+    res = minimize(f, z0, jac=True, method="BFGS", options={"gtol": 1e-10, "maxiter": 10000})
+    x_ref = x_p + Z @ res.x
+    assert np.abs(E @ x - e).max() < 1e-9
+    assert f(np.linalg.lstsq(Z, x - x_p, rcond=None)[0])[0] <= res.fun + 1e-9 * abs(res.fun)
+    np.testing.assert_allclose(x[:n + 1], x_ref[:n + 1], atol=1e-6)        # metres
+    np.testing.assert_allclose(x[n + 1:], x_ref[n + 1:], atol=1e-5)        # m/s
+    r = R @ x
+    assert excess == pytest.approx(max((r - hi).max(), (lo - r).max()), abs=1e-12)
+    assert excess > -bl.BOUND_SLACK                    # some bound is held at its aim
+
+
+def test_the_penalty_passes_cut_back_reach_the_minimum_of_a_small_problem():
+    """balance._Penalty.cut_back (the passes of the two-step horizon), from the free
+    minimum, on a random convex quadratic in 5 unknowns with 60 two-sided bounds, a third
+    of them exceeded there, against the objective written out here: its gradient (C1 and
+    convex: zero only at the minimum) and scipy.optimize (BFGS, from the free minimum and
+    from near the answer), which finds nothing lower."""
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(12)
+    k, B = 5, 60
+    M = rng.normal(size=(k, k))
+    H = M @ M.T + k * np.eye(k)
+    g = rng.normal(size=k) * 5.0
+    R = rng.normal(size=(B, k))
+    z_free = np.linalg.solve(H, g)
+    r_free = R @ z_free
+    lo = r_free - 0.01 - 0.5 * np.abs(rng.normal(size=B))
+    hi = r_free + 0.01 + 0.5 * np.abs(rng.normal(size=B))
+    pick, side = rng.random(B) < 0.35, rng.random(B) < 0.5
+    shift = np.where(side, -1.0, 1.0) * pick   # exceeded above (or below) at the free minimum
+    lo, hi = lo + shift, hi + shift
+    w = np.full(B, 10.0)
+    s_ = bl.BOUND_SLACK
+
+    def f(z: np.ndarray) -> tuple[float, np.ndarray]:
+        r = R @ z
+        up, dn = np.maximum(0.0, r - hi + s_), np.maximum(0.0, lo + s_ - r)
+        return (float(0.5 * z @ H @ z - g @ z + w @ (up + dn) ** 2),
+                H @ z - g + 2.0 * R.T @ (w * (up - dn)))
+
+    z = bl._Penalty(H, g, R, lo, hi, w).cut_back(z_free, bl.PAIR_PASSES)
+    assert f(z_free)[0] > f(z)[0] + 1.0                        # the bounds matter
+    assert np.abs(f(z)[1]).max() < 1e-9
+
+    for start in (z_free, z + rng.normal(size=k) * 0.1):
+        res = minimize(f, start, jac=True, method="BFGS", options={"gtol": 1e-10})
+        assert f(z)[0] <= res.fun + 1e-9 * abs(res.fun)       # scipy finds nothing lower

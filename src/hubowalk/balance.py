@@ -483,7 +483,7 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
                  + list(positions.values()) + list(velocities.values())
                  + ([] if free0 else [start[2]]) + ([] if free1 else [end[2]]), dtype=float)
     x_p, Hz, gz = _chain_objective(sp, e, gain, tau2, known, target)
-    if soft:
+    if end_speed_weight is not None:
         # the end speed asked for rather than imposed (over half a swing: metres)
         i, wt = 2 * n + 1, end_speed_weight * (0.5 * Ts) ** 2
         Zi = sp.Z[i]
@@ -867,8 +867,8 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
                 given.append(c.end_v)
         fixed_at += tuple(c.positions) + tuple(n + 1 + k for k in c.velocities)
         given += list(c.positions.values()) + list(c.velocities.values())
-        if not free0:
-            given.append(c.start[2])                                 # type: ignore[index]
+        if c.start is not None and c.start[2] is not None:
+            given.append(c.start[2])
         sp = _chain_space(knots, c.Ts, fixed_at, free0, True)
         x_p, Hc, gc = _chain_objective(sp, np.array(given, dtype=float), c.gain, c.tau2,
                                        c.known, c.target)
