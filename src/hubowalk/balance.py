@@ -455,8 +455,9 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
     of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES + 1,) the swing ankle's share and
     the offset at the samples, in order; ``gain`` a number or one per sample, for a model
-    linearised about a first solution). An equality-constrained least squares: one KKT
-    solve of 2n+2 unknowns.
+    linearised about a first solution). An equality-constrained least squares, solved in
+    the unknowns the equalities leave free (``x = P e + Z z``, :func:`_chain_space`,
+    cached per chain shape): one Cholesky solve of a few unknowns.
 
     ``bounds = (R, lo, hi, w)``, (B, 2n+2) and (B,) each: ``lo <= R x <= hi`` (the ZMP
     inside the sole, the legs within their joint limits and reach, at the samples: rows of
@@ -464,7 +465,8 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     BOUND_SLACK)^2`` (and below ``lo``; :data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`) minimised
     by a semismooth Newton iteration: the bounds the last solution exceeds (within the
     slack) are penalised in the next, until that set stays the same (at most
-    :data:`BOUND_PASSES` KKT solves). A penalty, not a hard constraint, so that bounds the
+    :data:`BOUND_PASSES` solves, then at most :data:`PAIR_PASSES` cut back until the
+    objective falls: :class:`_Penalty`). A penalty, not a hard constraint, so that bounds the
     chain's few free speeds cannot all meet trade off smoothly instead of clashing; what
     is still exceeded is returned for the caller to act on.
 
@@ -838,8 +840,10 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     + known`` in ``a``'s frame, within ``dsp_bounds``: the two soles, lower and upper bound
     as functions of the double support's fraction u (S,)), held by the same
     one-sided penalties (:data:`ZMP_WEIGHT`) and semismooth Newton passes. The hermite6
-    piece is linear in its six end values, which are linear in the knots: one KKT system of
-    both chains' unknowns.
+    piece is linear in its six end values, which are linear in the knots: one system of
+    both chains' unknowns. The chains' equalities do not couple them: each is eliminated in
+    its own cached null space (:func:`_chain_space`), the double support's rows are cached
+    (:func:`_dsp_rows`), and the passes are :meth:`_Penalty.cut_back`'s.
 
     Returns ``a``'s knot values and speeds, ``b``'s (in ``b``'s frame), the excess of the
     worst bound of ``a`` (with the double support's) and of ``b``'s.
@@ -847,7 +851,7 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     Raises:
         numpy.linalg.LinAlgError: the conditions clash.
     """
-    N_ = []
+    N_: list[int] = []
     spaces, xps, Hs, gs = [], [], [], []
     for c, is_a in ((a, True), (b, False)):
         knots = tuple(c.knots)
