@@ -39,6 +39,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dtrtrs as _dtrtrs
 
 #: the balanced sway is what puts the ZMP on the support ankle (:func:`steady_y`), held
 #: within the range of the ``sway`` key; the step's own ``sway`` is not used
@@ -191,6 +194,7 @@ _CYCLOID = _REACH_TAU - np.sin(2.0 * np.pi * _REACH_TAU) / (2.0 * np.pi)
 _LIFT = 0.5 * (1.0 - np.cos(2.0 * np.pi * _REACH_TAU))
 
 
+@lru_cache(maxsize=1024)
 def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel,
              legs: LegLimits | None = None) -> SteadyX:
     """The pelvis x~ of one step repeated, balanced.
@@ -220,6 +224,9 @@ def steady_x(stride: float, swing_time: float, dsp_time: float, bm: BalanceModel
 
     (Hermite basis), so ``v1`` is capped, in closed form, at the largest speed that keeps
     ``P - ankle <= along`` at the samples (the ZMP at t1 then a little behind the ankle).
+
+    Cached (a pure function of frozen values): a walk asks for the same steps' steady
+    states two or three times a step.
     """
     s, h, Dt = stride, 0.5 * swing_time, dsp_time
     g, t2, mu = bm.gain_x, bm.tau2_x, bm.swing_x
@@ -448,8 +455,9 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     ``sum (gain P - tau2 P'' + known - target)^2 + ACCEL_WEIGHT sum P''^2`` (the ZMP model
     of :class:`BalanceModel`; ``known`` (n * ZMP_SAMPLES + 1,) the swing ankle's share and
     the offset at the samples, in order; ``gain`` a number or one per sample, for a model
-    linearised about a first solution). An equality-constrained least squares: one KKT
-    solve of 2n+2 unknowns.
+    linearised about a first solution). An equality-constrained least squares, solved in
+    the unknowns the equalities leave free (``x = P e + Z z``, :func:`_chain_space`,
+    cached per chain shape): one Cholesky solve of a few unknowns.
 
     ``bounds = (R, lo, hi, w)``, (B, 2n+2) and (B,) each: ``lo <= R x <= hi`` (the ZMP
     inside the sole, the legs within their joint limits and reach, at the samples: rows of
@@ -457,7 +465,8 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     BOUND_SLACK)^2`` (and below ``lo``; :data:`LEG_WEIGHT`, :data:`ZMP_WEIGHT`) minimised
     by a semismooth Newton iteration: the bounds the last solution exceeds (within the
     slack) are penalised in the next, until that set stays the same (at most
-    :data:`BOUND_PASSES` KKT solves). A penalty, not a hard constraint, so that bounds the
+    :data:`BOUND_PASSES` solves, then at most :data:`PAIR_PASSES` cut back until the
+    objective falls: :class:`_Penalty`). A penalty, not a hard constraint, so that bounds the
     chain's few free speeds cannot all meet trade off smoothly instead of clashing; what
     is still exceeded is returned for the caller to act on.
 
@@ -466,123 +475,284 @@ def zmp_spline(knots: list[float], Ts: float, start: tuple[float, float, float |
     """
     n = len(knots) - 1
     N = 2 * (n + 1)
-    val, acc, c2, acc0, acc1 = _chain_rows(tuple(knots), Ts)
-    fixed = [(0, start[0]), (n + 1, start[1]), (n, end[0])]
-    if end_speed_weight is None:
-        fixed.append((2 * n + 1, end[1]))
-    fixed += list(positions.items()) + [(n + 1 + k, v) for k, v in velocities.items()]
-    extra = [(row, value) for row, value in ((acc0, start[2]), (acc1, end[2]))
-             if value is not None]
-    nc = len(c2)
-    m = nc + len(fixed) + len(extra)
-    A = np.asarray(gain, dtype=float).reshape(-1, 1) * val - tau2 * acc
-    b = target - (known if known is not None else 0.0)
-    H = 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
-    E = np.zeros((m, N))
-    e = np.zeros(m)
-    E[:nc] = c2
-    for i, (index, value) in enumerate(fixed):
-        E[nc + i, index] = 1.0
-        e[nc + i] = value
-    for i, (row, value) in enumerate(extra):
-        E[nc + len(fixed) + i] = row
-        e[nc + len(fixed) + i] = value
-    g = 2.0 * A.T @ (b * np.ones(len(A)))
+    kt = tuple(knots)
+    soft = end_speed_weight is not None
+    free0, free1 = start[2] is None, end[2] is None
+    fixed_at = (0, n + 1, n) + (() if soft else (2 * n + 1,)) + tuple(positions) \
+        + tuple(n + 1 + k for k in velocities)
+    sp = _chain_space(kt, Ts, fixed_at, free0, free1)
+    e = np.array([start[0], start[1], end[0]] + ([] if soft else [end[1]])
+                 + list(positions.values()) + list(velocities.values())
+                 + ([] if free0 else [start[2]]) + ([] if free1 else [end[2]]), dtype=float)
+    x_p, Hz, gz = _chain_objective(sp, e, gain, tau2, known, target)
     if end_speed_weight is not None:
         # the end speed asked for rather than imposed (over half a swing: metres)
-        sv2 = (0.5 * Ts) ** 2
-        H[2 * n + 1, 2 * n + 1] += 2.0 * end_speed_weight * sv2
-        g[2 * n + 1] += 2.0 * end_speed_weight * sv2 * end[1]
-
-    K = np.zeros((N + m, N + m))
-    K[N:, :N] = E
-    K[:N, N:] = E.T
-
-    def solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
-        K[:N, :N] = H
-        x = np.linalg.solve(K, np.concatenate([g, e]))[:N]
-        if np.abs(E @ x - e).max() > 1e-9:
-            raise np.linalg.LinAlgError("the chain's conditions clash")
-        return x
-
-    x = solve(H, g)
-    excess = -np.inf
-    if bounds is not None and len(bounds[1]):
-        R, lo, hi, weight = bounds
-        held = np.zeros(2 * len(lo), dtype=bool)
-        for _ in range(BOUND_PASSES):
-            r = R @ x
-            held_now = _held_bounds(R, r, lo, hi, weight, held)
-            if held_now is None:
-                break
-            held, dH, dg = held_now
-            x = solve(H + dH, g + dg)
-        else:
-            # the set of bounds still changing (it may cycle: a swing after a side step was
-            # left 227 mm off): go on with each pass cut back until the objective falls
-            x = _cut_back(x, H, g, R, lo, hi, weight, solve)
+        i, wt = 2 * n + 1, end_speed_weight * (0.5 * Ts) ** 2
+        Zi = sp.Z[i]
+        Hz += 2.0 * wt * np.outer(Zi, Zi)
+        gz += 2.0 * wt * (end[1] - x_p[i]) * Zi
+    if bounds is None or not len(bounds[1]):
+        z = _spd_solve(Hz, gz)
+        x = x_p + sp.Z @ z
+        return x[:n + 1], x[n + 1:N], -np.inf
+    R, lo, hi, weight = bounds
+    z = _spd_solve(Hz, gz)
+    x = x_p + sp.Z @ z
+    r = R @ x
+    if ((r - hi).max() + BOUND_SLACK > BOUND_TOLERANCE
+            or (lo - r).max() + BOUND_SLACK > BOUND_TOLERANCE):
+        RZ = R @ sp.Z
+        r_p = R @ x_p
+        pen = _Penalty(Hz, gz, RZ, lo - r_p, hi - r_p, weight)
+        z, converged = pen.newton(z, BOUND_PASSES)
+        if not converged:
+            # the set of bounds still changing (it may cycle: a swing after a side step
+            # was left 227 mm off): go on with each pass cut back until the objective falls
+            z = pen.cut_back(z, PAIR_PASSES)
+        x = x_p + sp.Z @ z
         r = R @ x
-        excess = float(max((r - hi).max(), (lo - r).max()))
-    return x[:n + 1], x[n + 1:N], excess
+    return x[:n + 1], x[n + 1:N], float(max((r - hi).max(), (lo - r).max()))
 
 
-def _held_bounds(R: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 weight: np.ndarray, held: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """One pass of the bounds held by the penalty: which rows of ``r = R x`` are past their
-    upper bound (first half of the mask) or their lower one (second half), and the Newton
-    system's added terms that pull them to just inside (``2 R_h^T W R_h``,
-    ``2 R_h^T W aim``); ``None`` when the mask is ``held`` already (converged)."""
-    now = np.concatenate([r - hi, lo - r]) + BOUND_SLACK > BOUND_TOLERANCE
-    if np.array_equal(now, held):
-        return None
-    n = len(lo)
-    on = now[:n] | now[n:]
-    Rh, wh = R[on], weight[on]
-    aim = np.where(now[:n], hi - BOUND_SLACK, lo + BOUND_SLACK)[on]
-    RhW = Rh.T * wh
-    return now, 2.0 * RhW @ Rh, 2.0 * RhW @ aim
+@dataclass(frozen=True)
+class _ChainSpace:
+    """A chain's equalities eliminated (:func:`_chain_space`): every chain meeting them is
+    ``x = P e + Z z`` (``e`` the given values, in :func:`zmp_spline`'s order; ``Z`` (N, k)
+    an orthonormal basis of the null space of the equalities), with the chain's sample
+    rows ``val``, ``acc`` (M, N) and their products with ``Z`` (M, k), and
+    ``ACCEL_WEIGHT accZ^T accZ`` (k, k)."""
+
+    P: np.ndarray
+    Z: np.ndarray
+    val: np.ndarray
+    acc: np.ndarray
+    valZ: np.ndarray
+    accZ: np.ndarray
+    accH: np.ndarray
 
 
-def _backtrack(cost: Callable[[np.ndarray], tuple[float, np.ndarray]], x: np.ndarray,
-               step: np.ndarray, f: float) -> tuple[float, float, np.ndarray] | None:
-    """The Newton pass cut back: the first ``t`` of 1, 1/2, 1/4, ... (above 1e-3) at which
-    ``cost(x + t step)`` is no larger than ``f``, with that cost and its residuals; ``None``
-    when none is (the set of held bounds would cycle: the pass stops where it is)."""
-    t = 1.0
-    while t > 1e-3:
-        f_new, r_new = cost(x + t * step)
-        if f_new <= f:
-            return t, f_new, r_new
-        t *= 0.5
-    return None
+def _null_space(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, Z)`` of the equalities ``E x = e`` (m, N), full row rank: ``x = P e + Z z``
+    meets them for every ``z`` (a QR of ``E^T``, ``Z`` orthonormal (N, N - m)).
+
+    Raises:
+        numpy.linalg.LinAlgError: the equalities are not independent (they clash)."""
+    m = len(E)
+    Q, T = np.linalg.qr(E.T, mode="complete")
+    if m and np.abs(np.diag(T[:m])).min() < 1e-12:
+        raise np.linalg.LinAlgError("the chain's conditions clash")
+    P = Q[:, :m] @ np.linalg.inv(T[:m].T) if m else np.zeros((E.shape[1], 0))
+    return P, Q[:, m:]
 
 
-def _cut_back(x: np.ndarray, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
-              hi: np.ndarray, weight: np.ndarray,
-              solve: "Callable[[np.ndarray, np.ndarray], np.ndarray]") -> np.ndarray:
-    """:func:`zmp_spline`'s penalised objective (convex, piecewise quadratic) minimised from
-    ``x`` by at most :data:`PAIR_PASSES` Newton passes on the bounds the iterate exceeds,
-    each step halved until the objective falls (so that the set cannot cycle)."""
-    def cost(x: np.ndarray) -> tuple[float, np.ndarray]:
-        r = R @ x
-        over = np.maximum(0.0, r - hi + BOUND_SLACK) + np.maximum(0.0, lo + BOUND_SLACK - r)
-        return float(0.5 * x @ H @ x - g @ x + weight @ (over * over)), r
+@lru_cache(maxsize=512)
+def _chain_space(knots: tuple[float, ...], Ts: float, fixed_at: tuple[int, ...],
+                 free0: bool, free1: bool) -> _ChainSpace:
+    """The equalities of :func:`zmp_spline`'s chain eliminated: C2 at the interior knots,
+    the unknowns ``fixed_at`` given, and the acceleration at the first (unless ``free0``)
+    and the last knot (unless ``free1``) given. Cached: a walk of repeated steps reuses
+    it; only the given values change from step to step."""
+    val, acc, c2, acc0, acc1 = _chain_rows(knots, Ts)
+    N = val.shape[1]
+    E = np.zeros((len(c2) + len(fixed_at) + (not free0) + (not free1), N))
+    nc = len(c2)
+    E[:nc] = c2
+    E[np.arange(nc, nc + len(fixed_at)), list(fixed_at)] = 1.0
+    row = nc + len(fixed_at)
+    for free, a in ((free0, acc0), (free1, acc1)):
+        if not free:
+            E[row] = a
+            row += 1
+    P, Z = _null_space(E)
+    valZ, accZ = val @ Z, acc @ Z
+    out = _ChainSpace(P=P[:, nc:], Z=Z, val=val, acc=acc, valZ=valZ, accZ=accZ,
+                      accH=ACCEL_WEIGHT * (accZ.T @ accZ))
+    for a in (out.P, out.Z, out.valZ, out.accZ, out.accH):
+        a.flags.writeable = False
+    return out
 
-    f, r = cost(x)
-    held = np.zeros(2 * len(lo), dtype=bool)
-    for _ in range(PAIR_PASSES):
-        held_now = _held_bounds(R, r, lo, hi, weight, held)
-        if held_now is None:
-            break
-        held, dH, dg = held_now
-        step = solve(H + dH, g + dg) - x
-        found = _backtrack(cost, x, step, f)
-        if found is None:
-            break
-        t, f, r = found
-        x = x + t * step
+
+def _chain_objective(sp: _ChainSpace, e: np.ndarray, gain: "float | np.ndarray",
+                     tau2: float, known: "np.ndarray | None", target: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`zmp_spline`'s objective over the chains ``x = x_p + Z z`` of ``sp`` meeting
+    the given values ``e``: ``x_p`` (N,), and ``H`` (k, k), ``g`` (k,) of ``0.5 z^T H z -
+    g^T z``, equal (up to a constant) to::
+
+        |A (x_p + Z z) - b|^2 + ACCEL_WEIGHT |acc (x_p + Z z)|^2,
+        A = gain val - tau2 acc,  b = target - known"""
+    x_p = sp.P @ e                                                           # (N,)
+    ax = sp.acc @ x_p                                                        # (M,)
+    if np.ndim(gain):
+        g_ = np.asarray(gain, dtype=float)
+        AZ = g_[:, None] * sp.valZ - tau2 * sp.accZ                          # (M, k)
+        Ax = g_ * (sp.val @ x_p) - tau2 * ax                                 # (M,)
+    else:
+        AZ = float(gain) * sp.valZ - tau2 * sp.accZ
+        Ax = float(gain) * (sp.val @ x_p) - tau2 * ax
+    b = target - (known if known is not None else 0.0) - Ax
+    return (x_p, 2.0 * (AZ.T @ AZ + sp.accH),
+            2.0 * (AZ.T @ b - ACCEL_WEIGHT * (sp.accZ.T @ ax)))
+
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^{-1} b`` for a symmetric positive definite ``A`` (k, k) (LAPACK's Cholesky
+    ``dposv``; a tenth of ``numpy.linalg.solve``'s overhead on these small systems).
+
+    Raises:
+        numpy.linalg.LinAlgError: ``A`` is singular."""
+    _, x, info = _dposv(A, b)
+    if info != 0:
+        return np.linalg.solve(A, b)      # not positive definite: LU, or LinAlgError
     return x
+
+
+class _Penalty:
+    """:func:`zmp_spline`'s penalised objective in the unknowns ``z`` left free by the
+    equalities (convex, piecewise quadratic)::
+
+        f(z) = 0.5 z^T H z - g^T z + sum_j w_j (max(0, R_j z - hi_j + BOUND_SLACK)
+                                               + max(0, lo_j + BOUND_SLACK - R_j z))^2
+
+    ``H`` (k, k), ``g`` (k,), ``R`` (B, k), ``lo``, ``hi``, ``w`` (B,), and its semismooth
+    Newton passes: the bounds the iterate exceeds (more than :data:`BOUND_TOLERANCE`
+    within the slack) are penalised in the next system, until that set stays the same.
+
+    Each bound is written twice, ``S = [R; -R]`` (2B, k) against ``thr = [hi - slack;
+    -(lo + slack)]``, so that a pass is a few whole-array operations: the excess ``o = S z
+    - thr`` (2B,), the held rows ``o > tol``, and the Newton system's added terms in one
+    product of the held rows of ``[sqrt(2 w) S, sqrt(2 w) thr]`` (2B, k + 1) with
+    themselves. (Where a bound's interval is narrower than twice the slack, both of its
+    rows can exceed at once; the penalty then counts the upper one only, as written.)"""
+
+    def __init__(self, H: np.ndarray, g: np.ndarray, R: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray, w: np.ndarray) -> None:
+        k, B = len(g), len(lo)
+        self.H, self.g, self.k, self.B = H, g, k, B
+        self.w = np.concatenate((w, w))
+        sw1 = np.sqrt(2.0 * w)                                           # (B,)
+        # rows whose interval is narrower than twice the slack: both halves may exceed
+        self.narrow = np.flatnonzero(lo - hi > -2.0 * BOUND_SLACK)
+        # f(z) + c = 0.5 |U z - u|^2 + 0.5 sum max(0, sqrt(2 w) (S z - thr))^2, H = U^T U,
+        # U^T u = g, S = [R; -R], thr = [hi - slack; -(lo + slack)]: every row of the
+        # objective in one matrix evaluated at (z, -1) in one product, U's rows twice,
+        # with either sign and over sqrt(2), so that with y = A (z, -1), f + c = sum cw
+        # max(0, y)^2 (cw: 1 on U's rows, 1/2 on the bounds') whatever their signs, and
+        # the held rows' Gram matrix is the Newton system:
+        # A = [U, u; -U, -u] / sqrt(2) over [sqrt(2 w) S, sqrt(2 w) thr] (2k + 2B, k + 1)
+        U, info = _dpotrf(H, lower=0, clean=1)                          # H = U^T U
+        if info != 0:
+            raise np.linalg.LinAlgError("the chain's objective is not positive definite")
+        u, info = _dtrtrs(U, g, lower=0, trans=1)                       # U^T u = g
+        A = np.empty((2 * k + 2 * B, k + 1))
+        A[:k, :k] = U * math.sqrt(0.5)
+        A[:k, k] = u * math.sqrt(0.5)
+        A[k:2 * k] = -A[:k]
+        up = A[2 * k:2 * k + B]
+        up[:, :k] = R * sw1[:, None]
+        up[:, k] = (hi - BOUND_SLACK) * sw1
+        dn = A[2 * k + B:]
+        dn[:, :k] = -up[:, :k]
+        dn[:, k] = -(lo + BOUND_SLACK) * sw1
+        self.A = A
+        self.tol = BOUND_TOLERANCE * np.concatenate((sw1, sw1))          # (2B,)
+        self.cw = np.full(2 * k + 2 * B, 0.5)
+        self.cw[:2 * k] = 1.0
+        self.rows = np.ones(2 * k + 2 * B, dtype=bool)                   # U's and the held
+        self.zz = np.full(k + 1, -1.0)
+
+    def excess(self, z: np.ndarray) -> np.ndarray:
+        """``A (z, -1)`` (2k + 2B,): each row's share of the objective, the bounds'
+        ``sqrt(2 w) (S z - thr)`` last (positive: penalised)."""
+        self.zz[:self.k] = z
+        return self.A @ self.zz
+
+    def held(self, y: np.ndarray) -> np.ndarray:
+        """The bound rows held (2B,), bool, given ``y = excess(z)``: past their aim by more
+        than the tolerance (of a narrow interval's two rows, the upper one)."""
+        act = y[2 * self.k:] > self.tol
+        if len(self.narrow):
+            act[self.B + self.narrow] &= ~act[self.narrow]
+        return act
+
+    def cost(self, z: np.ndarray, y: np.ndarray) -> float:
+        """``f(z)`` (less a constant), given ``y = excess(z)``."""
+        over = np.maximum(y, 0.0)
+        if len(self.narrow):       # both rows of a narrow interval over: their sum squared
+            o = over[2 * self.k:] / np.sqrt(2.0 * self.w)
+            o[self.narrow] += o[self.B + self.narrow]
+            o[self.B + self.narrow] = 0.0
+            return float(over[:2 * self.k] @ over[:2 * self.k]) + float((o * o) @ self.w)
+        return float(over @ (over * self.cw))
+
+    def solve(self, act: np.ndarray) -> np.ndarray:
+        """The minimum of the quadratic that penalises the rows ``act`` toward their aims."""
+        self.rows[2 * self.k:] = act
+        Aa = np.compress(self.rows, self.A, axis=0)
+        M = Aa.T @ Aa                                                    # (k + 1, k + 1)
+        k = self.k
+        return _spd_solve(M[:k, :k], M[:k, k])
+
+    def newton(self, z: np.ndarray, passes: int) -> tuple[np.ndarray, bool]:
+        """At most ``passes`` plain passes from ``z``: the last iterate, and whether the
+        set of held bounds stopped changing (converged)."""
+        act = self.held(self.excess(z))
+        if not act.any():
+            return z, True
+        for _ in range(passes):
+            z = self.solve(act)
+            now = self.held(self.excess(z))
+            if np.array_equal(now, act):
+                return z, True
+            act = now
+        return z, False
+
+    def cut_back(self, z: np.ndarray, passes: int) -> np.ndarray:
+        """At most ``passes`` passes from ``z``, each step halved (1, 1/2, ... above
+        1e-3) until the objective is no larger, so that the set cannot cycle; stops where
+        no step is."""
+        y = self.excess(z)
+        f = self.cost(z, y)
+        act = self.held(y)
+        last = np.zeros_like(act).tobytes()                  # nothing held yet
+        for _ in range(passes):
+            key = act.tobytes()
+            if key == last:
+                break
+            z_new = self.solve(act)
+            y = self.excess(z_new)
+            f_new = self.cost(z_new, y)
+            if f_new > f:
+                found = self._shorter(z, z_new - z, f)
+                if found is None:
+                    break
+                z_new, y, f_new = found
+            last, z, f = key, z_new, f_new
+            act = self.held(y)
+        return z
+
+    def _shorter(self, z: np.ndarray, step: np.ndarray, f: float
+                 ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """The first of ``z + t step``, t = 1/2, 1/4, ... (above 1e-3), whose objective is
+        no larger than ``f``, with its excess and objective."""
+        Zt = np.empty((len(_HALVES), self.k + 1))
+        Zt[:, :self.k] = z + _HALVES[:, None] * step                     # (9, k)
+        Zt[:, self.k] = -1.0
+        Y = Zt @ self.A.T                                                # (9, 2k + 2B)
+        if len(self.narrow):
+            fs = np.array([self.cost(Zt[i, :self.k], Y[i]) for i in range(len(Y))])
+        else:
+            over = np.maximum(Y, 0.0)
+            fs = np.einsum("ij,ij->i", over, over * self.cw)
+        ok = np.flatnonzero(fs <= f)
+        if not len(ok):
+            return None
+        i = int(ok[0])
+        return Zt[i, :self.k].copy(), Y[i], float(fs[i])
+
+
+#: the shorter Newton steps :meth:`_Penalty.cut_back` tries: 1/2, 1/4, ... 1/512
+_HALVES = 0.5 ** np.arange(1, 10)
 
 
 def spline_values(knots: list[float], Ts: float, P: np.ndarray, V: np.ndarray,
@@ -670,8 +840,10 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     + known`` in ``a``'s frame, within ``dsp_bounds``: the two soles, lower and upper bound
     as functions of the double support's fraction u (S,)), held by the same
     one-sided penalties (:data:`ZMP_WEIGHT`) and semismooth Newton passes. The hermite6
-    piece is linear in its six end values, which are linear in the knots: one KKT system of
-    both chains' unknowns.
+    piece is linear in its six end values, which are linear in the knots: one system of
+    both chains' unknowns. The chains' equalities do not couple them: each is eliminated in
+    its own cached null space (:func:`_chain_space`), the double support's rows are cached
+    (:func:`_dsp_rows`), and the passes are :meth:`_Penalty.cut_back`'s.
 
     Returns ``a``'s knot values and speeds, ``b``'s (in ``b``'s frame), the excess of the
     worst bound of ``a`` (with the double support's) and of ``b``'s.
@@ -679,135 +851,120 @@ def zmp_spline_pair(a: Chain, b: Chain, dsp_time: float, offset: float,
     Raises:
         numpy.linalg.LinAlgError: the conditions clash.
     """
-    from . import profiles as pr
-    parts = []
-    for c in (a, b):
+    N_: list[int] = []
+    spaces, xps, Hs, gs = [], [], [], []
+    for c, is_a in ((a, True), (b, False)):
         knots = tuple(c.knots)
         n = len(knots) - 1
-        val, acc, c2, acc0, acc1 = _chain_rows(knots, c.Ts)
-        parts.append((n, 2 * (n + 1), val, acc, c2, acc0, acc1))
-    (na, Na, va, aa, c2a, a0a, a1a), (nb, Nb, vb, ab, c2b, a0b, a1b) = parts
-    N = Na + Nb
-    H = np.zeros((N, N))
-    g = np.zeros(N)
-    rows: list[np.ndarray] = []
-    rhs: list[float] = []
-
-    def eq(row: np.ndarray, value: float) -> None:
-        rows.append(row)
-        rhs.append(value)
-
-    def unit(i: int) -> np.ndarray:
-        r = np.zeros(N)
-        r[i] = 1.0
-        return r
-
-    for c, (n, Nc, val, acc, c2, acc0, _), base in ((a, parts[0], 0), (b, parts[1], Na)):
-        A = c.gain * val - c.tau2 * acc
-        bb = c.target - c.known
-        sl = slice(base, base + Nc)
-        H[sl, sl] += 2.0 * (A.T @ A + ACCEL_WEIGHT * acc.T @ acc)
-        g[sl] += 2.0 * A.T @ bb
-        for r in c2:
-            row = np.zeros(N)
-            row[sl] = r
-            eq(row, 0.0)
-        for k, v in c.positions.items():
-            eq(unit(base + k), v)
-        for k, v in c.velocities.items():
-            eq(unit(base + n + 1 + k), v)
+        fixed_at: tuple[int, ...] = ()
+        given: list[float] = []
+        free0 = True
         if c.start is not None:
-            eq(unit(base), c.start[0])
-            eq(unit(base + n + 1), c.start[1])
-            if c.start[2] is not None:
-                row = np.zeros(N)
-                row[sl] = acc0
-                eq(row, c.start[2])
-    # a's end asked for (position and speed), b's end position imposed, its speed asked for
-    sv2 = (0.5 * a.Ts) ** 2
-    for i, value, wt in ((na, a.end_p, end_weight), (2 * na + 1, a.end_v, end_weight * sv2)):
-        H[i, i] += 2.0 * wt
-        g[i] += 2.0 * wt * value
-    eq(unit(Na + nb), b.end_p)
-    if b.end_speed_weight is None:
-        eq(unit(Na + 2 * nb + 1), b.end_v)
-    else:
-        i = Na + 2 * nb + 1
-        wt = b.end_speed_weight * (0.5 * b.Ts) ** 2
-        H[i, i] += 2.0 * wt
-        g[i] += 2.0 * wt * b.end_v
-    # the double support: hermite6 from a's end to b's start (+ offset), at its samples
-    D = dsp_time
+            fixed_at += (0, n + 1)
+            given += [c.start[0], c.start[1]]
+            free0 = c.start[2] is None
+        if not is_a:   # b's end position imposed, its speed imposed or asked for
+            fixed_at += (n,)
+            given.append(c.end_p)
+            if c.end_speed_weight is None:
+                fixed_at += (2 * n + 1,)
+                given.append(c.end_v)
+        fixed_at += tuple(c.positions) + tuple(n + 1 + k for k in c.velocities)
+        given += list(c.positions.values()) + list(c.velocities.values())
+        if c.start is not None and c.start[2] is not None:
+            given.append(c.start[2])
+        sp = _chain_space(knots, c.Ts, fixed_at, free0, True)
+        x_p, Hc, gc = _chain_objective(sp, np.array(given, dtype=float), c.gain, c.tau2,
+                                       c.known, c.target)
+        # a's end asked for (position and speed), b's end speed asked for when not imposed
+        soft = [(n, c.end_p, end_weight), (2 * n + 1, c.end_v, end_weight * (0.5 * c.Ts) ** 2)] \
+            if is_a else ([] if c.end_speed_weight is None else
+                          [(2 * n + 1, c.end_v, c.end_speed_weight * (0.5 * c.Ts) ** 2)])
+        if soft:
+            idx = [i for i, _, _ in soft]
+            Zs = sp.Z[idx]                                           # (s, k)
+            wts = 2.0 * np.array([wt for _, _, wt in soft])
+            ZW = Zs.T * wts
+            Hc = Hc + ZW @ Zs
+            gc = gc + ZW @ (np.array([v for _, v, _ in soft]) - x_p[idx])
+        N_.append(n)
+        spaces.append(sp)
+        xps.append(x_p)
+        Hs.append(Hc)
+        gs.append(gc)
+    na, nb = N_
+    sa, sb = spaces
+    ka, kb = sa.Z.shape[1], sb.Z.shape[1]
+    Hz = np.zeros((ka + kb, ka + kb))
+    Hz[:ka, :ka], Hz[ka:, ka:] = Hs
+    gz = np.concatenate(gs)
+    # the double support: hermite6 from a's end to b's start (+ offset), its ZMP at its
+    # samples: rows (S, Na + Nb), linear in both chains' knots (cached), and a constant
+    Rda, Rdb, cvec = _dsp_rows(tuple(a.knots), a.Ts, tuple(b.knots), b.Ts, dsp_time,
+                               dsp_model[0], dsp_model[1])
+    u = (np.arange(DSP_SAMPLES) + 0.5) / DSP_SAMPLES
+    c_d = offset * cvec + dsp_model[2]
+    xa, xb = xps
+    r_pd = Rda @ xa + Rdb @ xb + c_d
+    lo_d = dsp_bounds[0](u) - r_pd
+    hi_d = dsp_bounds[1](u) - r_pd
+    Ra, loa, hia, wa = a.bounds
+    Rb, lob, hib, wb = b.bounds
+    RZ = np.zeros((len(Ra) + DSP_SAMPLES + len(Rb), ka + kb))
+    ia = len(Ra) + DSP_SAMPLES
+    RZ[:len(Ra), :ka] = Ra @ sa.Z
+    RZ[len(Ra):ia, :ka] = Rda @ sa.Z
+    RZ[len(Ra):ia, ka:] = Rdb @ sb.Z
+    RZ[ia:, ka:] = Rb @ sb.Z
+    ra_p, rb_p = Ra @ xa, Rb @ xb
+    lo_z = np.concatenate([loa - ra_p, lo_d, lob - rb_p])
+    hi_z = np.concatenate([hia - ra_p, hi_d, hib - rb_p])
+    weight = np.concatenate([wa, np.full(DSP_SAMPLES, ZMP_WEIGHT), wb])
+    # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
+    # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
+    # so that the set cannot cycle
+    z = _Penalty(Hz, gz, RZ, lo_z, hi_z, weight).cut_back(_spd_solve(Hz, gz), PAIR_PASSES)
+    x_a = xa + sa.Z @ z[:ka]
+    x_b = xb + sb.Z @ z[ka:]
+    r = RZ @ z
+    over = np.maximum(r - hi_z, lo_z - r)
+    return (x_a[:na + 1], x_a[na + 1:], x_b[:nb + 1], x_b[nb + 1:],
+            float(over[:ia].max()), float(over[ia:].max()))
+
+
+@lru_cache(maxsize=256)
+def _dsp_rows(knots_a: tuple[float, ...], Ts_a: float, knots_b: tuple[float, ...],
+              Ts_b: float, D: float, gain: float, tau2: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The modelled ZMP ``gain P - tau2 P''`` of :func:`zmp_spline_pair`'s double support
+    (one :func:`profiles.hermite6` piece of ``D`` s from the end of chain a to the start
+    of chain b, b's coordinate shifted by ``offset``) at its :data:`DSP_SAMPLES` samples:
+    rows on a's knot values and speeds (S, Na), on b's (S, Nb), and the share per metre
+    of ``offset`` (S,). Cached: read-only."""
+    from . import profiles as pr
+    acc1a = _chain_rows(knots_a, Ts_a)[4]
+    acc0b = _chain_rows(knots_b, Ts_b)[3]
+    na, nb = len(knots_a) - 1, len(knots_b) - 1
+    Na, Nb = 2 * (na + 1), 2 * (nb + 1)
+    N = Na + Nb
     ends = np.zeros((6, N))     # rows: p_a, v_a, a_a, p_b, v_b, a_b in a's frame
     ends[0, na] = 1.0
     ends[1, 2 * na + 1] = 1.0
-    ends[2, :Na] = a1a
+    ends[2, :Na] = acc1a
     ends[3, Na] = 1.0
     ends[4, Na + nb + 1] = 1.0
-    ends[5, Na:] = a0b
+    ends[5, Na:] = acc0b
     # hermite6's coefficients, relative to p_a: INV @ (0, v_a D, a_a D^2, p_b - p_a, ...)
     rel = np.array([ends[0] * 0.0, ends[1] * D, ends[2] * D * D, ends[3] - ends[0],
                     ends[4] * D, ends[5] * D * D])
     coef = pr._BLEND_INV @ rel                                   # (6, N)
-    coef_c = pr._BLEND_INV @ np.array([0.0, 0.0, 0.0, offset, 0.0, 0.0])
+    coef_c = pr._BLEND_INV @ np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
     u = (np.arange(DSP_SAMPLES) + 0.5) / DSP_SAMPLES
     Bv = pr.basis(u, pr.BLEND_OMEGA)
     Ba = pr.basis_accel(u, pr.BLEND_OMEGA) / (D * D)
-    dsp_val = Bv @ coef + ends[0]                                # (S, N), + Bv @ coef_c
-    dsp_acc = Ba @ coef
-    gd, td, kd = dsp_model
-    R_d = gd * dsp_val - td * dsp_acc
-    c_d = gd * (Bv @ coef_c) - td * (Ba @ coef_c) + kd
-    lo_d = dsp_bounds[0](u) - c_d
-    hi_d = dsp_bounds[1](u) - c_d
-    Ra, loa, hia, wa = a.bounds
-    Rb, lob, hib, wb = b.bounds
-    R = np.vstack([np.hstack([Ra, np.zeros((len(Ra), Nb))]), R_d,
-                   np.hstack([np.zeros((len(Rb), Na)), Rb])])
-    lo = np.concatenate([loa, lo_d, lob])
-    hi = np.concatenate([hia, hi_d, hib])
-    weight = np.concatenate([wa, np.full(DSP_SAMPLES, ZMP_WEIGHT), wb])
-    E = np.array(rows)
-    e = np.array(rhs)
-    m = len(E)
-    # the equalities eliminated once: x = x_p + Z z, Z (N, N - m) a basis of E's null space
-    # (a QR of E^T), so that each pass solves a small system in z alone
-    Q, T = np.linalg.qr(E.T, mode="complete")
-    if np.abs(np.diag(T[:m])).min() < 1e-12:
-        raise np.linalg.LinAlgError("the chains' conditions clash")
-    Z = Q[:, m:]
-    x_p = Q[:, :m] @ np.linalg.solve(T[:m].T, e)
-    Hz = Z.T @ H @ Z
-    gz = Z.T @ (g - H @ x_p)
-    RZ = R @ Z
-    r_p = R @ x_p
-    lo_z, hi_z = lo - r_p, hi - r_p
-
-    def cost(z: np.ndarray) -> tuple[float, np.ndarray]:
-        r = RZ @ z
-        over = np.maximum(0.0, r - hi_z + BOUND_SLACK) + np.maximum(0.0, lo_z + BOUND_SLACK - r)
-        return float(0.5 * z @ Hz @ z - gz @ z + weight @ (over * over)), r
-
-    # the penalised objective is convex and piecewise quadratic: Newton steps on the set of
-    # bounds the iterate exceeds, each step cut back (halved) until the objective falls,
-    # so that the set cannot cycle
-    z = np.linalg.solve(Hz, gz)
-    f, r = cost(z)
-    held = np.zeros(2 * len(lo), dtype=bool)
-    for _ in range(PAIR_PASSES):
-        held_now = _held_bounds(RZ, r, lo_z, hi_z, weight, held)
-        if held_now is None:
-            break
-        held, dH, dg = held_now
-        step = np.linalg.solve(Hz + dH, gz + dg) - z
-        found = _backtrack(cost, z, step, f)
-        if found is None:
-            break
-        t, f, r = found
-        z = z + t * step
-    x = x_p + Z @ z
-    r = R @ x
-    over = np.maximum(r - hi, lo - r)
-    ia = len(loa) + DSP_SAMPLES
-    return (x[:na + 1], x[na + 1:Na], x[Na:Na + nb + 1], x[Na + nb + 1:],
-            float(over[:ia].max()), float(over[ia:].max()))
+    R_d = gain * (Bv @ coef + ends[0]) - tau2 * (Ba @ coef)      # (S, N)
+    cvec = gain * (Bv @ coef_c) - tau2 * (Ba @ coef_c)
+    out = (np.ascontiguousarray(R_d[:, :Na]), np.ascontiguousarray(R_d[:, Na:]), cvec)
+    for x in out:
+        x.flags.writeable = False
+    return out
