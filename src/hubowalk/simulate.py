@@ -51,6 +51,7 @@ from .dcm import DcmGains
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
+from .feedforward import VelocityFeedForward
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
@@ -326,6 +327,8 @@ class Simulator:
                                     else None)
         schedule.stand_on(self.start_ground)
         controllers = self.controllers()
+        # the planned motion's velocity into the servos (feedforward.py): it reads the generator
+        controllers["velocity_feedforward"] = VelocityFeedForward(gen, self.model, m, dt)
         pelvis_stage = [c for c in controllers.values()
                         if c.stage == "pelvis" and opt.enabled(c.name)]
         ankle_stage = [c for c in controllers.values()
