@@ -227,3 +227,143 @@ def test_the_pit_of_the_readme_lands_softer_with_it_and_never_airborne():
     assert airborne == 0 and peak < 2.5 * WEIGHT
     _, _, peak_off = walk(("compliance",))
     assert peak_off > 2.5 * WEIGHT
+
+
+# ---------------------------------------------------------------- the servo velocity feed-forward
+# (``velocity_feedforward``, opt-in: hubowalk.feedforward)
+
+def test_the_servo_leads_are_kv_over_kp_of_the_model():
+    """models/README.md: kp 3000 N m/rad (hip roll, hip pitch, knee), 2000 (hip yaw, ankles),
+    kv 60 and 40 N m s/rad: every joint's servo lags a ramp by kv / kp = 20 ms."""
+    from hubowalk.feedforward import servo_leads
+
+    leads = servo_leads(MODEL.mj, MODEL)
+    for s in ("left", "right"):
+        np.testing.assert_allclose(leads[s], [40 / 2000, 60 / 3000, 60 / 3000, 60 / 3000,
+                                              40 / 2000, 40 / 2000], rtol=1e-12)
+
+
+@pytest.mark.parametrize("t", [1.05, 1.3, 1.5, 2.0])
+def test_the_feed_forward_is_the_planned_joint_velocity_times_the_lead(t):
+    """``dq = (kv / kp + dt / 2) q_r'``: against the planned joints' velocity computed another
+    way, a central difference of the batch inverse kinematics (:func:`solve_joints`) of the
+    batch generator's pieces (:func:`gait.build`, not the online generator the controller
+    samples), forward walk, in double and single support."""
+    from types import SimpleNamespace
+
+    from hubowalk.control import Tick
+    from hubowalk.feedforward import ZOH, VelocityFeedForward
+    from hubowalk.gait import PieceTable, WalkGenerator, build
+    from hubowalk.joints import solve_joints
+    from hubowalk.model import LEG_JOINTS
+
+    plan = load_plan(PLANS / "forward_walk.yaml")
+    config = MODEL.gait_config(plan)
+    dt = 0.01
+    gen = WalkGenerator(config)
+    gen.extend(plan.steps)
+    ff = VelocityFeedForward(gen, MODEL, MODEL.mj, dt)
+    ref = gen.sample(t).copy()
+    sched = SimpleNamespace(holding=False, at_rest=False, t_sched=t,
+                            early={"left": None, "right": None}, swing=None)
+    tick = Tick(None, None, sched, ref, dt)
+    tick.q = np.zeros(12)
+    ff.update(tick)
+
+    table = PieceTable.from_pieces(build(plan.steps, config).pieces)
+    lead = 0.02 + ZOH * dt                          # kv / kp + half the period (s)
+    names = MODEL.joint_names
+    columns = [names.index(n) for s in ("left", "right") for n in LEG_JOINTS[s]]
+
+    def legs(pos):                                  # (N, 12) -> (N, 12) rad
+        return solve_joints(MODEL, np.zeros(len(pos)), pos).q[:, columns]
+
+    # the module doc's formula exactly: IK(r + h v) - IK(r), h = the lead
+    pos, vel = table.evaluate(np.array([t]))        # (1, 12) each
+    step = legs(pos + lead * vel)[0] - legs(pos)[0]
+    np.testing.assert_allclose(tick.q, step, atol=1e-9)
+    # ... which is the lead times the planned joint velocity, to first order in the lead
+    e = 1e-4
+    pos, _ = table.evaluate(np.array([t - e, t + e]))
+    q = legs(pos)
+    expected = lead * (q[1] - q[0]) / (2 * e)       # (12,) rad
+    assert np.abs(expected).max() > 1e-3            # the plan moves the legs here
+    np.testing.assert_allclose(tick.q, expected, atol=0.05 * np.abs(expected).max())
+
+
+def _delay(t, measured, reference, i1, i2):
+    """The time shift (s) of ``reference`` that fits ``measured`` best over rows i1..i2."""
+    shifts = np.arange(-0.02, 0.08, 0.001)
+    err = [np.mean((measured[i1:i2] - np.interp(t[i1:i2] - s, t, reference)) ** 2)
+           for s in shifts]
+    return float(shifts[int(np.argmin(err))])
+
+
+@pytest.fixture(scope="module")
+def lead_runs():
+    plan = Plan(steps=(Step(period=0.8),) * 6)
+    return [Simulator(plan, MODEL, SimOptions(settle=0.3, enable=frozenset(on))).run()
+            for on in ((), ("velocity_feedforward",))]
+
+
+def test_the_swing_foot_and_the_sway_no_longer_lag_the_plan(lead_runs):
+    """Marking time: the delay between the swing ankle's height as MuJoCo measures it and its
+    reference (the middle 70 % of each swing), and between the pelvis's sway and the planned
+    one. Without the feed-forward both lag by more than the servo's kv / kp = 20 ms (~30 and
+    ~38 ms: the servo plus the zero-order hold plus the ankle's compliance); with it the swing
+    foot is within 8 ms of its reference and the sway within 15 ms."""
+    out = []
+    for res in lead_runs:
+        assert not res.fell
+        log, t = res.log, res.t
+        sched, ref, pel = log["sched"][:, 0], log["ref"], log["pelvis"]
+        feet = []
+        for rec in res.records[1:-1]:
+            b = 6 if rec.swing == "left" else 10
+            i1 = int(np.searchsorted(sched, rec.t1 + 0.15 * (rec.t2 - rec.t1)))
+            i2 = int(np.searchsorted(sched, rec.t1 + 0.85 * (rec.t2 - rec.t1)))
+            feet.append(_delay(t, log[f"ankle_{rec.swing}"][:, 2], ref[:, b], i1, i2))
+        i1 = int(np.searchsorted(sched, res.records[1].t1))
+        i2 = int(np.searchsorted(sched, res.records[-2].t2))
+        mid = 0.5 * (ref[:, 5] + ref[:, 9])            # marking time: the sway is along y
+        sway = _delay(t, pel[:, 1] - mid, ref[:, 1] - mid, i1, i2)
+        out.append((float(np.median(feet)), sway))
+    (foot_off, sway_off), (foot_on, sway_on) = out
+    assert foot_off >= 0.02 and sway_off >= 0.025
+    assert abs(foot_on) <= 0.008 and abs(sway_on) <= 0.015
+
+
+def test_the_feed_forward_fades_out_while_a_landing_hold_stops_the_plan():
+    """The planned motion stands during a hold: the lead goes to zero over FADE (no jump of
+    ``tau q_r'`` in one tick), and comes back after it."""
+    from types import SimpleNamespace
+
+    from hubowalk.control import Tick
+    from hubowalk.feedforward import FADE, VelocityFeedForward
+    from hubowalk.gait import WalkGenerator
+
+    plan = load_plan(PLANS / "forward_walk.yaml")
+    gen = WalkGenerator(MODEL.gait_config(plan))
+    gen.extend(plan.steps)
+    ff = VelocityFeedForward(gen, MODEL, MODEL.mj, 0.01)
+    sched = SimpleNamespace(holding=False, at_rest=False, t_sched=1.5,
+                            early={"left": None, "right": None}, swing="left")
+    tick = Tick(None, None, sched, gen.sample(1.5).copy(), 0.01)
+
+    def lead() -> float:
+        tick.q = np.zeros(12)
+        ff.update(tick)
+        return float(np.abs(tick.q).max())
+
+    walking = lead()
+    sched.holding = True
+    first = lead()
+    for _ in range(int(5 * FADE / 0.01)):
+        held = lead()
+    assert walking > 1e-3
+    assert 0.5 * walking < first < walking          # no jump in one tick
+    assert held < 0.01 * walking
+    sched.holding = False
+    for _ in range(int(5 * FADE / 0.01)):
+        back = lead()
+    assert abs(back - walking) < 0.01 * walking
