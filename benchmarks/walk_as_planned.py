@@ -13,7 +13,12 @@ the plan's steps, the pelvis sway at mid-swing against the planned sway, travel 
   under 20 N.
 
 Run: python benchmarks/walk_as_planned.py [--disable NAME,...] [--enable NAME,...] [--lift M]
-[--unseen] [PLAN.yaml ...]
+[--unseen] [--delays] [PLAN.yaml ...]
+
+``--delays`` adds a column: how far the swing ankle's measured height lags its reference (the
+time shift of the reference that fits it best over the middle 70 % of each swing, median over
+the steps) and how far the pelvis's sway lags the planned one (across the line between the
+planned feet, over the walk), ms.
 
 ``--unseen`` walks instead seven plans that are not shipped (:data:`UNSEEN`: forward 120 mm
 steps at 0.6 s, 150 mm at 1.2 s, backward 100 mm at 1.0 s, marking time at 1.1 s with 30 %
@@ -134,7 +139,33 @@ def measure(path: str, disable: frozenset[str] = frozenset(),
         if abs(planned) > 1e-3:
             ratios.append(float((pel[i, 0:2] - c) @ n) / planned)
     both = np.abs(np.r_[lift, land])
+    # the delays (s) behind the plan: the swing ankle's height over the middle 70 % of each
+    # swing, the pelvis's sway across the line between the planned feet over the walk
+    shifts = np.arange(-0.02, 0.1, 0.001)
+
+    def delay(measured: np.ndarray, reference: np.ndarray, i1: int, i2: int) -> float:
+        err = [np.mean((measured[i1:i2] - np.interp(t[i1:i2] - s, t, reference)) ** 2)
+               for s in shifts]
+        return float(shifts[int(np.argmin(err))])
+
+    feet = []
+    for rec in res.records[1:-1]:
+        b = 6 if rec.swing == "left" else 10
+        i1 = int(np.searchsorted(sched, rec.t1 + 0.15 * (rec.t2 - rec.t1)))
+        i2 = int(np.searchsorted(sched, rec.t1 + 0.85 * (rec.t2 - rec.t1)))
+        if i2 - i1 >= 5:
+            feet.append(delay(log[f"ankle_{rec.swing}"][:, 2], ref[:, b], i1, i2))
+    yaw = ref[:, 3]
+    across = np.c_[-np.sin(yaw), np.cos(yaw)]                       # (N, 2)
+    mid = 0.5 * (ref[:, 4:6] + ref[:, 8:10])
+    i1 = int(np.searchsorted(sched, res.records[1].t1)) if len(res.records) > 2 else 0
+    i2 = int(np.searchsorted(sched, res.records[-2].t2)) if len(res.records) > 2 else 0
+    sway_delay = delay(np.sum((pel[:, :2] - mid) * across, 1),
+                       np.sum((ref[:, :2] - mid) * across, 1), i1, i2) \
+        if i2 - i1 >= 10 else math.nan
     return {"fell": float(res.fell),
+            "foot_delay_ms": 1000 * float(np.median(feet)) if feet else math.nan,
+            "sway_delay_ms": 1000 * sway_delay,
             "lift_off_ms": 1000 * float(np.median(np.abs(lift))),
             "lift_off_mean_ms": 1000 * float(np.mean(lift)),
             "touch_down_ms": 1000 * float(np.median(np.abs(land))),
@@ -183,7 +214,7 @@ def courses(plans: list[str], seeds: range, roughness: float, enable: frozenset[
 
 def main() -> None:
     argv, disable, enable, lift = sys.argv[1:], frozenset(), frozenset(), None
-    seeds, roughness, unseen = None, 0.01, False
+    seeds, roughness, unseen, delays = None, 0.01, False, False
     while argv and argv[0].startswith("--"):
         opt = argv.pop(0)
         if opt == "--disable":
@@ -199,6 +230,8 @@ def main() -> None:
             lift = float(argv.pop(0))
         elif opt == "--unseen":
             unseen = True
+        elif opt == "--delays":
+            delays = True
         else:
             sys.exit(f"unknown option {opt}")
     plans = argv or (unseen_plans() if unseen else
@@ -212,8 +245,8 @@ def main() -> None:
               f"{'as planned' if lift is None else f'{lift} m'}\n")
     print("| plan | fell | lift-off late, median (mean) | touch-down, median (mean) | worst | "
           "sway / plan (worst) | unloadings | travel / plan | turn / plan | peak / weight | "
-          "airborne |")
-    print("|" + "---|" * 11)
+          "airborne |" + (" swing foot / sway delay |" if delays else ""))
+    print("|" + "---|" * (12 if delays else 11))
     with Pool(os.cpu_count() or 1) as pool:
         for p, d in zip(plans, pool.map(_job, [(p, disable, lift, enable) for p in plans])):
             print(f"| {Path(p).stem} | {int(d['fell'])} | {d['lift_off_ms']:.0f} "
@@ -221,8 +254,9 @@ def main() -> None:
                   f"({d['touch_down_mean_ms']:+.0f}) ms | {d['worst_ms']:.0f} ms | "
                   f"{d['sway']:.2f} ({d['sway_min']:.2f}) | {d['unloads']:.0f} | "
                   f"{d['travel']:.3f} / {d['travel_plan']:.3f} m | {d['turn_deg']:.0f} / "
-                  f"{d['turn_plan_deg']:.0f} deg | {d['peak']:.2f} | {d['air_s']:.2f} s |",
-                  flush=True)
+                  f"{d['turn_plan_deg']:.0f} deg | {d['peak']:.2f} | {d['air_s']:.2f} s |"
+                  + (f" {d['foot_delay_ms']:.0f} / {d['sway_delay_ms']:.0f} ms |" if delays
+                     else ""), flush=True)
     print(f"\n{platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}")
 
 
