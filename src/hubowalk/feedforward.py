@@ -89,8 +89,13 @@ class VelocityFeedForward:
     adds_q: ClassVar[bool] = True
 
     def __init__(self, gen: WalkGenerator, model: RobotModel, mj, dt: float,
-                 zoh: float | None = None) -> None:
+                 zoh: float | None = None,
+                 ik: tuple[list[float], list[float]] | None = None) -> None:
+        """``ik``: the loop's (left, right) six joint commands, the inverse kinematics of this
+        tick's reference when the ankle stage runs (``IK(r)``, not computed again); without
+        it the controller solves them itself."""
         self.gen = gen
+        self.ik = {"left": ik[0], "right": ik[1]} if ik is not None else None
         leads = servo_leads(mj, model)
         extra = (ZOH if zoh is None else zoh) * dt
         self.h = h = max(max(v) for v in leads.values()) + extra      # s
@@ -132,14 +137,18 @@ class VelocityFeedForward:
         yaw1 = yaw + h * v[PELVIS + 3]
         px, py, pz = r[PELVIS] + tick.pelvis_dx, r[PELVIS + 1] + tick.pelvis_dy, r[PELVIS + 2]
         px1, py1, pz1 = px + h * v[PELVIS], py + h * v[PELVIS + 1], pz + h * v[PELVIS + 2]
-        c0, s0, c1, s1 = cos(yaw), sin(yaw), cos(yaw1), sin(yaw1)
+        c0, s0, c1, s1 = cos(yaw), sin(yaw), cos(yaw1), sin(yaw1)  # (c0, s0: without ik)
         q0, q1, add = self._q0, self._q1, self.add
-        early = sch.early
+        early, ik = sch.early, self.ik
         for side, k, ix, iy, iz, iyaw, o in self._legs:
             ya = r[iyaw]
             ya1 = ya + h * v[iyaw]
             vz = 0.0 if early[side] is not None else v[iz]
-            leg_ik_tick_yaw(k, px, py, pz, c0, s0, r[ix], r[iy], r[iz], cos(ya), sin(ya), q0)
+            if ik is None:
+                leg_ik_tick_yaw(k, px, py, pz, c0, s0, r[ix], r[iy], r[iz], cos(ya), sin(ya),
+                                q0)
+            else:
+                q0 = ik[side]
             leg_ik_tick_yaw(k, px1, py1, pz1, c1, s1, r[ix] + h * v[ix], r[iy] + h * v[iy],
                             r[iz] + h * vz, cos(ya1), sin(ya1), q1)
             sc = self.scale[side]

@@ -327,8 +327,12 @@ class Simulator:
                                     else None)
         schedule.stand_on(self.start_ground)
         controllers = self.controllers()
+        # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
+        q_l, q_r = [0.0] * 6, [0.0] * 6
         # the planned motion's velocity into the servos (feedforward.py): it reads the generator
-        controllers["velocity_feedforward"] = VelocityFeedForward(gen, self.model, m, dt)
+        # and, in the ankle stage, the inverse kinematics' commands of this tick
+        controllers["velocity_feedforward"] = VelocityFeedForward(gen, self.model, m, dt,
+                                                                  ik=(q_l, q_r))
         pelvis_stage = [c for c in controllers.values()
                         if c.stage == "pelvis" and opt.enabled(c.name)]
         ankle_stage = [c for c in controllers.values()
@@ -339,8 +343,6 @@ class Simulator:
         reading = Reading()
         ref = np.empty(12)
         tick = Tick(d, reading, schedule, ref, dt)
-        # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
-        q_l, q_r = [0.0] * 6, [0.0] * 6
         # each leg's constants of the IK tick, the indices of its ankle's x, y, z, yaw in the
         # references, its commands
         legs_ik = tuple((yaw_tick_constants(self.legs[s]), b, b + 1, b + 2, b + 3, q)
