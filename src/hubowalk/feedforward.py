@@ -38,6 +38,7 @@ import math
 from typing import ClassVar
 
 from .control import Stage, Tick
+from .errors import HubowalkError
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
 from .model import LEG_JOINTS, RobotModel
@@ -50,7 +51,7 @@ FADE = 0.03
 ZOH = 0.5
 
 
-class FeedForwardError(ValueError):
+class FeedForwardError(HubowalkError):
     """A model whose leg servos this feed-forward cannot read."""
 
 
@@ -68,10 +69,10 @@ def servo_leads(mj, model: RobotModel) -> dict[str, list[float]]:
         leads = []
         for name in LEG_JOINTS[side]:
             j = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)
-            a = by_joint.get(j)
-            if a is None:
+            act = by_joint.get(j)
+            if act is None:
                 raise FeedForwardError(f"no actuator on the leg joint {name}")
-            kp, kv = float(mj.actuator_gainprm[a, 0]), -float(mj.actuator_biasprm[a, 2])
+            kp, kv = float(mj.actuator_gainprm[act, 0]), -float(mj.actuator_biasprm[act, 2])
             if not kp > 0.0 or kv < 0.0:
                 raise FeedForwardError(f"{name}: not a position servo (kp {kp}, kv {kv})")
             leads.append(kv / kp)

@@ -51,7 +51,7 @@ from .dcm import DcmGains
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
-from .feedforward import VelocityFeedForward
+from .feedforward import FeedForwardError, VelocityFeedForward
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
@@ -331,8 +331,12 @@ class Simulator:
         q_l, q_r = [0.0] * 6, [0.0] * 6
         # the planned motion's velocity into the servos (feedforward.py): it reads the generator
         # and, in the ankle stage, the inverse kinematics' commands of this tick
-        controllers["velocity_feedforward"] = VelocityFeedForward(gen, self.model, m, dt,
-                                                                  ik=(q_l, q_r))
+        if opt.enabled("velocity_feedforward"):
+            try:
+                controllers["velocity_feedforward"] = VelocityFeedForward(
+                    gen, self.model, m, dt, ik=(q_l, q_r))
+            except FeedForwardError as exc:
+                raise SimulationError(str(exc)) from None
         pelvis_stage = [c for c in controllers.values()
                         if c.stage == "pelvis" and opt.enabled(c.name)]
         ankle_stage = [c for c in controllers.values()
