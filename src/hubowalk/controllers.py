@@ -54,7 +54,10 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: against 79 falls in 500 at 10 mm, p = 0.52), and with the feed-forward on (a default since
 #: it walks that pit at 2.3x) the forward walk over a 50 mm pit falls with it. (The load
 #: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
-#: benchmarks/README.md, walk_as_planned.py and robustness.py.)
+#: benchmarks/README.md, walk_as_planned.py and robustness.py.) The servo velocity
+#: feed-forward (:mod:`feedforward`) takes the servos' 20 ms lag out of the swing foot and the
+#: sway, but on a flat floor the fast walk leaves the ground with it and the side step falls
+#: short of its travel (benchmarks/README.md, walk_as_planned.py).
 OPT_IN = ("step_placement", "load_transfer", "velocity_feedforward")
 
 
