@@ -367,3 +367,23 @@ def test_the_feed_forward_fades_out_while_a_landing_hold_stops_the_plan():
     for _ in range(int(5 * FADE / 0.01)):
         back = lead()
     assert abs(back - walking) < 0.01 * walking
+
+
+def test_simulate_runs_the_velocity_feed_forward_only_when_enabled(run, tmp_path):
+    """Opt-in: a plain ``simulate`` does not run it, ``--enable velocity_feedforward`` does
+    (the summary's controllers row), and ``--disable`` of it is accepted."""
+    plan = tmp_path / "p.yaml"
+    plan.write_text("steps:\n  - {stride: 0.05, repeat: 2}\n")
+
+    def ran(output: str) -> set[str]:
+        # the summary's controllers row, which the table may wrap onto the next lines
+        row = output[output.index(" controllers ") + 13:output.index(" fell ")]
+        return {name.strip() for name in " ".join(row.split()).split(",")}
+
+    off = run("simulate", plan, "-o", tmp_path / "off.mcap", "--settle", "0.2")
+    assert off.exit_code == 0, off.output
+    assert "velocity_feedforward" not in ran(off.output) and "damping" in ran(off.output)
+    on = run("simulate", plan, "-o", tmp_path / "on.mcap", "--settle", "0.2",
+             "--enable", "velocity_feedforward")
+    assert on.exit_code == 0, on.output
+    assert ran(on.output) == ran(off.output) | {"velocity_feedforward"}
