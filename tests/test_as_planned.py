@@ -371,7 +371,7 @@ def test_the_feed_forward_fades_out_while_a_landing_hold_stops_the_plan():
 
 def test_simulate_runs_the_velocity_feed_forward_only_when_enabled(run, tmp_path):
     """Opt-in: a plain ``simulate`` does not run it, ``--enable velocity_feedforward`` does
-    (the summary's controllers row), and ``--disable`` of it is accepted."""
+    (the summary's controllers row), the others as they are."""
     plan = tmp_path / "p.yaml"
     plan.write_text("steps:\n  - {stride: 0.05, repeat: 2}\n")
 
