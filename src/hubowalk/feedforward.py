@@ -30,6 +30,16 @@ feed-forward fades out (and back in after the hold) with the time constant :data
 the ground early is not led further down.
 
 The robot is not changed: ``kp`` and ``kv`` are read from the model's actuators.
+
+Measured (benchmarks/README.md, walk_as_planned.py, ``--delays``): it takes the lag out of
+the swing foot (marking time 31-38 ms behind its reference without it, 0-5 ms with it) and of
+the pelvis's sway (37-44 ms, 8-13 ms), on every shipped and unseen plan. It does not put
+touch-downs and lift-offs within 40 ms of the plan (at its landing time the swing foot is still
+~2.7 mm high, an offset of the pelvis's height and roll; without double support the load needs
+~50 ms to move to the landed foot), the sway then overshoots (1.1-1.2 of the plan), the fast
+walk leaves the ground for 0.3 s on a flat floor, and on the seeded 10 mm courses the robot
+falls more often with it (62 against 41 in 500, the fast walk 29 against 10): hence opt-in
+(``--enable velocity_feedforward``).
 """
 
 from __future__ import annotations
