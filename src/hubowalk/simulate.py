@@ -51,6 +51,7 @@ from .dcm import DcmGains
 from .errors import HubowalkError
 from .events import Event
 from .falls import FallDetector, fall_cause
+from .feedforward import FeedForwardError, VelocityFeedForward
 from .gait import LEFT, PELVIS, RIGHT, WalkGenerator
 from .joints import solve_joints
 from .kinematics import leg_ik_tick_yaw, yaw_tick_constants
@@ -326,6 +327,16 @@ class Simulator:
                                     else None)
         schedule.stand_on(self.start_ground)
         controllers = self.controllers()
+        # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
+        q_l, q_r = [0.0] * 6, [0.0] * 6
+        # the planned motion's velocity into the servos (feedforward.py): it reads the generator
+        # and, in the ankle stage, the inverse kinematics' commands of this tick
+        if opt.enabled("velocity_feedforward"):
+            try:
+                controllers["velocity_feedforward"] = VelocityFeedForward(
+                    gen, self.model, m, dt, ik=(q_l, q_r))
+            except FeedForwardError as exc:
+                raise SimulationError(str(exc)) from None
         pelvis_stage = [c for c in controllers.values()
                         if c.stage == "pelvis" and opt.enabled(c.name)]
         ankle_stage = [c for c in controllers.values()
@@ -336,8 +347,6 @@ class Simulator:
         reading = Reading()
         ref = np.empty(12)
         tick = Tick(d, reading, schedule, ref, dt)
-        # each leg's six joint commands, Python floats (the same arithmetic as numpy's)
-        q_l, q_r = [0.0] * 6, [0.0] * 6
         # each leg's constants of the IK tick, the indices of its ankle's x, y, z, yaw in the
         # references, its commands
         legs_ik = tuple((yaw_tick_constants(self.legs[s]), b, b + 1, b + 2, b + 3, q)
