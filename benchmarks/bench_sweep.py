@@ -11,7 +11,8 @@
 4. where the CPU time of a ``log: none`` run goes, stage by stage (thread CPU time of each
    stage's calls, timed by wrappers: what they cost is printed too).
 
-Run: python benchmarks/bench_sweep.py [--runs N]   (N forward walks per sweep, default 8)
+Run: python benchmarks/bench_sweep.py [--runs N] [--repeat R] [--stages]
+     (N forward walks per sweep, default 8; R repeats, default 3; --stages: item 4 only)
 """
 
 from __future__ import annotations
@@ -73,14 +74,25 @@ def bare_cost(plan, model, sim_time: float) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
+#: (label, module, class or None, function): every stage the default loop runs, and what
+#: the "of which" lines (label indented) time inside one (a function another module imported
+#: by name is timed where each caller looks it up: one line per owner, the same label)
 STAGES = (("sensing", "hubowalk.sensing", "Sensors", "read"),
           ("scheduler", "hubowalk.landing", "LandingScheduler", "update"),
           ("  of which the generator's sample", "hubowalk.gait", "WalkGenerator", "sample"),
           ("scheduler clock", "hubowalk.landing", "LandingScheduler", "advance"),
+          ("support", "hubowalk.support", "SupportControl", "update"),
           ("step placement", "hubowalk.control", "StepPlacementControl", "update"),
           ("DCM feedback", "hubowalk.control", "DcmPelvisControl", "update"),
+          ("  of which the DCM measured (support, DCM)", "hubowalk.control", None,
+           "_measure_dcm"),
+          ("  of which the DCM measured (support, DCM)", "hubowalk.support", None,
+           "_measure_dcm"),
           ("ZMP", "hubowalk.control", "ZmpPelvisControl", "update"),
           ("leg IK (both legs)", "hubowalk.simulate", None, "leg_ik_tick_yaw"),
+          ("load feed-forward (compliance)", "hubowalk.compliance", "ComplianceFeedForward",
+           "update"),
+          ("  of which its mj_jac calls", "mujoco", None, "mj_jac"),
           ("damping", "hubowalk.control", "DampingControl", "update"),
           ("landing orientation", "hubowalk.control", "LandingOrientationControl", "update"),
           ("torso attitude", "hubowalk.control", "TorsoAttitudeControl", "update"),
@@ -198,12 +210,30 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stages", action="store_true", help="item 4 only")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}, "
           f"{platform.platform()}")
     model = RobotModel.load()
     plan = load_plan(FORWARD)
+    if not args.stages:
+        items_1_to_3(args, model, plan)
+    per, physics, run, empty, ticks = stages(plan, model, args.repeat)
+    print(f"4. where a log: none forward walk's CPU goes (thread CPU time, the run with the "
+          f"least total of {args.repeat}), us a control tick ({ticks} ticks):")
+    print(f"   the whole run {run:.1f}: physics (mj_step) {physics:.1f}, the rest "
+          f"{run - physics:.1f} (1.2x allows {0.2 * physics:.1f})")
+    for label, v in per.items():
+        print(f"   {label:44s} {v:6.1f}")
+    inner = sum(v for k, v in per.items() if not k.startswith(" "))
+    print(f"   {'the rest (the loop, the start pose)':44s} {run - physics - inner:6.1f}"
+          f"   (each timed call costs about {empty:.2f} us more, included above)")
+    sys.stdout.flush()
+
+
+def items_1_to_3(args, model, plan) -> None:
+    """Items 1 to 3 of the module doc, printed."""
     run_cost(plan, model, "none")                      # warm up
     none, full, bare = [], [], []
     for _ in range(args.repeat):         # interleaved, so that a busy moment hits all three
@@ -264,17 +294,6 @@ def main() -> None:
     print(f"   control, pure Python on 2 processes / 1, before and after each pair: "
           f"{', '.join(f'{x:.2f}x' for x in control)} (2.0x: two free cores)")
     print(f"   load average during the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    per, physics, run, empty, ticks = stages(plan, model, args.repeat)
-    print(f"4. where a log: none forward walk's CPU goes (thread CPU time, the run with the "
-          f"least total of {args.repeat}), us a control tick ({ticks} ticks):")
-    print(f"   the whole run {run:.1f}: physics (mj_step) {physics:.1f}, the rest "
-          f"{run - physics:.1f} (1.2x allows {0.2 * physics:.1f})")
-    for label, v in per.items():
-        print(f"   {label:34s} {v:6.1f}")
-    inner = sum(v for k, v in per.items() if not k.startswith(" "))
-    print(f"   {'the rest (the loop, the start pose)':34s} {run - physics - inner:6.1f}"
-          f"   (each timed call costs about {empty:.2f} us more, included above)")
-    sys.stdout.flush()
 
 
 if __name__ == "__main__":

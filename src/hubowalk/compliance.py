@@ -78,6 +78,7 @@ larger ``DYNAMIC`` across the walk, or one growing over the swing, lands on time
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Mapping
 from typing import ClassVar
 
@@ -85,6 +86,7 @@ import numpy as np
 
 from .control import Stage, Tick
 from .gait import LEFT, PELVIS, RIGHT
+from .mjgather import Gather
 from .model import LEG_JOINTS
 from .sides import SIDES, Side
 
@@ -201,12 +203,18 @@ class ComplianceFeedForward:
         self.jacp = np.zeros((3, mj.nv))
         self.point = np.zeros(3)
         self.force = np.zeros(3)
+        self._pack3 = struct.Struct("3d").pack_into
         # no load: tau (6,), tau_c (comp,)
         self._zeros = [0.0] * (6 + max(len(c) for c in loads.comp.values()))
         self._jacp_t = self.jacp.T                                  # (nv, 3) view
         # each side's leg dofs, then its compliance dofs
         self._cols = {s: np.concatenate([loads.dofs[s], [dof for dof, _, _ in loads.comp[s]]])
                       .astype(int) for s in SIDES}
+        # the rows of J^T for one foot, (6 + comp, 3) C order (``jacp_t.take(cols, 0)``'s
+        # layout, so the same BLAS calls and bits): the leg's six as one view (a gemv), each
+        # compliance dof's as its own (a dot)
+        self._tau = np.empty(6)
+        rows = {s: np.empty((len(self._cols[s]), 3)) for s in SIDES}
         self._d = None
         self._mj_jac = mujoco.mj_jac
         self._inv_k = {s: loads.inv_k[s].tolist() for s in SIDES}
@@ -215,9 +223,44 @@ class ComplianceFeedForward:
         self._joints = np.concatenate([loads.joints[s] for s in SIDES])
         self._bodies = np.concatenate([loads.bodies[s] for s in SIDES])
         self._weight = np.concatenate([loads.weight[s] for s in SIDES])
-        self._bias = np.zeros(len(self._joints))
+        n = len(self._joints)
+        self._bias = np.zeros(n)
+        self._rx, self._ry, self._tmp = np.empty(n), np.empty(n), np.empty(n)
+        self._add = np.empty(12)
+        self._pack12 = struct.Struct("12d").pack_into
         self.start = {"left": 0, "right": len(loads.joints["left"])}
+        # per side, in SIDES order: (side, its ankle's first channel, its compliance dofs'
+        # (inv_k, joint) pairs, its inverse servo stiffnesses, its first gravity entry, foot
+        # body, J^T's columns, J^T's rows (6 + comp, 3), the leg's six of them, each
+        # compliance dof's)
+        self._sides = tuple(
+            (s, _ANKLE[s], tuple((ik, j) for _, ik, j in loads.comp[s]), self._inv_k[s],
+             self.start[s], loads.foot[s], self._cols[s], rows[s], rows[s][:6],
+             tuple(rows[s][6 + i] for i in range(len(loads.comp[s])))) for s in SIDES)
+        self._lever = DYNAMIC * self.zc / G
+        self._full = CARRIED * self.mass * G
+        self._dt = math.nan                 # the period the filters' constants are for
         self.reset()
+
+    def _bind(self, d) -> None:
+        """One :class:`~hubowalk.mjgather.Gather` of ``d`` for the tick: the x and y of the
+        centre of mass below each leg joint (``subtree_com``), of the joint's anchor and its
+        axis (``xanchor``, ``xaxis``), for both sides' joints, then each ankle body's
+        position (``xpos``)."""
+        self._d = d
+        spec: list[tuple[str, int]] = []
+        for name, ids in (("subtree_com", self._bodies), ("xanchor", self._joints),
+                          ("xaxis", self._joints)):
+            for c in (0, 1):
+                spec += [(name, 3 * int(i) + c) for i in ids]
+        for s in SIDES:
+            spec += [("xpos", 3 * self.ankle_body[s] + c) for c in (0, 1, 2)]
+        self._gather = Gather(d, spec)
+        n = len(self._joints)
+        g = self._gather.take()
+        # (n,) views of the gathered values: com x, com y, anchor x, anchor y, axis x, axis y
+        self._g = tuple(g[k * n:(k + 1) * n] for k in range(6))
+        self._ankles = memoryview(g[6 * n:])            # (6,) left ankle, then right
 
     def reset(self) -> None:
         self.hist: list[tuple[float, float]] = []
@@ -236,63 +279,85 @@ class ComplianceFeedForward:
         makes a new array object at each attribute access; the views stay valid for the life
         of ``d``)."""
         if d is not self._d:
-            self._d = d
-            self._subtree_com, self._xanchor = d.subtree_com, d.xanchor  # (nbody, 3), (njnt, 3)
-            self._xaxis, self._xpos = d.xaxis, d.xpos                     # (njnt, 3), (nbody, 3)
-        r = self._subtree_com.take(self._bodies, 0) - self._xanchor.take(self._joints, 0)
-        e = self._xaxis.take(self._joints, 0)                   # (n, 3); r: (n, 3) m
-        # e . (r x z) = e_x r_y - e_y r_x
-        out = self._bias
-        np.multiply(e[:, 0], r[:, 1], out=out)
-        out -= e[:, 1] * r[:, 0]
+            self._bind(d)
+        self._gather.take()
+        return self._bias_of_gathered()
+
+    def _bias_of_gathered(self) -> list[float]:
+        """:meth:`gravity` from the values :meth:`_bind`'s gather took this tick: per joint
+        ``r = c - o``, ``(e_x r_y - e_y r_x) M g`` (the same elementwise operations, in the
+        same order, as on the (n, 3) rows: the same doubles)."""
+        cx, cy, ox, oy, ex, ey = self._g
+        rx, ry, tmp, out = self._rx, self._ry, self._tmp, self._bias
+        np.subtract(cx, ox, out=rx)
+        np.subtract(cy, oy, out=ry)
+        np.multiply(ex, ry, out=out)
+        np.multiply(ey, rx, out=tmp)
+        out -= tmp
         out *= self._weight
         return out.tolist()
 
     def update(self, tick: Tick) -> None:
         # Python floats on the 2-, 3- and 6-vectors (numpy's overhead on so few elements is
         # most of the cost); the operations and their order are those of the numpy version
-        # (elementwise IEEE), except the two dot products, still numpy's (their summation
-        # order is BLAS's)
-        ref, d, dt = tick.ref, tick.d, tick.dt
+        # (elementwise IEEE), except the dot products, still numpy's (their summation order
+        # is BLAS's: the leg's six a gemv, each compliance dof a dot, as always)
+        d, dt = tick.d, tick.dt
         q = tick.q
         assert q is not None    # the loop sets it before the ankle stage
-        rf = ref.tolist()
+        if dt != self._dt:      # once per period: the same doubles every tick
+            self._dt = dt
+            self._a_f = dt / (LOAD_FILTER + dt)
+            self._f_walk = dt / (FILTER + dt)
+            self._f_hold = dt / (HOLD_FILTER + dt)
+            self._dt2 = dt * dt
+        if d is not self._d:
+            self._bind(d)
+        # every value of d this tick reads, in one call: the gravity terms' inputs, the ankles
+        self._gather.take()
+        ank_all = self._ankles.tolist()                     # (6,) left ankle, then right
+        rf = tick.r                 # the references as Python floats (tick.ref's values)
         yaw = rf[PELVIS + 3]
         cy, sy = math.cos(yaw), math.sin(yaw)
         fx, fy = self.com_offset
-        c = (rf[PELVIS] + cy * fx - sy * fy, rf[PELVIS + 1] + sy * fx + cy * fy)
+        c0, c1 = rf[PELVIS] + cy * fx - sy * fy, rf[PELVIS + 1] + sy * fx + cy * fy
         h = self.hist
-        h.append(c)
+        h.append((c0, c1))
         if len(h) > 3:
-            h.pop(0)
+            del h[0]
         if len(h) == 3:
-            ax = (h[2][0] - 2.0 * h[1][0] + h[0][0]) / (dt * dt)
-            ay = (h[2][1] - 2.0 * h[1][1] + h[0][1]) / (dt * dt)
+            (h0x, h0y), (h1x, h1y), _ = h
+            dt2 = self._dt2
+            ax = (c0 - 2.0 * h1x + h0x) / dt2
+            ay = (c1 - 2.0 * h1y + h0y) / dt2
         else:
             ax = ay = 0.0
         # the forward part of the acceleration the feed-forward does not expect
         af = (FORWARD - 1.0) * (cy * ax + sy * ay)
-        lever = DYNAMIC * self.zc / G
-        px, py = c[0] - lever * ax, c[1] - lever * ay
+        lever = self._lever
+        px, py = c0 - lever * ax, c1 - lever * ay
         self.zmp = (px, py)
-        swing = tick.schedule.swing
-        al = (rf[LEFT], rf[LEFT + 1])
-        ar = (rf[RIGHT], rf[RIGHT + 1])
-        ex, ey = al[0] - ar[0], al[1] - ar[1]
+        sch = tick.schedule
+        swing = sch.swing
+        alx, aly, arx, ary = rf[LEFT], rf[LEFT + 1], rf[RIGHT], rf[RIGHT + 1]
+        ex, ey = alx - arx, aly - ary
         n2 = ex * ex + ey * ey
-        u = ((px - ar[0]) * ex + (py - ar[1]) * ey) / n2 if n2 > 0.0 else 0.5
+        u = ((px - arx) * ex + (py - ary) * ey) / n2 if n2 > 0.0 else 0.5
         # the ZMP's offset across the line between the ankles
-        ox, oy = px - (ar[0] + u * ex), py - (ar[1] + u * ey)
+        ox, oy = px - (arx + u * ex), py - (ary + u * ey)
         if swing == "left":
             sl, sr = 0.0, 1.0
         elif swing == "right":
             sl, sr = 1.0, 0.0
         else:
-            w = min(max(u, 0.0), 1.0)
+            # min(max(u, 0.0), 1.0) as the builtins decide (ties and NaN included)
+            w = 0.0 if 0.0 > u else u
+            w = 1.0 if 1.0 < w else w
             sl, sr = w, 1.0 - w
         # a foot that does not touch (a pit, a bump under the other) carries nothing: the
         # weight is on the feet that do
-        touching = tick.reading.touching
+        reading = tick.reading
+        touching = reading.touching
         tl, tr = touching["left"], touching["right"]
         total: float = 0                  # as sum() starts: 0 + the first share
         if tl:
@@ -303,59 +368,53 @@ class ComplianceFeedForward:
         sr = sr / total if tr and total > 0.0 else 0.0
         # ... and no foot is compensated for more than it measurably carries: its share at
         # most its filtered normal force over CARRIED of the weight (a foot on a bump's edge,
-        # one just landed in a pit, one the body rocks off)
-        wr = tick.reading.wrench
+        # one just landed in a pit, one the body rocks off); max(fz, 0.0) and min(share, cap)
+        # as the builtins decide, written out
+        wr = reading.wrench
         fz = self.fz
-        a_f = dt / (LOAD_FILTER + dt)
-        full = CARRIED * self.mass * G
-        fz["left"] += (max(float(wr["left"][2]), 0.0) - fz["left"]) * a_f
-        sl = min(sl, fz["left"] / full)
-        fz["right"] += (max(float(wr["right"][2]), 0.0) - fz["right"]) * a_f
-        sr = min(sr, fz["right"] / full)
+        a_f, full = self._a_f, self._full
+        x = float(wr["left"][2])
+        fz["left"] += ((0.0 if 0.0 > x else x) - fz["left"]) * a_f
+        x = fz["left"] / full
+        sl = x if x < sl else sl
+        x = float(wr["right"][2])
+        fz["right"] += ((0.0 if 0.0 > x else x) - fz["right"]) * a_f
+        x = fz["right"] / full
+        sr = x if x < sr else sr
         m = self.mass
-        loads = self.loads
-        lag = HOLD_FILTER if tick.schedule.holding else FILTER
-        f = dt / (lag + dt)
-        bias_all = self.gravity(d)                                  # (both sides,) N m
-        jacp, point, force = self.jacp, self.point, self.force
-        mj_jac, xpos, jacp_t = self._mj_jac, self._xpos, self._jacp_t
-        add: list[float] = []                                       # (12,) left, then right
-        feet: tuple[tuple[Side, float], ...] = (("left", sl), ("right", sr))
-        for s, w in feet:
-            base = _ANKLE[s]
-            comp = loads.comp[s]
+        f = self._f_hold if sch.holding else self._f_walk
+        bias_all = self._bias_of_gathered()                         # (both sides,) N m
+        jacp, point, force, pack3 = self.jacp, self.point, self.force, self._pack3
+        mj, mj_jac, jacp_t, tau_buf = self.mj, self._mj_jac, self._jacp_t, self._tau
+        zeros, offs, add = self._zeros, self.off, []                # add: (12,) left, right
+        for (s, base, comp, inv_k, i0, foot, cols, rows, leg_rows, comp_rows), w in \
+                zip(self._sides, (sl, sr)):
             if w > 0.0:
                 if swing is None:
-                    lx, ly = (al if s == "left" else ar)
-                    qx, qy = lx + ox, ly + oy
+                    qx, qy = (alx + ox, aly + oy) if s == "left" else (arx + ox, ary + oy)
                 else:
                     qx, qy = px, py
                 # the planned point, carried to where the foot stands
-                ank = xpos[self.ankle_body[s]].tolist()
-                point[0] = ank[0] + qx - rf[base]
-                point[1] = ank[1] + qy - rf[base + 1]
-                point[2] = ank[2] - self.ankle_height
-                force[0], force[1], force[2] = w * m * (ax + cy * af), \
-                    w * m * (ay + sy * af), w * m * G
-                mj_jac(self.mj, d, jacp, None, point, loads.foot[s])
-                # the leg's then the compliance's columns, as rows: (6 + comp, 3) C order,
-                # the layout jacp[:, dofs] has (F order), so the same BLAS call and bits
-                rows = jacp_t.take(self._cols[s], 0)
-                tau = (rows[:6] @ force).tolist()                   # (6,) N m
-                tau_c = [float(rows[6 + i] @ force) for i in range(len(comp))]
+                k = 3 if s == "right" else 0
+                pack3(point, 0, ank_all[k] + qx - rf[base], ank_all[k + 1] + qy - rf[base + 1],
+                      ank_all[k + 2] - self.ankle_height)
+                wm = w * m
+                pack3(force, 0, wm * (ax + cy * af), wm * (ay + sy * af), wm * G)
+                mj_jac(mj, d, jacp, None, point, foot)
+                # the leg's then the compliance's columns, as rows: (6 + comp, 3) C order
+                jacp_t.take(cols, 0, out=rows, mode="clip")
+                tau = leg_rows.dot(force, out=tau_buf).tolist()     # (6,) N m
+                tau_c = [float(r.dot(force)) for r in comp_rows]
             else:
-                tau = self._zeros
-                tau_c = self._zeros
-            i0 = self.start[s]
-            bias = bias_all[i0:i0 + 6 + len(comp)]                  # (6 + comp,) N m
-            inv_k = self._inv_k[s]
-            off = [(b - t) * i for b, t, i in zip(bias, tau, inv_k)]    # (6,) rad
-            for k_c, ((_, ik, j), tc) in enumerate(zip(comp, tau_c)):
-                off[j] += (bias[6 + k_c] - tc) * ik
+                tau = tau_c = zeros
+            off = [(b - t) * i for b, t, i in zip(bias_all[i0:i0 + 6], tau, inv_k)]   # (6,) rad
+            for k_c, (ik, j) in enumerate(comp):
+                off[j] += (bias_all[i0 + 6 + k_c] - tau_c[k_c]) * ik
             # clipped to LIMIT (as np.clip: a NaN stays NaN), then filtered
             a = [x + ((-LIMIT if o < -LIMIT else (LIMIT if o > LIMIT else o)) - x) * f
-                 for x, o in zip(self.off[s], off)]
-            self.off[s] = a
+                 for x, o in zip(offs[s], off)]
+            offs[s] = a
             add += a
-        q += add
+        self._pack12(self._add, 0, *add)
+        q += self._add
         self.active = True
