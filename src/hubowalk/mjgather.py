@@ -2,11 +2,12 @@
 
 MuJoCo keeps the arrays of an ``MjData`` (``qpos``, ``xpos``, ``sensordata``, ...) in one
 buffer allocated with it, for its whole life (``mj_makeData`` carves every fixed-size array of
-``mjData`` out of ``d->buffer``; the contacts and the stack live in the arena, not read here). A per-tick reader that takes a few elements of
-each of several arrays pays per array and per element a Python call (a view, a ``tolist``);
-:class:`Gather` takes them all with one ``numpy.take`` from a single view that spans those
-arrays (``numpy.lib.stride_tricks.as_strided`` on the lowest of them, so that the view keeps
-``d`` alive), with the flat indices computed once. The values are the same doubles: a copy.
+``mjData`` out of ``d->buffer``; the contacts and the stack live in the arena, not read here).
+A per-tick reader that takes a few elements of each of several arrays pays per array a Python
+call (a view, a ``tolist``); :class:`Gather` takes them all with one ``numpy.take`` from a
+single view that spans those arrays (``numpy.lib.stride_tricks.as_strided`` on the lowest of
+them, so that the view keeps ``d`` alive), with the flat indices computed once. The values
+are the same doubles: a copy.
 """
 
 from __future__ import annotations
