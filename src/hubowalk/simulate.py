@@ -347,7 +347,7 @@ class Simulator:
         # then the left's (KHR-3), or any order
         order = [(0 if s == "left" else 6) + k for s, k in self.act_map]
         right_left = order == list(range(6, 12)) + list(range(6))
-        act_order = operator.itemgetter(*order)
+        act_order, add = operator.itemgetter(*order), operator.add
         ankle_roll, ankle_pitch = tick.ankle_roll, tick.ankle_pitch
         sensors, cos, sin = self.sensors, math.cos, math.sin
         # what a controller adds to any leg joint (compliance), (12,) left leg then right,
@@ -406,19 +406,17 @@ class Simulator:
                 ankle_roll["left"] = ankle_pitch["left"] = 0.0
                 ankle_roll["right"] = ankle_pitch["right"] = 0.0
                 if q_add is not None:
-                    q_add[:] = 0.0
+                    q_add.fill(0.0)
                 for c in ankle_stage:
                     c.update(tick)
-                if q_add is not None:
-                    qa = q_add.tolist()
-                    for k in range(6):
-                        q_l[k] += qa[k]
-                        q_r[k] += qa[6 + k]
-                q_l[5] += ankle_roll["left"]
-                q_l[4] += ankle_pitch["left"]
-                q_r[5] += ankle_roll["right"]
-                q_r[4] += ankle_pitch["right"]
-                set_ctrl(ctrl, 0, *(q_r + q_l if right_left else act_order(q_l + q_r)))
+                # the 12 commands, left leg then right: the IK's, plus what the ankle stage
+                # added to any joint, then to the ankles' roll and pitch (in that order)
+                cmd = q_l + q_r if q_add is None else list(map(add, q_l + q_r, q_add.tolist()))
+                cmd[5] += ankle_roll["left"]
+                cmd[4] += ankle_pitch["left"]
+                cmd[11] += ankle_roll["right"]
+                cmd[10] += ankle_pitch["right"]
+                set_ctrl(ctrl, 0, *(cmd[6:] + cmd[:6] if right_left else act_order(cmd)))
 
                 tilt = recorder.record(d, reading, schedule, r)
                 complete = recorder.log.n      # this row is whole (Ctrl-C may strike anywhere)
