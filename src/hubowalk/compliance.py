@@ -201,9 +201,11 @@ class ComplianceFeedForward:
         self.ankle_height = ankle_height
         self.ankle_body = ankle_body
         self.jacp = np.zeros((3, mj.nv))
-        self.point = np.zeros(3)
-        self.force = np.zeros(3)
-        self._pack3 = struct.Struct("3d").pack_into
+        # the planned point (3,) and the force there (3,), views of one buffer: both written
+        # in one call a tick
+        self._point_force = np.zeros(6)
+        self.point, self.force = self._point_force[:3], self._point_force[3:]
+        self._pack6 = struct.Struct("6d").pack_into
         # no load: tau (6,), tau_c (comp,)
         self._zeros = [0.0] * (6 + max(len(c) for c in loads.comp.values()))
         self._jacp_t = self.jacp.T                                  # (nv, 3) view
@@ -225,7 +227,10 @@ class ComplianceFeedForward:
         self._weight = np.concatenate([loads.weight[s] for s in SIDES])
         n = len(self._joints)
         self._bias = np.zeros(n)
-        self._rx, self._ry, self._tmp = np.empty(n), np.empty(n), np.empty(n)
+        # (2, n) buffers of the gravity terms: r = c - o (x, y), then (e_x r_y, e_y r_x)
+        self._r, self._p = np.empty((2, n)), np.empty((2, n))
+        self._r_yx = self._r[::-1]                      # (r_y, r_x), a view
+        self._p0, self._p1 = self._p[0], self._p[1]
         self._add = np.empty(12)
         self._pack12 = struct.Struct("12d").pack_into
         self.start = {"left": 0, "right": len(loads.joints["left"])}
@@ -258,8 +263,8 @@ class ComplianceFeedForward:
         self._gather = Gather(d, spec)
         n = len(self._joints)
         g = self._gather.take()
-        # (n,) views of the gathered values: com x, com y, anchor x, anchor y, axis x, axis y
-        self._g = tuple(g[k * n:(k + 1) * n] for k in range(6))
+        # (2, n) views of the gathered values: the com's x and y, the anchor's, the axis's
+        self._g = tuple(g[2 * k * n:2 * (k + 1) * n].reshape(2, n) for k in range(3))
         self._ankles = memoryview(g[6 * n:])            # (6,) left ankle, then right
 
     def reset(self) -> None:
@@ -287,13 +292,11 @@ class ComplianceFeedForward:
         """:meth:`gravity` from the values :meth:`_bind`'s gather took this tick: per joint
         ``r = c - o``, ``(e_x r_y - e_y r_x) M g`` (the same elementwise operations, in the
         same order, as on the (n, 3) rows: the same doubles)."""
-        cx, cy, ox, oy, ex, ey = self._g
-        rx, ry, tmp, out = self._rx, self._ry, self._tmp, self._bias
-        np.subtract(cx, ox, out=rx)
-        np.subtract(cy, oy, out=ry)
-        np.multiply(ex, ry, out=out)
-        np.multiply(ey, rx, out=tmp)
-        out -= tmp
+        c, o, e = self._g                                       # (2, n) each
+        out = self._bias
+        np.subtract(c, o, out=self._r)                          # r_x, r_y
+        np.multiply(e, self._r_yx, out=self._p)                 # e_x r_y, e_y r_x
+        np.subtract(self._p0, self._p1, out=out)
         out *= self._weight
         return out.tolist()
 
@@ -384,7 +387,7 @@ class ComplianceFeedForward:
         m = self.mass
         f = self._f_hold if sch.holding else self._f_walk
         bias_all = self._bias_of_gathered()                         # (both sides,) N m
-        jacp, point, force, pack3 = self.jacp, self.point, self.force, self._pack3
+        jacp, point, force, pf = self.jacp, self.point, self.force, self._point_force
         mj, mj_jac, jacp_t, tau_buf = self.mj, self._mj_jac, self._jacp_t, self._tau
         zeros, offs, add = self._zeros, self.off, []                # add: (12,) left, right
         for (s, base, comp, inv_k, i0, foot, cols, rows, leg_rows, comp_rows), w in \
@@ -396,10 +399,10 @@ class ComplianceFeedForward:
                     qx, qy = px, py
                 # the planned point, carried to where the foot stands
                 k = 3 if s == "right" else 0
-                pack3(point, 0, ank_all[k] + qx - rf[base], ank_all[k + 1] + qy - rf[base + 1],
-                      ank_all[k + 2] - self.ankle_height)
                 wm = w * m
-                pack3(force, 0, wm * (ax + cy * af), wm * (ay + sy * af), wm * G)
+                self._pack6(pf, 0, ank_all[k] + qx - rf[base], ank_all[k + 1] + qy - rf[base + 1],
+                            ank_all[k + 2] - self.ankle_height,
+                            wm * (ax + cy * af), wm * (ay + sy * af), wm * G)
                 mj_jac(mj, d, jacp, None, point, foot)
                 # the leg's then the compliance's columns, as rows: (6 + comp, 3) C order
                 jacp_t.take(cols, 0, out=rows, mode="clip")
