@@ -209,8 +209,8 @@ class TorsoAttitudeControl:
 
 
 _NO_OFFSET = {s: (0.0, 0.0) for s in SIDES}
-#: (side, its ankle's first channel in the references), in SIDES order
-_CHANNELS = tuple((s, ANKLE_CHANNEL[s]) for s in SIDES)
+#: each ankle's first channel in the references
+_LEFT, _RIGHT = ANKLE_CHANNEL["left"], ANKLE_CHANNEL["right"]
 
 
 def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
@@ -224,16 +224,23 @@ def _measure_dcm(tick: Tick, error: DcmError, pelvis: int, ref: list[float],
     Python floats throughout (``tolist``): the same IEEE doubles as numpy's scalars, without
     their per-operation cost."""
     r = tick.reading
-    w, touching, ankle = r.wrench, r.touching, r.ankle
+    w, touching = r.wrench, r.touching
     ax = ay = tot = 0.0
-    for s, c in _CHANNELS:
-        fz = w[s][2]
-        if touching[s] and fz > 0.0:
-            p0, p1, _ = ankle[s]
-            fo = foot_offset[s]
-            ax += fz * (p0 - ref[c] - fo[0])
-            ay += fz * (p1 - ref[c + 1] - fo[1])
-            tot += fz
+    # each foot in SIDES order (left, right), written out
+    fz = w["left"][2]
+    if touching["left"] and fz > 0.0:
+        p0, p1, _ = r.ankle["left"]
+        fo = foot_offset["left"]
+        ax += fz * (p0 - ref[_LEFT] - fo[0])
+        ay += fz * (p1 - ref[_LEFT + 1] - fo[1])
+        tot += fz
+    fz = w["right"][2]
+    if touching["right"] and fz > 0.0:
+        p0, p1, _ = r.ankle["right"]
+        fo = foot_offset["right"]
+        ax += fz * (p0 - ref[_RIGHT] - fo[0])
+        ay += fz * (p1 - ref[_RIGHT + 1] - fo[1])
+        tot += fz
     if tot > 0.0:
         pel = r.pelvis
         v0, v1, _ = r.velocity

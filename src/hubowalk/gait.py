@@ -95,6 +95,7 @@ PhaseKind = Literal["start", "swing", "dsp", "stop"]
 #: writes the basis B(u) = (1, u, u^2, u^3, sin w, cos w) into a (6,) float64 array's memory
 #: as native doubles in one call (the per-tick sample; the same bits as six item assignments)
 _PACK_B = struct.Struct(f"{pr.NBASIS}d").pack_into
+_sin, _cos = math.sin, math.cos
 
 
 #: the last half sway of a stop goes this far (a fraction of the last step's Sy)
@@ -587,8 +588,8 @@ class WalkGenerator:
         self._starts: list[float] = []
         self._k = 0
         # the piece sampled last, (t_start, t_end, duration, omega, coef, kind, step, its
-        # index): the next tick's time is most often on it (the per-tick fast path of sample
-        # and swing_at, taken when _locate would start from it and find t on it)
+        # index, coef.dot): the next tick's time is most often on it (the per-tick fast path
+        # of sample and swing_at, taken when _locate would start from it and find t on it)
         self._hot: tuple | None = None
         self._B = np.empty(pr.NBASIS)
         self._dB = np.empty(pr.NBASIS)
@@ -646,9 +647,8 @@ class WalkGenerator:
             w = h[3] * u
             uu = u * u
             B = self._B             # B(u), packed into the array's memory in one call
-            _PACK_B(B, 0, 1.0, u, uu, uu * u, math.sin(w), math.cos(w))  # type: ignore[arg-type]  # an ndarray is a buffer (numpy's stubs lack __buffer__)
-            h[4].dot(B, self._pos)  # np.dot(coef, B, out=...): the same BLAS call
-            return self._pos
+            _PACK_B(B, 0, 1.0, u, uu, uu * u, _sin(w), _cos(w))  # type: ignore[arg-type]  # an ndarray is a buffer (numpy's stubs lack __buffer__)
+            return h[8](B, self._pos)   # coef.dot(B, out): np.dot's BLAS call, into _pos
         self._evaluate(t, want_velocity=False)
         return self._pos
 
@@ -668,7 +668,7 @@ class WalkGenerator:
         piece = self.pieces[k]
         d = piece.t_end - piece.t_start
         self._hot = (piece.t_start, piece.t_end, d, piece.omega, piece.coef, piece.kind,
-                     piece.step, k)
+                     piece.step, k, piece.coef.dot)
         u = (min(max(t, piece.t_start), piece.t_end) - piece.t_start) / d
         om = piece.omega
         w = om * u
