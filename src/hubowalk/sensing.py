@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import math
 from math import asin, atan2, hypot
+from typing import Any
 
 import numpy as np
 
-from .mjgather import Gather
 from .model import LEG_JOINTS, RobotModel, descends
 from .sides import SIDES, Side
 
@@ -109,26 +109,22 @@ class Sensors:
         return (-sd[a], -sd[a + 1], -sd[a + 2], -sd[b], -sd[b + 1], -sd[b + 2])
 
     def _bind(self, d) -> None:
-        """One :class:`~hubowalk.mjgather.Gather` of every value of ``d`` a reading takes (a
-        view or a ``tolist`` per array costs more than the reading itself): per foot (in
-        SIDES order) its F/T force and torque (6), its sensor site's rotation's first two rows
-        (6) and position's x, y (2); then the gyro (3), the root's position and orientation
-        (7), its linear velocity (3), each ankle body's position (3 each)."""
+        """Keep views of ``d``'s arrays: they share its memory for as long as it lives, and
+        taking them anew costs more than the reading itself. Memoryviews of numpy's views:
+        their ``tolist`` gives the same doubles as the array's, in two thirds of the time."""
         self._d = d
-        spec: list[tuple[str, int]] = []
-        for _, a, b, sid, _ in self._feet:
-            spec += [("sensordata", a + k) for k in range(3)]
-            spec += [("sensordata", b + k) for k in range(3)]
-            spec += [("site_xmat", 9 * sid + k) for k in range(6)]
-            spec += [("site_xpos", 3 * sid + k) for k in range(2)]
-        spec += [("sensordata", self.gyro + k) for k in range(3)]
-        spec += [("qpos", k) for k in range(7)] + [("qvel", k) for k in range(3)]
-        for s in SIDES:
-            spec += [("xpos", 3 * self.ankle_body[s] + k) for k in range(3)]
-        self._values = Gather(d, spec).values
-        # each foot: side, the offset of its 14 values, the sensor's depth above the sole
-        self._bound = tuple((s, 14 * i, dd) for i, (s, _, _, _, dd) in enumerate(self._feet))
-        self._rest = 14 * len(self._feet)         # where the gyro's values begin
+        mv = memoryview
+        # memoryviews of float64 arrays: their tolist() gives floats (typeshed says int)
+        self._sd: Any
+        self._base: Any
+        self._vel: Any
+        self._sd, self._base, self._vel = mv(d.sensordata), mv(d.qpos[:7]), mv(d.qvel[:3])
+        # each ankle body's position (3,), a view
+        self._ankles: Any = tuple((s, mv(d.xpos[self.ankle_body[s]])) for s in SIDES)
+        # each foot: side, force and torque addresses, its sensor site's rotation (9,) and
+        # position (3,) (views), the sensor's depth above the sole
+        self._bound = tuple((s, a, a + 1, a + 2, b, b + 1, b + 2, mv(d.site_xmat[sid]),
+                             mv(d.site_xpos[sid]), dd) for s, a, b, sid, dd in self._feet)
 
     def read(self, d, r: Reading) -> Reading:
         """Fill ``r`` from the simulation state ``d`` (see the module doc for the ZMP)."""
@@ -138,17 +134,17 @@ class Sensors:
         zx = zy = 0.0
         fz_total = 0.0
         # Python floats from here on: the arithmetic is the same IEEE double, 3x faster
-        v = self._values()
+        sd = self._sd.tolist()
         wrench, touching = r.wrench, r.touching
         contact, min_load = self.contact_force, self.min_load
-        for s, i, dd in self._bound:
-            # MuJoCo reports the leg's wrench on the foot: the ground's is the opposite
-            fx, fy, fz, tx, ty = -v[i], -v[i + 1], -v[i + 2], -v[i + 3], -v[i + 4]
-            wrench[s] = (fx, fy, fz, tx, ty, -v[i + 5])
+        for s, a0, a1, a2, b0, b1, b2, site_R, site_p, dd in self._bound:
+            fx, fy, fz, tx, ty = -sd[a0], -sd[a1], -sd[a2], -sd[b0], -sd[b1]
+            wrench[s] = (fx, fy, fz, tx, ty, -sd[b2])
             touching[s] = fz > contact
             if fz > min_load:
                 px, py = (-ty - fx * dd) / fz, (tx - fy * dd) / fz
-                R0, R1, R2, R3, R4, R5, sx, sy = v[i + 6:i + 14]
+                R0, R1, R2, R3, R4, R5, _, _, _ = site_R.tolist()
+                sx, sy, _ = site_p.tolist()
                 wx = sx + R0 * px + R1 * py - R2 * dd
                 wy = sy + R3 * px + R4 * py - R5 * dd
                 zx += wx * fz
@@ -159,25 +155,26 @@ class Sensors:
             r.zmp_y = zy / fz_total
         else:
             r.zmp_x = r.zmp_y = math.nan
-        k = self._rest
-        r.gyro = v[k:k + 3]
-        r.pelvis = v[k + 3:k + 6]
-        _, _, _, w, x, y, z = v[k + 3:k + 10]
-        r.velocity = v[k + 10:k + 13]
+        q = self._base.tolist()
+        r.pelvis = q[:3]
+        r.velocity = self._vel.tolist()
         ankle = r.ankle
-        for s in SIDES:
-            ankle[s] = v[k + 13:k + 16]
-            k += 3
+        (s0, row0), (s1, row1) = self._ankles
+        ankle[s0] = row0.tolist()
+        ankle[s1] = row1.tolist()
         # rotations.quat_rpy(w, x, y, z) and quat_tilt(x, y), written out (the same
         # expressions, their integer 1 and 2 as the doubles they become; their clamps as the
         # builtins min and max decide them, NaN included)
+        _, _, _, w, x, y, z = q
         r.roll = atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        v_ = 2.0 * (w * y - z * x)
-        v_ = v_ if v_ < 1.0 else 1.0
-        r.pitch = asin(v_ if v_ > -1.0 else -1.0)
+        v = 2.0 * (w * y - z * x)
+        v = v if v < 1.0 else 1.0
+        r.pitch = asin(v if v > -1.0 else -1.0)
         r.yaw = atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        v_ = hypot(x, y)
-        r.tilt = 2.0 * asin(v_ if v_ < 1.0 else 1.0)
+        v = hypot(x, y)
+        r.tilt = 2.0 * asin(v if v < 1.0 else 1.0)
+        g = self.gyro
+        r.gyro = sd[g:g + 3]
         return r
 
     def ground_height(self, d, side: Side, ankle_height: float) -> float:
