@@ -80,7 +80,7 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Mapping
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -265,7 +265,8 @@ class ComplianceFeedForward:
         g = self._gather.take()
         # (2, n) views of the gathered values: the com's x and y, the anchor's, the axis's
         self._g = tuple(g[2 * k * n:2 * (k + 1) * n].reshape(2, n) for k in range(3))
-        self._ankles = memoryview(g[6 * n:])            # (6,) left ankle, then right
+        # (6,) left ankle, then right (a memoryview: its tolist gives floats, typeshed says int)
+        self._ankles: Any = memoryview(g[6 * n:])  # type: ignore[arg-type]  # an ndarray is a buffer (numpy's stubs lack __buffer__)
 
     def reset(self) -> None:
         self.hist: list[tuple[float, float]] = []
@@ -400,7 +401,8 @@ class ComplianceFeedForward:
                 # the planned point, carried to where the foot stands
                 k = 3 if s == "right" else 0
                 wm = w * m
-                self._pack6(pf, 0, ank_all[k] + qx - rf[base], ank_all[k + 1] + qy - rf[base + 1],
+                self._pack6(pf, 0,  # type: ignore[arg-type]  # an ndarray is a buffer
+                            ank_all[k] + qx - rf[base], ank_all[k + 1] + qy - rf[base + 1],
                             ank_all[k + 2] - self.ankle_height,
                             wm * (ax + cy * af), wm * (ay + sy * af), wm * G)
                 mj_jac(mj, d, jacp, None, point, foot)
@@ -418,6 +420,6 @@ class ComplianceFeedForward:
                  for x, o in zip(offs[s], off)]
             offs[s] = a
             add += a
-        self._pack12(self._add, 0, *add)
+        self._pack12(self._add, 0, *add)  # type: ignore[arg-type]  # an ndarray is a buffer
         q += self._add
         self.active = True

@@ -13,6 +13,7 @@ are the same doubles: a copy.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
@@ -57,7 +58,9 @@ class Gather:
         self._idx = np.array(idx, dtype=np.intp)
         self._out = np.empty(len(idx))
         self._take = self._view.take
-        self._as_list = memoryview(self._out).tolist
+        # a memoryview of the float64 buffer: its tolist() gives floats (typeshed says int),
+        # a third cheaper than the array's
+        self._as_list: Any = memoryview(self._out).tolist  # type: ignore[arg-type]  # an ndarray is a buffer (numpy's stubs lack __buffer__)
 
     def take(self) -> np.ndarray:
         """(n,) the values, this object's buffer."""
