@@ -240,3 +240,81 @@ def test_the_summary_counts_falls_by_their_first_cause():
     assert g["fall_causes"] == "pit landing 2; bump landing 1; trip 1"
     assert fall_cause_key("rolled right: rolled right; tilt 40 deg") == "rolled right"
     assert causes_text(Counter()) == ""
+
+
+# ---------------------------------------------------------------------- the swing foot
+
+def _swing_tick(u: float, deficit: float, tripped: bool, dt: float = 0.01):
+    """A control tick in the middle of a right swing (step 3, t1 = 1 s, t2 = 1.5 s) at
+    phase ``u``, the right ankle measured ``deficit`` under its height reference."""
+    from types import SimpleNamespace
+
+    from hubowalk.control import Tick
+
+    rec = SimpleNamespace(t1=1.0, t2=1.5)
+    sch = SimpleNamespace(swing="right", step=3, checked=3, at_rest=False,
+                          lifted={"left": 2, "right": 3}, landed={"left": 2, "right": 2},
+                          early={"left": None, "right": None},
+                          tripped={"left": -1, "right": 3 if tripped else -1},
+                          t_sched=1.0 + 0.5 * u, gen=SimpleNamespace(records={3: rec}))
+    ref = np.zeros(12)
+    ref[RIGHT + 2] = 0.12
+    reading = SimpleNamespace(ankle={"left": [0.0, 0.1, 0.09], "right": [0.0, -0.1,
+                                                                         0.12 - deficit]})
+    return Tick(None, reading, sch, ref, dt)
+
+
+def test_swing_height_takes_back_the_deficit_beyond_its_band_and_lifts_a_tripped_swing():
+    """``h* = w(u) (clip(k (e - e0), 0, h_max) + h_trip)``, reached at ``rate`` (swing.py's
+    formula, written out here): a right ankle 20 mm under its reference, k = 1, e0 = 8 mm,
+    h_max = 20 mm, h_trip = 15 mm; no filter; the fade is 1 to u = 0.6 and 0 from 0.85."""
+    from hubowalk.swing import SwingGains, SwingHeight, fade
+
+    g = SwingGains(gain=1.0, deadband=0.008, clear_max=0.02, trip=0.015, filter=0.0,
+                   rate=0.3, fade_start=0.6, fade_end=0.85)
+    c = SwingHeight(g)
+    z = RIGHT + 2
+    heights = []
+    for i in range(10):                       # u 0.2 .. 0.38: the deficit's 12 mm
+        t = _swing_tick(0.2 + 0.02 * i, 0.02, False)
+        c.update(t)
+        heights.append(t.ref[z] - 0.12)
+        assert t.r[z] == t.ref[z]                          # both references moved
+        assert t.ref[LEFT + 2] == 0.0                       # the stance ankle never
+    # 3 mm a tick (0.3 m/s over 10 ms) up to 12 mm, then held
+    assert heights[:5] == pytest.approx([0.003, 0.006, 0.009, 0.012, 0.012])
+    t = _swing_tick(0.4, 0.02, True)                       # a trip: 15 mm more, at the rate
+    c.update(t)
+    assert t.ref[z] - 0.12 == pytest.approx(0.015)
+    for _ in range(5):
+        t = _swing_tick(0.42, 0.02, True)
+        c.update(t)
+    assert t.ref[z] - 0.12 == pytest.approx(0.027)
+    # the fade, half-cosine: at u = 0.725 half of it; past 0.85 nothing is left
+    assert fade(0.725, 0.6, 0.85) == pytest.approx(0.5)
+    assert fade(0.6, 0.6, 0.85) == 1.0 and fade(0.85, 0.6, 0.85) == 0.0
+    for u in np.arange(0.44, 0.9, 0.01):
+        t = _swing_tick(float(u), 0.02, True)
+        c.update(t)
+    assert t.ref[z] == pytest.approx(0.12)
+    # an ankle that follows (within the band) or is above its reference gets nothing
+    c2 = SwingHeight(g)
+    for deficit in (0.007, -0.01):
+        t = _swing_tick(0.3, deficit, False)
+        c2.update(t)
+        assert t.ref[z] == 0.12
+
+
+def test_swing_height_leaves_a_foot_that_has_not_left_the_ground_or_has_landed():
+    """Contact, not the schedule: a swing foot whose F/T never went under the lift-off force
+    (``lifted`` is an older step) or that touched down early on a bump is not lifted."""
+    from hubowalk.swing import SwingGains, SwingHeight
+
+    c = SwingHeight(SwingGains(filter=0.0))
+    for change in ({"lifted": {"left": 2, "right": 2}},
+                   {"early": {"left": None, "right": 0.01}}):
+        t = _swing_tick(0.3, 0.03, True)
+        for k, v in change.items():
+            setattr(t.schedule, k, v)
+        c.update(t)
+        assert t.ref[RIGHT + 2] == 0.12

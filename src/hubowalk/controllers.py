@@ -43,7 +43,8 @@ from dataclasses import dataclass
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
-               "step_placement", "dcm", "compliance", "load_transfer", "support")
+               "step_placement", "dcm", "compliance", "load_transfer", "support",
+               "swing_height", "swing_level")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): step placement, beside the DCM feedback, changes no fall rate that
 #: 100 paired courses per plan can tell (79 falls in 500 at 10 mm without it, 83 with), costs
@@ -54,7 +55,7 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: it walks that pit at 2.3x) the forward walk over a 50 mm pit falls with it. (The load
 #: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
 #: benchmarks/README.md, walk_as_planned.py and robustness.py.)
-OPT_IN = ("step_placement", "load_transfer")
+OPT_IN = ("step_placement", "load_transfer", "swing_height", "swing_level")
 
 
 @dataclass(frozen=True)

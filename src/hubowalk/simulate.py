@@ -63,6 +63,7 @@ from .sensing import Reading, SensorError, Sensors
 from .sides import SIDES, Side
 from .simscene import build_scene, footholds, ground_under, random_course
 from .support import SupportControl, SupportGains
+from .swing import SwingGains, SwingHeight, SwingLevel
 from .terrain import Bump
 
 __all__ = ["Event", "SimLog", "SimOptions", "SimResult", "SimulationError", "Simulator"]
@@ -96,6 +97,7 @@ class SimOptions:
     placement_gains: PlacementGains = field(default_factory=PlacementGains)
     dcm_gains: DcmGains = field(default_factory=DcmGains)
     support_gains: SupportGains = field(default_factory=SupportGains)
+    swing_gains: SwingGains = field(default_factory=SwingGains)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.disable) - set(CONTROLLERS))
@@ -296,7 +298,9 @@ class Simulator:
                                                        self.sensors.ankle_body,
                                                        self.config.height, PELVIS),
                 "dcm": DcmPelvisControl(opt.dcm_gains, self.sensors.ankle_body,
-                                        self.config.height, PELVIS)}
+                                        self.config.height, PELVIS),
+                "swing_height": SwingHeight(opt.swing_gains),
+                "swing_level": SwingLevel(opt.swing_gains, self.sensors.ft_site)}
 
     # ------------------------------------------------------------------ the loop
     def run(self, progress: Callable[[float, float], None] | None = None,
