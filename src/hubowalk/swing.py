@@ -54,7 +54,8 @@ from .sides import SIDES, Side
 @dataclass(frozen=True)
 class SwingGains:
     """``gain`` (m/m) on the filtered height deficit beyond ``deadband`` (m), at most ``clear_max`` (m); ``trip``
-    (m) the extra height for the rest of a tripped swing; ``fade_start``, ``fade_end``: the
+    (m) the extra height for the rest of a tripped swing (0: off; 15 mm made the forward walk
+    fall on 28 of 44 tuning courses at 15 mm against 19 without it, benchmarks/README.md); ``fade_start``, ``fade_end``: the
     swing phases between which both come down to nothing; ``rate`` (m/s) the rate limit of
     the height offset; ``filter`` (s) on the deficit; ``level_tau`` (s) the levelling
     integral's time constant, at most ``level_limit`` (rad), only under ``level_force`` (N)
@@ -63,7 +64,7 @@ class SwingGains:
     gain: float = 1.0
     deadband: float = 0.008
     clear_max: float = 0.02
-    trip: float = 0.015
+    trip: float = 0.0
     fade_start: float = 0.6
     fade_end: float = 0.85
     rate: float = 0.3
