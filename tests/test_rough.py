@@ -318,3 +318,43 @@ def test_swing_height_leaves_a_foot_that_has_not_left_the_ground_or_has_landed()
             setattr(t.schedule, k, v)
         c.update(t)
         assert t.ref[RIGHT + 2] == 0.12
+
+
+def test_swing_height_brings_a_lagging_swing_ankle_up_to_its_reference(monkeypatch):
+    """On the simulated robot (the fast walk, flat floor): each tick a swing foot is in the
+    air in the rising half of its swing (u 0.1-0.5), its ankle's measured height against the
+    landing scheduler's reference (the plan's, before any raise). The position servos lag a
+    rising reference by some millimetres; swing_height (here with no dead band) takes the
+    deficit back: measured, the median 4.7 -> 3.1 mm and the upper decile 10.0 -> 5.4 mm
+    (asserted with margin: under 0.8 and 0.7 of the run without).
+    (With the default 8 mm band it acts only beyond it: on the seeded 15 mm courses 1-5 mm
+    raises in the rising half of most swings.)"""
+    from hubowalk.landing import ANKLE_CHANNEL, LandingScheduler
+    from hubowalk.swing import SwingGains
+
+    deficits: list[float] = []
+    orig = LandingScheduler.update
+
+    def update(self, d, reading, ref):
+        r = orig(self, d, reading, ref)
+        s, k = self.swing, self.step
+        if s is not None and k >= self.checked and self.lifted[s] == k and \
+                self.early[s] is None and not reading.touching[s]:
+            rec = self.gen.records[k]
+            if 0.1 <= (self.t_sched - rec.t1) / (rec.t2 - rec.t1) <= 0.5:
+                deficits.append(r[ANKLE_CHANNEL[s] + 2] - reading.ankle[s][2])
+        return r
+
+    monkeypatch.setattr(LandingScheduler, "update", update)
+    plan, model = load_plan(PLANS_DIR / "fast_walk.yaml"), RobotModel.load()
+    out = {}
+    for gain in (0.0, 1.0):
+        deficits.clear()
+        opt = SimOptions(settle=0.2, enable=frozenset({"swing_height"}),
+                         swing_gains=SwingGains(gain=gain, deadband=0.0))
+        res = Simulator(plan, model, opt).run(log="none")
+        assert not res.fell and len(deficits) > 300
+        out[gain] = (float(np.median(deficits)), float(np.percentile(deficits, 90)))
+    (med0, p90_0), (med1, p90_1) = out[0.0], out[1.0]
+    assert med0 > 0.002                     # the servos do lag: the ankle is under its reference
+    assert med1 < 0.8 * med0 and p90_1 < 0.7 * p90_0
