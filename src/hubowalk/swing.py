@@ -53,13 +53,14 @@ from .sides import SIDES, Side
 
 @dataclass(frozen=True)
 class SwingGains:
-    """``gain`` (m/m) on the filtered height deficit beyond ``deadband`` (m), at most ``clear_max`` (m); ``trip``
-    (m) the extra height for the rest of a tripped swing (0: off; 15 mm made the forward walk
-    fall on 28 of 44 tuning courses at 15 mm against 19 without it, benchmarks/README.md); ``fade_start``, ``fade_end``: the
-    swing phases between which both come down to nothing; ``rate`` (m/s) the rate limit of
-    the height offset; ``filter`` (s) on the deficit; ``level_tau`` (s) the levelling
-    integral's time constant, at most ``level_limit`` (rad), only under ``level_force`` (N)
-    on the foot, released over ``release`` (s)."""
+    """``gain`` (m/m) on the filtered height deficit beyond ``deadband`` (m), at most
+    ``clear_max`` (m); ``trip`` (m) the extra height for the rest of a tripped swing (0: off;
+    15 mm made the forward walk fall on 28 of 44 tuning courses at 15 mm against 19 without
+    it, benchmarks/README.md); ``fade_start``, ``fade_end``: the swing phases between which
+    both come down to nothing; ``rate`` (m/s) the rate limit of the height offset;
+    ``filter`` (s) on the deficit; ``level_tau`` (s) the levelling integral's time constant,
+    at most ``level_limit`` (rad), only under ``level_force`` (N) on the foot, released over
+    ``release`` (s)."""
 
     gain: float = 1.0
     deadband: float = 0.008
