@@ -358,3 +358,38 @@ def test_swing_height_brings_a_lagging_swing_ankle_up_to_its_reference(monkeypat
     (med0, p90_0), (med1, p90_1) = out[0.0], out[1.0]
     assert med0 > 0.002                     # the servos do lag: the ankle is under its reference
     assert med1 < 0.8 * med0 and p90_1 < 0.7 * p90_0
+
+
+def test_swing_level_turns_an_airborne_sole_back_to_level_and_lets_go_after():
+    """``p' = s_x / tau``, ``r' = -s_y / tau`` on the foot's inclinometer (swing.py's
+    formula): a right sole in the air pitched 3 deg toe-down (its x axis's z component
+    ``-sin 3 deg``) and rolled 2 deg left side up gets, after ``n`` ticks with the tilt
+    held, ``n dt/tau`` times that turned the other way (toe up: a negative ankle pitch;
+    a negative roll); the stance foot nothing; once the foot touches the offsets decay by
+    ``exp(-dt / release)`` a tick."""
+    from types import SimpleNamespace
+
+    from hubowalk.swing import SwingGains, SwingLevel
+
+    sx, sy = -math.sin(math.radians(3.0)), math.sin(math.radians(2.0))
+    R = np.eye(3)
+    R[2, 0], R[2, 1] = sx, sy                  # only the z components are read
+    d = SimpleNamespace(site_xmat={1: np.zeros(9), 2: R.ravel().copy()})
+    g = SwingGains(level_tau=0.1, level_limit=0.15, level_force=20.0, release=0.05)
+    c = SwingLevel(g, {"left": 1, "right": 2})
+    for _ in range(5):
+        t = _swing_tick(0.3, 0.0, False)
+        t.d = d
+        t.reading.wrench = {"left": (0.0, 0.0, 500.0, 0.0, 0.0, 0.0),
+                            "right": (0.0, 0.0, 5.0, 0.0, 0.0, 0.0)}
+        c.update(t)
+    assert t.ankle_pitch["right"] == pytest.approx(5 * 0.01 / 0.1 * sx)
+    assert t.ankle_roll["right"] == pytest.approx(-5 * 0.01 / 0.1 * sy)
+    assert t.ankle_pitch["left"] == 0.0 and t.ankle_roll["left"] == 0.0
+    before = t.ankle_pitch["right"]
+    t = _swing_tick(0.3, 0.0, False)
+    t.d = d
+    t.reading.wrench = {"left": (0.0, 0.0, 500.0, 0.0, 0.0, 0.0),
+                        "right": (0.0, 0.0, 100.0, 0.0, 0.0, 0.0)}   # it touches
+    c.update(t)
+    assert t.ankle_pitch["right"] == pytest.approx(before * math.exp(-0.01 / 0.05))
