@@ -1,14 +1,18 @@
 """The swing foot on rough ground: its height taken back from the measured ankle, a reflex
 after a trip, and the sole kept level in the air.
 
-Beyond the paper (its swing ankle follows the pattern open-loop). On the seeded courses the
-swing foot meets the ground early in its swing far more often than the plan's ``lift``
-allows (benchmarks/README.md, "Trips and the fast walk"): the leg lags its reference (the
-ankle 5-26 mm under it at the fatal scuffs, when the body has sagged or rolled onto the
-stance side) and the sole follows the torso's pitch (the toe dips as far as the torso leans,
-``0.153 sin(theta)``: 7 mm at 2.7 deg). Both act on what the sensors measure of a foot that
-has left the ground (its F/T under the lift-off force since its lift-off,
+Beyond the paper (its swing ankle follows the pattern open-loop); both opt-in. On the seeded
+courses the swing sole scuffs the floor soon after lift-off far more often than the plan's
+``lift`` suggests (benchmarks/README.md, "Trips and the fast walk"): the leg lags its rising
+reference (the position servos; 5-26 mm under it at the fatal scuffs, when the body has
+sagged or rolled) and the sole follows the torso's pitch (the toe dips ``0.153 sin(theta)``:
+7 mm at 2.7 deg). Both act on what the sensors measure of a foot that has left the ground
+(its F/T under the lift-off force since its lift-off,
 :class:`~hubowalk.landing.LandingScheduler`'s ``lifted``), never on the schedule alone.
+Measured: neither lowers the trips on 100 paired courses per plan; ``swing_height`` trades
+falls between plans and seed sets (the fast walk at 15 mm 48 falls against 63 on the claim
+seeds, 33 against 31 on the tuning seeds; the forward walk 53 against 47), and
+``swing_level`` costs the backward walk's flat-floor lift-offs.
 
 **Swing height** (``swing_height``, pelvis stage, before the inverse kinematics), on the
 swing ankle's height reference ``z_r`` against its measured height ``z`` (the ankle point,
@@ -21,9 +25,10 @@ world), with the swing's schedule phase ``u`` (0 at lift-off, 1 at the planned l
 
 so the foot gets back the clearance the plan asked for beyond a dead band ``e0`` (the
 servo's lag behind a rising reference is some 5-10 mm early in a flat swing: taking that
-back too landed the fast walk at 2.8x the weight instead of 2.1x), lifts ``h_trip`` higher for the
-rest of a swing whose foot has touched in its first part (the scheduler's ``swing_contact``,
-a trip), and comes down to the plan's height by ``u1``, ahead of its landing: the landing
+back too landed the fast walk at 2.8x the weight instead of 2.1x), lifts ``h_trip``
+higher for the rest of a swing whose foot has touched in its first part (the scheduler's
+``swing_contact``, a trip; off by default: 15 mm made the forward walk fall more), and
+comes down to the plan's height by ``u1``, ahead of its landing: the landing
 and its timing stay the plan's.
 
 **Swing level** (``swing_level``, ankle stage): while the foot is in the air (lifted, its
@@ -36,8 +41,7 @@ integral on the foot's measured inclination (its inclinometer: the F/T site's ro
 so the foot lands as the plan has it (the landing controllers' business); once it touches or
 the swing is over the integrals go back to zero over ``release`` seconds. (Held level to the
 touch-down and released after it, the side step on a flat floor landed at 2.6x the weight and
-was 30 ms airborne; levelled while still lightly touching, the backward walk's lift-offs came
-60 ms later.)
+was 30 ms airborne; as it is, the backward walk's lift-offs come 80 ms late instead of 20.)
 """
 
 from __future__ import annotations
