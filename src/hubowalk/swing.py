@@ -19,7 +19,8 @@ swing ankle's height reference ``z_r`` against its measured height ``z`` (the an
 world), with the swing's schedule phase ``u`` (0 at lift-off, 1 at the planned landing)::
 
     e     = z_r - z                       (the deficit, through a first-order filter)
-    h*    = w(u) (clip(k (e - e0), 0, h_max) + h_trip [tripped this swing])
+    h*    = w(u) (clip(k (e - e0), 0, h_max) + h_trip [tripped this swing]
+                  + T max(z_r', 0) [u < 1/2])
     w(u)  = 1 for u <= u0, (1 + cos(pi (u - u0) / (u1 - u0))) / 2 up to u1, 0 after
     z_cmd = z_r + h,    h -> h* at most ``rate`` (m/s)
 
@@ -62,12 +63,14 @@ class SwingGains:
     15 mm made the forward walk fall on 28 of 44 tuning courses at 15 mm against 19 without
     it, benchmarks/README.md); ``fade_start``, ``fade_end``: the swing phases between which
     both come down to nothing; ``rate`` (m/s) the rate limit of the height offset;
-    ``filter`` (s) on the deficit; ``level_tau`` (s) the levelling integral's time constant,
-    at most ``level_limit`` (rad), only under ``level_force`` (N) on the foot, released over
-    ``release`` (s)."""
+    ``filter`` (s) on the deficit; ``lead`` (s, 0: off) the reference's rising speed times
+    this added in the rising half of the swing (the servo's lag taken ahead of it);
+    ``level_tau`` (s) the levelling integral's time constant, at most ``level_limit`` (rad),
+    only under ``level_force`` (N) on the foot, released over ``release`` (s)."""
 
     gain: float = 1.0
     deadband: float = 0.008
+    lead: float = 0.0
     clear_max: float = 0.02
     trip: float = 0.0
     fade_start: float = 0.6
@@ -119,6 +122,7 @@ class SwingHeight:
     def reset(self) -> None:
         self.h = {s: 0.0 for s in SIDES}        # the height offset (m)
         self.e = {s: 0.0 for s in SIDES}        # the filtered deficit (m)
+        self._last = {s: math.nan for s in SIDES}   # the last tick's reference (m)
         self.active = False
 
     def update(self, tick: Tick) -> None:
@@ -129,20 +133,28 @@ class SwingHeight:
             self._step = g.rate * dt
         sch, ankle, ref, rl = tick.schedule, tick.reading.ankle, tick.ref, tick.r
         active = False
+        last, lead = self._last, g.lead
         for s, c in self._z:
             flying, u = _flying(tick, s)
             h = self.h[s]
+            z_r = rl[c]
             if flying:
-                e = self.e[s] = self.e[s] + self._a * (rl[c] - ankle[s][2] - self.e[s])
+                e = self.e[s] = self.e[s] + self._a * (z_r - ankle[s][2] - self.e[s])
                 want = g.gain * (e - g.deadband)
                 want = 0.0 if want < 0.0 else (g.clear_max if want > g.clear_max else want)
                 if sch.tripped[s] == sch.step:
                     want += g.trip
+                if lead > 0.0 and u < 0.5:
+                    # the servo's lag behind a rising reference, ahead of it: T z_r'
+                    v = (z_r - last[s]) / dt
+                    if v > 0.0:
+                        want += lead * v
                 want *= fade(u, g.fade_start, g.fade_end)
                 active = True
             else:
                 self.e[s] = 0.0
                 want = 0.0
+            last[s] = z_r
             if h != want:
                 st = self._step
                 h = want if abs(want - h) <= st else (h + st if want > h else h - st)
