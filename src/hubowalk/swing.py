@@ -60,7 +60,7 @@ from .sides import SIDES, Side
 class SwingGains:
     """``gain`` (m/m) on the filtered height deficit beyond ``deadband`` (m), at most
     ``clear_max`` (m); ``trip`` (m) the extra height for the rest of a tripped swing (0: off;
-    15 mm made the forward walk fall on 28 of 44 tuning courses at 15 mm against 19 without
+    15 mm made the forward walk fall on 30 of 48 tuning courses at 15 mm against 20 without
     it, benchmarks/README.md); ``fade_start``, ``fade_end``: the swing phases between which
     both come down to nothing; ``rate`` (m/s) the rate limit of the height offset;
     ``filter`` (s) on the deficit; ``lead`` (s, 0: off) the reference's rising speed times
