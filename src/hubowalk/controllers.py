@@ -54,7 +54,10 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: against 79 falls in 500 at 10 mm, p = 0.52), and with the feed-forward on (a default since
 #: it walks that pit at 2.3x) the forward walk over a 50 mm pit falls with it. (The load
 #: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
-#: benchmarks/README.md, walk_as_planned.py and robustness.py.)
+#: benchmarks/README.md, walk_as_planned.py and robustness.py.) The swing foot's height and
+#: level (:mod:`swing`) change no fall rate either: 229 falls against 238 in 1000 paired
+#: courses at 10 and 15 mm with ``swing_height``; ``swing_level`` makes the flat backward
+#: walk's lift-offs 80 ms late.
 OPT_IN = ("step_placement", "load_transfer", "swing_height", "swing_level")
 
 
