@@ -240,3 +240,156 @@ def test_the_summary_counts_falls_by_their_first_cause():
     assert g["fall_causes"] == "pit landing 2; bump landing 1; trip 1"
     assert fall_cause_key("rolled right: rolled right; tilt 40 deg") == "rolled right"
     assert causes_text(Counter()) == ""
+
+
+# ---------------------------------------------------------------------- the swing foot
+
+def _swing_tick(u: float, deficit: float, tripped: bool, dt: float = 0.01):
+    """A control tick in the middle of a right swing (step 3, t1 = 1 s, t2 = 1.5 s) at
+    phase ``u``, the right ankle measured ``deficit`` under its height reference."""
+    from types import SimpleNamespace
+
+    from hubowalk.control import Tick
+
+    rec = SimpleNamespace(t1=1.0, t2=1.5)
+    sch = SimpleNamespace(swing="right", step=3, checked=3, at_rest=False,
+                          lifted={"left": 2, "right": 3}, landed={"left": 2, "right": 2},
+                          early={"left": None, "right": None},
+                          tripped={"left": -1, "right": 3 if tripped else -1},
+                          t_sched=1.0 + 0.5 * u, gen=SimpleNamespace(records={3: rec}))
+    ref = np.zeros(12)
+    ref[RIGHT + 2] = 0.12
+    reading = SimpleNamespace(ankle={"left": [0.0, 0.1, 0.09], "right": [0.0, -0.1,
+                                                                         0.12 - deficit]})
+    return Tick(None, reading, sch, ref, dt)
+
+
+def test_swing_height_takes_back_the_deficit_beyond_its_band_and_lifts_a_tripped_swing():
+    """``h* = w(u) (clip(k (e - e0), 0, h_max) + h_trip)``, reached at ``rate`` (swing.py's
+    formula, written out here): a right ankle 20 mm under its reference, k = 1, e0 = 8 mm,
+    h_max = 20 mm, h_trip = 15 mm; no filter; the fade is 1 to u = 0.6 and 0 from 0.85."""
+    from hubowalk.swing import SwingGains, SwingHeight, fade
+
+    g = SwingGains(gain=1.0, deadband=0.008, clear_max=0.02, trip=0.015, filter=0.0,
+                   rate=0.3, fade_start=0.6, fade_end=0.85)
+    c = SwingHeight(g)
+    z = RIGHT + 2
+    heights = []
+    for i in range(10):                       # u 0.2 .. 0.38: the deficit's 12 mm
+        t = _swing_tick(0.2 + 0.02 * i, 0.02, False)
+        c.update(t)
+        heights.append(t.ref[z] - 0.12)
+        assert t.r[z] == t.ref[z]                          # both references moved
+        assert t.ref[LEFT + 2] == 0.0                       # the stance ankle never
+    # 3 mm a tick (0.3 m/s over 10 ms) up to 12 mm, then held
+    assert heights[:5] == pytest.approx([0.003, 0.006, 0.009, 0.012, 0.012])
+    t = _swing_tick(0.4, 0.02, True)                       # a trip: 15 mm more, at the rate
+    c.update(t)
+    assert t.ref[z] - 0.12 == pytest.approx(0.015)
+    for _ in range(5):
+        t = _swing_tick(0.42, 0.02, True)
+        c.update(t)
+    assert t.ref[z] - 0.12 == pytest.approx(0.027)
+    # the fade, half-cosine: at u = 0.725 half of it; past 0.85 nothing is left
+    assert fade(0.725, 0.6, 0.85) == pytest.approx(0.5)
+    assert fade(0.6, 0.6, 0.85) == 1.0 and fade(0.85, 0.6, 0.85) == 0.0
+    for u in np.arange(0.44, 0.9, 0.01):
+        t = _swing_tick(float(u), 0.02, True)
+        c.update(t)
+    assert t.ref[z] == pytest.approx(0.12)
+    # an ankle that follows (within the band) or is above its reference gets nothing
+    c2 = SwingHeight(g)
+    for deficit in (0.007, -0.01):
+        t = _swing_tick(0.3, deficit, False)
+        c2.update(t)
+        assert t.ref[z] == 0.12
+
+
+def test_swing_height_leaves_a_foot_that_has_not_left_the_ground_or_has_landed():
+    """Contact, not the schedule: a swing foot whose F/T never went under the lift-off force
+    (``lifted`` is an older step) or that touched down early on a bump is not lifted."""
+    from hubowalk.swing import SwingGains, SwingHeight
+
+    c = SwingHeight(SwingGains(filter=0.0))
+    for change in ({"lifted": {"left": 2, "right": 2}},
+                   {"early": {"left": None, "right": 0.01}}):
+        t = _swing_tick(0.3, 0.03, True)
+        for k, v in change.items():
+            setattr(t.schedule, k, v)
+        c.update(t)
+        assert t.ref[RIGHT + 2] == 0.12
+
+
+def test_swing_height_brings_a_lagging_swing_ankle_up_to_its_reference(monkeypatch):
+    """On the simulated robot (the fast walk, flat floor): each tick a swing foot is in the
+    air in the rising half of its swing (u 0.1-0.5), its ankle's measured height against the
+    landing scheduler's reference (the plan's, before any raise). The position servos lag a
+    rising reference by some millimetres; swing_height (here with no dead band) takes the
+    deficit back: measured, the median 4.7 -> 3.1 mm and the upper decile 10.0 -> 5.4 mm
+    (asserted with margin: under 0.8 and 0.7 of the run without).
+    (With the default 8 mm band it acts only beyond it: on the seeded 15 mm courses 1-5 mm
+    raises in the rising half of most swings.)"""
+    from hubowalk.landing import ANKLE_CHANNEL, LandingScheduler
+    from hubowalk.swing import SwingGains
+
+    deficits: list[float] = []
+    orig = LandingScheduler.update
+
+    def update(self, d, reading, ref):
+        r = orig(self, d, reading, ref)
+        s, k = self.swing, self.step
+        if s is not None and k >= self.checked and self.lifted[s] == k and \
+                self.early[s] is None and not reading.touching[s]:
+            rec = self.gen.records[k]
+            if 0.1 <= (self.t_sched - rec.t1) / (rec.t2 - rec.t1) <= 0.5:
+                deficits.append(r[ANKLE_CHANNEL[s] + 2] - reading.ankle[s][2])
+        return r
+
+    monkeypatch.setattr(LandingScheduler, "update", update)
+    plan, model = load_plan(PLANS_DIR / "fast_walk.yaml"), RobotModel.load()
+    out = {}
+    for gain in (0.0, 1.0):
+        deficits.clear()
+        opt = SimOptions(settle=0.2, enable=frozenset({"swing_height"}),
+                         swing_gains=SwingGains(gain=gain, deadband=0.0))
+        res = Simulator(plan, model, opt).run(log="none")
+        assert not res.fell and len(deficits) > 300
+        out[gain] = (float(np.median(deficits)), float(np.percentile(deficits, 90)))
+    (med0, p90_0), (med1, p90_1) = out[0.0], out[1.0]
+    assert med0 > 0.002                     # the servos do lag: the ankle is under its reference
+    assert med1 < 0.8 * med0 and p90_1 < 0.7 * p90_0
+
+
+def test_swing_level_turns_an_airborne_sole_back_to_level_and_lets_go_after():
+    """``p' = s_x / tau``, ``r' = -s_y / tau`` on the foot's inclinometer (swing.py's
+    formula): a right sole in the air pitched 3 deg toe-down (its x axis's z component
+    ``-sin 3 deg``) and rolled 2 deg left side up gets, after ``n`` ticks with the tilt
+    held, ``n dt/tau`` times that turned the other way (toe up: a negative ankle pitch;
+    a negative roll); the stance foot nothing; once the foot touches the offsets decay by
+    ``exp(-dt / release)`` a tick."""
+    from types import SimpleNamespace
+
+    from hubowalk.swing import SwingGains, SwingLevel
+
+    sx, sy = -math.sin(math.radians(3.0)), math.sin(math.radians(2.0))
+    R = np.eye(3)
+    R[2, 0], R[2, 1] = sx, sy                  # only the z components are read
+    d = SimpleNamespace(site_xmat={1: np.zeros(9), 2: R.ravel().copy()})
+    g = SwingGains(level_tau=0.1, level_limit=0.15, level_force=20.0, release=0.05)
+    c = SwingLevel(g, {"left": 1, "right": 2})
+    for _ in range(5):
+        t = _swing_tick(0.3, 0.0, False)
+        t.d = d
+        t.reading.wrench = {"left": (0.0, 0.0, 500.0, 0.0, 0.0, 0.0),
+                            "right": (0.0, 0.0, 5.0, 0.0, 0.0, 0.0)}
+        c.update(t)
+    assert t.ankle_pitch["right"] == pytest.approx(5 * 0.01 / 0.1 * sx)
+    assert t.ankle_roll["right"] == pytest.approx(-5 * 0.01 / 0.1 * sy)
+    assert t.ankle_pitch["left"] == 0.0 and t.ankle_roll["left"] == 0.0
+    before = t.ankle_pitch["right"]
+    t = _swing_tick(0.3, 0.0, False)
+    t.d = d
+    t.reading.wrench = {"left": (0.0, 0.0, 500.0, 0.0, 0.0, 0.0),
+                        "right": (0.0, 0.0, 100.0, 0.0, 0.0, 0.0)}   # it touches
+    c.update(t)
+    assert t.ankle_pitch["right"] == pytest.approx(before * math.exp(-0.01 / 0.05))
