@@ -29,11 +29,14 @@ feedback's dead band (the edge is not where the plan thinks the sole ends)::
     d_i   = -(xi . u_i) u_i      where xi . u_i > 0         (2,) foot frame, to the world
     dp    = k sum_i share_i d_i                              saturated at ``limit``, rate limited
 
-``share_i`` each foot's measured share of the load. Sideways only by default
-(``forward = 0``; along x it made the fast walk fall more, as the DCM feedback's own forward
-gain did). Optionally (``shift`` > 0, off by default) the ankle point is also brought inside
-the supported part, ``d_i += c clamp(0, lo + m, hi - m)``: it pushed the body of marking time
-on seed 16 over onto the other foot. The DCM feedback runs after this controller and takes
+``share_i`` each foot's measured share of the load. Along the foot's x, by the sole's
+pitch: a sole standing toe-up (its heel hangs: ``s_x > s0``, the pitched-back falls' case,
+benchmarks/README.md "Sagittal balance") takes the backward DCM error back with ``heel``;
+a toe that hangs (``s_x < -s0``) with ``forward`` (0: along x, for both edges at once, it
+made the fast walk fall more, as the DCM feedback's own forward gain did). Optionally
+(``shift`` > 0, off by default) the ankle point is also brought inside the supported part,
+``d_i += c clamp(0, lo + m, hi - m)``: it pushed the body of marking time on seed 16 over
+onto the other foot. The DCM feedback runs after this controller and takes
 its shift as part of the reference.
 """
 
@@ -67,7 +70,9 @@ class SupportGains:
     whole robot leaning); ``hold`` (s): how long an edge is remembered once the sole is
     level again (it settled onto the lower ground: the edge still bounds the support);
     ``shift`` (m/m, 0: off) the gain of the static shift of the ankle point into the
-    supported part, less ``margin`` (m)."""
+    supported part, less ``margin`` (m); ``heel`` (m/m) the gain along the foot's x while
+    the sole stands toe-up (its heel hangs, the CoP on the edge it pivots about) on the DCM
+    error backward (``forward`` then does not apply: it stays the gain of a hanging toe)."""
 
     load: float = 0.2
     tilt: float = 0.052
@@ -80,6 +85,7 @@ class SupportGains:
     shift: float = 0.0
     forward: float = 0.0
     inside: float = 0.0
+    heel: float = 0.0
 
 
 class FootSupport:
@@ -240,7 +246,7 @@ class SupportControl:
                 uy = -s_ * xi0 + c * xi1
                 if hx * ux > 0.0:
                     ex -= ux
-                ex *= g.forward
+                ex *= g.heel if hx < 0.0 else g.forward
                 if hy * uy > 0.0:
                     ey -= uy
                 wx += fz * (c * ex - s_ * ey)
