@@ -124,6 +124,7 @@ class Probe:
         sat = self.sim.options.damping_gains.saturation
         row["damp_sat"] = any(abs(f[9]) > sat for f in feet)
         row["dcm_dx"] = self.ctrls["dcm"].dcm.dx
+        row["edge"] = any(f.edge for f in self.ctrls["support"].feet.values())
         e = self.ctrls["dcm"].dcm.error.xi
         hx_, hy_ = row.get("heading", (1.0, 0.0))
         row["xi_err"] = e[0] * hx_ + e[1] * hy_
@@ -233,6 +234,23 @@ def anatomy(sim, res) -> dict:
                 tds=tds, dcm_dx=ro["dcm_dx"])
 
 
+def flat() -> int:
+    """Every shipped plan on a flat floor: ticks with a loaded sole on an edge (support)."""
+    for name in sorted(os.listdir(PLANS_DIR)):
+        if not name.endswith(".yaml"):
+            continue
+        path = os.path.abspath(os.path.join(PLANS_DIR, name))
+        with open(path) as f:
+            plan, model, _ = _plan(path, f.read())
+        sim = ProbedSimulator(plan, model, SimOptions(roughness=0.0))
+        res = sim.run(log="none")
+        feet = sim.probe.ctrls["support"].feet
+        n = sum(1 for r in sim.probe.rows if r["edge"])
+        print(f"{name:28s} fell={int(res.fell)} ticks={len(sim.probe.rows)} "
+              f"on an edge: {n} (feet now: {[f.edge for f in feet.values()]})", flush=True)
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results")
@@ -240,7 +258,13 @@ def main() -> int:
     ap.add_argument("--roughness", nargs="+", default=["0.01", "0.015"])
     ap.add_argument("--limit", type=int, default=0)
     ap.add_argument("--direction", default="pitched back")
+    ap.add_argument("--flat", action="store_true",
+                    help="instead: every shipped plan on a flat floor, the ticks where the "
+                    "support controller counts a loaded sole as on an edge (the only ticks "
+                    "its gains, the heel gain too, act on)")
     args = ap.parse_args()
+    if args.flat:
+        return flat()
     todo = []
     with open(args.results) as f:
         for r in csv.DictReader(f):

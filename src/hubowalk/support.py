@@ -72,7 +72,11 @@ class SupportGains:
     ``shift`` (m/m, 0: off) the gain of the static shift of the ankle point into the
     supported part, less ``margin`` (m); ``heel`` (m/m) the gain along the foot's x while
     the sole stands toe-up (its heel hangs, the CoP on the edge it pivots about) on the DCM
-    error backward (``forward`` then does not apply: it stays the gain of a hanging toe)."""
+    error backward (``forward`` then does not apply: it stays the gain of a hanging toe),
+    while the CoP is more than ``heel_inside`` (m; 0: always) inside the sole's heel edge
+    (a toe-up sole with its CoP on its own heel edge is a heel strike or a roll on the heel:
+    on a flat floor the Fig. 5 crossing's soles do that, CoP within 6 mm of the heel, and
+    acting there lands it airborne for 30 ms)."""
 
     load: float = 0.2
     tilt: float = 0.052
@@ -86,6 +90,7 @@ class SupportGains:
     forward: float = 0.0
     inside: float = 0.0
     heel: float = 0.0
+    heel_inside: float = 0.02
 
 
 class FootSupport:
@@ -246,7 +251,11 @@ class SupportControl:
                 uy = -s_ * xi0 + c * xi1
                 if hx * ux > 0.0:
                     ex -= ux
-                ex *= g.heel if hx < 0.0 else g.forward
+                if hx < 0.0:      # toe-up: on an edge of the course, not its own heel
+                    k = g.heel_inside
+                    ex *= g.heel if k <= 0.0 or foot.px > foot.sole[0] + k else 0.0
+                else:
+                    ex *= g.forward
                 if hy * uy > 0.0:
                     ey -= uy
                 wx += fz * (c * ex - s_ * ey)
