@@ -124,7 +124,12 @@ class Probe:
         sat = self.sim.options.damping_gains.saturation
         row["damp_sat"] = any(abs(f[9]) > sat for f in feet)
         row["dcm_dx"] = self.ctrls["dcm"].dcm.dx
-        row["edge"] = any(f.edge for f in self.ctrls["support"].feet.values())
+        sup = self.ctrls["support"]
+        row["edge"] = any(f.edge for f in sup.feet.values())
+        # a loaded sole toe-up on an edge with its CoP past the heel gate: the heel gain's ticks
+        row["heel"] = any(sup.feet[f[0]].edge and f[3] > sup.g.tilt and
+                          sup.feet[f[0]].px > sup.feet[f[0]].sole[0] + sup.g.heel_inside
+                          for f in feet)
         e = self.ctrls["dcm"].dcm.error.xi
         hx_, hy_ = row.get("heading", (1.0, 0.0))
         row["xi_err"] = e[0] * hx_ + e[1] * hy_
@@ -246,8 +251,10 @@ def flat() -> int:
         res = sim.run(log="none")
         feet = sim.probe.ctrls["support"].feet
         n = sum(1 for r in sim.probe.rows if r["edge"])
+        h = sum(1 for r in sim.probe.rows if r["heel"])
         print(f"{name:28s} fell={int(res.fell)} ticks={len(sim.probe.rows)} "
-              f"on an edge: {n} (feet now: {[f.edge for f in feet.values()]})", flush=True)
+              f"on an edge: {n}, toe-up past the heel gate: {h} (feet now: "
+              f"{[f.edge for f in feet.values()]})", flush=True)
     return 0
 
 

@@ -89,7 +89,7 @@ class SupportGains:
     shift: float = 0.0
     forward: float = 0.0
     inside: float = 0.0
-    heel: float = 0.0
+    heel: float = 1.0
     heel_inside: float = 0.02
 
 
