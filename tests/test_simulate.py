@@ -287,11 +287,12 @@ def test_torso_attitude_keeps_the_robot_up_on_the_same_seeded_courses():
     default), without it 13 fell and with it 2 (12 and 14, which fall without it too);
     these three courses are where the outcome is not a coin-flip: the robot falls without
     it at 9, 10 and 11 mm (the course scaled by +-10 %) and stays up with it at all three
-    (largest tilt 3-8 deg; of the sixteen, course 1 is like them too. Course 3, chosen
-    before the feed-forward was a default, no longer falls without it: it is not used)."""
+    (largest tilt 3-8 deg. Course 3, chosen before the feed-forward was a default, and
+    course 8, chosen before support's heel-pivot gain was, no longer fall without it at
+    10 mm: they are not used; course 1 took 8's place)."""
     plan = load_plan(PLANS / "turning.yaml")
     tilt = {}
-    for seed in (5, 8, 10):
+    for seed in (1, 5, 10):
         opt = dict(seed=seed, roughness=0.01, settle=0.5)
         on = Simulator(plan, MODEL, SimOptions(**opt)).run(log="none")
         off = Simulator(plan, MODEL, SimOptions(**opt, disable=frozenset({"torso_attitude"}))
