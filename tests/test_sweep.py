@@ -1,4 +1,4 @@
-"""`hubowalk sweep`: real, small sweeps (a six-step walk, a few seeds and roughness levels; a
+"""`hubowalk sweep`: real, small sweeps (a five-step walk, a few seeds and roughness levels; a
 four-step one on Ray), the same rows serially, on two worker processes and on a local Ray;
 resumed after an interruption to the same rows; bad sweep files refused; error rows that do
 not stop it; the summary's rates and Wilson intervals computed here from the formula."""
@@ -32,11 +32,14 @@ INTERFACE_COLUMNS = ("plan", "seed", "roughness", "disabled", "fell", "fall_time
                      "error")
 SUMMARY_COLUMNS = ("runs", "falls", "success", "success_low", "success_high")
 
-WALK = """name: six steps
+#: three 150 mm strides between two steps in place: at 20 mm seed 1 falls with the damping
+#: and without, seed 0 stands (with five strides seed 0 fell too, with the damping: the same
+#: mix of rows in 60 % of the simulation; with two strides none falls)
+WALK = """name: five steps
 defaults: {period: 0.6}
 steps:
   - {stride: 0.0}
-  - {stride: 0.15, repeat: 5}
+  - {stride: 0.15, repeat: 3}
   - {stride: 0.0}
 """
 #: one plan, 2 seeds, 2 levels (at 20 mm some seeds fall), 2 controller sets: 8 runs
