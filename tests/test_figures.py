@@ -7,6 +7,10 @@ import pytest
 from conftest import PLANS, ROOT
 from PIL import Image
 
+#: on one xdist worker (with the sweep's figure, tests/test_sweep.py): matplotlib's import and
+#: first figure (0.75 CPU-s) and the renderer's GL context made in one process, not in both
+pytestmark = pytest.mark.xdist_group("figures")
+
 RUN_PLAN = "steps:\n  - {stride: 0.0}\n  - {stride: 0.08, repeat: 3}\n  - {stride: 0.0}\n"
 
 

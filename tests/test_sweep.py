@@ -514,6 +514,7 @@ def test_log_full_keeps_each_runs_mcap_named_by_its_row_and_log_none_writes_none
     assert not (serial[0] / "runs").exists()
 
 
+@pytest.mark.xdist_group("figures")              # matplotlib imported once: tests/test_figures.py
 def test_plot_of_a_sweep_directory_draws_rates_and_a_gain_grid(tmp_path, here):
     from hubowalk.sweepplot import gain_grid, read_summary
 
