@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
+import gc
 import os
+
+# The cyclic garbage collector less often than Python's default (700, 10, 10): the tests make
+# and drop many small containers (decoded messages, dicts of rows, matplotlib artists) while
+# fixtures keep others alive, and each collection of the oldest generation walks them all.
+# Measured on tests/test_cli.py + tests/test_balanced.py (one process): 2.2-2.5 CPU-s of 15
+# in the collector, 0.4-0.5 s with these thresholds (benchmarks/README.md, suite_time.py).
+# Only when garbage is freed changes, never what a test computes; the forked sweep workers
+# inherit it.
+gc.set_threshold(10_000, 20, 20)
 
 # offscreen OpenGL for the rendering tests, chosen before anything imports MuJoCo
 os.environ.setdefault("MUJOCO_GL", "egl")
