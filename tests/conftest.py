@@ -5,6 +5,14 @@ from __future__ import annotations
 import gc
 import os
 
+# offscreen OpenGL for the rendering tests, chosen before anything imports MuJoCo
+os.environ.setdefault("MUJOCO_GL", "egl")
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from hypothesis import settings
+
 # The cyclic garbage collector less often than Python's default (700, 10, 10): the tests make
 # and drop many small containers (decoded messages, dicts of rows, matplotlib artists) while
 # fixtures keep others alive, and each collection of the oldest generation walks them all.
@@ -13,14 +21,6 @@ import os
 # Only when garbage is freed changes, never what a test computes; the forked sweep workers
 # inherit it.
 gc.set_threshold(10_000, 20, 20)
-
-# offscreen OpenGL for the rendering tests, chosen before anything imports MuJoCo
-os.environ.setdefault("MUJOCO_GL", "egl")
-from pathlib import Path
-
-import pytest
-from click.testing import CliRunner
-from hypothesis import settings
 
 # the same examples on every run, so that CI judges the code, not the draw; explore more with
 # HUBOWALK_EXAMPLES=... (the gait properties) or a different profile
