@@ -361,3 +361,90 @@ def test_load_transfer_lands_in_the_readmes_40mm_pit_under_2_5_weights():
     off = _pit_run(0.04, frozenset(), no_ff)
     assert on[0] < 2.5 and on[1] == 0
     assert off[0] > 2.5
+
+
+# --------------------------------------------------------------------- the ground found
+def test_the_sole_contacts_read_the_floor_and_a_small_box_apart_by_more_than_the_deadband():
+    """The ground a foot found, measured by MuJoCo (no scheduler): the robot stands with its
+    left sole on a 2.5 mm box (the smallest box of a 10 mm course, whose heights are uniform
+    in [2.5, 10] mm) and its right on the floor. The contact points' height is the box's
+    within the penetration (under a millimetre), and the floor's within the same: both
+    sides of :data:`GROUND_DEADBAND`, so the scheduler takes the box and not the floor."""
+    import mujoco
+
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import Plan
+    from hubowalk.simulate import SimOptions, Simulator
+    from hubowalk.terrain import Bump
+
+    box = 0.0025
+    bump = Bump(x=0.036, y=0.0885, length=0.3, width=0.2, height=box)   # the whole left sole
+    sim = Simulator(Plan(steps=(Step(),) * 2), RobotModel.load(), SimOptions(bumps=(bump,)))
+    sim._initial_state()
+    mujoco.mj_step(sim.mj, sim.data, 300)             # 0.3 s standing, the weight on both
+    h = sim.config.ankle_height
+    left = sim.sensors.ground_height(sim.data, "left", h)
+    right = sim.sensors.ground_height(sim.data, "right", h)
+    assert abs(left - box) < 0.001 and abs(right) < 0.001
+    assert left >= GROUND_DEADBAND and abs(right) < GROUND_DEADBAND
+
+
+@pytest.mark.parametrize("box", [0.0025, 0.006, -0.004])
+def test_millimetres_of_ground_found_at_a_landing_are_where_the_foot_stands(box):
+    """A 10 mm course's boxes and pits are 2.5-10 mm high or deep: one found at the end of a
+    swing is the foot's ground (its reference stands there until its next swing), not the
+    plan's floor (with the 8 mm dead band a 6 mm box kept the reference 6 mm into it)."""
+    w = Walk()
+    w.until(lambda: w.sched.swing is not None)
+    side = w.sched.swing
+    w.sensors.ground[side] = box
+    w.until(lambda: w.sched.checked == 1)
+    assert w.sched.offset[side] == box
+    # standing, once the soft landing from where the swing ended is over: the reference is
+    # the plan's ankle height plus the box
+    from hubowalk.landing import SOFT_LANDING
+
+    for _ in range(int(SOFT_LANDING / DT) + 2):
+        w.step()
+    assert w.sched.swing != side
+    assert w.ref[Z[side]] == pytest.approx(w.config.ankle_height + box, abs=1e-12)
+
+
+def test_a_hold_that_finds_a_shallow_pit_floor_leaves_the_foot_on_it():
+    """A hold that ends on a 4 mm pit's floor: after the soft landing the foot's reference is
+    on that floor, not pulled back up to the plan's (the 8 mm dead band did that: the stance
+    leg then stood 4 mm short)."""
+    from hubowalk.landing import SOFT_LANDING
+
+    w = Walk()
+    side = _hold_then_ground(w, ground=-0.004)
+    for _ in range(int(SOFT_LANDING / DT) + 3):
+        w.step()
+    assert w.sched.offset[side] == -0.004
+    assert w.ref[Z[side]] == pytest.approx(w.config.ankle_height - 0.004, abs=1e-6)
+
+
+def test_an_early_touch_down_on_a_3mm_box_stops_the_foot_on_its_top():
+    """A swing foot that meets a 3 mm box in the second half of its swing stops there (an
+    early touch-down), the reference never pushing it into the box."""
+    w = Walk()
+    w.until(lambda: w.sched.swing is not None)
+    side = w.sched.swing
+    rec = w.gen.records[w.sched.step]
+    bump = 0.003
+    w.sensors.ground[side] = bump
+
+    def contact(s, sched):
+        if s != side or sched.swing != side:
+            return w.on_flat_ground(s, sched)
+        return (sched.t_sched - rec.t1) / (rec.t2 - rec.t1) > 0.8
+
+    w.contact = contact
+    w.until(lambda: any(e.kind == "early_touch_down" for e in w.events))
+    assert w.sched.early[side] == bump
+    while w.sched.checked == 0:
+        w.tick()
+        assert w.ref[Z[side]] >= w.config.ankle_height + bump - 1e-12
+        w.sched.advance()
+        w.d.time += DT
+    assert w.sched.offset[side] == bump

@@ -49,9 +49,14 @@ from .plan import Step
 from .sensing import Reading, Sensors
 from .sides import SIDES, Side
 
-#: a landed foot's height is taken as the ground's only beyond this (m): below it, servo lag
-#: and the ankle's compliance, not terrain
-GROUND_DEADBAND = 0.008
+#: a landed foot's height is taken as the ground's only beyond this (m). The ground is read
+#: at the sole's contacts (:meth:`Sensors.ground_height`), which servo lag and the ankle's
+#: compliance do not move: a flat floor reads 0 there. It was 8 mm, which took 70 % of a
+#: 10 mm course's boxes and pits (heights uniform in [2.5, 10] mm) for the plan's floor: a
+#: foot on a 6 mm box kept its reference 6 mm into it, a foot that a hold brought onto a 6 mm
+#: pit's floor was pulled back up to the plan's (benchmarks/README.md, "The ground a foot
+#: found")
+GROUND_DEADBAND = 0.001
 #: a foot that stood off the plan's ground returns to it over this fraction of its next swing
 OFFSET_BLEND = 0.4
 #: a swing foot has left the ground once its normal force is under this (N)
@@ -219,8 +224,8 @@ class LandingScheduler:
                                                  "its swing"))
                 # early touch-down (a bump): the foot stops where it met the ground
                 if self.early[s] is None and touching[s] and u > 0.5 and \
-                        self._ground(d, s) >= GROUND_DEADBAND:
-                    self.early[s] = found = self._ground(d, s)
+                        (found := self._ground(d, s)) >= GROUND_DEADBAND:
+                    self.early[s] = found
                     self.events.append(Event(d.time, "early_touch_down", k,
                                              f"{s} foot met the ground {found * 1000:+.1f}"
                                              " mm from the plan's height before the end of "

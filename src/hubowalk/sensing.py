@@ -93,6 +93,9 @@ class Sensors:
             g for g in range(mj.ngeom)
             if descends(mj, int(mj.geom_bodyid[g]), self.ankle_body[s])
             and (mj.geom_contype[g] or mj.geom_conaffinity[g])) for s in SIDES}
+        # the ground's geoms (the world body's: the floor, bumps and pit tiles), which a sole's
+        # contact must be with to be the ground (not the other foot it brushes past)
+        self.ground_geoms = frozenset(g for g in range(mj.ngeom) if int(mj.geom_bodyid[g]) == 0)
         # height of the sensor above the sole (the CoP plane), in the foot frame
         self.ft_depth = {s: float(model.legs[s].sole + mj.site_pos[self.ft_site[s]][2])
                          for s in SIDES}
@@ -178,16 +181,21 @@ class Sensors:
         return r
 
     def ground_height(self, d, side: Side, ankle_height: float) -> float:
-        """The height of the ground a foot touches (m): the mean height of the sole's contact
-        points (so a tilted foot does not read as a bump); the ankle point's height less the
-        ankle's height above the sole when there is no contact."""
-        geoms = self.sole_geoms[side]
+        """The height of the ground a foot touches (m): the highest of the sole's contact
+        points with the ground (the world's geoms), the ground a flat sole rests on (a sole
+        across a box's edge stands on the box, as :func:`hubowalk.simscene.ground_under`
+        sets the robot down; the mean of the points read part of the way down to the floor,
+        and a foot tilted on the floor reads the floor either way); the ankle point's height
+        less the ankle's height above the sole when there is no such contact. A contact with
+        the robot itself (a swing sole brushing the other foot, 35 mm up) is not ground."""
+        geoms, ground = self.sole_geoms[side], self.ground_geoms
         n = d.ncon
         c = d.contact                   # all contacts' fields as arrays, (ncon, ...)
         g1, g2, z = c.geom1[:n].tolist(), c.geom2[:n].tolist(), c.pos[:n, 2].tolist()
-        zs = [z[i] for i in range(n) if g1[i] in geoms or g2[i] in geoms]
+        zs = [z[i] for i in range(n) if (g1[i] in geoms and g2[i] in ground)
+              or (g2[i] in geoms and g1[i] in ground)]
         if zs:
-            return float(sum(zs) / len(zs))
+            return float(max(zs))
         return float(d.xpos[self.ankle_body[side]][2]) - ankle_height
 
     def imu(self, d) -> np.ndarray:
