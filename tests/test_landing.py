@@ -17,7 +17,7 @@ import pytest
 
 from hubowalk.controllers import TimingGains
 from hubowalk.gait import LEFT, RIGHT, GaitConfig, WalkGenerator
-from hubowalk.landing import GROUND_DEADBAND, OFFSET_BLEND, LandingScheduler
+from hubowalk.landing import FOUND_DEADBAND, GROUND_DEADBAND, OFFSET_BLEND, LandingScheduler
 from hubowalk.plan import Step
 from hubowalk.sensing import Reading
 
@@ -34,11 +34,14 @@ class FakeSensors:
     def ground_height(self, d, side: str, ankle_height: float) -> float:
         return self.ground[side]
 
+    ground_found = ground_height      # the same scripted ground (for ``ground_found``)
+
 
 class Walk:
     """A scheduler over four 0.8 s steps of 0.1 m, with scripted contact."""
 
-    def __init__(self, use_timing: bool = True, gains: TimingGains | None = None) -> None:
+    def __init__(self, use_timing: bool = True, gains: TimingGains | None = None,
+                 ground_found: bool = False) -> None:
         self.config = GaitConfig()
         steps = [Step(stride=0.1, period=0.8)] * 4
         self.gen = WalkGenerator(self.config)
@@ -48,7 +51,7 @@ class Walk:
         self.gains = gains or TimingGains()
         self.sched = LandingScheduler(self.gen, steps[1:], self.sensors,
                                       self.config.ankle_height, self.gains, use_timing, DT,
-                                      self.events)
+                                      self.events, ground_found=ground_found)
         self.reading = Reading()
         self.ref = np.full(12, np.nan)
         self.d = SimpleNamespace(time=0.0)
@@ -369,7 +372,8 @@ def test_the_sole_contacts_read_the_floor_and_a_small_box_apart_by_more_than_the
     left sole on a 2.5 mm box (the smallest box of a 10 mm course, whose heights are uniform
     in [2.5, 10] mm) and its right on the floor. The contact points' height is the box's
     within the penetration (under a millimetre), and the floor's within the same: both
-    sides of :data:`GROUND_DEADBAND`, so the scheduler takes the box and not the floor."""
+    sides of ``ground_found``'s :data:`FOUND_DEADBAND`, so the scheduler takes the box and not
+    the floor (the default's 8 mm :data:`GROUND_DEADBAND` takes the box for the floor)."""
     import mujoco
 
     from hubowalk.model import RobotModel
@@ -383,18 +387,25 @@ def test_the_sole_contacts_read_the_floor_and_a_small_box_apart_by_more_than_the
     sim._initial_state()
     mujoco.mj_step(sim.mj, sim.data, 300)             # 0.3 s standing, the weight on both
     h = sim.config.ankle_height
-    left = sim.sensors.ground_height(sim.data, "left", h)
-    right = sim.sensors.ground_height(sim.data, "right", h)
+    left = sim.sensors.ground_found(sim.data, "left", h)
+    right = sim.sensors.ground_found(sim.data, "right", h)
     assert abs(left - box) < 0.001 and abs(right) < 0.001
-    assert left >= GROUND_DEADBAND and abs(right) < GROUND_DEADBAND
+    assert left >= FOUND_DEADBAND and abs(right) < FOUND_DEADBAND
+    assert left < GROUND_DEADBAND
 
 
 @pytest.mark.parametrize("box", [0.0025, 0.006, -0.004])
 def test_millimetres_of_ground_found_at_a_landing_are_where_the_foot_stands(box):
-    """A 10 mm course's boxes and pits are 2.5-10 mm high or deep: one found at the end of a
-    swing is the foot's ground (its reference stands there until its next swing), not the
-    plan's floor (with the 8 mm dead band a 6 mm box kept the reference 6 mm into it)."""
-    w = Walk()
+    """A 10 mm course's boxes and pits are 2.5-10 mm high or deep: with ``ground_found`` one
+    found at the end of a swing is the foot's ground (its reference stands there until its
+    next swing), not the plan's floor (the default's 8 mm dead band keeps the reference on the
+    floor: a 6 mm box's 6 mm into it)."""
+    off = Walk()
+    off.until(lambda: off.sched.swing is not None)
+    off.sensors.ground[off.sched.swing] = box
+    off.until(lambda: off.sched.checked == 1)
+    assert off.sched.offset[off.gen.records[0].swing] == 0.0
+    w = Walk(ground_found=True)
     w.until(lambda: w.sched.swing is not None)
     side = w.sched.swing
     w.sensors.ground[side] = box
@@ -416,7 +427,7 @@ def test_a_hold_that_finds_a_shallow_pit_floor_leaves_the_foot_on_it():
     leg then stood 4 mm short)."""
     from hubowalk.landing import SOFT_LANDING
 
-    w = Walk()
+    w = Walk(ground_found=True)
     side = _hold_then_ground(w, ground=-0.004)
     for _ in range(int(SOFT_LANDING / DT) + 3):
         w.step()
@@ -425,9 +436,9 @@ def test_a_hold_that_finds_a_shallow_pit_floor_leaves_the_foot_on_it():
 
 
 def test_an_early_touch_down_on_a_3mm_box_stops_the_foot_on_its_top():
-    """A swing foot that meets a 3 mm box in the second half of its swing stops there (an
-    early touch-down), the reference never pushing it into the box."""
-    w = Walk()
+    """With ``ground_found`` a swing foot that meets a 3 mm box in the second half of its swing
+    stops there (an early touch-down), the reference never pushing it into the box."""
+    w = Walk(ground_found=True)
     w.until(lambda: w.sched.swing is not None)
     side = w.sched.swing
     rec = w.gen.records[w.sched.step]

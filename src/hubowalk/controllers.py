@@ -43,7 +43,8 @@ from dataclasses import dataclass
 from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
-               "step_placement", "dcm", "compliance", "load_transfer", "support")
+               "step_placement", "dcm", "compliance", "load_transfer", "support",
+               "ground_found")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): step placement, beside the DCM feedback, changes no fall rate that
 #: 100 paired courses per plan can tell (79 falls in 500 at 10 mm without it, 83 with), costs
@@ -53,8 +54,10 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: against 79 falls in 500 at 10 mm, p = 0.52), and with the feed-forward on (a default since
 #: it walks that pit at 2.3x) the forward walk over a 50 mm pit falls with it. (The load
 #: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
-#: benchmarks/README.md, walk_as_planned.py and robustness.py.)
-OPT_IN = ("step_placement", "load_transfer")
+#: benchmarks/README.md, walk_as_planned.py and robustness.py.) The ground found (the landing
+#: scheduler's millimetres of terrain, :mod:`landing`) changes no fall rate the paired tuning
+#: courses can tell (111 against 121 falls in 500, p = 0.35; benchmarks/README.md).
+OPT_IN = ("step_placement", "load_transfer", "ground_found")
 
 
 @dataclass(frozen=True)

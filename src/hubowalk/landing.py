@@ -28,6 +28,13 @@ The paper's time scheduler runs the walking pattern on its own clock (the *sched
   ground since its lift-off time (its F/T under :data:`LIFT_FORCE`) still supports. A swing
   foot that touches in the first part of its swing, after it left the ground, has hit
   something: a ``swing_contact`` event (a trip).
+- *The ground found* (beyond the paper, the opt-in ``ground_found``): millimetres of terrain
+  are the ground, :data:`FOUND_DEADBAND` instead of :data:`GROUND_DEADBAND` (which took 70 %
+  of a 10 mm course's boxes and pits, 2.5-10 mm, for the plan's floor: a foot that landed on
+  a 6 mm box kept its reference 6 mm into it, one that a hold brought onto a 6 mm pit's floor
+  was pulled back up), and the ground is :meth:`Sensors.ground_found`, the highest of the
+  sole's contacts with the world (where a flat sole across an edge rests; not the other
+  foot), instead of the mean of all its contacts (:meth:`Sensors.ground_height`).
 - A foot that stood off the plan's ground returns to it over the first :data:`OFFSET_BLEND`
   of its next swing, on a cycloid ``b(u) = u - sin(2 pi u) / 2 pi``, while it has hardly moved
   forward (so that it clears the edge of the pit or bump it stood on).
@@ -49,14 +56,12 @@ from .plan import Step
 from .sensing import Reading, Sensors
 from .sides import SIDES, Side
 
-#: a landed foot's height is taken as the ground's only beyond this (m). The ground is read
-#: at the sole's contacts (:meth:`Sensors.ground_height`), which servo lag and the ankle's
-#: compliance do not move: a flat floor reads 0 there. It was 8 mm, which took 70 % of a
-#: 10 mm course's boxes and pits (heights uniform in [2.5, 10] mm) for the plan's floor: a
-#: foot on a 6 mm box kept its reference 6 mm into it, a foot that a hold brought onto a 6 mm
-#: pit's floor was pulled back up to the plan's (benchmarks/README.md, "The ground a foot
-#: found")
-GROUND_DEADBAND = 0.001
+#: a landed foot's height is taken as the ground's only beyond this (m): below it, servo lag
+#: and the ankle's compliance, not terrain
+GROUND_DEADBAND = 0.008
+#: ... with ``ground_found``: the sole's contacts, which servo lag and the ankle's compliance
+#: do not move, read a flat floor within 0.7 mm; a 5 mm course's smallest box is 1.25 mm
+FOUND_DEADBAND = 0.001
 #: a foot that stood off the plan's ground returns to it over this fraction of its next swing
 OFFSET_BLEND = 0.4
 #: a swing foot has left the ground once its normal force is under this (N)
@@ -91,8 +96,12 @@ class LandingScheduler:
 
     def __init__(self, gen: WalkGenerator, steps: list[Step], sensors: Sensors,
                  ankle_height: float, gains: TimingGains, use_timing: bool, dt: float,
-                 events: list[Event], transfer_weight: float | None = None) -> None:
+                 events: list[Event], transfer_weight: float | None = None,
+                 ground_found: bool = False) -> None:
         self.gen = gen
+        #: ``ground_found``: the ground a foot found, its dead band and reading (module doc)
+        self.deadband = FOUND_DEADBAND if ground_found else GROUND_DEADBAND
+        self._read_ground = sensors.ground_found if ground_found else sensors.ground_height
         #: the robot's weight (N) for the load transfer (None: the fixed soft landing)
         self.transfer_weight = transfer_weight
         self.pending = list(steps)
@@ -130,11 +139,11 @@ class LandingScheduler:
 
     def _ground(self, d, side: Side) -> float:
         """The ground under a foot relative to the plan's ground, within the reach limits."""
-        z = self.sensors.ground_height(d, side, self.ankle_height)
+        z = self._read_ground(d, side, self.ankle_height)
         return min(max(z, -self.timing.g.max_reach), 0.1)
 
     def _settle(self, side: str, found: float) -> None:
-        if abs(found) < GROUND_DEADBAND:       # flat ground: the plan's height
+        if abs(found) < self.deadband:         # flat ground: the plan's height
             found = 0.0
         self.offset[side] = self.offset_from[side] = found
 
@@ -224,7 +233,7 @@ class LandingScheduler:
                                                  "its swing"))
                 # early touch-down (a bump): the foot stops where it met the ground
                 if self.early[s] is None and touching[s] and u > 0.5 and \
-                        (found := self._ground(d, s)) >= GROUND_DEADBAND:
+                        (found := self._ground(d, s)) >= self.deadband:
                     self.early[s] = found
                     self.events.append(Event(d.time, "early_touch_down", k,
                                              f"{s} foot met the ground {found * 1000:+.1f}"

@@ -181,13 +181,27 @@ class Sensors:
         return r
 
     def ground_height(self, d, side: Side, ankle_height: float) -> float:
-        """The height of the ground a foot touches (m): the highest of the sole's contact
-        points with the ground (the world's geoms), the ground a flat sole rests on (a sole
-        across a box's edge stands on the box, as :func:`hubowalk.simscene.ground_under`
-        sets the robot down; the mean of the points read part of the way down to the floor,
-        and a foot tilted on the floor reads the floor either way); the ankle point's height
-        less the ankle's height above the sole when there is no such contact. A contact with
-        the robot itself (a swing sole brushing the other foot, 35 mm up) is not ground."""
+        """The height of the ground a foot touches (m): the mean height of the sole's contact
+        points (so a tilted foot does not read as a bump); the ankle point's height less the
+        ankle's height above the sole when there is no contact."""
+        geoms = self.sole_geoms[side]
+        n = d.ncon
+        c = d.contact                   # all contacts' fields as arrays, (ncon, ...)
+        g1, g2, z = c.geom1[:n].tolist(), c.geom2[:n].tolist(), c.pos[:n, 2].tolist()
+        zs = [z[i] for i in range(n) if g1[i] in geoms or g2[i] in geoms]
+        if zs:
+            return float(sum(zs) / len(zs))
+        return float(d.xpos[self.ankle_body[side]][2]) - ankle_height
+
+    def ground_found(self, d, side: Side, ankle_height: float) -> float:
+        """The height of the ground a foot stands on (m), for ``ground_found``
+        (:mod:`hubowalk.landing`): the highest of the sole's contact points with the ground
+        (the world's geoms), where a flat sole rests (a sole across a box's edge stands on the
+        box, as :func:`hubowalk.simscene.ground_under` sets the robot down; the mean of
+        :meth:`ground_height` reads part of the way down to the floor there, and a foot
+        tilted on the floor reads the floor either way). A contact with the robot itself (a
+        swing sole brushing the other foot, 35 mm up) is not ground. With no such contact:
+        the ankle point's height less the ankle's height above the sole."""
         geoms, ground = self.sole_geoms[side], self.ground_geoms
         n = d.ncon
         c = d.contact                   # all contacts' fields as arrays, (ncon, ...)

@@ -323,7 +323,7 @@ class Simulator:
         schedule = LandingScheduler(gen, steps[1:], self.sensors, self.config.ankle_height,
                                     opt.timing_gains, opt.enabled("landing_timing"), dt, events,
                                     9.81 * self.model.mass if opt.enabled("load_transfer")
-                                    else None)
+                                    else None, ground_found=opt.enabled("ground_found"))
         schedule.stand_on(self.start_ground)
         controllers = self.controllers()
         pelvis_stage = [c for c in controllers.values()
