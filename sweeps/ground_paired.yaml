@@ -3,6 +3,8 @@
 # 5 plans x 100 seeds = 500 runs.
 #   hubowalk sweep sweeps/ground_paired.yaml -o ground_paired/
 #   python benchmarks/paired.py robustness_all_on/results.csv ground_paired/results.csv
+# With ground_found on (the claim ran its code as the default of a snapshot, the same runs:
+# two courses' logs checked equal).
 name: ground found at landings, claim seeds
 plans:
   - ../plans/forward_walk.yaml
@@ -13,4 +15,5 @@ plans:
 seeds: 100
 roughness: [0.01]             # 0.015 as well for the full claim (not run: the machine was shared by 7)
 disable: [[]]
+enable: [[ground_found]]
 log: none
