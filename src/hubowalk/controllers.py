@@ -56,7 +56,8 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
 #: benchmarks/README.md, walk_as_planned.py and robustness.py.) The ground found (the landing
 #: scheduler's millimetres of terrain, :mod:`landing`) changes no fall rate the paired tuning
-#: courses can tell (111 against 121 falls in 500, p = 0.35; benchmarks/README.md).
+#: courses can tell (111 against 121 falls in 500, p = 0.35), nor the claim's at 10 mm (32
+#: against 41 in 500, p = 0.20; benchmarks/README.md).
 OPT_IN = ("step_placement", "load_transfer", "ground_found")
 
 
