@@ -459,3 +459,30 @@ def test_an_early_touch_down_on_a_3mm_box_stops_the_foot_on_its_top():
         w.sched.advance()
         w.d.time += DT
     assert w.sched.offset[side] == bump
+
+
+def test_the_ground_found_is_the_highest_contact_with_the_world_not_the_other_foot():
+    """``Sensors.ground_found`` on a constructed contact state: the left sole touches the
+    floor at 0 mm, a box's top at 6 mm (a sole across its edge) and the right foot at 35 mm
+    (brushing past it). The ground is the box's top: the highest contact with the world's
+    geoms; the other foot is not ground (the mean of every contact, ``ground_height``, reads
+    13.7 mm, a bump that is not there)."""
+    from hubowalk.model import RobotModel
+    from hubowalk.plan import Plan
+    from hubowalk.simulate import SimOptions, Simulator
+    from hubowalk.terrain import Bump
+
+    box = Bump(x=0.5, y=0.0, length=0.2, width=0.2, height=0.006)
+    sim = Simulator(Plan(steps=(Step(),) * 2), RobotModel.load(), SimOptions(bumps=(box,)))
+    sensors, mj = sim.sensors, sim.mj
+    left, right = min(sensors.sole_geoms["left"]), min(sensors.sole_geoms["right"])
+    floor, top = sorted(sensors.ground_geoms)[:2]
+    assert int(mj.geom_bodyid[left]) != 0 and int(mj.geom_bodyid[right]) != 0
+    pairs = [(floor, left, 0.0), (left, top, 0.006), (right, left, 0.035)]   # (geom1, geom2, z)
+    contact = SimpleNamespace(geom1=np.array([p[0] for p in pairs]),
+                              geom2=np.array([p[1] for p in pairs]),
+                              pos=np.array([[0.5, 0.0, p[2]] for p in pairs]))
+    d = SimpleNamespace(ncon=3, contact=contact, xpos=sim.data.xpos)
+    h = sim.config.ankle_height
+    assert sensors.ground_found(d, "left", h) == 0.006
+    assert sensors.ground_height(d, "left", h) == pytest.approx((0.0 + 0.006 + 0.035) / 3)
