@@ -46,13 +46,15 @@ def direct(plan_path: Path, **options) -> dict[str, float]:
 
 
 def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path, here):
-    # the walk below on its 10 mm course 0 is one it changes (on a flat floor it moves the
-    # feet by less than 0.1 mm: the DCM error stays in its dead band)
+    # the walk below on its 10 mm course 2 is one it changes, by 4 mm of the walk's distance
+    # (on a flat floor it moves the feet by less than 0.1 mm: the DCM error stays in its dead
+    # band; course 0, used before the landings took millimetres of terrain as the ground,
+    # no longer is: 0 of its distance, course 1 0.2 mm)
     name = "step_placement"
     assert name in OPT_IN
     walk = write(tmp_path / "walk.yaml", WALK)
     sweep = write(tmp_path / "sweep.yaml",
-                  f"plans: [walk.yaml]\nseeds: 1\nroughness: [0.01]\n"
+                  f"plans: [walk.yaml]\nseeds: [2]\nroughness: [0.01]\n"
                   f"disable: [[], [{name}]]\nenable: [[], [{name}]]\noptions: {{settle: 0.3}}\n")
     res = here("sweep", sweep, "-o", tmp_path / "out", "--workers", "1")
     assert res.returncode == 0, res.stderr
@@ -61,8 +63,8 @@ def test_enable_switches_an_opt_in_controller_on_and_disable_still_wins(tmp_path
     by = {(r["disabled"], r["enabled"]): r for r in rows}
     assert set(by) == {(off, on) for off in ("none", name) for on in ("none", name)}
     assert all(r["error"] == "" for r in rows)
-    on = direct(walk, enable=frozenset({name}), seed=0, roughness=0.01)
-    off = direct(walk, seed=0, roughness=0.01)
+    on = direct(walk, enable=frozenset({name}), seed=2, roughness=0.01)
+    off = direct(walk, seed=2, roughness=0.01)
     # the two simulations differ where the pelvis goes: the controller does something here
     assert abs(on["distance"] - off["distance"]) > 1e-4
     for (dis, ena), r in by.items():

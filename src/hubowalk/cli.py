@@ -374,8 +374,7 @@ def _print_margins(phases, limit: int = 40) -> None:
               type=click.Choice(list(OPT_IN)),
               help="Switch an opt-in controller on (repeatable): step_placement, capture "
                    "point stepping; load_transfer, a hold's soft landing that stops under "
-                   "the weight; ground_found, millimetres of terrain under a landed foot "
-                   "are its ground (README, Simulation).")
+                   "the weight (README, Simulation).")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=None, metavar="N",
               help="Add a random course of bumps and pits, seeded by N.")
 @click.option("--roughness", type=click.FloatRange(0.0, 0.2), default=0.005, show_default=True,
@@ -404,11 +403,11 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, enabled, seed, ro
 
     Beyond the paper, on by default: torso_attitude (the loaded ankles against the torso's
     lean), support (the pelvis against the DCM error toward the side a sole that pivots on
-    an edge hangs over), dcm (the pelvis against the DCM error) and compliance (the load
-    feed-forward); on with --enable: step_placement (capture point stepping) and
-    load_transfer (a landing hold's soft landing that stops lowering a foot that carries
-    the weight) and ground_found (a landed foot stands on the millimetres of terrain under
-    it, read at its highest contact with the ground).
+    an edge hangs over), dcm (the pelvis against the DCM error), compliance (the load
+    feed-forward) and ground_found (a landed foot stands on the millimetres of terrain under
+    it, read at its highest contact with the ground); on with --enable: step_placement
+    (capture point stepping) and load_transfer (a landing hold's soft landing that stops
+    lowering a foot that carries the weight).
 
     Writes the /sim/* topics (pelvis, ankles, joints, commands, F/T, ZMP, IMU, controllers,
     events), the references as executed under /plan/*, and /tf, /robot_description, /scene
