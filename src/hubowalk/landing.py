@@ -28,7 +28,7 @@ The paper's time scheduler runs the walking pattern on its own clock (the *sched
   ground since its lift-off time (its F/T under :data:`LIFT_FORCE`) still supports. A swing
   foot that touches in the first part of its swing, after it left the ground, has hit
   something: a ``swing_contact`` event (a trip).
-- *The ground found* (beyond the paper, the opt-in ``ground_found``): millimetres of terrain
+- *The ground found* (beyond the paper, ``ground_found``, a default): millimetres of terrain
   are the ground, :data:`FOUND_DEADBAND` instead of :data:`GROUND_DEADBAND` (which took 70 %
   of a 10 mm course's boxes and pits, 2.5-10 mm, for the plan's floor: a foot that landed on
   a 6 mm box kept its reference 6 mm into it, one that a hold brought onto a 6 mm pit's floor
