@@ -405,13 +405,14 @@ def simulate_cmd(plan_file: str, output: str, bumps, disabled, enabled, seed, ro
 
     Beyond the paper, on by default: torso_attitude (the loaded ankles against the torso's
     lean), support (the pelvis against the DCM error toward the side a sole that pivots on
-    an edge hangs over), dcm (the pelvis against the DCM error) and compliance (the load
-    feed-forward); on with --enable: step_placement (capture point stepping),
-    load_transfer (a landing hold's soft landing that stops lowering a foot that carries
-    the weight), velocity_feedforward (the servos' 20 ms lag taken out of the planned
-    motion), swing_height (the swing ankle raised by its measured lag behind its
-    reference) and swing_level (the airborne sole turned level); none was measured to
-    lower the fall rate (README, Simulation).
+    an edge hangs over), dcm (the pelvis against the DCM error), compliance (the load
+    feed-forward) and ground_found (a landed foot stands on the millimetres of terrain under
+    it, read at its highest contact with the ground); on with --enable: step_placement
+    (capture point stepping), load_transfer (a landing hold's soft landing that stops
+    lowering a foot that carries the weight), velocity_feedforward (the servos' 20 ms lag
+    taken out of the planned motion), swing_height (the swing ankle raised by its measured
+    lag behind its reference) and swing_level (the airborne sole turned level); none was
+    measured to lower the fall rate (README, Simulation).
 
     Writes the /sim/* topics (pelvis, ankles, joints, commands, F/T, ZMP, IMU, controllers,
     events), the references as executed under /plan/*, and /tf, /robot_description, /scene

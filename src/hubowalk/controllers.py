@@ -44,7 +44,7 @@ from .sensing import CONTACT_FORCE
 
 CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso_attitude",
                "step_placement", "dcm", "compliance", "load_transfer", "support",
-               "velocity_feedforward", "swing_height", "swing_level")
+               "velocity_feedforward", "swing_height", "swing_level", "ground_found")
 #: the controllers that run only when a run enables them (``SimOptions.enable``,
 #: ``simulate --enable``): step placement, beside the DCM feedback, changes no fall rate that
 #: 100 paired courses per plan can tell (79 falls in 500 at 10 mm without it, 83 with), costs
@@ -54,9 +54,11 @@ CONTROLLERS = ("damping", "landing_orientation", "landing_timing", "zmp", "torso
 #: against 79 falls in 500 at 10 mm, p = 0.52), and with the feed-forward on (a default since
 #: it walks that pit at 2.3x) the forward walk over a 50 mm pit falls with it. (The load
 #: feed-forward, ``compliance``, and the partial-support shift, ``support``, are defaults:
-#: benchmarks/README.md, walk_as_planned.py and robustness.py.) The servo velocity
-#: feed-forward (:mod:`feedforward`) takes the servos' 20 ms lag out of the swing foot and the
-#: sway, but on a flat floor the fast walk leaves the ground with it and the side step falls
+#: benchmarks/README.md, walk_as_planned.py and robustness.py; so is the ground found,
+#: ``ground_found``, the landing scheduler's millimetres of terrain, :mod:`landing`: on the
+#: paired claim courses 205 falls against 238 in 1000 at 10 and 15 mm, p = 0.008.) The servo
+#: velocity feed-forward (:mod:`feedforward`) takes the servos' 20 ms lag out of the swing foot
+#: and the sway, but on a flat floor the fast walk leaves the ground with it and the side step falls
 #: short of its travel (benchmarks/README.md, walk_as_planned.py). The swing foot's height and
 #: level (:mod:`swing`) change no fall rate either: 229 falls against 238 in 1000 paired
 #: courses at 10 and 15 mm with ``swing_height``; ``swing_level`` makes the flat backward

@@ -93,6 +93,9 @@ class Sensors:
             g for g in range(mj.ngeom)
             if descends(mj, int(mj.geom_bodyid[g]), self.ankle_body[s])
             and (mj.geom_contype[g] or mj.geom_conaffinity[g])) for s in SIDES}
+        # the ground's geoms (the world body's: the floor, bumps and pit tiles), which a sole's
+        # contact must be with to be the ground (not the other foot it brushes past)
+        self.ground_geoms = frozenset(g for g in range(mj.ngeom) if int(mj.geom_bodyid[g]) == 0)
         # height of the sensor above the sole (the CoP plane), in the foot frame
         self.ft_depth = {s: float(model.legs[s].sole + mj.site_pos[self.ft_site[s]][2])
                          for s in SIDES}
@@ -188,6 +191,25 @@ class Sensors:
         zs = [z[i] for i in range(n) if g1[i] in geoms or g2[i] in geoms]
         if zs:
             return float(sum(zs) / len(zs))
+        return float(d.xpos[self.ankle_body[side]][2]) - ankle_height
+
+    def ground_found(self, d, side: Side, ankle_height: float) -> float:
+        """The height of the ground a foot stands on (m), for ``ground_found``
+        (:mod:`hubowalk.landing`): the highest of the sole's contact points with the ground
+        (the world's geoms), where a flat sole rests (a sole across a box's edge stands on the
+        box, as :func:`hubowalk.simscene.ground_under` sets the robot down; the mean of
+        :meth:`ground_height` reads part of the way down to the floor there, and a foot
+        tilted on the floor reads the floor either way). A contact with the robot itself (a
+        swing sole brushing the other foot, 35 mm up) is not ground. With no such contact:
+        the ankle point's height less the ankle's height above the sole."""
+        geoms, ground = self.sole_geoms[side], self.ground_geoms
+        n = d.ncon
+        c = d.contact                   # all contacts' fields as arrays, (ncon, ...)
+        g1, g2, z = c.geom1[:n].tolist(), c.geom2[:n].tolist(), c.pos[:n, 2].tolist()
+        zs = [z[i] for i in range(n) if (g1[i] in geoms and g2[i] in ground)
+              or (g2[i] in geoms and g1[i] in ground)]
+        if zs:
+            return float(max(zs))
         return float(d.xpos[self.ankle_body[side]][2]) - ankle_height
 
     def imu(self, d) -> np.ndarray:
