@@ -230,17 +230,19 @@ def test_the_support_controller_keeps_the_robot_up_where_a_sole_pivots_on_an_edg
 
 @pytest.mark.parametrize("rough", [0.01, 0.0105, 0.011])
 def test_the_heel_pivot_gain_keeps_the_robot_up_where_it_pitches_back(rough):
-    """Forward walk, tuning seed 134: after a landing into a pit, a loaded sole stands toe-up
-    (its heel over the lower ground, the CoP on the edge it pivots about) with the DCM behind
-    that edge; with the support controller sideways only (``heel`` 0) the ankles run into
-    their limits and the robot pitches back and falls. Taking the backward DCM error back at
-    the pelvis while a sole stands toe-up (``support_gains.heel``) walks the course to its
-    end; the same with the course scaled to 10.5 and 11 mm (at 9 and 9.5 mm the walk stands
-    either way)."""
+    """Forward walk, tuning seed 169: after a landing on a bump, a loaded sole stands toe-up
+    (the CoP on the edge it pivots about) with the DCM behind that edge; with the support
+    controller sideways only (``heel`` 0) the robot pitches back and falls. Taking the backward
+    DCM error back at the pelvis while a sole stands toe-up (``support_gains.heel``) walks the
+    course to its end; the same with the course scaled to 10.5 and 11 mm (at 9.5 mm the walk
+    stands either way). (Seed 134, this test's course before, walks without the gain since
+    landings take millimetres of terrain as the ground, ``ground_found``: of seeds 100-199 at
+    10 mm, 108 and 169 fall pitched back without it and walk with it; 108 falls otherwise at
+    9.5, 10.5 and 11 mm.)"""
     def run(heel: float):
         plan = load_plan(PLANS_DIR / "forward_walk.yaml")
         model = RobotModel.load()
-        course = random_course(134, footholds(plan, gait_config(plan, model)), rough)
+        course = random_course(169, footholds(plan, gait_config(plan, model)), rough)
         opt = SimOptions(bumps=course, settle=0.5, support_gains=SupportGains(heel=heel))
         return plan, Simulator(plan, model, opt).run(log="none")
 
