@@ -32,14 +32,14 @@ INTERFACE_COLUMNS = ("plan", "seed", "roughness", "disabled", "fell", "fall_time
                      "error")
 SUMMARY_COLUMNS = ("runs", "falls", "success", "success_low", "success_high")
 
-#: three 150 mm strides between two steps in place: at 20 mm seed 1 falls with the damping
-#: and without, seed 0 stands (with five strides seed 0 fell too, with the damping: the same
-#: mix of rows in 60 % of the simulation; with two strides none falls)
+#: four 150 mm strides between two steps in place: at 20 mm seed 1 falls with the damping
+#: and without, seed 0 stands (with five strides the same; with three none falls since
+#: landings take millimetres of terrain as the ground, ``ground_found``)
 WALK = """name: five steps
 defaults: {period: 0.6}
 steps:
   - {stride: 0.0}
-  - {stride: 0.15, repeat: 3}
+  - {stride: 0.15, repeat: 4}
   - {stride: 0.0}
 """
 #: one plan, 2 seeds, 2 levels (at 20 mm some seeds fall), 2 controller sets: 8 runs
