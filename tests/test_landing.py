@@ -164,30 +164,41 @@ def test_a_small_height_found_at_landing_is_the_plans_ground():
     assert w2.sched.offset[side] == pytest.approx(1.5 * GROUND_DEADBAND)
 
 
-def test_an_early_touch_down_on_a_bump_stops_the_foot_where_it_met_the_ground():
-    w = Walk()
+def _touch_down_early(bump: float, at: float, **walk) -> tuple[Walk, str]:
+    """A walk whose first swing foot meets a bump ``bump`` high at phase ``at`` of its swing,
+    run to its ``early_touch_down`` event; the walk and the swing side."""
+    w = Walk(**walk)
     w.until(lambda: w.sched.swing is not None)
     side = w.sched.swing
     rec = w.gen.records[w.sched.step]
-    bump = 0.015
     w.sensors.ground[side] = bump
 
     def contact(s, sched):
         if s != side or sched.swing != side:
             return w.on_flat_ground(s, sched)
-        u = (sched.t_sched - rec.t1) / (rec.t2 - rec.t1)
-        return u > 0.7                      # the foot meets the bump at 70 % of its swing
+        return (sched.t_sched - rec.t1) / (rec.t2 - rec.t1) > at
 
     w.contact = contact
     w.until(lambda: any(e.kind == "early_touch_down" for e in w.events))
-    assert w.sched.early[side] == pytest.approx(bump)
-    assert w.sched.support(side)            # an early touch-down is a support foot
-    # from now to the landing the foot's reference stays at or above the bump's top
+    return w, side
+
+
+def _walk_to_the_landing_on_top(w: Walk, side: str, bump: float) -> None:
+    """From the early touch-down to the landing the foot's reference stays at or above the
+    bump's top (checked every tick)."""
     while w.sched.checked == 0:
         w.tick()
         assert w.ref[Z[side]] >= w.config.ankle_height + bump - 1e-12
         w.sched.advance()
         w.d.time += DT
+
+
+def test_an_early_touch_down_on_a_bump_stops_the_foot_where_it_met_the_ground():
+    bump = 0.015
+    w, side = _touch_down_early(bump, 0.7)  # the foot meets the bump at 70 % of its swing
+    assert w.sched.early[side] == pytest.approx(bump)
+    assert w.sched.support(side)            # an early touch-down is a support foot
+    _walk_to_the_landing_on_top(w, side, bump)
     assert w.sched.offset[side] == pytest.approx(bump) and w.sched.early[side] is None
 
 
@@ -438,26 +449,10 @@ def test_a_hold_that_finds_a_shallow_pit_floor_leaves_the_foot_on_it():
 def test_an_early_touch_down_on_a_3mm_box_stops_the_foot_on_its_top():
     """With ``ground_found`` a swing foot that meets a 3 mm box in the second half of its swing
     stops there (an early touch-down), the reference never pushing it into the box."""
-    w = Walk(ground_found=True)
-    w.until(lambda: w.sched.swing is not None)
-    side = w.sched.swing
-    rec = w.gen.records[w.sched.step]
     bump = 0.003
-    w.sensors.ground[side] = bump
-
-    def contact(s, sched):
-        if s != side or sched.swing != side:
-            return w.on_flat_ground(s, sched)
-        return (sched.t_sched - rec.t1) / (rec.t2 - rec.t1) > 0.8
-
-    w.contact = contact
-    w.until(lambda: any(e.kind == "early_touch_down" for e in w.events))
+    w, side = _touch_down_early(bump, 0.8, ground_found=True)
     assert w.sched.early[side] == bump
-    while w.sched.checked == 0:
-        w.tick()
-        assert w.ref[Z[side]] >= w.config.ankle_height + bump - 1e-12
-        w.sched.advance()
-        w.d.time += DT
+    _walk_to_the_landing_on_top(w, side, bump)
     assert w.sched.offset[side] == bump
 
 
